@@ -1,0 +1,231 @@
+//! Camera model: pinhole intrinsics and the camera-to-`base_link` transform.
+//!
+//! Conventions:
+//! - Pixel `(u, v)` (column, row) has its centre at integer coordinates `(u, v)`, as in
+//!   ROS `sensor_msgs/CameraInfo` and Open3D.
+//! - The camera frame is the optical frame (REP-103 `*_optical`): x right, y down, z along
+//!   the optical axis. Depth is REP-118 planar depth: the optical-frame z in millimetres.
+//! - `base_link`: x forward, y left, z up (REP-103). `p_base = R * p_optical + t`.
+//!
+//! Formats: focal lengths and principal point in Q16 pixels (`i32`); rotation entries in
+//! Q30 (`i32`, `2^30` = 1.0); translation in integer millimetres. The fixed-point values
+//! *are* the configuration: references and tests read them back as exact reals.
+
+use crate::backproject::MAX_COORD_MM;
+use crate::error::ConfigError;
+
+/// Largest accepted image width or height, in pixels.
+pub const MAX_DIMENSION: u16 = 4096;
+
+/// One in Q16.
+const Q16: i64 = 1 << 16;
+/// One in Q30.
+const Q30: i64 = 1 << 30;
+
+/// Pinhole intrinsics for an image of `width` x `height` pixels.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Intrinsics {
+    /// Image width in pixels.
+    pub width: u16,
+    /// Image height in pixels.
+    pub height: u16,
+    /// Horizontal focal length, Q16 pixels.
+    pub fx_q16: i32,
+    /// Vertical focal length, Q16 pixels.
+    pub fy_q16: i32,
+    /// Principal point column, Q16 pixels.
+    pub cx_q16: i32,
+    /// Principal point row, Q16 pixels.
+    pub cy_q16: i32,
+}
+
+impl Intrinsics {
+    /// Rounds real-valued intrinsics to Q16 and validates them. Configuration time only.
+    pub fn from_f64(
+        width: u16,
+        height: u16,
+        fx: f64,
+        fy: f64,
+        cx: f64,
+        cy: f64,
+    ) -> Result<Intrinsics, ConfigError> {
+        let q = |x: f64| -> Result<i32, ConfigError> {
+            if !x.is_finite() || x.abs() > 32_000.0 {
+                return Err(ConfigError::Intrinsics);
+            }
+            let s = x * 65536.0;
+            Ok(if s >= 0.0 { s + 0.5 } else { s - 0.5 } as i32)
+        };
+        let i = Intrinsics {
+            width,
+            height,
+            fx_q16: q(fx)?,
+            fy_q16: q(fy)?,
+            cx_q16: q(cx)?,
+            cy_q16: q(cy)?,
+        };
+        i.validate()?;
+        Ok(i)
+    }
+
+    /// Checks sizes and ranges: `1 <= width, height <= MAX_DIMENSION`, focal lengths at
+    /// least 1 pixel, principal point within one image size of the image.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        if self.width == 0
+            || self.height == 0
+            || self.width > MAX_DIMENSION
+            || self.height > MAX_DIMENSION
+        {
+            return Err(ConfigError::ImageSize);
+        }
+        let (w, h) = (self.width as i64 * Q16, self.height as i64 * Q16);
+        let (cx, cy) = (self.cx_q16 as i64, self.cy_q16 as i64);
+        if (self.fx_q16 as i64) < Q16
+            || (self.fy_q16 as i64) < Q16
+            || cx < -w
+            || cx > 2 * w
+            || cy < -h
+            || cy > 2 * h
+        {
+            return Err(ConfigError::Intrinsics);
+        }
+        Ok(())
+    }
+
+    /// Number of pixels.
+    pub fn pixels(&self) -> usize {
+        self.width as usize * self.height as usize
+    }
+
+    /// The intrinsics of the image downscaled by the integer factor `k` (block averaging):
+    /// `f' = f / k`, `c' = (c - (k - 1) / 2) / k` (a block's centre), each rounded to
+    /// nearest in Q16. `k` must divide both dimensions.
+    pub fn downscaled(&self, k: u16) -> Result<Intrinsics, ConfigError> {
+        if k == 0 || self.width % k != 0 || self.height % k != 0 {
+            return Err(ConfigError::Downscale);
+        }
+        let k64 = k as i64;
+        let off = (k64 - 1) * (Q16 / 2);
+        let d = |x: i32| crate::fixed::div_round(x as i64, k64) as i32;
+        let c = |x: i32| crate::fixed::div_round(x as i64 - off, k64) as i32;
+        let i = Intrinsics {
+            width: self.width / k,
+            height: self.height / k,
+            fx_q16: d(self.fx_q16),
+            fy_q16: d(self.fy_q16),
+            cx_q16: c(self.cx_q16),
+            cy_q16: c(self.cy_q16),
+        };
+        i.validate()?;
+        Ok(i)
+    }
+}
+
+/// Rigid transform from the camera optical frame into `base_link`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Extrinsics {
+    /// Rotation, row-major, Q30.
+    pub rotation_q30: [[i32; 3]; 3],
+    /// Camera origin in `base_link`, millimetres.
+    pub translation_mm: [i32; 3],
+}
+
+impl Extrinsics {
+    /// Rounds a real rotation matrix and a translation in metres, then validates.
+    /// Configuration time only.
+    pub fn from_f64(rotation: [[f64; 3]; 3], translation_m: [f64; 3]) -> Result<Self, ConfigError> {
+        let mut r = [[0i32; 3]; 3];
+        for (row_out, row_in) in r.iter_mut().zip(rotation.iter()) {
+            for (o, &x) in row_out.iter_mut().zip(row_in.iter()) {
+                if !x.is_finite() || x.abs() > 1.000_001 {
+                    return Err(ConfigError::Rotation);
+                }
+                let s = x * Q30 as f64;
+                *o = if s >= 0.0 { s + 0.5 } else { s - 0.5 } as i32;
+            }
+        }
+        let mut t = [0i32; 3];
+        for (o, &x) in t.iter_mut().zip(translation_m.iter()) {
+            if !x.is_finite() || (x * 1000.0).abs() > MAX_COORD_MM as f64 {
+                return Err(ConfigError::Translation);
+            }
+            let s = x * 1000.0;
+            *o = if s >= 0.0 { s + 0.5 } else { s - 0.5 } as i32;
+        }
+        let e = Extrinsics {
+            rotation_q30: r,
+            translation_mm: t,
+        };
+        e.validate()?;
+        Ok(e)
+    }
+
+    /// A mast camera at `height_m` above the ground origin and `forward_m` ahead of it,
+    /// looking along +x and pitched down by `tilt_deg`. Uses `micromath` (f32) once.
+    pub fn mast(height_m: f32, forward_m: f32, tilt_deg: f32) -> Result<Self, ConfigError> {
+        use micromath::F32Ext;
+        if !tilt_deg.is_finite() || !(-90.0..=90.0).contains(&tilt_deg) {
+            return Err(ConfigError::NotFinite);
+        }
+        let t = tilt_deg.to_radians();
+        let (s, c) = (t.sin() as f64, t.cos() as f64);
+        // Columns: optical x -> -y (right), optical y -> down, optical z -> forward-down.
+        let rot = [[0.0, -s, c], [-1.0, 0.0, 0.0], [0.0, -c, -s]];
+        Self::from_f64(rot, [forward_m as f64, 0.0, height_m as f64])
+    }
+
+    /// Checks that the rotation is orthonormal within `2^-20` per entry of `R R^T` and has
+    /// determinant +1, and that the translation is within [`MAX_COORD_MM`].
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let r = &self.rotation_q30;
+        const TOL: i64 = 1 << 40; // 2^-20 in Q60
+        for i in 0..3 {
+            for j in 0..3 {
+                let mut dot = 0i64;
+                for k in 0..3 {
+                    dot += r[i][k] as i64 * r[j][k] as i64;
+                }
+                let want = if i == j { 1i64 << 60 } else { 0 };
+                if (dot - want).abs() > TOL {
+                    return Err(ConfigError::Rotation);
+                }
+            }
+        }
+        // Orthonormal rows: det is +-1; its sign from a Q15 copy is exact enough.
+        let m = |i: usize, j: usize| (r[i][j] >> 15) as i64;
+        let det = m(0, 0) * (m(1, 1) * m(2, 2) - m(1, 2) * m(2, 1))
+            - m(0, 1) * (m(1, 0) * m(2, 2) - m(1, 2) * m(2, 0))
+            + m(0, 2) * (m(1, 0) * m(2, 1) - m(1, 1) * m(2, 0));
+        if det <= 0 {
+            return Err(ConfigError::Rotation);
+        }
+        if self
+            .translation_mm
+            .iter()
+            .any(|&t| t.unsigned_abs() > MAX_COORD_MM as u32)
+        {
+            return Err(ConfigError::Translation);
+        }
+        Ok(())
+    }
+}
+
+/// Intrinsics plus extrinsics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Camera {
+    /// Pinhole intrinsics.
+    pub intrinsics: Intrinsics,
+    /// Optical frame to `base_link`.
+    pub extrinsics: Extrinsics,
+}
+
+impl Camera {
+    /// Validates both parts.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        self.intrinsics.validate()?;
+        self.extrinsics.validate()
+    }
+}

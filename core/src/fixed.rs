@@ -1,0 +1,166 @@
+//! Fixed-point helpers shared by the stages: rounding shifts and divisions, integer square
+//! root and a first-quadrant arctangent.
+//!
+//! Formats used across the core:
+//! - `Qn`: a signed or unsigned integer `x` standing for `x / 2^n`.
+//! - Points: `i32` millimetres in `base_link` ([`crate::backproject`]).
+//! - Rotations: `i32` Q30 (`2^30` = 1.0) ([`crate::camera`]).
+//! - Intrinsics: `i32` Q16 pixels ([`crate::camera`]).
+//! - Angles: `u32` binary angle, `2^32` units per turn ([`crate::angle`]).
+//! - Costs: `u16` Q15, 1.0 = 32768 exactly ([`crate::cost`]).
+//!
+//! Rounding: unless a function says otherwise, results are rounded to nearest with ties
+//! away from zero, so that negative and positive values round symmetrically.
+
+use crate::angle::Angle;
+
+/// `x / 2^s` rounded to nearest, ties away from zero. `s` must be in `1..=62`.
+#[inline]
+pub fn shr_round(x: i64, s: u32) -> i64 {
+    let half = 1i64 << (s - 1);
+    if x >= 0 {
+        (x + half) >> s
+    } else {
+        -((half - x) >> s)
+    }
+}
+
+/// `n / d` rounded to nearest, ties away from zero. `d` must be positive and `|n| + d/2`
+/// must not overflow; callers keep `|n| < 2^62`.
+#[inline]
+pub fn div_round(n: i64, d: i64) -> i64 {
+    let half = d / 2;
+    if n >= 0 {
+        (n + half) / d
+    } else {
+        -((half - n) / d)
+    }
+}
+
+/// Floor of the square root of `x` (exact for every `u64`).
+///
+/// Digit-by-digit method, two bits per step; at most 32 steps, no division.
+#[inline]
+pub fn isqrt_u64(x: u64) -> u32 {
+    if x == 0 {
+        return 0;
+    }
+    // Highest power of four not above x.
+    let mut bit = 1u64 << ((63 - x.leading_zeros()) & !1);
+    let mut rem = x;
+    let mut root = 0u64;
+    while bit != 0 {
+        if rem >= root + bit {
+            rem -= root + bit;
+            root = (root >> 1) + bit;
+        } else {
+            root >>= 1;
+        }
+        bit >>= 2;
+    }
+    root as u32
+}
+
+/// Coefficients of `atan(x) / x = 1 + a2 x^2 + ... + a16 x^16` on `[0, 1]`, Q30, from the
+/// classic minimax fit (Abramowitz & Stegun 4.4.49, |error| <= 2e-8 rad).
+const ATAN_Q30: [i64; 8] = [
+    -357_911_922,
+    214_679_118,
+    -152_566_896,
+    114_420_763,
+    -80_841_635,
+    46_073_847,
+    -17_357_828,
+    3_077_586,
+];
+
+/// `2 / pi` in Q32: converts Q30 radians to a binary angle (`2^32` per turn).
+const TWO_OVER_PI_Q32: i64 = 2_734_261_102;
+
+/// `atan(t)` for `t` in Q30 within `[0, 2^30]`, as a binary angle in `[0, 2^29]`.
+#[inline]
+fn atan_unit_bam(t: i64) -> u32 {
+    let t2 = shr_round(t * t, 30);
+    let mut p = ATAN_Q30[7];
+    let mut i = 7;
+    while i > 0 {
+        i -= 1;
+        p = shr_round(p * t2, 30) + ATAN_Q30[i];
+    }
+    let poly = shr_round(p * t2, 30) + (1 << 30); // atan(t)/t in Q30
+    let rad_q30 = shr_round(poly * t, 30);
+    shr_round(rad_q30 * TWO_OVER_PI_Q32, 32) as u32
+}
+
+/// `atan2(y, x)` for `y, x >= 0` (first quadrant), as an [`Angle`] in `[0, 2^30]`
+/// (`2^30` = 90 deg). Inputs must be below `2^32`. `(0, 0)` gives 0.
+///
+/// Error below 1e-7 rad: one division, octant reduction and an 8-term polynomial.
+#[inline]
+pub fn atan2_first_quadrant(y: u64, x: u64) -> Angle {
+    if y == 0 {
+        return Angle(0);
+    }
+    if x == 0 {
+        return Angle::QUARTER;
+    }
+    // Keep the shifted numerator below 2^63.
+    let (mut y, mut x) = (y, x);
+    while y > (1 << 32) - 1 || x > (1 << 32) - 1 {
+        y >>= 1;
+        x >>= 1;
+    }
+    if y <= x {
+        let t = ((y << 30) + x / 2) / x;
+        Angle(atan_unit_bam(t as i64))
+    } else {
+        let t = ((x << 30) + y / 2) / y;
+        Angle(Angle::QUARTER.0 - atan_unit_bam(t as i64))
+    }
+}
+
+/// Index of the most significant set bit plus one (0 for 0): the bit length of `|x|`.
+#[inline]
+pub fn bit_length(x: u64) -> u32 {
+    64 - x.leading_zeros()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn isqrt_exact_on_squares_and_neighbours() {
+        for r in [0u64, 1, 2, 3, 255, 65535, 1 << 20, 4_294_967_295] {
+            let s = r * r;
+            assert_eq!(isqrt_u64(s) as u64, r);
+            if s > 0 {
+                assert_eq!(isqrt_u64(s - 1) as u64, r - 1);
+            }
+            if r < 4_294_967_295 {
+                assert_eq!(isqrt_u64(s + 2 * r) as u64, r);
+            }
+        }
+        assert_eq!(isqrt_u64(u64::MAX), 4_294_967_295);
+    }
+
+    #[test]
+    fn shr_round_ties_away_from_zero() {
+        assert_eq!(shr_round(3, 1), 2);
+        assert_eq!(shr_round(-3, 1), -2);
+        assert_eq!(shr_round(5, 2), 1);
+        assert_eq!(shr_round(-5, 2), -1);
+        assert_eq!(div_round(7, 2), 4);
+        assert_eq!(div_round(-7, 2), -4);
+        assert_eq!(div_round(-5, 3), -2);
+    }
+
+    #[test]
+    fn atan2_axes_and_diagonal() {
+        assert_eq!(atan2_first_quadrant(0, 5).0, 0);
+        assert_eq!(atan2_first_quadrant(5, 0).0, 1 << 30);
+        // 45 deg is 2^29 binary units; allow the polynomial's 2e-8 rad.
+        let a = atan2_first_quadrant(1000, 1000).0 as i64;
+        assert!((a - (1 << 29)).abs() < 20, "{}", a);
+    }
+}

@@ -1,0 +1,256 @@
+//! Surface normals from an organised point cloud, as Open3D's `estimate_normals`: the
+//! eigenvector of the smallest eigenvalue of the neighbourhood's covariance, oriented to +Z.
+//!
+//! Neighbourhood: the `(2r+1) x (2r+1)` window of the image grid centred on the pixel,
+//! clipped at the image border, counting valid points only. Default `r = 2`: the authors
+//! use `KDTreeSearchParamHybrid(radius = 0.1 m, max_nn = 30)`. In an organised cloud the 30
+//! nearest points of a surface seen at near-uniform density are the ~30 pixels nearest in
+//! the image, a disc of radius `sqrt(30 / pi) = 3.1` px, i.e. between a 5x5 (25) and a 7x7
+//! (49) window; the 0.1 m radius only binds where three pixels span more than 0.1 m
+//! (beyond about 7 m for the default 256x256 navigation camera, fx = 222 px). `r = 2` is
+//! the nearer of the two and keeps thin obstacles sharp; `r = 3` is closer at long range.
+//!
+//! Exact integer moments: the window sums of `1, x, y, z, xx, xy, xz, yy, yz, zz` (points in
+//! mm) are kept per column over the window's rows and updated row by row (add the entering
+//! row, subtract the leaving one), then slid along the row the same way. Working memory is
+//! one [`WindowMoments`] per column: O(width). The covariance scaled by `n^2`,
+//! `C = n * S_xy - S_x * S_y`, is exact in `i64` because points are bounded by
+//! [`crate::backproject::MAX_COORD_MM`] (`2^20`) and `n <= 225`.
+//!
+//! Unknown normals ([`Normal::UNKNOWN`]): the pixel's own point is invalid, fewer than
+//! `min_neighbours` valid points are in the window, or the solver finds the neighbourhood
+//! degenerate or not separated (see [`crate::eigen`]).
+//!
+//! Depth discontinuities (rock edges): a window straddling an edge mixes the near and far
+//! surfaces; the fitted plane then runs between them and is steep, so pixels within `r` of
+//! an edge get a high slope and a high cost. This is the conservative outcome for a rover
+//! (an edge is a hazard); it is documented rather than hidden, and reports measure slope
+//! error away from edges separately.
+
+use crate::backproject::Point;
+use crate::eigen::smallest_eigenvector;
+use crate::error::{check_len, check_scratch, BufferKind, ConfigError, Error};
+
+/// Largest accepted window radius (15x15 window).
+pub const MAX_RADIUS: u8 = 7;
+
+/// An oriented surface normal: a direction in `base_link` with `z >= 0`, its largest
+/// component in `[2^29, 2^30)` in magnitude (scale-free; not unit length), or
+/// [`Normal::UNKNOWN`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Normal {
+    /// Direction components x, y, z.
+    pub v: [i32; 3],
+}
+
+impl Normal {
+    /// No normal.
+    pub const UNKNOWN: Normal = Normal { v: [0; 3] };
+
+    /// Whether this is a real normal.
+    #[inline]
+    pub fn is_known(&self) -> bool {
+        self.v != [0; 3]
+    }
+}
+
+/// Normal-estimation parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct NormalConfig {
+    /// Window radius `r` in pixels (window `(2r+1)^2`), `1..=MAX_RADIUS`.
+    pub radius_px: u8,
+    /// Fewest valid points in the window for a normal, `3..=(2r+1)^2`.
+    pub min_neighbours: u16,
+}
+
+impl NormalConfig {
+    /// `r = 2` (5x5) and at least 13 of the 25 points (more than half).
+    pub const DEFAULT: NormalConfig = NormalConfig {
+        radius_px: 2,
+        min_neighbours: 13,
+    };
+
+    /// Checks the ranges.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let side = 2 * self.radius_px as u16 + 1;
+        if self.radius_px == 0
+            || self.radius_px > MAX_RADIUS
+            || self.min_neighbours < 3
+            || self.min_neighbours > side * side
+        {
+            return Err(ConfigError::NormalWindow);
+        }
+        Ok(())
+    }
+}
+
+impl Default for NormalConfig {
+    fn default() -> Self {
+        Self::DEFAULT
+    }
+}
+
+/// Exact sums over a set of points: count, first and second moments (mm, mm^2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct WindowMoments {
+    /// Number of points.
+    pub n: i64,
+    /// Sums of x, y, z.
+    pub s: [i64; 3],
+    /// Sums of xx, xy, xz, yy, yz, zz.
+    pub ss: [i64; 6],
+}
+
+impl WindowMoments {
+    /// All zero.
+    pub const ZERO: WindowMoments = WindowMoments {
+        n: 0,
+        s: [0; 3],
+        ss: [0; 6],
+    };
+
+    /// Adds (`sign = 1`) or removes (`sign = -1`) one point; invalid points are skipped.
+    #[inline]
+    pub fn update(&mut self, p: &Point, sign: i64) {
+        if !p.is_valid() {
+            return;
+        }
+        let (x, y, z) = (p.x as i64, p.y as i64, p.z as i64);
+        self.n += sign;
+        self.s[0] += sign * x;
+        self.s[1] += sign * y;
+        self.s[2] += sign * z;
+        self.ss[0] += sign * x * x;
+        self.ss[1] += sign * x * y;
+        self.ss[2] += sign * x * z;
+        self.ss[3] += sign * y * y;
+        self.ss[4] += sign * y * z;
+        self.ss[5] += sign * z * z;
+    }
+
+    /// `self += other * sign`.
+    #[inline]
+    pub fn accumulate(&mut self, other: &WindowMoments, sign: i64) {
+        self.n += other.n * sign;
+        for i in 0..3 {
+            self.s[i] += other.s[i] * sign;
+        }
+        for i in 0..6 {
+            self.ss[i] += other.ss[i] * sign;
+        }
+    }
+
+    /// Covariance scaled by `n^2` (`n * S_ij - S_i * S_j`), as `[xx, xy, xz, yy, yz, zz]`.
+    #[inline]
+    pub fn scaled_covariance(&self) -> [i64; 6] {
+        let n = self.n;
+        let s = &self.s;
+        [
+            n * self.ss[0] - s[0] * s[0],
+            n * self.ss[1] - s[0] * s[1],
+            n * self.ss[2] - s[0] * s[2],
+            n * self.ss[3] - s[1] * s[1],
+            n * self.ss[4] - s[1] * s[2],
+            n * self.ss[5] - s[2] * s[2],
+        ]
+    }
+}
+
+/// The oriented normal of a point set given its moments, or unknown when there are fewer
+/// than `min_neighbours` points or the solver rejects it.
+#[inline]
+pub fn normal_from_moments(m: &WindowMoments, min_neighbours: u16) -> Normal {
+    if m.n < min_neighbours as i64 {
+        return Normal::UNKNOWN;
+    }
+    match smallest_eigenvector(&m.scaled_covariance()) {
+        // Orient to +Z as Open3D's orient_normals_to_align_with_direction([0, 0, 1]):
+        // flip when the dot product with +Z is negative.
+        Some(v) if v[2] < 0 => Normal {
+            v: [-v[0], -v[1], -v[2]],
+        },
+        Some(v) => Normal { v },
+        None => Normal::UNKNOWN,
+    }
+}
+
+/// Scratch for [`estimate_normals`]: one [`WindowMoments`] per image column.
+pub fn normals_scratch_len(width: usize) -> usize {
+    width
+}
+
+/// Bytes of scratch [`estimate_normals`] needs.
+pub fn normals_scratch_bytes(width: usize) -> usize {
+    normals_scratch_len(width) * core::mem::size_of::<WindowMoments>()
+}
+
+/// Estimates one oriented normal per pixel of a `width` x `height` organised cloud.
+///
+/// Returns the number of known normals.
+pub fn estimate_normals(
+    points: &[Point],
+    width: usize,
+    height: usize,
+    config: &NormalConfig,
+    scratch: &mut [WindowMoments],
+    normals: &mut [Normal],
+) -> Result<usize, Error> {
+    config.validate()?;
+    if width == 0
+        || height == 0
+        || width > crate::camera::MAX_DIMENSION as usize
+        || height > crate::camera::MAX_DIMENSION as usize
+    {
+        return Err(ConfigError::ImageSize.into());
+    }
+    check_len(BufferKind::Points, width * height, points.len())?;
+    check_len(BufferKind::Normals, width * height, normals.len())?;
+    check_scratch(width, scratch.len())?;
+    let cols = &mut scratch[..width];
+    let r = config.radius_px as usize;
+    cols.fill(WindowMoments::ZERO);
+    // Rows 0..r enter before the first output row.
+    for row in points.chunks_exact(width).take(r) {
+        add_row(cols, row, 1);
+    }
+    let mut known = 0usize;
+    for v in 0..height {
+        if v + r < height {
+            add_row(cols, &points[(v + r) * width..(v + r + 1) * width], 1);
+        }
+        if v > r {
+            let leaving = v - r - 1;
+            add_row(cols, &points[leaving * width..(leaving + 1) * width], -1);
+        }
+        let prow = &points[v * width..(v + 1) * width];
+        let nrow = &mut normals[v * width..(v + 1) * width];
+        let mut win = WindowMoments::ZERO;
+        for c in cols.iter().take(r) {
+            win.accumulate(c, 1);
+        }
+        for u in 0..width {
+            if u + r < width {
+                win.accumulate(&cols[u + r], 1);
+            }
+            if u > r {
+                win.accumulate(&cols[u - r - 1], -1);
+            }
+            nrow[u] = if prow[u].is_valid() {
+                normal_from_moments(&win, config.min_neighbours)
+            } else {
+                Normal::UNKNOWN
+            };
+            known += nrow[u].is_known() as usize;
+        }
+    }
+    Ok(known)
+}
+
+#[inline]
+fn add_row(cols: &mut [WindowMoments], row: &[Point], sign: i64) {
+    for (c, p) in cols.iter_mut().zip(row.iter()) {
+        c.update(p, sign);
+    }
+}
