@@ -8,7 +8,7 @@
 //! `adj(C)`, squaring the matrix after every step (round `k` applies `adj(C)^(2^k)`), so
 //! the error shrinks like `(l1/l2)^(2^k)`. Every matrix and vector is renormalised by a
 //! shift after each product so that entries stay below `2^30` and products below `2^62`.
-//! Iteration stops when two successive vectors agree within `2^-11` rad (the returned one
+//! Iteration stops when two successive vectors agree within `2^-10` rad (the returned one
 //! is a full step better than that).
 //!
 //! Conditioning: the normal is reported only when `l1 <= (15/16) * l2`
@@ -127,7 +127,7 @@ fn normalise_vec(v: &mut [i64; 3]) -> bool {
     true
 }
 
-/// Whether the angle between `a` and `b` (both normalised) is below `2^-11` rad.
+/// Whether the angle between `a` and `b` (both normalised) is below `2^-10` rad (0.056 deg).
 #[inline]
 fn same_direction(a: &[i64; 3], b: &[i64; 3]) -> bool {
     // 14-bit copies keep the cross product's square sum below 2^60.
@@ -143,40 +143,44 @@ fn same_direction(a: &[i64; 3], b: &[i64; 3]) -> bool {
     let cross2 = (cx * cx + cy * cy + cz * cz) as u64;
     let pp = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]) as u64;
     let qq = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]) as u64;
-    // sin^2 <= 2^-22  <=>  |p x q|^2 <= |p|^2 |q|^2 / 2^22.
-    cross2 <= (pp >> 11) * (qq >> 11)
+    // sin^2 <= 2^-20  <=>  |p x q|^2 <= |p|^2 |q|^2 / 2^20.
+    cross2 <= (pp >> 10) * (qq >> 10)
 }
 
 /// Whether `l1 <= (15/16) l2` for the matrix `m` (entries below `2^30`) given the
-/// converged eigenvector `v` (normalised). See the module docs for the algebra.
+/// converged eigenvector `v` (normalised) and `tr_adj`, the trace of `adj(m)`. See the
+/// module docs for the algebra.
 #[inline]
-fn well_separated(m: &Sym3, v: &[i64; 3]) -> bool {
+fn well_separated(m: &Sym3, tr_adj: i64, v: &[i64; 3]) -> bool {
+    // Work on c = m * 2^k with entries just below 2^28, so that t^2 below fits in i64 and
+    // the integer division for l1 keeps about 28 bits.
+    let k = 28 - bit_length(max_abs6(m)) as i32;
     let mut c = *m;
-    normalise6(&mut c, 28);
-    // Small matrices are scaled up so the integer divisions below stay precise.
-    let top = bit_length(max_abs6(&c));
-    if top < 27 {
-        for x in c.iter_mut() {
-            *x <<= 27 - top;
-        }
+    for x in c.iter_mut() {
+        *x = if k >= 0 { *x << k } else { *x >> -k };
     }
+    // adj scales with the square of the matrix.
+    let tr_adj = if k >= 0 {
+        tr_adj << (2 * k)
+    } else {
+        tr_adj >> (-2 * k)
+    };
     let w = [v[0] >> 15, v[1] >> 15, v[2] >> 15];
     let cw = mul_vec(&c, &w);
     let num = w[0] * cw[0] + w[1] * cw[1] + w[2] * cw[2];
     let den = w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
-    if den <= 0 {
+    let tr = c[0] + c[3] + c[5];
+    if den <= 0 || tr <= 0 {
         return false;
     }
     // Rounded up, like t below: borderline cases are rejected, not accepted.
     let l1 = (num.max(0) + den - 1) / den;
-    let tr = c[0] + c[3] + c[5];
     // For PSD input 0 <= l1 <= tr < 3 * 2^28; anything else is not a covariance.
-    if tr <= 0 || l1 > tr {
+    if l1 > tr {
         return false;
     }
-    let adj = adjugate(&c);
     let s = tr - l1;
-    let p = adj[0] + adj[3] + adj[5] - l1 * s;
+    let p = tr_adj - l1 * s;
     let t = (l1 * MAX_RATIO_DEN + MAX_RATIO_NUM - 1) / MAX_RATIO_NUM;
     2 * t <= s && t * t - s * t + p >= 0
 }
@@ -189,6 +193,8 @@ pub fn smallest_eigenvector(c: &Sym3) -> Option<[i32; 3]> {
     let mut m = *c;
     normalise6(&mut m, LIMB);
     let mut a = adjugate(&m);
+    // Entries of adj(m) are below 2^61, so the trace fits.
+    let tr_adj = a[0] + a[3] + a[5];
     normalise6(&mut a, LIMB);
     // Start from the adjugate's column with the largest diagonal (first one on ties).
     let mut k = 0;
@@ -216,7 +222,7 @@ pub fn smallest_eigenvector(c: &Sym3) -> Option<[i32; 3]> {
             return None;
         }
         if same_direction(&next, &v) {
-            if !well_separated(&m, &next) {
+            if !well_separated(&m, tr_adj, &next) {
                 return None;
             }
             return Some([next[0] as i32, next[1] as i32, next[2] as i32]);

@@ -25,6 +25,13 @@ pub fn shr_round(x: i64, s: u32) -> i64 {
     }
 }
 
+/// `x / 2^s` rounded to nearest, ties towards +infinity (branch-free; for intermediate
+/// values where the tie direction does not matter). `s` must be in `1..=62`.
+#[inline]
+pub fn shr_round_up(x: i64, s: u32) -> i64 {
+    (x + (1i64 << (s - 1))) >> s
+}
+
 /// `n / d` rounded to nearest, ties away from zero. `d` must be positive and `|n| + d/2`
 /// must not overflow; callers keep `|n| < 2^62`.
 #[inline]
@@ -61,6 +68,46 @@ pub fn isqrt_u64(x: u64) -> u32 {
     root as u32
 }
 
+/// Seed of `1/sqrt(X)` on `X` in `[1, 4)`, Q30: `c0 + c1 X + c2 X^2` (relative error 5 %,
+/// a least-squares fit; three Newton steps take it below 1e-9).
+const RSQRT_SEED_Q30: [i64; 3] = [1_373_213_773, -397_309_420, 47_924_531];
+
+/// `sqrt(x)` rounded down to an integer, to within a relative error of `2^-28` (not always
+/// the exact floor: use [`isqrt_u64`] where exactness matters).
+///
+/// Branch-free and division-free: `x` is scaled by an even power of two into
+/// `[2^60, 2^62)`, `1/sqrt` is refined by three Newton steps `y <- y (3 - X y^2) / 2` in Q30,
+/// and `sqrt(X) = X * y`. About 40 instructions against about 200 for the bit-by-bit root.
+#[inline]
+pub fn sqrt_approx_u64(x: u64) -> u64 {
+    if x == 0 {
+        return 0;
+    }
+    // Even shift s (left when positive) putting the bit length at 61 or 62.
+    let mut s = 61 - bit_length(x) as i32;
+    s += s & 1;
+    let xm = if s >= 0 { x << s } else { x >> -s };
+    let big_x = (xm >> 30) as i64; // Q30 in [2^30, 2^32): X in [1, 4)
+    let mut y = RSQRT_SEED_Q30[0]
+        + ((RSQRT_SEED_Q30[1] * big_x) >> 30)
+        + ((((RSQRT_SEED_Q30[2] * big_x) >> 30) * big_x) >> 30);
+    let mut i = 0;
+    while i < 3 {
+        let y2 = (y * y) >> 30;
+        let xy2 = (big_x * y2) >> 30;
+        y = (y * ((3i64 << 30) - xy2)) >> 31;
+        i += 1;
+    }
+    // xm = X * 2^60, so sqrt(xm) = sqrt(X) * 2^30: the Q30 value of sqrt(X) = X * y.
+    let r = ((big_x * y) >> 30) as u64;
+    let shift = -(s / 2);
+    if shift >= 0 {
+        r << shift
+    } else {
+        r >> -shift
+    }
+}
+
 /// Coefficients of `atan(x) / x = 1 + a2 x^2 + ... + a16 x^16` on `[0, 1]`, Q30, from the
 /// classic minimax fit (Abramowitz & Stegun 4.4.49, |error| <= 2e-8 rad).
 const ATAN_Q30: [i64; 8] = [
@@ -80,16 +127,16 @@ const TWO_OVER_PI_Q32: i64 = 2_734_261_102;
 /// `atan(t)` for `t` in Q30 within `[0, 2^30]`, as a binary angle in `[0, 2^29]`.
 #[inline]
 fn atan_unit_bam(t: i64) -> u32 {
-    let t2 = shr_round(t * t, 30);
+    let t2 = shr_round_up(t * t, 30);
     let mut p = ATAN_Q30[7];
     let mut i = 7;
     while i > 0 {
         i -= 1;
-        p = shr_round(p * t2, 30) + ATAN_Q30[i];
+        p = shr_round_up(p * t2, 30) + ATAN_Q30[i];
     }
-    let poly = shr_round(p * t2, 30) + (1 << 30); // atan(t)/t in Q30
-    let rad_q30 = shr_round(poly * t, 30);
-    shr_round(rad_q30 * TWO_OVER_PI_Q32, 32) as u32
+    let poly = shr_round_up(p * t2, 30) + (1 << 30); // atan(t)/t in Q30
+    let rad_q30 = shr_round_up(poly * t, 30);
+    shr_round_up(rad_q30 * TWO_OVER_PI_Q32, 32) as u32
 }
 
 /// `atan2(y, x)` for `y, x >= 0` (first quadrant), as an [`Angle`] in `[0, 2^30]`
@@ -142,6 +189,29 @@ mod tests {
             }
         }
         assert_eq!(isqrt_u64(u64::MAX), 4_294_967_295);
+    }
+
+    #[test]
+    fn sqrt_approx_within_2_pow_minus_28() {
+        let mut x = 1u64;
+        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        for _ in 0..20000 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            x = state >> (state % 64);
+            let exact = isqrt_u64(x) as f64;
+            let approx = sqrt_approx_u64(x) as f64;
+            let tol = exact * (1.0 / 268_435_456.0) + 1.0;
+            assert!(
+                (approx - exact).abs() <= tol,
+                "x={x} exact={exact} approx={approx}"
+            );
+        }
+        assert_eq!(sqrt_approx_u64(0), 0);
+        assert!(sqrt_approx_u64(x.max(1)) > 0);
+        let top = sqrt_approx_u64(u64::MAX) as f64;
+        assert!((top - 4_294_967_296.0).abs() < 20.0);
     }
 
     #[test]

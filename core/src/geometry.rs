@@ -107,12 +107,42 @@ pub struct GeometryStats {
     pub known_cells: usize,
 }
 
+/// A stage of [`process_depth_observed`], reported when it finishes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum Stage {
+    /// Depth to points.
+    Backproject,
+    /// Points to normals.
+    Normals,
+    /// Normals to slopes.
+    Slope,
+    /// Slopes to Equation 1 costs.
+    SlopeCost,
+    /// Points to the pixel-to-cell table.
+    AssignCells,
+    /// Pixel costs to the grid.
+    Aggregate,
+}
+
 /// Runs the geometry path on one depth frame (u16 mm, working resolution).
 pub fn process_depth(
     config: &GeometryConfig,
     depth: &[u16],
     frame: &mut FrameBuffers<'_>,
     scratch: &mut Scratch<'_>,
+) -> Result<GeometryStats, Error> {
+    process_depth_observed(config, depth, frame, scratch, &mut |_| {})
+}
+
+/// [`process_depth`], calling `done(stage)` after each stage (a host uses it to time the
+/// stages; the core itself has no clock).
+pub fn process_depth_observed(
+    config: &GeometryConfig,
+    depth: &[u16],
+    frame: &mut FrameBuffers<'_>,
+    scratch: &mut Scratch<'_>,
+    done: &mut dyn FnMut(Stage),
 ) -> Result<GeometryStats, Error> {
     config.validate()?;
     let n = config.pixels();
@@ -121,6 +151,7 @@ pub fn process_depth(
     check_len(BufferKind::Depth, n, depth.len())?;
     check_len(BufferKind::Cells, config.grid.cells(), frame.grid.len())?;
     let valid_points = backproject(&config.camera, depth, scratch.rays, frame.points)?;
+    done(Stage::Backproject);
     let known_normals = estimate_normals(
         frame.points,
         w,
@@ -129,9 +160,13 @@ pub fn process_depth(
         scratch.moments,
         frame.normals,
     )?;
+    done(Stage::Normals);
     slopes(frame.normals, frame.slopes)?;
+    done(Stage::Slope);
     slope_costs(frame.slopes, &config.slope_cost, frame.pixel_costs)?;
+    done(Stage::SlopeCost);
     let points_in_grid = assign_cells(&config.grid, frame.points, frame.pixel_cells)?;
+    done(Stage::AssignCells);
     let known_cells = aggregate(
         &config.grid,
         frame.pixel_cells,
@@ -139,6 +174,7 @@ pub fn process_depth(
         scratch.cells,
         frame.grid,
     )?;
+    done(Stage::Aggregate);
     Ok(GeometryStats {
         valid_points,
         known_normals,

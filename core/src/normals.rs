@@ -92,68 +92,63 @@ impl Default for NormalConfig {
     }
 }
 
-/// Exact sums over a set of points: count, first and second moments (mm, mm^2).
+/// Exact sums over a set of points, `[n, Sx, Sy, Sz, Sxx, Sxy, Sxz, Syy, Syz, Szz]` (mm,
+/// mm^2). Kept as one flat array so that adding and removing vectorise.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct WindowMoments {
-    /// Number of points.
-    pub n: i64,
-    /// Sums of x, y, z.
-    pub s: [i64; 3],
-    /// Sums of xx, xy, xz, yy, yz, zz.
-    pub ss: [i64; 6],
+    /// The ten sums, in the order above.
+    pub m: [i64; 10],
 }
 
 impl WindowMoments {
     /// All zero.
-    pub const ZERO: WindowMoments = WindowMoments {
-        n: 0,
-        s: [0; 3],
-        ss: [0; 6],
-    };
+    pub const ZERO: WindowMoments = WindowMoments { m: [0; 10] };
 
-    /// Adds (`sign = 1`) or removes (`sign = -1`) one point; invalid points are skipped.
+    /// The moments of one point (all zero for an invalid point).
     #[inline]
-    pub fn update(&mut self, p: &Point, sign: i64) {
+    pub fn of_point(p: &Point) -> WindowMoments {
         if !p.is_valid() {
-            return;
+            return WindowMoments::ZERO;
         }
         let (x, y, z) = (p.x as i64, p.y as i64, p.z as i64);
-        self.n += sign;
-        self.s[0] += sign * x;
-        self.s[1] += sign * y;
-        self.s[2] += sign * z;
-        self.ss[0] += sign * x * x;
-        self.ss[1] += sign * x * y;
-        self.ss[2] += sign * x * z;
-        self.ss[3] += sign * y * y;
-        self.ss[4] += sign * y * z;
-        self.ss[5] += sign * z * z;
+        WindowMoments {
+            m: [1, x, y, z, x * x, x * y, x * z, y * y, y * z, z * z],
+        }
     }
 
-    /// `self += other * sign`.
+    /// `self += other`.
     #[inline]
-    pub fn accumulate(&mut self, other: &WindowMoments, sign: i64) {
-        self.n += other.n * sign;
-        for i in 0..3 {
-            self.s[i] += other.s[i] * sign;
+    pub fn add(&mut self, other: &WindowMoments) {
+        for (a, b) in self.m.iter_mut().zip(other.m.iter()) {
+            *a += *b;
         }
-        for i in 0..6 {
-            self.ss[i] += other.ss[i] * sign;
+    }
+
+    /// `self -= other`.
+    #[inline]
+    pub fn sub(&mut self, other: &WindowMoments) {
+        for (a, b) in self.m.iter_mut().zip(other.m.iter()) {
+            *a -= *b;
         }
+    }
+
+    /// Number of points.
+    #[inline]
+    pub fn count(&self) -> i64 {
+        self.m[0]
     }
 
     /// Covariance scaled by `n^2` (`n * S_ij - S_i * S_j`), as `[xx, xy, xz, yy, yz, zz]`.
     #[inline]
     pub fn scaled_covariance(&self) -> [i64; 6] {
-        let n = self.n;
-        let s = &self.s;
+        let [n, sx, sy, sz, sxx, sxy, sxz, syy, syz, szz] = self.m;
         [
-            n * self.ss[0] - s[0] * s[0],
-            n * self.ss[1] - s[0] * s[1],
-            n * self.ss[2] - s[0] * s[2],
-            n * self.ss[3] - s[1] * s[1],
-            n * self.ss[4] - s[1] * s[2],
-            n * self.ss[5] - s[2] * s[2],
+            n * sxx - sx * sx,
+            n * sxy - sx * sy,
+            n * sxz - sx * sz,
+            n * syy - sy * sy,
+            n * syz - sy * sz,
+            n * szz - sz * sz,
         ]
     }
 }
@@ -162,7 +157,7 @@ impl WindowMoments {
 /// than `min_neighbours` points or the solver rejects it.
 #[inline]
 pub fn normal_from_moments(m: &WindowMoments, min_neighbours: u16) -> Normal {
-    if m.n < min_neighbours as i64 {
+    if m.count() < min_neighbours as i64 {
         return Normal::UNKNOWN;
     }
     match smallest_eigenvector(&m.scaled_covariance()) {
@@ -213,29 +208,29 @@ pub fn estimate_normals(
     cols.fill(WindowMoments::ZERO);
     // Rows 0..r enter before the first output row.
     for row in points.chunks_exact(width).take(r) {
-        add_row(cols, row, 1);
+        add_row(cols, row);
     }
     let mut known = 0usize;
     for v in 0..height {
         if v + r < height {
-            add_row(cols, &points[(v + r) * width..(v + r + 1) * width], 1);
+            add_row(cols, &points[(v + r) * width..(v + r + 1) * width]);
         }
         if v > r {
             let leaving = v - r - 1;
-            add_row(cols, &points[leaving * width..(leaving + 1) * width], -1);
+            sub_row(cols, &points[leaving * width..(leaving + 1) * width]);
         }
         let prow = &points[v * width..(v + 1) * width];
         let nrow = &mut normals[v * width..(v + 1) * width];
         let mut win = WindowMoments::ZERO;
         for c in cols.iter().take(r) {
-            win.accumulate(c, 1);
+            win.add(c);
         }
         for u in 0..width {
             if u + r < width {
-                win.accumulate(&cols[u + r], 1);
+                win.add(&cols[u + r]);
             }
             if u > r {
-                win.accumulate(&cols[u - r - 1], -1);
+                win.sub(&cols[u - r - 1]);
             }
             nrow[u] = if prow[u].is_valid() {
                 normal_from_moments(&win, config.min_neighbours)
@@ -249,8 +244,15 @@ pub fn estimate_normals(
 }
 
 #[inline]
-fn add_row(cols: &mut [WindowMoments], row: &[Point], sign: i64) {
+fn add_row(cols: &mut [WindowMoments], row: &[Point]) {
     for (c, p) in cols.iter_mut().zip(row.iter()) {
-        c.update(p, sign);
+        c.add(&WindowMoments::of_point(p));
+    }
+}
+
+#[inline]
+fn sub_row(cols: &mut [WindowMoments], row: &[Point]) {
+    for (c, p) in cols.iter_mut().zip(row.iter()) {
+        c.sub(&WindowMoments::of_point(p));
     }
 }

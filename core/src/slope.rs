@@ -2,13 +2,13 @@
 //!
 //! `slope = atan2(sqrt(nx^2 + ny^2), nz)`, in `[0, 90 deg]` for oriented normals (`nz >= 0`)
 //! and `[0, 180 deg]` for any direction. Integer only: one square root
-//! ([`crate::fixed::isqrt_u64`]) and one first-quadrant arctangent
+//! ([`crate::fixed::sqrt_approx_u64`], relative error below `2^-28`) and one first-quadrant arctangent
 //! ([`crate::fixed::atan2_first_quadrant`], error below 1e-7 rad). The direction need not
 //! be unit length. Unknown normals give [`Angle::UNKNOWN`].
 
 use crate::angle::Angle;
 use crate::error::{check_len, BufferKind, Error};
-use crate::fixed::{atan2_first_quadrant, isqrt_u64};
+use crate::fixed::{atan2_first_quadrant, sqrt_approx_u64};
 use crate::normals::Normal;
 
 /// Slope of one normal.
@@ -20,7 +20,7 @@ pub fn slope_of(n: &Normal) -> Angle {
     let [x, y, z] = n.v;
     let (x, y) = (x as i64, y as i64);
     // |x|, |y| <= 2^31: the sum of squares is below 2^63.
-    let h = isqrt_u64((x * x + y * y) as u64) as u64;
+    let h = sqrt_approx_u64((x * x + y * y) as u64);
     let a = atan2_first_quadrant(h, z.unsigned_abs() as u64);
     if z >= 0 {
         a

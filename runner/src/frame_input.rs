@@ -1,0 +1,210 @@
+//! Where a frame comes from: the built-in analytic sample scene or a user's files; and the
+//! integer downscale to working resolution (through the core, as on the rover).
+
+use crate::camera_file::{read_camera_file, CameraFile};
+use crate::image_io::{read_depth_png, read_rgb_png};
+use regolith_core::camera::{Camera, Extrinsics, Intrinsics};
+use regolith_core::downscale::{downscale_depth, downscale_rgb, DepthRule};
+use regolith_verify::scene::{render, SceneCamera, SceneOptions};
+use std::path::Path;
+
+/// Per-pixel truth of the analytic scene at working resolution.
+pub struct Truth {
+    /// True slope, degrees (NaN: no surface).
+    pub slope_deg: Vec<f64>,
+    /// Which scene feature each pixel sees.
+    pub feature: Vec<u8>,
+    /// Chebyshev distance to the nearest other feature, pixels.
+    pub edge_distance_px: Vec<u16>,
+}
+
+/// One RGB-D frame with its camera.
+pub struct Frame {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// Interleaved RGB8.
+    pub rgb: Vec<u8>,
+    /// Depth, mm, 0 = invalid.
+    pub depth: Vec<u16>,
+    /// Camera for this resolution.
+    pub camera: Camera,
+    /// Known truth (sample scene only).
+    pub truth: Option<Truth>,
+    /// Where it came from, in words.
+    pub source: String,
+}
+
+fn core_camera(
+    width: usize,
+    height: usize,
+    fx: f64,
+    fy: f64,
+    cx: f64,
+    cy: f64,
+    rotation: [[f64; 3]; 3],
+    translation_m: [f64; 3],
+) -> Result<Camera, String> {
+    let (w, h) = (u16::try_from(width), u16::try_from(height));
+    let (Ok(w), Ok(h)) = (w, h) else {
+        return Err(format!("image size {width}x{height} is too large"));
+    };
+    let intrinsics = Intrinsics::from_f64(w, h, fx, fy, cx, cy)
+        .map_err(|e| format!("intrinsics rejected by the core: {e:?}"))?;
+    let extrinsics = Extrinsics::from_f64(rotation, translation_m)
+        .map_err(|e| format!("camera_to_base_link rejected by the core: {e:?}"))?;
+    Ok(Camera {
+        intrinsics,
+        extrinsics,
+    })
+}
+
+/// The built-in sample: the analytic scene rendered at `full` x `full` by the default
+/// navigation camera, to be downscaled by `k`; truth rendered directly at `full / k`.
+pub fn sample_frame(
+    full: usize,
+    k: usize,
+    options: &SceneOptions,
+) -> Result<(Frame, Truth), String> {
+    let cam = SceneCamera::navcam(full, full);
+    let frame = render(&cam, options);
+    let truth_frame = render(&cam.downscaled(k), &SceneOptions::default());
+    let camera = Camera {
+        intrinsics: Intrinsics::from_f64(full as u16, full as u16, cam.fx, cam.fy, cam.cx, cam.cy)
+            .map_err(|e| format!("sample intrinsics: {e:?}"))?,
+        extrinsics: Extrinsics {
+            rotation_q30: cam.rotation_q30,
+            translation_mm: cam.translation_mm,
+        },
+    };
+    let truth = Truth {
+        slope_deg: truth_frame.true_slope_deg,
+        feature: truth_frame.feature,
+        edge_distance_px: truth_frame.edge_distance_px,
+    };
+    Ok((
+        Frame {
+            width: full,
+            height: full,
+            rgb: frame.rgb,
+            depth: frame.depth_mm,
+            camera,
+            truth: None,
+            source: format!(
+                "built-in analytic scene, navigation camera {full}x{full}, depth noise {} mm at 1 m",
+                options.noise_mm_at_1m
+            ),
+        },
+        truth,
+    ))
+}
+
+/// A user's frame: RGB PNG, 16-bit depth PNG and the camera JSON (see `camera_file`).
+pub fn user_frame(rgb_path: &Path, depth_path: &Path, camera_path: &Path) -> Result<Frame, String> {
+    let cam: CameraFile = read_camera_file(camera_path).map_err(|e| e.to_string())?;
+    let rgb = read_rgb_png(rgb_path).map_err(|e| e.to_string())?;
+    let depth = read_depth_png(depth_path).map_err(|e| e.to_string())?;
+    if (rgb.width, rgb.height) != (cam.width, cam.height) {
+        return Err(format!(
+            "{}: image is {}x{} but {} says {}x{}",
+            rgb_path.display(),
+            rgb.width,
+            rgb.height,
+            camera_path.display(),
+            cam.width,
+            cam.height
+        ));
+    }
+    if (depth.width, depth.height) != (cam.width, cam.height) {
+        return Err(format!(
+            "{}: image is {}x{} but {} says {}x{}",
+            depth_path.display(),
+            depth.width,
+            depth.height,
+            camera_path.display(),
+            cam.width,
+            cam.height
+        ));
+    }
+    let mut d = depth.data;
+    if cam.depth_scale_mm != 1.0 {
+        // Configuration-side conversion to the core's millimetres; saturates at 65.535 m.
+        for x in d.iter_mut() {
+            let mm = (*x as f64 * cam.depth_scale_mm).round();
+            *x = if mm >= 65535.0 { 0 } else { mm as u16 };
+        }
+    }
+    let camera = core_camera(
+        cam.width,
+        cam.height,
+        cam.fx,
+        cam.fy,
+        cam.cx,
+        cam.cy,
+        cam.rotation,
+        cam.translation_m,
+    )
+    .map_err(|e| format!("{}: {e}", camera_path.display()))?;
+    Ok(Frame {
+        width: cam.width,
+        height: cam.height,
+        rgb: rgb.data,
+        depth: d,
+        camera,
+        truth: None,
+        source: format!(
+            "user frame: {}, {}, {}",
+            rgb_path.display(),
+            depth_path.display(),
+            camera_path.display()
+        ),
+    })
+}
+
+/// Downscales a frame by `k` with the core's integer kernels (k = 1 returns it unchanged).
+pub fn downscale(frame: Frame, k: usize, rule: &DepthRule) -> Result<Frame, String> {
+    if k == 1 {
+        return Ok(frame);
+    }
+    let (w, h) = (frame.width / k, frame.height / k);
+    let mut rgb = vec![0u8; w * h * 3];
+    let mut depth = vec![0u16; w * h];
+    let err = |e: regolith_core::Error| {
+        format!(
+            "cannot downscale {}x{} by {k}: {e} (the factor must divide both sides)",
+            frame.width, frame.height
+        )
+    };
+    downscale_rgb(&frame.rgb, frame.width, frame.height, k, &mut rgb).map_err(err)?;
+    downscale_depth(&frame.depth, frame.width, frame.height, k, rule, &mut depth).map_err(err)?;
+    let intrinsics = frame
+        .camera
+        .intrinsics
+        .downscaled(k as u16)
+        .map_err(|e| format!("cannot downscale the intrinsics by {k}: {e:?}"))?;
+    Ok(Frame {
+        width: w,
+        height: h,
+        rgb,
+        depth,
+        camera: Camera {
+            intrinsics,
+            extrinsics: frame.camera.extrinsics,
+        },
+        truth: frame.truth,
+        source: format!("{}, downscaled by {k}", frame.source),
+    })
+}
+
+/// The factor that brings `width x height` closest to the paper's 256 px working width
+/// while dividing both sides.
+pub fn auto_factor(width: usize, height: usize) -> usize {
+    let mut best = 1;
+    for k in 1..=regolith_core::downscale::MAX_FACTOR {
+        if width % k == 0 && height % k == 0 && width / k >= 256 {
+            best = k;
+        }
+    }
+    best
+}
