@@ -100,6 +100,44 @@ pub fn sample_frame(
     ))
 }
 
+/// Writes a frame at its own resolution as the files a user passes to `regolith run`
+/// (`rgb.png`, `depth.png`, `camera.json`) into `dir`.
+pub fn export_frame(frame: &Frame, dir: &Path) -> Result<(), String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create: {e}", dir.display()))?;
+    let i = &frame.camera.intrinsics;
+    let e = &frame.camera.extrinsics;
+    let q16 = |x: i32| x as f64 / 65536.0;
+    let mut rotation = [[0.0; 3]; 3];
+    for (r, row) in rotation.iter_mut().zip(e.rotation_q30.iter()) {
+        for (o, &q) in r.iter_mut().zip(row.iter()) {
+            *o = q as f64 / (1u64 << 30) as f64;
+        }
+    }
+    let cam = CameraFile {
+        width: frame.width,
+        height: frame.height,
+        fx: q16(i.fx_q16),
+        fy: q16(i.fy_q16),
+        cx: q16(i.cx_q16),
+        cy: q16(i.cy_q16),
+        rotation,
+        translation_m: e.translation_mm.map(|t| t as f64 / 1000.0),
+        depth_scale_mm: 1.0,
+    };
+    crate::camera_file::write_camera_file(&dir.join("camera.json"), &cam)
+        .map_err(|e| e.to_string())?;
+    crate::image_io::write_rgb_png(&dir.join("rgb.png"), frame.width, frame.height, &frame.rgb)
+        .map_err(|e| e.to_string())?;
+    crate::image_io::write_gray16_png(
+        &dir.join("depth.png"),
+        frame.width,
+        frame.height,
+        &frame.depth,
+    )
+    .map_err(|e| e.to_string())?;
+    Ok(())
+}
+
 /// A user's frame: RGB PNG, 16-bit depth PNG and the camera JSON (see `camera_file`).
 pub fn user_frame(rgb_path: &Path, depth_path: &Path, camera_path: &Path) -> Result<Frame, String> {
     let cam: CameraFile = read_camera_file(camera_path).map_err(|e| e.to_string())?;

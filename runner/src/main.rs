@@ -6,7 +6,9 @@ use regolith_core::geometry::GeometryConfig;
 use regolith_core::grid::{Aggregation, GridConfig};
 use regolith_core::normals::NormalConfig;
 use regolith_core::slope_cost::SlopeCostParams;
-use regolith_runner::frame_input::{auto_factor, downscale, sample_frame, user_frame, Frame};
+use regolith_runner::frame_input::{
+    auto_factor, downscale, export_frame, sample_frame, user_frame, Frame,
+};
 use regolith_runner::geometry_run::GeometryRun;
 use regolith_runner::report::{summary, write_outputs};
 use regolith_verify::scene::SceneOptions;
@@ -203,6 +205,12 @@ fn run(cmd: Command) -> Result<(), String> {
                 return Err(format!("--downscale {k}: must divide 1024"));
             }
             let (f, t) = sample_frame(1024, k, &options)?;
+            let dir = out.join("sample_input");
+            export_frame(&f, &dir)?;
+            eprintln!(
+                "regolith: the sample frame is also in {} (rgb.png, depth.png, camera.json) for --rgb/--depth/--camera",
+                dir.display()
+            );
             (f, Some(t))
         }
     };
