@@ -165,12 +165,14 @@ impl Extrinsics {
     /// A mast camera at `height_m` above the ground origin and `forward_m` ahead of it,
     /// looking along +x and pitched down by `tilt_deg`. Uses `micromath` (f32) once.
     pub fn mast(height_m: f32, forward_m: f32, tilt_deg: f32) -> Result<Self, ConfigError> {
-        use micromath::F32Ext;
         if !tilt_deg.is_finite() || !(-90.0..=90.0).contains(&tilt_deg) {
             return Err(ConfigError::NotFinite);
         }
-        let t = tilt_deg.to_radians();
-        let (s, c) = (t.sin() as f64, t.cos() as f64);
+        let t = tilt_deg * (core::f32::consts::PI / 180.0);
+        let (s, c) = (
+            micromath::F32Ext::sin(t) as f64,
+            micromath::F32Ext::cos(t) as f64,
+        );
         // Columns: optical x -> -y (right), optical y -> down, optical z -> forward-down.
         let rot = [[0.0, -s, c], [-1.0, 0.0, 0.0], [0.0, -c, -s]];
         Self::from_f64(rot, [forward_m as f64, 0.0, height_m as f64])
@@ -180,6 +182,10 @@ impl Extrinsics {
     /// determinant +1, and that the translation is within [`MAX_COORD_MM`].
     pub fn validate(&self) -> Result<(), ConfigError> {
         let r = &self.rotation_q30;
+        // Entries of a rotation are within [-1, 1]; this also keeps the sums below in i64.
+        if r.iter().flatten().any(|&x| x.unsigned_abs() > 1 << 30) {
+            return Err(ConfigError::Rotation);
+        }
         const TOL: i64 = 1 << 40; // 2^-20 in Q60
         for i in 0..3 {
             for j in 0..3 {

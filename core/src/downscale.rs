@@ -41,6 +41,11 @@ fn check_shape(width: usize, height: usize, k: usize) -> Result<(usize, usize), 
     if k == 0 || k > MAX_FACTOR || width == 0 || height == 0 || width % k != 0 || height % k != 0 {
         return Err(ConfigError::Downscale.into());
     }
+    // Every size product below must fit in usize, also on 32-bit targets.
+    width
+        .checked_mul(height)
+        .and_then(|n| n.checked_mul(3))
+        .ok_or(Error::Config(ConfigError::Downscale))?;
     Ok((width / k, height / k))
 }
 

@@ -1,26 +1,34 @@
 //! Deterministic integer solver for the eigenvector of the smallest eigenvalue of a
 //! symmetric positive semi-definite 3x3 matrix (the normal of a point neighbourhood).
 //!
-//! Method: the adjugate `adj(C)` has the same eigenvectors as `C` with eigenvalues
-//! `l2*l3 >= l1*l3 >= l1*l2` (for `l1 <= l2 <= l3`), so the wanted vector is its dominant
-//! one. For an exact plane (`l1 = 0`) `adj(C)` has rank one and any of its columns *is* the
-//! normal. Otherwise the column with the largest diagonal is refined by power iteration on
-//! `adj(C)`, squaring the matrix after every step (round `k` applies `adj(C)^(2^k)`), so
-//! the error shrinks like `(l1/l2)^(2^k)`. Every matrix and vector is renormalised by a
-//! shift after each product so that entries stay below `2^30` and products below `2^62`.
-//! Iteration stops when two successive vectors agree within `2^-10` rad (the returned one
-//! is a full step better than that).
+//! Method: the adjugate `A = adj(C)` has the same eigenvectors as `C` with eigenvalues
+//! `m1 = l2*l3 >= m2 = l1*l3 >= m3 = l1*l2` (for `l1 <= l2 <= l3`), so the wanted vector is
+//! its dominant one, and its eigenvalue gap `m2/m1 = l1/l2` is the one that matters. `A` is
+//! computed exactly (in `i64` when the covariance's entries are below `2^30`, else in
+//! `i128`), so elongated windows (`l3 >> l2`) lose nothing: only `A` is then rounded to
+//! 30 bits, relative to `m1`.
+//! For an exact plane (`l1 = 0`) `A` has rank one and its columns *are* the normal.
+//! Most neighbourhoods are settled by one power step from `A`'s column with the largest
+//! diagonal, confirmed by the conditioning test below (which also rejects a step that
+//! landed on another eigenvector). Otherwise `A` is squared repeatedly (`A^(2^k)`, shift-normalised so entries stay below
+//! `2^30` and products below `2^62`) and the column with the largest diagonal is taken
+//! each round: that column's component along the normal is at least `1/sqrt(3)` of it, so
+//! no start can be orthogonal to the answer, and its error shrinks like
+//! `sqrt(3) (l1/l2)^(2^k)`. Iteration stops when two successive columns agree within
+//! `2^-10` rad (the later one is far better than that).
 //!
 //! Conditioning: the normal is reported only when `l1 <= (15/16) * l2`
-//! ([`MAX_RATIO_NUM`]/[`MAX_RATIO_DEN`]); otherwise the smallest eigenvalue is not separated
-//! and any direction in a plane would fit the data equally well. The test needs no square
-//! root: with `l1` from the Rayleigh quotient, `S = l2 + l3 = tr C - l1` and
-//! `P = l2 * l3 = tr adj(C) - l1 * S`, and `l2 >= t` exactly when `t <= S/2` and
-//! `t^2 - S t + P >= 0`. Degenerate input (all points equal or collinear: `adj(C) = 0`) is
-//! reported as `None` too.
+//! ([`MAX_RATIO_NUM`]/[`MAX_RATIO_DEN`]), i.e. `m2 <= (15/16) m1`; otherwise the smallest
+//! eigenvalue is not separated and any direction in a plane would fit the data about as
+//! well. The test needs no square root: with `m1` from the Rayleigh quotient of `A`,
+//! `S = m2 + m3 = tr A - m1` and `P = m2 * m3 = tr adj(A) - m1 * S`, and `m2 <= t` exactly
+//! when `t >= S/2` and `t^2 - S t + P >= 0`. If `v` is not the dominant eigenvector its
+//! Rayleigh quotient is a smaller eigenvalue, the larger remaining root is `m1 > t`, and the
+//! test fails. Degenerate input (all points equal or
+//! collinear: `A = 0`) is reported as `None` too.
 //!
-//! Cost: 12 multiplies for the adjugate, 9 per step, 18 per squaring and about 30 for the
-//! conditioning test; planar patches converge in one to three rounds.
+//! Cost: 12 wide multiplies for the adjugate, 18 per squaring and about 30 for the
+//! conditioning test; planar patches converge in one or two rounds.
 
 use crate::fixed::bit_length;
 
@@ -147,56 +155,68 @@ fn same_direction(a: &[i64; 3], b: &[i64; 3]) -> bool {
     cross2 <= (pp >> 10) * (qq >> 10)
 }
 
-/// Whether `l1 <= (15/16) l2` for the matrix `m` (entries below `2^30`) given the
-/// converged eigenvector `v` (normalised) and `tr_adj`, the trace of `adj(m)`. See the
-/// module docs for the algebra.
+/// Whether `m2 <= (15/16) m1` for the adjugate `a` (entries below `2^30`) given its
+/// converged dominant eigenvector `v` (normalised). See the module docs for the algebra.
 #[inline]
-fn well_separated(m: &Sym3, tr_adj: i64, v: &[i64; 3]) -> bool {
-    // Work on c = m * 2^k with entries just below 2^28, so that t^2 below fits in i64 and
-    // the integer division for l1 keeps about 28 bits.
-    let k = 28 - bit_length(max_abs6(m)) as i32;
-    let mut c = *m;
-    for x in c.iter_mut() {
-        *x = if k >= 0 { *x << k } else { *x >> -k };
-    }
-    // adj scales with the square of the matrix.
-    let tr_adj = if k >= 0 {
-        tr_adj << (2 * k)
-    } else {
-        tr_adj >> (-2 * k)
-    };
+fn well_separated(a: &Sym3, v: &[i64; 3]) -> bool {
+    // Work on b = a * 2^k with entries just below 2^28, so that t^2 below fits in i64 and
+    // the integer division for m1 keeps about 28 bits.
+    let k = 28 - bit_length(max_abs6(a)) as i32;
+    let b = a.map(|x| if k >= 0 { x << k } else { x >> -k });
     let w = [v[0] >> 15, v[1] >> 15, v[2] >> 15];
-    let cw = mul_vec(&c, &w);
-    let num = w[0] * cw[0] + w[1] * cw[1] + w[2] * cw[2];
+    let bw = mul_vec(&b, &w);
+    let num = w[0] * bw[0] + w[1] * bw[1] + w[2] * bw[2];
     let den = w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
-    let tr = c[0] + c[3] + c[5];
+    let tr = b[0] + b[3] + b[5];
     if den <= 0 || tr <= 0 {
         return false;
     }
-    // Rounded up, like t below: borderline cases are rejected, not accepted.
-    let l1 = (num.max(0) + den - 1) / den;
-    // For PSD input 0 <= l1 <= tr < 3 * 2^28; anything else is not a covariance.
-    if l1 > tr {
+    // Rounded down, like t below: borderline cases are rejected, not accepted.
+    let m1 = num.max(0) / den;
+    // For PSD input 0 <= m1 <= tr < 3 * 2^28 (up to the rounding of b and w, which can
+    // put a rank-one m1 a unit above tr); far above it is not an adjugate of a covariance.
+    if m1 > tr + (tr >> 10) + 2 {
         return false;
     }
-    let s = tr - l1;
-    let p = tr_adj - l1 * s;
-    let t = (l1 * MAX_RATIO_DEN + MAX_RATIO_NUM - 1) / MAX_RATIO_NUM;
-    2 * t <= s && t * t - s * t + p >= 0
+    let m1 = m1.min(tr);
+    let s = tr - m1;
+    // tr adj(b): the sum of the principal 2x2 minors (each below 2^57).
+    let tr_adj = b[0] * b[3] - b[1] * b[1] + b[0] * b[5] - b[2] * b[2] + b[3] * b[5] - b[4] * b[4];
+    let p = tr_adj - m1 * s;
+    let t = m1 * MAX_RATIO_NUM / MAX_RATIO_DEN;
+    2 * t >= s && t * t - s * t + p >= 0
 }
 
-/// Eigenvector of the smallest eigenvalue of the symmetric PSD matrix `c`, as a direction
-/// with its largest component in `[2^29, 2^30)` in magnitude (not unit length, sign not
-/// oriented). `None` when the matrix is degenerate or its smallest eigenvalue is not
-/// separated from the middle one (see the module docs). Any `i64` input is accepted.
-pub fn smallest_eigenvector(c: &Sym3) -> Option<[i32; 3]> {
-    let mut m = *c;
-    normalise6(&mut m, LIMB);
-    let mut a = adjugate(&m);
-    // Entries of adj(m) are below 2^61, so the trace fits.
-    let tr_adj = a[0] + a[3] + a[5];
-    normalise6(&mut a, LIMB);
-    // Start from the adjugate's column with the largest diagonal (first one on ties).
+/// Adjugate in `i128` of a symmetric matrix with entries below `2^62` (exact).
+#[inline]
+fn adjugate_wide(c: &Sym3) -> [i128; 6] {
+    let [a, b, cc, d, e, f] = c.map(|x| x as i128);
+    [
+        d * f - e * e,
+        cc * e - b * f,
+        b * e - cc * d,
+        a * f - cc * cc,
+        b * cc - a * e,
+        a * d - b * b,
+    ]
+}
+
+/// Shifts a wide matrix right so its largest magnitude is below `2^LIMB`.
+#[inline]
+fn narrow(m: &[i128; 6]) -> Sym3 {
+    let mut top = 0u128;
+    for &x in m {
+        top = top.max(x.unsigned_abs());
+    }
+    let bits = 128 - top.leading_zeros();
+    let s = bits.saturating_sub(LIMB);
+    m.map(|x| (x >> s) as i64)
+}
+
+/// The column with the largest diagonal (first on ties), normalised; `None` when no
+/// diagonal entry is positive.
+#[inline]
+fn dominant_column(a: &Sym3) -> Option<[i64; 3]> {
     let mut k = 0;
     if a[3] > a[0] {
         k = 1;
@@ -212,24 +232,51 @@ pub fn smallest_eigenvector(c: &Sym3) -> Option<[i32; 3]> {
         1 => [a[1], a[3], a[4]],
         _ => [a[2], a[4], a[5]],
     };
-    if !normalise_vec(&mut v) {
-        return None;
+    if normalise_vec(&mut v) {
+        Some(v)
+    } else {
+        None
     }
+}
+
+/// Eigenvector of the smallest eigenvalue of the symmetric PSD matrix `c`, as a direction
+/// with its largest component in `[2^29, 2^30)` in magnitude (not unit length, sign not
+/// oriented). `None` when the matrix is degenerate or its smallest eigenvalue is not
+/// separated from the middle one (see the module docs). Any `i64` input is accepted.
+pub fn smallest_eigenvector(c: &Sym3) -> Option<[i32; 3]> {
+    let mut m = *c;
+    // Real covariances stay below 2^58; the guard keeps arbitrary input from overflowing.
+    normalise6(&mut m, 62);
+    let a0 = if max_abs6(&m) < 1 << LIMB {
+        // Small entries: the i64 adjugate is exact (products below 2^60).
+        let mut a = adjugate(&m);
+        normalise6(&mut a, LIMB);
+        a
+    } else {
+        narrow(&adjugate_wide(&m))
+    };
+    let v0 = dominant_column(&a0)?;
+    // Fast path: one power step. The separation test also rejects a v0 that converged to
+    // another eigenvector (its Rayleigh quotient is then not the largest eigenvalue).
+    let mut v1 = mul_vec(&a0, &v0);
+    if normalise_vec(&mut v1) && same_direction(&v1, &v0) && well_separated(&a0, &v1) {
+        return Some([v1[0] as i32, v1[1] as i32, v1[2] as i32]);
+    }
+    // Robust path: columns of A^(2^k), which cannot stay orthogonal to the answer.
+    let mut a = a0;
+    let mut v = v0;
     let mut round = 0;
     while round < MAX_ROUNDS {
-        let mut next = mul_vec(&a, &v);
-        if !normalise_vec(&mut next) {
-            return None;
-        }
+        a = square(&a);
+        normalise6(&mut a, LIMB);
+        let next = dominant_column(&a)?;
         if same_direction(&next, &v) {
-            if !well_separated(&m, tr_adj, &next) {
+            if !well_separated(&a0, &next) {
                 return None;
             }
             return Some([next[0] as i32, next[1] as i32, next[2] as i32]);
         }
         v = next;
-        a = square(&a);
-        normalise6(&mut a, LIMB);
         round += 1;
     }
     None
@@ -257,6 +304,17 @@ mod tests {
         assert_eq!(smallest_eigenvector(&[5, 0, 0, 5, 0, 5]), None);
         // Two equal small eigenvalues (a line with noise): no normal.
         assert_eq!(smallest_eigenvector(&[1000, 0, 0, 5, 0, 5]), None);
+    }
+
+    #[test]
+    fn start_column_orthogonal_to_the_normal_still_converges() {
+        // Eigenvalues 30 / 42.95 / 105.05; normal (1, 0, 1)/sqrt(2) has no y component,
+        // yet the adjugate's largest diagonal is the y one.
+        let v = smallest_eigenvector(&[65, 12, -35, 48, -12, 65]).expect("well separated");
+        let n = [v[0] as f64, v[1] as f64, v[2] as f64];
+        let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+        let cos = (n[0] + n[2]).abs() / (len * 2f64.sqrt());
+        assert!(cos > 0.99999, "{v:?}");
     }
 
     #[test]

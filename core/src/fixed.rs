@@ -72,8 +72,8 @@ pub fn isqrt_u64(x: u64) -> u32 {
 /// a least-squares fit; three Newton steps take it below 1e-9).
 const RSQRT_SEED_Q30: [i64; 3] = [1_373_213_773, -397_309_420, 47_924_531];
 
-/// `sqrt(x)` rounded down to an integer, to within a relative error of `2^-28` (not always
-/// the exact floor: use [`isqrt_u64`] where exactness matters).
+/// `sqrt(x)` rounded to a nearby integer: within `0.5 + 2^-28 sqrt(x)` of the real root
+/// (not always the nearest integer: use [`isqrt_u64`] where exactness matters).
 ///
 /// Branch-free and division-free: `x` is scaled by an even power of two into
 /// `[2^60, 2^62)`, `1/sqrt` is refined by three Newton steps `y <- y (3 - X y^2) / 2` in Q30,
@@ -104,7 +104,9 @@ pub fn sqrt_approx_u64(x: u64) -> u64 {
     if shift >= 0 {
         r << shift
     } else {
-        r >> -shift
+        // Round rather than truncate: Newton from below leaves r a hair under the root.
+        let sh = (-shift) as u32;
+        (r + (1 << (sh - 1))) >> sh
     }
 }
 
@@ -203,12 +205,24 @@ mod tests {
             let exact = isqrt_u64(x) as f64;
             let approx = sqrt_approx_u64(x) as f64;
             let tol = exact * (1.0 / 268_435_456.0) + 1.0;
+            assert!(approx * approx <= x as f64 * (1.0 + 1e-7) + 2.0 * approx + 1.0);
             assert!(
                 (approx - exact).abs() <= tol,
                 "x={x} exact={exact} approx={approx}"
             );
         }
         assert_eq!(sqrt_approx_u64(0), 0);
+        for (x, r) in [
+            (1u64, 1u64),
+            (2, 1),
+            (4, 2),
+            (16, 4),
+            (25, 5),
+            (100, 10),
+            (99, 10),
+        ] {
+            assert_eq!(sqrt_approx_u64(x), r, "sqrt({x})");
+        }
         assert!(sqrt_approx_u64(x.max(1)) > 0);
         let top = sqrt_approx_u64(u64::MAX) as f64;
         assert!((top - 4_294_967_296.0).abs() < 20.0);

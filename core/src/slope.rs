@@ -18,10 +18,18 @@ pub fn slope_of(n: &Normal) -> Angle {
         return Angle::UNKNOWN;
     }
     let [x, y, z] = n.v;
-    let (x, y) = (x as i64, y as i64);
+    // Scale short directions up (exactly, by a power of two) so the square root keeps
+    // about 30 significant bits whatever the input's length.
+    let top = x.unsigned_abs().max(y.unsigned_abs()).max(z.unsigned_abs()) as u64;
+    let up = 30u32.saturating_sub(crate::fixed::bit_length(top));
+    let (x, y, zz) = (
+        (x as i64) << up,
+        (y as i64) << up,
+        (z.unsigned_abs() as u64) << up,
+    );
     // |x|, |y| <= 2^31: the sum of squares is below 2^63.
     let h = sqrt_approx_u64((x * x + y * y) as u64);
-    let a = atan2_first_quadrant(h, z.unsigned_abs() as u64);
+    let a = atan2_first_quadrant(h, zz);
     if z >= 0 {
         a
     } else {

@@ -2,4 +2,5 @@
 //!
 //! The proptest suites in `tests/` hold `regolith-core` to these references.
 
+pub mod reference;
 pub mod scene;

@@ -263,7 +263,11 @@ impl SceneCamera {
     /// Direction (not normalised; optical z = 1) of the ray through pixel centre `(u, v)`, in the
     /// optical frame.
     pub fn ray_optical(&self, u: usize, v: usize) -> [f64; 3] {
-        [(u as f64 - self.cx) / self.fx, (v as f64 - self.cy) / self.fy, 1.0]
+        [
+            (u as f64 - self.cx) / self.fx,
+            (v as f64 - self.cy) / self.fy,
+            1.0,
+        ]
     }
 
     /// Back-projects pixel `(u, v)` with planar depth `depth_m` into base_link.
@@ -325,14 +329,29 @@ pub struct SceneFrame {
 pub fn feature_names() -> &'static [(u8, &'static str)] {
     &[
         (FEATURE_GROUND, "flat ground (0.00 deg)"),
-        (FEATURE_GENTLE_SLOPE, "gentle plane, gradient 0.18 (10.20 deg)"),
-        (FEATURE_MODERATE_SLOPE, "moderate plane, gradient 0.47 (25.17 deg)"),
+        (
+            FEATURE_GENTLE_SLOPE,
+            "gentle plane, gradient 0.18 (10.20 deg)",
+        ),
+        (
+            FEATURE_MODERATE_SLOPE,
+            "moderate plane, gradient 0.47 (25.17 deg)",
+        ),
         (FEATURE_STEEP_SLOPE, "steep plane, gradient 1.0 (45.00 deg)"),
         (FEATURE_RAMP, "ramp face, gradient 4.0 (75.96 deg)"),
-        (FEATURE_BOULDER, "boulder, sphere r 0.6 m, centre 0.1 m below ground (0 to 80.41 deg)"),
-        (FEATURE_STEP_FACE, "step front face, vertical, 0.3 m high (90.00 deg)"),
+        (
+            FEATURE_BOULDER,
+            "boulder, sphere r 0.6 m, centre 0.1 m below ground (0 to 80.41 deg)",
+        ),
+        (
+            FEATURE_STEP_FACE,
+            "step front face, vertical, 0.3 m high (90.00 deg)",
+        ),
         (FEATURE_STEP_TOP, "step top, flat (0.00 deg)"),
-        (FEATURE_WALL, "side/back face, vertical, not visible from the navcam (90.00 deg)"),
+        (
+            FEATURE_WALL,
+            "side/back face, vertical, not visible from the navcam (90.00 deg)",
+        ),
         (FEATURE_NONE, "no return"),
     ]
 }
@@ -378,7 +397,11 @@ struct Face {
 enum Solid {
     /// Intersection of half-spaces.
     Convex(Vec<Face>),
-    Sphere { c: [f64; 3], r2: f64, feature: u8 },
+    Sphere {
+        c: [f64; 3],
+        r2: f64,
+        feature: u8,
+    },
 }
 
 #[inline]
@@ -672,7 +695,11 @@ pub fn render(camera: &SceneCamera, options: &SceneOptions) -> SceneFrame {
             };
             depth_mm[i] = d as u16;
 
-            let p = [o[0] + hit.t * dir[0], o[1] + hit.t * dir[1], o[2] + hit.t * dir[2]];
+            let p = [
+                o[0] + hit.t * dir[0],
+                o[1] + hit.t * dir[1],
+                o[2] + hit.t * dir[2],
+            ];
             let (nrm, feat) = match &solids[hit.solid] {
                 Solid::Convex(faces) => {
                     let f = faces[hit.face];
@@ -698,7 +725,9 @@ pub fn render(camera: &SceneCamera, options: &SceneOptions) -> SceneFrame {
 
             let lambert = dot(nrm, sun).max(0.0);
             let shade = AMBIENT + (1.0 - AMBIENT) * lambert;
-            let tex = 0.82 + 0.12 * cell_hash(p, 50.0, 0x5eed_0001) + 0.12 * cell_hash(p, 4.0, 0x5eed_0002);
+            let tex = 0.82
+                + 0.12 * cell_hash(p, 50.0, 0x5eed_0001)
+                + 0.12 * cell_hash(p, 4.0, 0x5eed_0002);
             let a = albedo(feat);
             let k = shade * tex * 255.0;
             rgb[3 * i] = to_u8(a[0] * k);
@@ -790,7 +819,9 @@ fn edge_distance(label: &[u8], w: usize, h: usize) -> Vec<u16> {
             d[i] = m;
         }
     }
-    d.into_iter().map(|x| x.saturating_add(1).min(255) as u16).collect()
+    d.into_iter()
+        .map(|x| x.saturating_add(1).min(255) as u16)
+        .collect()
 }
 
 #[cfg(test)]

@@ -21,8 +21,18 @@ fn assert_frames_identical(a: &SceneFrame, b: &SceneFrame) {
     assert_eq!(a.feature, b.feature);
     assert_eq!(a.edge_distance_px, b.edge_distance_px);
     assert_eq!(f64_bits(&a.true_slope_deg), f64_bits(&b.true_slope_deg));
-    let na: Vec<u64> = a.true_normal.iter().flatten().map(|x| x.to_bits()).collect();
-    let nb: Vec<u64> = b.true_normal.iter().flatten().map(|x| x.to_bits()).collect();
+    let na: Vec<u64> = a
+        .true_normal
+        .iter()
+        .flatten()
+        .map(|x| x.to_bits())
+        .collect();
+    let nb: Vec<u64> = b
+        .true_normal
+        .iter()
+        .flatten()
+        .map(|x| x.to_bits())
+        .collect();
     assert_eq!(na, nb);
 }
 
@@ -51,7 +61,11 @@ fn buffer_sizes_and_no_return_consistency() {
         let none = f.depth_mm[i] == 0;
         assert_eq!(none, f.feature[i] == FEATURE_NONE, "pixel {i}");
         assert_eq!(none, f.true_slope_deg[i].is_nan(), "pixel {i}");
-        assert_eq!(none, f.true_normal[i].iter().all(|x| x.is_nan()), "pixel {i}");
+        assert_eq!(
+            none,
+            f.true_normal[i].iter().all(|x| x.is_nan()),
+            "pixel {i}"
+        );
     }
 }
 
@@ -82,7 +96,10 @@ fn surface_distance(feature: u8, p: [f64; 3]) -> f64 {
         FEATURE_STEP_FACE => p[0] - STEP.x_front_m,
         FEATURE_STEP_TOP => p[2] - STEP.height_m,
         f => {
-            let s = SLOPES.iter().find(|s| s.feature == f).expect("planar slope feature");
+            let s = SLOPES
+                .iter()
+                .find(|s| s.feature == f)
+                .expect("planar slope feature");
             (p[2] - s.gradient * (p[0] - s.x_start_m)) / (1.0 + s.gradient * s.gradient).sqrt()
         }
     }
@@ -106,14 +123,20 @@ fn back_projected_depth_lies_on_feature_surface() {
                     continue;
                 }
                 let feat = f.feature[i];
-                assert_ne!(feat, FEATURE_WALL, "side/back faces must be invisible from the navcam");
+                assert_ne!(
+                    feat, FEATURE_WALL,
+                    "side/back faces must be invisible from the navcam"
+                );
                 let p = cam.back_project(u, v, f.depth_mm[i] as f64 / 1000.0);
                 let ray = cam.ray_optical(u, v);
                 let ray_len = (ray[0] * ray[0] + ray[1] * ray[1] + ray[2] * ray[2]).sqrt();
                 // Depth rounding moves the point by at most 0.5 mm along the ray.
                 let tol = 0.5e-3 * ray_len + 1e-9;
                 let d = surface_distance(feat, p);
-                assert!(d.abs() <= tol, "pixel ({u},{v}) feature {feat}: {d} m off the surface (tol {tol})");
+                assert!(
+                    d.abs() <= tol,
+                    "pixel ({u},{v}) feature {feat}: {d} m off the surface (tol {tol})"
+                );
                 // And within the feature's region (loosely: a few cm).
                 let r = 0.02;
                 match feat {
@@ -129,7 +152,11 @@ fn back_projected_depth_lies_on_feature_surface() {
                     }
                     _ => {
                         let s = SLOPES.iter().find(|s| s.feature == feat).unwrap();
-                        assert!(p[0] >= s.x_start_m - r && p[0] <= s.x_end_m + r, "pixel ({u},{v}) x {}", p[0]);
+                        assert!(
+                            p[0] >= s.x_start_m - r && p[0] <= s.x_end_m + r,
+                            "pixel ({u},{v}) x {}",
+                            p[0]
+                        );
                         assert!(in_sector(p, s.lateral_min, s.lateral_max, r));
                     }
                 }
@@ -145,17 +172,29 @@ fn slope_features_have_true_slope_of_their_gradient() {
     let f = navcam256();
     for s in SLOPES.iter() {
         let expected = s.gradient.atan().to_degrees();
-        assert_eq!(feature_true_slope_deg(s.feature).map(|x| (x - expected).abs() < 1e-12), Some(true));
+        assert_eq!(
+            feature_true_slope_deg(s.feature).map(|x| (x - expected).abs() < 1e-12),
+            Some(true)
+        );
         let mut n = 0;
         for i in 0..f.feature.len() {
             if f.feature[i] == s.feature {
-                assert!((f.true_slope_deg[i] - expected).abs() < 1e-9, "feature {}: {}", s.feature, f.true_slope_deg[i]);
+                assert!(
+                    (f.true_slope_deg[i] - expected).abs() < 1e-9,
+                    "feature {}: {}",
+                    s.feature,
+                    f.true_slope_deg[i]
+                );
                 n += 1;
             }
         }
         assert!(n >= 200, "feature {} has only {n} pixels", s.feature);
     }
-    for (feat, expected) in [(FEATURE_GROUND, 0.0), (FEATURE_STEP_TOP, 0.0), (FEATURE_STEP_FACE, 90.0)] {
+    for (feat, expected) in [
+        (FEATURE_GROUND, 0.0),
+        (FEATURE_STEP_TOP, 0.0),
+        (FEATURE_STEP_FACE, 90.0),
+    ] {
         for i in 0..f.feature.len() {
             if f.feature[i] == feat {
                 assert!((f.true_slope_deg[i] - expected).abs() < 1e-9);
@@ -163,7 +202,9 @@ fn slope_features_have_true_slope_of_their_gradient() {
         }
     }
     // Boulder: no overhang, slope ranges up to the rim angle acos(depth of centre / r).
-    let rim = (-BOULDER.centre_m[2] / BOULDER.radius_m).acos().to_degrees();
+    let rim = (-BOULDER.centre_m[2] / BOULDER.radius_m)
+        .acos()
+        .to_degrees();
     for i in 0..f.feature.len() {
         if f.feature[i] == FEATURE_BOULDER {
             assert!(f.true_slope_deg[i] <= rim + 1e-6);
@@ -173,10 +214,15 @@ fn slope_features_have_true_slope_of_their_gradient() {
     let names = feature_names();
     for &(id, name) in names {
         if let Some(deg) = feature_true_slope_deg(id) {
-            assert!(name.contains(&format!("({deg:.2} deg)")), "{name} vs {deg:.2}");
+            assert!(
+                name.contains(&format!("({deg:.2} deg)")),
+                "{name} vs {deg:.2}"
+            );
         }
     }
-    assert!(names.iter().any(|&(id, name)| id == FEATURE_BOULDER && name.contains(&format!("{rim:.2} deg"))));
+    assert!(names
+        .iter()
+        .any(|&(id, name)| id == FEATURE_BOULDER && name.contains(&format!("{rim:.2} deg"))));
     assert!(feature_true_slope_deg(FEATURE_RAMP).unwrap() > 70.0);
 }
 
@@ -187,8 +233,18 @@ fn navcam_sees_every_feature() {
     for &(id, name) in feature_names() {
         println!("  {id:3} {:6}  {name}", count(&f, id));
     }
-    for feat in [FEATURE_GROUND, FEATURE_RAMP, FEATURE_STEP_FACE, FEATURE_STEP_TOP, FEATURE_BOULDER] {
-        assert!(count(&f, feat) >= 200, "feature {feat}: {} pixels", count(&f, feat));
+    for feat in [
+        FEATURE_GROUND,
+        FEATURE_RAMP,
+        FEATURE_STEP_FACE,
+        FEATURE_STEP_TOP,
+        FEATURE_BOULDER,
+    ] {
+        assert!(
+            count(&f, feat) >= 200,
+            "feature {feat}: {} pixels",
+            count(&f, feat)
+        );
     }
     assert_eq!(count(&f, FEATURE_WALL), 0);
     // Mostly ground, little or no sky; ramp pixels really are untraversable.
@@ -199,12 +255,23 @@ fn navcam_sees_every_feature() {
             assert!(f.true_slope_deg[i] > 70.0);
         }
         if f.depth_mm[i] != 0 {
-            assert!((1500..=15000).contains(&f.depth_mm[i]), "depth {}", f.depth_mm[i]);
+            assert!(
+                (1500..=15000).contains(&f.depth_mm[i]),
+                "depth {}",
+                f.depth_mm[i]
+            );
         }
     }
     // Some pixels are well away from every discontinuity.
-    for feat in [FEATURE_GROUND, FEATURE_RAMP, FEATURE_BOULDER, FEATURE_STEP_FACE] {
-        let far = (0..f.feature.len()).filter(|&i| f.feature[i] == feat && f.edge_distance_px[i] >= 3).count();
+    for feat in [
+        FEATURE_GROUND,
+        FEATURE_RAMP,
+        FEATURE_BOULDER,
+        FEATURE_STEP_FACE,
+    ] {
+        let far = (0..f.feature.len())
+            .filter(|&i| f.feature[i] == feat && f.edge_distance_px[i] >= 3)
+            .count();
         assert!(far >= 50, "feature {feat}: {far} interior pixels");
     }
 }
@@ -213,7 +280,14 @@ fn navcam_sees_every_feature() {
 fn depth_content_hash() {
     // Published FNV-1a 64 test vectors: "" and "foobar" (as little-endian u16 pairs "fo","ob","ar").
     assert_eq!(fnv1a64_depth(&[]), 0xcbf2_9ce4_8422_2325);
-    assert_eq!(fnv1a64_depth(&[u16::from_le_bytes(*b"fo"), u16::from_le_bytes(*b"ob"), u16::from_le_bytes(*b"ar")]), 0x8594_4171_f739_67e8);
+    assert_eq!(
+        fnv1a64_depth(&[
+            u16::from_le_bytes(*b"fo"),
+            u16::from_le_bytes(*b"ob"),
+            u16::from_le_bytes(*b"ar")
+        ]),
+        0x8594_4171_f739_67e8
+    );
     let a = navcam256();
     let h = fnv1a64_depth(&a.depth_mm);
     println!("FNV-1a64(depth_mm, navcam 256x256, no noise) = {h:#018x}");
@@ -234,8 +308,20 @@ fn noise_is_bounded_seeded_and_keeps_the_mask() {
     let cam = SceneCamera::navcam(256, 256);
     let clean = render(&cam, &SceneOptions::default());
     let amp = 3.0;
-    let a = render(&cam, &SceneOptions { noise_mm_at_1m: amp, seed: 11 });
-    let b = render(&cam, &SceneOptions { noise_mm_at_1m: amp, seed: 12 });
+    let a = render(
+        &cam,
+        &SceneOptions {
+            noise_mm_at_1m: amp,
+            seed: 11,
+        },
+    );
+    let b = render(
+        &cam,
+        &SceneOptions {
+            noise_mm_at_1m: amp,
+            seed: 12,
+        },
+    );
     assert_ne!(a.depth_mm, b.depth_mm);
     assert_eq!(a.feature, clean.feature);
     assert_eq!(a.rgb, clean.rgb);
@@ -249,7 +335,10 @@ fn noise_is_bounded_seeded_and_keeps_the_mask() {
         }
         let z = clean.depth_mm[i] as f64 / 1000.0;
         let diff = a.depth_mm[i] as f64 - clean.depth_mm[i] as f64;
-        assert!(diff.abs() <= 6f64.sqrt() * amp * z * z * 1.001 + 1.0, "pixel {i}: {diff} mm at {z} m");
+        assert!(
+            diff.abs() <= 6f64.sqrt() * amp * z * z * 1.001 + 1.0,
+            "pixel {i}: {diff} mm at {z} m"
+        );
         let e = diff / (amp * z * z);
         sum += e;
         sum2 += e * e;
@@ -264,8 +353,14 @@ fn noise_is_bounded_seeded_and_keeps_the_mask() {
 
 #[test]
 fn downscaled_camera_matches_lower_resolution_navcam() {
-    assert_eq!(SceneCamera::navcam(1024, 1024).downscaled(4), SceneCamera::navcam(256, 256));
-    assert_eq!(SceneCamera::navcam(512, 512).downscaled(1), SceneCamera::navcam(512, 512));
+    assert_eq!(
+        SceneCamera::navcam(1024, 1024).downscaled(4),
+        SceneCamera::navcam(256, 256)
+    );
+    assert_eq!(
+        SceneCamera::navcam(512, 512).downscaled(1),
+        SceneCamera::navcam(512, 512)
+    );
     let c = SceneCamera::navcam(640, 480).downscaled(2);
     assert_eq!((c.width, c.height), (320, 240));
     assert_eq!((c.cx, c.cy), (159.5, 119.5));
@@ -279,7 +374,10 @@ fn downscaled_camera_matches_lower_resolution_navcam() {
         }
     }
     assert_eq!(r[2][2], -0.5); // optical z has base z = -sin 30 deg
-    assert_eq!(SceneCamera::navcam(8, 8).translation_mm, NAVCAM_TRANSLATION_MM);
+    assert_eq!(
+        SceneCamera::navcam(8, 8).translation_mm,
+        NAVCAM_TRANSLATION_MM
+    );
 }
 
 #[test]
@@ -298,7 +396,11 @@ fn edge_distance_matches_brute_force() {
                     }
                 }
             }
-            assert_eq!(f.edge_distance_px[v * w + u] as usize, best.min(255), "pixel ({u},{v})");
+            assert_eq!(
+                f.edge_distance_px[v * w + u] as usize,
+                best.min(255),
+                "pixel ({u},{v})"
+            );
         }
     }
 }
@@ -307,7 +409,13 @@ fn edge_distance_matches_brute_force() {
 fn render_1024_timing() {
     let cam = SceneCamera::navcam(1024, 1024);
     let t = std::time::Instant::now();
-    let f = render(&cam, &SceneOptions { noise_mm_at_1m: 1.0, seed: 3 });
+    let f = render(
+        &cam,
+        &SceneOptions {
+            noise_mm_at_1m: 1.0,
+            seed: 3,
+        },
+    );
     println!("render 1024x1024: {:?}", t.elapsed());
     assert_eq!(f.depth_mm.len(), 1024 * 1024);
 }

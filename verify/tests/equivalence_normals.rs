@@ -1,0 +1,747 @@
+//! Normals and the integer eigen-solver against `nalgebra::SymmetricEigen`.
+//!
+//! Organised point grids (integer mm) are generated directly: planes of every orientation
+//! (random over the sphere, axis-aligned, near-horizontal and near-vertical), paraboloids and
+//! spherical caps of many radii, several noise amplitudes, ranges from 0.3 m to 60 m, window
+//! radii 1..=7 and some invalid points. For every pixel the core's `estimate_normals` output
+//! is compared with the reference on the same neighbourhood (the clipped `(2r+1)^2` window,
+//! valid points only):
+//! - well conditioned (`l1 <= 0.8 l2` and `l2 >= 1 mm^2`, eigenvalues of the reference
+//!   covariance): the core reports a normal, within 0.5 deg of the reference;
+//! - badly conditioned (`l1 > 0.96 l2`, beyond the core's 15/16), fewer than `min_neighbours`
+//!   valid points, or an invalid centre point: the core reports UNKNOWN;
+//! - every known normal has `v[2] >= 0` and its largest component in `[2^29, 2^30)`;
+//! - `estimate_normals` (streamed moments) equals `normal_from_moments` on directly summed
+//!   window moments, bit for bit.
+//!
+//! `eigen::smallest_eigenvector` is tested directly on `Q diag(l) Q^T` rounded to integers
+//! (magnitudes 1 to 2^56), and on arbitrary `[i64; 6]` (i64::MIN/MAX included) for panics.
+
+use std::cell::RefCell;
+
+use proptest::prelude::*;
+use proptest::test_runner::{TestCaseResult, TestRunner};
+use regolith_core::eigen::smallest_eigenvector;
+use regolith_core::normals::{
+    estimate_normals, normal_from_moments, Normal, NormalConfig, WindowMoments,
+};
+use regolith_core::Point;
+use regolith_verify::reference::{
+    angle_between_deg, normal_f64, rotation_from_quaternion, smallest_eigen_f64, sym3_to_matrix,
+    window_points,
+};
+
+fn cases(n: u32) -> u32 {
+    if cfg!(debug_assertions) {
+        (n / 10).max(50)
+    } else {
+        n
+    }
+}
+
+/// Runs a property; returns the failure (with proptest's minimal input) so that the caller
+/// can print its statistics before panicking.
+fn try_run<S: Strategy>(
+    name: &str,
+    n: u32,
+    s: S,
+    f: impl Fn(S::Value) -> TestCaseResult,
+) -> Result<(), String> {
+    let config = ProptestConfig {
+        failure_persistence: None,
+        ..ProptestConfig::with_cases(cases(n))
+    };
+    let mut runner = TestRunner::new(config);
+    runner.run(&s, f).map_err(|e| format!("{name}: {e}"))
+}
+
+fn run<S: Strategy>(name: &str, n: u32, s: S, f: impl Fn(S::Value) -> TestCaseResult) {
+    if let Err(e) = try_run(name, n, s, f) {
+        panic!("{e}");
+    }
+}
+
+/// Tolerance of the issue: 0.5 deg.
+const MAX_ANGLE_DEG: f64 = 0.5;
+/// Well conditioned: `l1 <= WELL * l2`.
+const WELL: f64 = 0.8;
+/// Absolute floor on `l2`, mm^2.
+const L2_FLOOR: f64 = 1.0;
+/// Badly conditioned (must be UNKNOWN): `l1 > BAD * l2` (the core accepts up to 15/16).
+const BAD: f64 = 0.96;
+
+/// splitmix64: deterministic noise from a seed.
+fn splitmix(state: &mut u64) -> u64 {
+    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// Uniform in `[-1, 1)`.
+fn unit_noise(state: &mut u64) -> f64 {
+    (splitmix(state) >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+}
+
+fn normalise(v: [f64; 3]) -> [f64; 3] {
+    let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    [v[0] / n, v[1] / n, v[2] / n]
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+/// Surface normal directions: the whole sphere, axis-aligned, near-vertical normals
+/// (flat ground) and near-horizontal ones (walls).
+fn direction() -> impl Strategy<Value = [f64; 3]> {
+    prop_oneof![
+        5 => prop::array::uniform3(-1.0f64..1.0)
+            .prop_filter("not too short", |v| v.iter().map(|x| x * x).sum::<f64>() > 1e-2)
+            .prop_map(normalise),
+        2 => (0usize..6).prop_map(|i| {
+            let mut v = [0.0; 3];
+            v[i % 3] = if i < 3 { 1.0 } else { -1.0 };
+            v
+        }),
+        1 => (-0.02f64..0.02, -0.02f64..0.02, prop::bool::ANY)
+            .prop_map(|(x, y, up)| normalise([x, y, if up { 1.0 } else { -1.0 }])),
+        1 => (0.0f64..std::f64::consts::TAU, -0.02f64..0.02)
+            .prop_map(|(a, z)| normalise([a.cos(), a.sin(), z])),
+    ]
+}
+
+#[derive(Debug, Clone, Copy)]
+enum Shape {
+    Plane,
+    /// Height `(k1 a^2 + k2 b^2) / 2` along the normal (curvatures 1/mm).
+    Paraboloid(f64, f64),
+    /// Spherical cap of this radius (mm), convex (+) or concave (-); points beyond the
+    /// sphere's silhouette are invalid.
+    Sphere(f64),
+}
+
+#[derive(Debug, Clone)]
+struct SurfaceSpec {
+    w: usize,
+    h: usize,
+    normal: [f64; 3],
+    in_plane: f64,
+    /// Grid spacing along the two in-plane axes, mm.
+    spacing: [f64; 2],
+    /// Centre of the patch, mm.
+    centre: [f64; 3],
+    shape: Shape,
+    /// Uniform noise amplitude per coordinate, mm.
+    noise: f64,
+    invalid_frac: f64,
+    seed: u64,
+    radius: u8,
+    min_neighbours: u16,
+}
+
+fn surface() -> impl Strategy<Value = SurfaceSpec> {
+    // Range from the origin (mm) and the angular size of a pixel (rad).
+    let range = prop_oneof![
+        1 => Just(300.0f64),
+        2 => 300.0f64..5000.0,
+        2 => 5000.0f64..60000.0,
+        1 => Just(60000.0f64),
+    ];
+    let pixel_angle = (1.0f64 / 2000.0)..(1.0 / 50.0);
+    let anisotropy = prop_oneof![3 => Just(1.0f64), 2 => 1.0f64..10.0];
+    let radius_mm = prop_oneof![100.0f64..1000.0, 1000.0f64..10000.0, 10000.0f64..100000.0];
+    let shape = prop_oneof![
+        3 => Just(Shape::Plane),
+        2 => (radius_mm.clone(), radius_mm.clone(), prop::bool::ANY, prop::bool::ANY)
+            .prop_map(|(r1, r2, s1, s2)| Shape::Paraboloid(
+                if s1 { 1.0 } else { -1.0 } / r1,
+                if s2 { 1.0 } else { -1.0 } / r2)),
+        2 => (radius_mm, prop::bool::ANY).prop_map(|(r, s)| Shape::Sphere(if s { r } else { -r })),
+    ];
+    let noise = prop_oneof![
+        3 => Just(0.0f64),
+        1 => Just(0.5f64),
+        1 => Just(2.0f64),
+        1 => Just(10.0f64),
+        1 => Just(50.0f64),
+    ];
+    let invalid = prop_oneof![3 => Just(0.0f64), 1 => Just(0.05f64), 1 => Just(0.3f64)];
+    let window = (1u8..=7).prop_flat_map(|r| {
+        let side2 = (2 * r as u16 + 1).pow(2);
+        let mn = prop_oneof![
+            2 => Just(3u16),
+            2 => 3u16..=side2,
+            1 => Just(side2 / 2 + 1),
+        ];
+        (Just(r), mn)
+    });
+    (
+        (1usize..=20, 1usize..=20),
+        direction(),
+        0.0f64..std::f64::consts::TAU,
+        (range, direction(), pixel_angle, anisotropy),
+        shape,
+        noise,
+        invalid,
+        any::<u64>(),
+        window,
+    )
+        .prop_map(
+            |(
+                (w, h),
+                normal,
+                in_plane,
+                (range, dir, pa, an),
+                shape,
+                noise,
+                invalid_frac,
+                seed,
+                (radius, min_neighbours),
+            )| {
+                let s = range * pa;
+                SurfaceSpec {
+                    w,
+                    h,
+                    normal,
+                    in_plane,
+                    spacing: [s, s * an],
+                    centre: [dir[0] * range, dir[1] * range, dir[2] * range],
+                    shape,
+                    noise,
+                    invalid_frac,
+                    seed,
+                    radius,
+                    min_neighbours,
+                }
+            },
+        )
+}
+
+fn render(s: &SurfaceSpec) -> Vec<Point> {
+    let n = s.normal;
+    let helper = if n[0].abs() < 0.6 {
+        [1.0, 0.0, 0.0]
+    } else {
+        [0.0, 1.0, 0.0]
+    };
+    let a0 = normalise(cross(n, helper));
+    let b0 = cross(n, a0);
+    let (sn, cs) = s.in_plane.sin_cos();
+    let e1 = [
+        cs * a0[0] + sn * b0[0],
+        cs * a0[1] + sn * b0[1],
+        cs * a0[2] + sn * b0[2],
+    ];
+    let e2 = cross(n, e1);
+    let mut rng = s.seed;
+    let mut pts = Vec::with_capacity(s.w * s.h);
+    for j in 0..s.h {
+        for i in 0..s.w {
+            let a = (i as f64 - s.w as f64 / 2.0) * s.spacing[0];
+            let b = (j as f64 - s.h as f64 / 2.0) * s.spacing[1];
+            let height = match s.shape {
+                Shape::Plane => Some(0.0),
+                Shape::Paraboloid(k1, k2) => Some((k1 * a * a + k2 * b * b) / 2.0),
+                Shape::Sphere(r) => {
+                    let q = r * r - a * a - b * b;
+                    if q <= 0.0 {
+                        None
+                    } else {
+                        Some(r.signum() * (r.abs() - q.sqrt()))
+                    }
+                }
+            };
+            let invalid = (splitmix(&mut rng) >> 11) as f64 / (1u64 << 53) as f64 <= s.invalid_frac
+                && s.invalid_frac > 0.0;
+            let p = match height {
+                Some(hgt) if !invalid => {
+                    let mut p = [0.0; 3];
+                    for k in 0..3 {
+                        p[k] = s.centre[k]
+                            + a * e1[k]
+                            + b * e2[k]
+                            + hgt * n[k]
+                            + s.noise * unit_noise(&mut rng);
+                    }
+                    Point {
+                        x: p[0].round() as i32,
+                        y: p[1].round() as i32,
+                        z: p[2].round() as i32,
+                    }
+                }
+                _ => Point::INVALID,
+            };
+            pts.push(p);
+        }
+    }
+    pts
+}
+
+fn window_moments(
+    points: &[Point],
+    w: usize,
+    h: usize,
+    u: usize,
+    v: usize,
+    r: usize,
+) -> WindowMoments {
+    let mut m = WindowMoments::ZERO;
+    for y in v.saturating_sub(r)..=(v + r).min(h - 1) {
+        for x in u.saturating_sub(r)..=(u + r).min(w - 1) {
+            m.add(&WindowMoments::of_point(&points[y * w + x]));
+        }
+    }
+    m
+}
+
+fn check_normal_format(nv: &Normal) -> TestCaseResult {
+    prop_assert!(nv.v[2] >= 0, "not oriented to +Z: {:?}", nv);
+    let m = nv.v.iter().map(|c| c.unsigned_abs()).max().unwrap();
+    prop_assert!(
+        (1u32 << 29..1u32 << 30).contains(&m),
+        "largest component {} outside [2^29, 2^30): {:?}",
+        m,
+        nv
+    );
+    Ok(())
+}
+
+#[derive(Default, Debug)]
+struct NStats {
+    pixels: u64,
+    well: u64,
+    bad: u64,
+    too_few: u64,
+    known: u64,
+    max_err_well: f64,
+    max_err_known_other: f64,
+    min_ratio_rejected: f64,
+    well_unknown: u64,
+    max_ratio_well_unknown: f64,
+    worst_l: [f64; 3],
+}
+
+/// Checks every pixel of one generated surface. `require_known`: a well-conditioned
+/// neighbourhood must get a normal (otherwise it is only counted).
+fn check_surface(spec: &SurfaceSpec, st: &mut NStats, require_known: bool) -> TestCaseResult {
+    let pts = render(spec);
+    let (w, h) = (spec.w, spec.h);
+    let config = NormalConfig {
+        radius_px: spec.radius,
+        min_neighbours: spec.min_neighbours,
+    };
+    let mut scratch = vec![WindowMoments::ZERO; w];
+    let mut normals = vec![Normal { v: [7; 3] }; w * h];
+    let known = estimate_normals(&pts, w, h, &config, &mut scratch, &mut normals).unwrap();
+    prop_assert_eq!(known, normals.iter().filter(|n| n.is_known()).count());
+    let r = spec.radius as usize;
+    for v in 0..h {
+        for u in 0..w {
+            st.pixels += 1;
+            let core = normals[v * w + u];
+            let m = window_moments(&pts, w, h, u, v, r);
+            if pts[v * w + u].is_valid() {
+                prop_assert_eq!(core, normal_from_moments(&m, spec.min_neighbours));
+            } else {
+                prop_assert_eq!(
+                    core,
+                    Normal::UNKNOWN,
+                    "invalid centre point at ({}, {})",
+                    u,
+                    v
+                );
+                continue;
+            }
+            if core.is_known() {
+                st.known += 1;
+                check_normal_format(&core)?;
+            }
+            let win = window_points(&pts, w, h, u, v, r);
+            prop_assert_eq!(win.len() as i64, m.count());
+            if win.len() < spec.min_neighbours as usize {
+                st.too_few += 1;
+                prop_assert_eq!(
+                    core,
+                    Normal::UNKNOWN,
+                    "{} < min_neighbours points",
+                    win.len()
+                );
+                continue;
+            }
+            let re = normal_f64(&win).unwrap();
+            let [l1, l2, l3] = re.eigenvalues;
+            if l3 <= 0.0 || l1 > BAD * l2 {
+                st.bad += 1;
+                prop_assert_eq!(
+                    core,
+                    Normal::UNKNOWN,
+                    "badly conditioned neighbourhood (l = {:?}) at ({}, {}) reported as known",
+                    re.eigenvalues,
+                    u,
+                    v
+                );
+                continue;
+            }
+            let well = l1 <= WELL * l2 && l2 >= L2_FLOOR;
+            if !core.is_known() {
+                if l2 >= L2_FLOOR {
+                    st.min_ratio_rejected = st.min_ratio_rejected.min(l1 / l2);
+                }
+                if well {
+                    st.well_unknown += 1;
+                    st.max_ratio_well_unknown = st.max_ratio_well_unknown.max(l1 / l2);
+                }
+                prop_assert!(
+                        !(well && require_known),
+                        "well-conditioned neighbourhood (l = {:?}, ref normal {:?}, n = {}, n^2 C = {:?}) at ({}, {}) reported UNKNOWN",
+                        re.eigenvalues,
+                        re.normal,
+                        m.count(),
+                        m.scaled_covariance(),
+                        u,
+                        v
+                    );
+                continue;
+            }
+            let c = [core.v[0] as f64, core.v[1] as f64, core.v[2] as f64];
+            let oriented = angle_between_deg(c, re.normal);
+            let unoriented = oriented.min(180.0 - oriented);
+            // Within 0.5 deg of horizontal either orientation is within tolerance of an
+            // oriented answer; elsewhere the orientation must agree.
+            let err = if re.normal[2] < 0.01 {
+                unoriented
+            } else {
+                oriented
+            };
+            if well {
+                st.well += 1;
+                if err > st.max_err_well {
+                    st.max_err_well = err;
+                    st.worst_l = re.eigenvalues;
+                }
+                prop_assert!(
+                        err <= MAX_ANGLE_DEG,
+                        "normal {:?} is {} deg from reference {:?} (l = {:?}, n = {}, n^2 C = {:?}) at ({}, {}); window {:?}",
+                        core,
+                        err,
+                        re.normal,
+                        re.eigenvalues,
+                        m.count(),
+                        m.scaled_covariance(),
+                        u,
+                        v,
+                        win
+                    );
+            } else {
+                st.max_err_known_other = st.max_err_known_other.max(err);
+            }
+        }
+    }
+    Ok(())
+}
+
+fn print_stats(name: &str, st: &NStats) {
+    eprintln!(
+        "{}: {} pixels, {} known; {} well conditioned and known (max error {:.4} deg, at l = {:.3e}/{:.3e}/{:.3e}); {} well conditioned but UNKNOWN (l1/l2 up to {:.3}); {} badly conditioned and {} with too few points, all UNKNOWN; known outside the well-conditioned set: max error {:.3} deg; smallest l1/l2 rejected (l2 >= 1 mm^2) {:.4}",
+        name, st.pixels, st.known, st.well, st.max_err_well, st.worst_l[0], st.worst_l[1], st.worst_l[2], st.well_unknown, st.max_ratio_well_unknown, st.bad, st.too_few, st.max_err_known_other, st.min_ratio_rejected
+    );
+}
+
+/// Accuracy, orientation, format, UNKNOWN rules and streamed == direct moments. A
+/// well-conditioned neighbourhood reported UNKNOWN is counted, not failed (see
+/// `normals_known_when_well_conditioned`).
+#[test]
+fn normals_match_symmetric_eigen() {
+    let st = RefCell::new(NStats {
+        min_ratio_rejected: f64::INFINITY,
+        ..Default::default()
+    });
+    let r = try_run("normals_match_symmetric_eigen", 3000, surface(), |spec| {
+        check_surface(&spec, &mut st.borrow_mut(), false)
+    });
+    print_stats("normals", &st.into_inner());
+    r.unwrap();
+}
+
+/// Completeness: every well-conditioned neighbourhood (`l1 <= 0.8 l2`, `l2 >= 1 mm^2`) gets
+/// a normal.
+#[test]
+fn normals_known_when_well_conditioned() {
+    let st = RefCell::new(NStats {
+        min_ratio_rejected: f64::INFINITY,
+        ..Default::default()
+    });
+    let r = try_run(
+        "normals_known_when_well_conditioned",
+        3000,
+        surface(),
+        |spec| check_surface(&spec, &mut st.borrow_mut(), true),
+    );
+    print_stats("normals (completeness)", &st.into_inner());
+    r.unwrap();
+}
+
+/// Minimal reproduction found by `normals_known_when_well_conditioned`: five points,
+/// covariance eigenvalues (0.80, 1.34, 4.34) mm^2 (l1/l2 = 0.60, well inside the core's
+/// 15/16), normal (0, -1, 1)/sqrt 2. The power iteration starts from the adjugate column
+/// with the largest diagonal (here x), which is exactly orthogonal to the wanted eigenvector
+/// (its x component is 0), so it converges to the middle eigenvector and the separation test
+/// then rejects it: UNKNOWN instead of the normal.
+#[test]
+fn regression_start_column_orthogonal_to_normal() {
+    let pts = [
+        [-2, 0, -2],
+        [-1, -2, -2],
+        [0, 2, 2],
+        [1, -2, -2],
+        [1, 1, -2],
+    ];
+    let mut m = WindowMoments::ZERO;
+    let mut f = Vec::new();
+    for p in pts {
+        m.add(&WindowMoments::of_point(&Point {
+            x: p[0],
+            y: p[1],
+            z: p[2],
+        }));
+        f.push([p[0] as f64, p[1] as f64, p[2] as f64]);
+    }
+    assert_eq!(m.scaled_covariance(), [34, 4, 4, 64, 44, 64]);
+    let re = normal_f64(&f).unwrap();
+    assert!(re.eigenvalues[0] <= 0.8 * re.eigenvalues[1] && re.eigenvalues[1] >= 1.0);
+    let core = normal_from_moments(&m, 3);
+    assert!(
+        core.is_known(),
+        "UNKNOWN for a well-conditioned neighbourhood, l = {:?}",
+        re.eigenvalues
+    );
+    let c = [core.v[0] as f64, core.v[1] as f64, core.v[2] as f64];
+    assert!(
+        angle_between_deg(c, re.normal) <= MAX_ANGLE_DEG,
+        "{:?} vs {:?}",
+        core,
+        re.normal
+    );
+}
+
+/// Minimal reproduction of the second defect found by `normals_match_symmetric_eigen`: a
+/// 20 m long, nearly collinear strip of six points (eigenvalues 0.69, 1.58, 4.7e7 mm^2:
+/// l1/l2 = 0.43, l2 >= 1 mm^2, so well conditioned by the suite's definition). The core's
+/// normal is 0.85 deg from the reference: `smallest_eigenvector` first truncates the scaled
+/// covariance to 30 bits of its largest entry (`normalise6(.., LIMB)`, a floor shift), an
+/// absolute perturbation of about `2^-30 l3` that moves the normal by about
+/// `2^-30 l3 / (l2 - l1)` rad; here the small entries `[48, -12, 41]` lose a bit.
+#[test]
+fn regression_precision_lost_on_elongated_window() {
+    let pts = [
+        [8069, -32319, 318],
+        [4036, -32316, 317],
+        [1, -32317, 319],
+        [-4036, -32319, 319],
+        [-8070, -32319, 318],
+        [-12103, -32318, 316],
+    ];
+    let mut m = WindowMoments::ZERO;
+    let mut f = Vec::new();
+    for p in pts {
+        m.add(&WindowMoments::of_point(&Point {
+            x: p[0],
+            y: p[1],
+            z: p[2],
+        }));
+        f.push([p[0] as f64, p[1] as f64, p[2] as f64]);
+    }
+    assert_eq!(
+        m.scaled_covariance(),
+        [1709286569, 72660, 84707, 48, -12, 41]
+    );
+    let re = normal_f64(&f).unwrap();
+    let [l1, l2, _] = re.eigenvalues;
+    assert!(l1 <= WELL * l2 && l2 >= L2_FLOOR, "{:?}", re.eigenvalues);
+    let core = normal_from_moments(&m, 3);
+    assert!(core.is_known());
+    let c = [core.v[0] as f64, core.v[1] as f64, core.v[2] as f64];
+    let err = angle_between_deg(c, re.normal);
+    assert!(
+        err <= MAX_ANGLE_DEG,
+        "{:?} is {} deg from {:?}",
+        core,
+        err,
+        re.normal
+    );
+}
+
+/// The same failure on the solver alone: `[65, 12, -35, 48, -12, 65]` has eigenvalues
+/// (30, 42.95, 105.05) and smallest eigenvector (1, 0, 1)/sqrt 2; the start column (y) is
+/// orthogonal to it.
+#[test]
+fn regression_solver_start_column_orthogonal() {
+    let c = [65, 12, -35, 48, -12, 65];
+    let (l, v) = smallest_eigen_f64(&sym3_to_matrix(&c));
+    assert!(l[0] <= 0.8 * l[1]);
+    let e = smallest_eigenvector(&c).expect("None for a well-separated matrix");
+    let a = angle_between_deg([e[0] as f64, e[1] as f64, e[2] as f64], v);
+    assert!(a.min(180.0 - a) <= MAX_ANGLE_DEG, "{:?} vs {:?}", e, v);
+}
+
+/// `Q diag(l) Q^T` rounded to integers: eigenvalue magnitudes 2^0..2^56.
+#[derive(Debug, Clone)]
+struct EigenSpec {
+    quat: [f64; 4],
+    /// log2 of the largest eigenvalue.
+    e3: f64,
+    /// log2 of l3 / l2.
+    k: f64,
+    /// l1 / l2.
+    ratio: f64,
+}
+
+fn eigen_spec(max_k: f64) -> impl Strategy<Value = EigenSpec> {
+    (
+        prop_oneof![
+            4 => prop::array::uniform4(-1.0f64..1.0)
+                .prop_filter("non-degenerate", |q| q.iter().map(|x| x * x).sum::<f64>() > 1e-3),
+            1 => (0usize..4).prop_map(|i| { let mut q = [0.0; 4]; q[i] = 1.0; q }),
+        ],
+        0.0f64..56.0,
+        prop_oneof![1 => Just(0.0f64), 3 => 0.0..max_k],
+        prop_oneof![1 => Just(0.0f64), 3 => 0.0f64..0.8, 2 => 0.8f64..1.0, 1 => Just(1.0)],
+    )
+        .prop_map(|(quat, e3, k, ratio)| EigenSpec { quat, e3, k, ratio })
+}
+
+fn eigen_matrix(s: &EigenSpec) -> [i64; 6] {
+    let q = rotation_from_quaternion(s.quat);
+    let l3 = s.e3.exp2();
+    let l2 = l3 / s.k.exp2();
+    let l = [l2 * s.ratio, l2, l3];
+    let c = |i: usize, j: usize| -> i64 {
+        (0..3)
+            .map(|k| q[i][k] * l[k] * q[j][k])
+            .sum::<f64>()
+            .round() as i64
+    };
+    [c(0, 0), c(0, 1), c(0, 2), c(1, 1), c(1, 2), c(2, 2)]
+}
+
+#[derive(Default)]
+struct EStats {
+    checked: u64,
+    max_err: f64,
+    none_well: u64,
+    not_separated: u64,
+}
+
+fn check_eigen(s: &EigenSpec, st: &mut EStats, require_some: bool) -> TestCaseResult {
+    let c = eigen_matrix(s);
+    let (l, v) = smallest_eigen_f64(&sym3_to_matrix(&c));
+    let core = smallest_eigenvector(&c);
+    if let Some(e) = core {
+        let m = e.iter().map(|x| x.unsigned_abs()).max().unwrap();
+        prop_assert!((1u32 << 29..1u32 << 30).contains(&m), "{:?}", e);
+    }
+    // The solver's domain is PSD input; integer rounding of tiny matrices can leave l1 < 0.
+    // Rank <= 1 (l2 at rounding level) is degenerate, not well conditioned.
+    if l[0] < 0.0 || l[1] <= 1e-9 * l[2] {
+        return Ok(());
+    }
+    if l[0] <= WELL * l[1] {
+        let e = match core {
+            Some(e) => e,
+            None => {
+                st.none_well += 1;
+                prop_assert!(
+                    !require_some,
+                    "None for well-conditioned {:?} (eigenvalues {:?}, eigenvector {:?})",
+                    c,
+                    l,
+                    v
+                );
+                return Ok(());
+            }
+        };
+        let a = angle_between_deg([e[0] as f64, e[1] as f64, e[2] as f64], v);
+        let a = a.min(180.0 - a);
+        st.checked += 1;
+        st.max_err = st.max_err.max(a);
+        prop_assert!(
+            a <= MAX_ANGLE_DEG,
+            "eigenvector {:?} is {} deg from nalgebra's {:?} for {:?} (eigenvalues {:?})",
+            e,
+            a,
+            v,
+            c,
+            l
+        );
+    } else if l[0] > BAD * l[1] {
+        st.not_separated += 1;
+        prop_assert_eq!(core, None, "not separated: {:?} (eigenvalues {:?})", c, l);
+    }
+    Ok(())
+}
+
+/// Accuracy when a vector is returned (l3/l2 up to 2^16; a covariance of a real window has
+/// far less dynamic range), and None when not separated. None for a well-conditioned
+/// matrix is counted here (see `smallest_eigenvector_some_when_well_conditioned`).
+#[test]
+fn smallest_eigenvector_matches_symmetric_eigen() {
+    let st = RefCell::new(EStats::default());
+    let r = try_run(
+        "smallest_eigenvector_matches_symmetric_eigen",
+        6000,
+        eigen_spec(16.0),
+        |s| check_eigen(&s, &mut st.borrow_mut(), false),
+    );
+    let st = st.into_inner();
+    eprintln!(
+        "smallest_eigenvector: {} well-conditioned matrices with a vector, max angle {:.5} deg; {} well-conditioned given None; {} not separated, all None",
+        st.checked, st.max_err, st.none_well, st.not_separated
+    );
+    r.unwrap();
+}
+
+/// Completeness: a vector for every well-conditioned matrix.
+#[test]
+fn smallest_eigenvector_some_when_well_conditioned() {
+    let st = RefCell::new(EStats::default());
+    run(
+        "smallest_eigenvector_some_when_well_conditioned",
+        6000,
+        eigen_spec(16.0),
+        |s| check_eigen(&s, &mut st.borrow_mut(), true),
+    );
+}
+
+fn any_i64() -> impl Strategy<Value = i64> {
+    prop_oneof![
+        3 => any::<i64>(),
+        1 => Just(i64::MIN),
+        1 => Just(i64::MAX),
+        1 => Just(0i64),
+        1 => -4i64..4,
+        1 => (0u32..63, prop::bool::ANY).prop_map(|(e, s)| if s { 1i64 << e } else { -(1i64 << e) }),
+        1 => (0u32..64).prop_map(|e| i64::MAX >> e),
+    ]
+}
+
+#[test]
+fn smallest_eigenvector_never_panics() {
+    run(
+        "smallest_eigenvector_never_panics",
+        20000,
+        prop::array::uniform6(any_i64()),
+        |c| {
+            if let Some(e) = smallest_eigenvector(&c) {
+                let m = e.iter().map(|x| x.unsigned_abs()).max().unwrap();
+                prop_assert!((1u32 << 29..1u32 << 30).contains(&m), "{:?} -> {:?}", c, e);
+            }
+            Ok(())
+        },
+    );
+}
