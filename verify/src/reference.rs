@@ -9,7 +9,7 @@
 //! Linear algebra (the normal's eigen-decomposition) uses `nalgebra::SymmetricEigen`.
 
 use core::f64::consts::PI;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 use regolith_core::backproject::Point;
@@ -223,11 +223,11 @@ pub fn smallest_eigen_f64(m: &Matrix3<f64>) -> ([f64; 3], [f64; 3]) {
     ([l1, listed[1], listed[2]], [v[0], v[1], v[2]])
 }
 
-static FALLBACKS: AtomicU64 = AtomicU64::new(0);
+static FALLBACKS: AtomicUsize = AtomicUsize::new(0);
 
 /// How many times [`smallest_eigen_f64`] had to replace `SymmetricEigen::new`'s and
 /// `try_new`'s eigenvector by the cross-product construction (for test reports).
-pub fn eigen_fallbacks() -> u64 {
+pub fn eigen_fallbacks() -> usize {
     FALLBACKS.load(Ordering::Relaxed)
 }
 
