@@ -12,33 +12,15 @@
 use std::cell::RefCell;
 
 use proptest::prelude::*;
-use proptest::test_runner::{TestCaseResult, TestRunner};
+mod common;
+use common::run;
+use proptest::test_runner::TestCaseResult;
 use regolith_core::backproject::{backproject, backproject_pixel, MAX_COORD_MM};
 use regolith_core::camera::{Camera, Extrinsics, Intrinsics};
 use regolith_core::Point;
 use regolith_verify::reference::{
     backproject_f64, distance_to_tie, rotation_from_quaternion, round_half_away,
 };
-
-/// Release: the full count; debug builds (the overflow-checking pass): a tenth.
-fn cases(n: u32) -> u32 {
-    if cfg!(debug_assertions) {
-        (n / 10).max(50)
-    } else {
-        n
-    }
-}
-
-fn run<S: Strategy>(name: &str, n: u32, s: S, f: impl Fn(S::Value) -> TestCaseResult) {
-    let config = ProptestConfig {
-        failure_persistence: None,
-        ..ProptestConfig::with_cases(cases(n))
-    };
-    let mut runner = TestRunner::new(config);
-    if let Err(e) = runner.run(&s, f) {
-        panic!("{name}: {e}");
-    }
-}
 
 const TIE_MARGIN: f64 = 1e-4;
 

@@ -11,7 +11,8 @@
 use std::cell::RefCell;
 
 use proptest::prelude::*;
-use proptest::test_runner::{TestCaseResult, TestRunner};
+mod common;
+use common::run;
 use regolith_core::cost::Cost;
 use regolith_core::downscale::{downscale_depth, downscale_rgb, DepthRule};
 use regolith_core::error::ConfigError;
@@ -23,24 +24,6 @@ use regolith_core::Point;
 use regolith_verify::reference::{
     cell_of_f64, downscale_depth_f64, downscale_rgb_f64, fuse_f64, grid_reference, COST_ONE,
 };
-
-fn cases(n: u32) -> u32 {
-    if cfg!(debug_assertions) {
-        (n / 10).max(50)
-    } else {
-        n
-    }
-}
-
-fn run<S: Strategy>(name: &str, n: u32, s: S, f: impl Fn(S::Value) -> TestCaseResult) {
-    let config = ProptestConfig {
-        failure_persistence: None,
-        ..ProptestConfig::with_cases(cases(n))
-    };
-    if let Err(e) = TestRunner::new(config).run(&s, f) {
-        panic!("{name}: {e}");
-    }
-}
 
 fn grid_config() -> impl Strategy<Value = GridConfig> {
     (

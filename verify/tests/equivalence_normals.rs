@@ -20,7 +20,9 @@
 use std::cell::RefCell;
 
 use proptest::prelude::*;
-use proptest::test_runner::{TestCaseResult, TestRunner};
+mod common;
+use common::{run, try_run};
+use proptest::test_runner::TestCaseResult;
 use regolith_core::eigen::smallest_eigenvector;
 use regolith_core::normals::{
     estimate_normals, normal_from_moments, Normal, NormalConfig, WindowMoments,
@@ -30,36 +32,6 @@ use regolith_verify::reference::{
     angle_between_deg, normal_f64, rotation_from_quaternion, smallest_eigen_f64, sym3_to_matrix,
     window_points,
 };
-
-fn cases(n: u32) -> u32 {
-    if cfg!(debug_assertions) {
-        (n / 10).max(50)
-    } else {
-        n
-    }
-}
-
-/// Runs a property; returns the failure (with proptest's minimal input) so that the caller
-/// can print its statistics before panicking.
-fn try_run<S: Strategy>(
-    name: &str,
-    n: u32,
-    s: S,
-    f: impl Fn(S::Value) -> TestCaseResult,
-) -> Result<(), String> {
-    let config = ProptestConfig {
-        failure_persistence: None,
-        ..ProptestConfig::with_cases(cases(n))
-    };
-    let mut runner = TestRunner::new(config);
-    runner.run(&s, f).map_err(|e| format!("{name}: {e}"))
-}
-
-fn run<S: Strategy>(name: &str, n: u32, s: S, f: impl Fn(S::Value) -> TestCaseResult) {
-    if let Err(e) = try_run(name, n, s, f) {
-        panic!("{e}");
-    }
-}
 
 /// Tolerance of the issue: 0.5 deg.
 const MAX_ANGLE_DEG: f64 = 0.5;

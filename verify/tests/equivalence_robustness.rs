@@ -6,7 +6,8 @@
 //! equivalence_robustness`): integer overflow panics only where overflow checks are on.
 
 use proptest::prelude::*;
-use proptest::test_runner::{TestCaseResult, TestRunner};
+mod common;
+use common::run;
 use regolith_core::angle::Angle;
 use regolith_core::backproject::{backproject, Point};
 use regolith_core::camera::{Camera, Extrinsics, Intrinsics};
@@ -18,24 +19,6 @@ use regolith_core::grid::{aggregate, assign_cells, Aggregation, CellAccumulator,
 use regolith_core::normals::{estimate_normals, Normal, NormalConfig, WindowMoments};
 use regolith_core::slope::slopes;
 use regolith_core::slope_cost::{slope_costs, SlopeCostParams};
-
-fn cases(n: u32) -> u32 {
-    if cfg!(debug_assertions) {
-        (n / 10).max(50)
-    } else {
-        n
-    }
-}
-
-fn run<S: Strategy>(name: &str, n: u32, s: S, f: impl Fn(S::Value) -> TestCaseResult) {
-    let config = ProptestConfig {
-        failure_persistence: None,
-        ..ProptestConfig::with_cases(cases(n))
-    };
-    if let Err(e) = TestRunner::new(config).run(&s, f) {
-        panic!("{name}: {e}");
-    }
-}
 
 /// A buffer length: the right one, off by one, random small, or what wrapping arithmetic
 /// on the stated sizes gives (what a careless caller computes).

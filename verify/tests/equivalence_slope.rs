@@ -13,7 +13,9 @@
 use std::cell::RefCell;
 
 use proptest::prelude::*;
-use proptest::test_runner::{TestCaseResult, TestRunner};
+mod common;
+use common::{run, try_run};
+use proptest::test_runner::TestCaseResult;
 use regolith_core::angle::Angle;
 use regolith_core::cost::Cost;
 use regolith_core::error::ConfigError;
@@ -21,35 +23,6 @@ use regolith_core::normals::Normal;
 use regolith_core::slope::{slope_of, slopes};
 use regolith_core::slope_cost::{slope_cost, slope_costs, SlopeCostParams};
 use regolith_verify::reference::{angle_to_radians, slope_cost_f64, slope_deg_f64, COST_ONE};
-
-fn cases(n: u32) -> u32 {
-    if cfg!(debug_assertions) {
-        (n / 10).max(50)
-    } else {
-        n
-    }
-}
-
-fn try_run<S: Strategy>(
-    name: &str,
-    n: u32,
-    s: S,
-    f: impl Fn(S::Value) -> TestCaseResult,
-) -> Result<(), String> {
-    let config = ProptestConfig {
-        failure_persistence: None,
-        ..ProptestConfig::with_cases(cases(n))
-    };
-    TestRunner::new(config)
-        .run(&s, f)
-        .map_err(|e| format!("{name}: {e}"))
-}
-
-fn run<S: Strategy>(name: &str, n: u32, s: S, f: impl Fn(S::Value) -> TestCaseResult) {
-    if let Err(e) = try_run(name, n, s, f) {
-        panic!("{e}");
-    }
-}
 
 const SLOPE_TOL_DEG: f64 = 0.05;
 
