@@ -7,3 +7,4 @@ pub mod image_io;
 pub mod npy;
 pub mod picture;
 pub mod report;
+pub mod sim;
