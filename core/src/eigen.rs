@@ -9,8 +9,10 @@
 //! 30 bits, relative to `m1`.
 //! For an exact plane (`l1 = 0`) `A` has rank one and its columns *are* the normal.
 //! Most neighbourhoods are settled by one power step from `A`'s column with the largest
-//! diagonal, confirmed by the conditioning test below (which also rejects a step that
-//! landed on another eigenvector). Otherwise `A` is squared repeatedly (`A^(2^k)`, shift-normalised so entries stay below
+//! diagonal: when the Rayleigh quotient already shows `l1/l2 <= 1/128` the step is final
+//! (error below 0.007 deg, see `clearly_planar`); otherwise a step that has converged is
+//! confirmed by the conditioning test below (which also rejects a step that landed on
+//! another eigenvector). Otherwise `A` is squared repeatedly (`A^(2^k)`, shift-normalised so entries stay below
 //! `2^30` and products below `2^62`) and the column with the largest diagonal is taken
 //! each round: that column's component along the normal is at least `1/sqrt(3)` of it, so
 //! no start can be orthogonal to the answer, and its error shrinks like
@@ -122,9 +124,12 @@ fn normalise_vec(v: &mut [i64; 3]) -> bool {
     }
     let bl = bit_length(m);
     if bl > LIMB {
+        // Shift magnitudes (rounding towards zero) so that a negative component cannot
+        // round down to -2^30.
         let s = bl - LIMB;
         for x in v.iter_mut() {
-            *x >>= s;
+            let q = (x.unsigned_abs() >> s) as i64;
+            *x = if *x < 0 { -q } else { q };
         }
     } else if bl < LIMB {
         let s = LIMB - bl;
@@ -185,6 +190,26 @@ fn well_separated(a: &Sym3, v: &[i64; 3]) -> bool {
     let p = tr_adj - m1 * s;
     let t = m1 * MAX_RATIO_NUM / MAX_RATIO_DEN;
     2 * t >= s && t * t - s * t + p >= 0
+}
+
+/// Whether one power step `raw = A v0` from the dominant column `v0` is already final:
+/// true when the Rayleigh quotient `r = v0.A.v0 / v0.v0` satisfies `129 r >= 128 tr A`.
+/// As `r <= m1`, that gives `m2 + m3 = tr A - m1 <= m1 / 128`, so `l1/l2 <= 1/128`; then
+/// the dominant column's error is `tan(t0) <= 2 (l1/l2)` and one step leaves
+/// `tan(t1) <= 2 (l1/l2)^2 <= 2^-13` rad (0.007 deg). No convergence test is needed.
+#[inline]
+fn clearly_planar(a: &Sym3, v0: &[i64; 3], raw: &[i64; 3]) -> bool {
+    // v0 < 2^30 and raw < 3 * 2^60: 15- and 30-bit copies keep the dots in i64.
+    let w = [v0[0] >> 15, v0[1] >> 15, v0[2] >> 15];
+    let u = [raw[0] >> 30, raw[1] >> 30, raw[2] >> 30];
+    let num = w[0] * u[0] + w[1] * u[1] + w[2] * u[2]; // ~ v0.A.v0 / 2^45
+    let den = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]; // ~ v0.v0 / 2^30
+    let tr = a[0] + a[3] + a[5];
+    if num <= 0 || den <= 0 || tr <= 0 {
+        return false;
+    }
+    // r = num * 2^15 / den;  129 r >= 128 tr.
+    129 * ((num as i128) << 15) >= 128 * tr as i128 * den as i128
 }
 
 /// Adjugate in `i128` of a symmetric matrix with entries below `2^62` (exact).
@@ -256,10 +281,18 @@ pub fn smallest_eigenvector(c: &Sym3) -> Option<[i32; 3]> {
         narrow(&adjugate_wide(&m))
     };
     let v0 = dominant_column(&a0)?;
-    // Fast path: one power step. The separation test also rejects a v0 that converged to
-    // another eigenvector (its Rayleigh quotient is then not the largest eigenvalue).
-    let mut v1 = mul_vec(&a0, &v0);
-    if normalise_vec(&mut v1) && same_direction(&v1, &v0) && well_separated(&a0, &v1) {
+    let raw = mul_vec(&a0, &v0);
+    let mut v1 = raw;
+    if !normalise_vec(&mut v1) {
+        return None;
+    }
+    if clearly_planar(&a0, &v0, &raw) {
+        return Some([v1[0] as i32, v1[1] as i32, v1[2] as i32]);
+    }
+    // One power step that has converged, confirmed by the separation test (which also
+    // rejects a v0 that converged to another eigenvector: its Rayleigh quotient is then
+    // not the largest eigenvalue).
+    if same_direction(&v1, &v0) && well_separated(&a0, &v1) {
         return Some([v1[0] as i32, v1[1] as i32, v1[2] as i32]);
     }
     // Robust path: columns of A^(2^k), which cannot stay orthogonal to the answer.
