@@ -14,6 +14,7 @@ pub mod camera;
 pub mod light;
 pub mod noise;
 pub mod render;
+pub mod roughness;
 pub mod terrain;
 
 pub use camera::{RigidTransform, SimCamera};
