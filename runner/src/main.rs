@@ -83,6 +83,10 @@ enum Command {
         #[arg(long, default_value_t = 5)]
         repeat: usize,
     },
+    /// Render the synthetic training set (paper Section 3.2): RGB, depth, semantic and roughness
+    /// labels, true slope and metadata per frame at working resolution, plus splits.json,
+    /// stats.json (class shares, Weighted Cross Entropy weights), contact sheets and timing.json.
+    Dataset(DatasetArgs),
     /// Runs the geometry path of the sample frame on a thread with a stack of --bytes and
     /// exits 0 if it completes (a stack overflow aborts the process). Used by
     /// bench/geometry_vs_open3d.sh to bound the core's peak stack.
@@ -92,6 +96,81 @@ enum Command {
         #[arg(long)]
         bytes: usize,
     },
+}
+
+#[derive(clap::Args)]
+struct DatasetArgs {
+    /// Output directory (created if missing).
+    #[arg(long)]
+    out: PathBuf,
+    /// Number of frames (the paper's set has 670).
+    #[arg(long, default_value_t = 670)]
+    count: usize,
+    /// Dataset seed: the same seed and options give byte-identical files.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Worker threads (default: one per CPU); results do not depend on it.
+    #[arg(long)]
+    workers: Option<usize>,
+    /// Render resolution (square), pixels.
+    #[arg(long, default_value_t = 1024)]
+    size: usize,
+    /// Working (output) resolution (square), pixels; must divide --size (factor 1..=16).
+    #[arg(long, default_value_t = 256)]
+    working: usize,
+    /// Frames (rover poses) per generated world.
+    #[arg(long, default_value_t = 5)]
+    frames_per_scene: usize,
+    /// Stereo-like depth noise, standard deviation per metre of depth squared (0 = exact depth).
+    #[arg(long, default_value_t = 0.0)]
+    depth_noise_per_m2: f64,
+    /// Side of each world, metres.
+    #[arg(long, default_value_t = 40.0, hide = true)]
+    world_size_m: f64,
+    /// Do not draw the progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// `regolith dataset`: see `regolith_runner::sim::dataset`.
+fn dataset(args: DatasetArgs) -> Result<(), String> {
+    use regolith_runner::sim::dataset::{generate_dataset, DatasetOptions};
+    let opts = DatasetOptions {
+        count: args.count,
+        seed: args.seed,
+        render_size: args.size,
+        working_size: args.working,
+        frames_per_scene: args.frames_per_scene,
+        depth_noise_per_m2: args.depth_noise_per_m2,
+        world_size_m: args.world_size_m,
+        ..DatasetOptions::default()
+    };
+    opts.validate()?;
+    let go = || generate_dataset(&args.out, &opts, !args.quiet);
+    eprintln!(
+        "regolith: rendering {} frames ({} scenes) at {}x{} -> {}x{} into {}",
+        opts.count,
+        opts.scenes(),
+        opts.render_size,
+        opts.render_size,
+        opts.working_size,
+        opts.working_size,
+        args.out.display()
+    );
+    let report = match args.workers {
+        Some(0) => return Err("--workers must be at least 1".into()),
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(|e| format!("cannot start {n} worker threads: {e}"))?
+            .install(go)?,
+        None => go()?,
+    };
+    eprintln!(
+        "regolith: {} frames in {:.1} s ({:.3} frames/s, {} workers); wrote splits.json, stats.json, contact_sheet.png, timing.json",
+        report.frames, report.wall_s, report.frames_per_s, report.workers
+    );
+    Ok(())
 }
 
 fn grid_config(
@@ -296,6 +375,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::ProbeStack { bytes } => probe_stack(bytes),
+        Command::Dataset(args) => dataset(args),
         cmd => run(cmd),
     };
     match result {

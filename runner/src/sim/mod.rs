@@ -11,11 +11,13 @@
 //! * [`noise`]: seeded RNG and noise used by all of the above.
 
 pub mod camera;
+pub mod dataset;
 pub mod light;
 pub mod noise;
 pub mod render;
 pub mod roughness;
 pub mod terrain;
+pub mod traverse;
 
 pub use camera::{RigidTransform, SimCamera};
 pub use light::Lighting;
