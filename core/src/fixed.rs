@@ -153,19 +153,43 @@ pub fn atan2_first_quadrant(y: u64, x: u64) -> Angle {
     if x == 0 {
         return Angle::QUARTER;
     }
-    // Keep the shifted numerator below 2^63.
+    // Keep both below 2^32 (ratio_q30's domain).
     let (mut y, mut x) = (y, x);
     while y > (1 << 32) - 1 || x > (1 << 32) - 1 {
         y >>= 1;
         x >>= 1;
     }
     if y <= x {
-        let t = ((y << 30) + x / 2) / x;
-        Angle(atan_unit_bam(t as i64))
+        Angle(atan_unit_bam(ratio_q30(y, x) as i64))
     } else {
-        let t = ((x << 30) + y / 2) / y;
-        Angle(Angle::QUARTER.0 - atan_unit_bam(t as i64))
+        Angle(Angle::QUARTER.0 - atan_unit_bam(ratio_q30(x, y) as i64))
     }
+}
+
+/// `n / d` in Q30 for `0 <= n <= d < 2^32`, `d > 0`, within 8 units (Q30) of the exact
+/// quotient, without a division instruction (a 64-bit divide costs tens of cycles and does
+/// not pipeline): `d` is scaled into `[2^31, 2^32)`, its reciprocal is refined by three
+/// Newton steps `r <- r (2 - X r)` from the linear seed `48/17 - 32/17 X` (relative error
+/// 1/17, then 3.5e-3, 1.2e-5, 1.5e-10), and `n` is multiplied by it. A zero `d` gives 0.
+#[inline]
+pub fn ratio_q30(n: u64, d: u64) -> u64 {
+    if d == 0 || d > u32::MAX as u64 {
+        return 0;
+    }
+    if n >= d {
+        return 1 << 30;
+    }
+    let s = d.leading_zeros() - 32;
+    let x = d << s; // X = x / 2^32 in [0.5, 1)
+    let mut r = 3_031_741_620u64 - x * 8 / 17; // Q30 seed of 1/X
+    let mut i = 0;
+    while i < 3 {
+        let e = (x * r) >> 32; // X r in Q30, near 2^30
+        r = (r * ((2u64 << 30).saturating_sub(e))) >> 30;
+        i += 1;
+    }
+    // n / d = (n 2^s / 2^32) / X, so in Q30: (n << s) * r / 2^32.
+    ((n << s) * r) >> 32
 }
 
 /// Index of the most significant set bit plus one (0 for 0): the bit length of `|x|`.
@@ -226,6 +250,28 @@ mod tests {
         assert!(sqrt_approx_u64(x.max(1)) > 0);
         let top = sqrt_approx_u64(u64::MAX) as f64;
         assert!((top - 4_294_967_296.0).abs() < 20.0);
+    }
+
+    #[test]
+    fn ratio_q30_close_to_exact_division() {
+        let mut state = 0x2545_F491_4F6C_DD1Du64;
+        for i in 0..200_000u64 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let d = match i % 3 {
+                0 => (state >> 32).max(1),
+                1 => (state >> (32 + state % 32)).max(1),
+                _ => 1 + i,
+            };
+            let n = (state & 0xFFFF_FFFF) % (d + 1);
+            let exact = (n << 30) / d;
+            let got = ratio_q30(n, d);
+            assert!(got.abs_diff(exact) <= 8, "n={n} d={d} exact={exact} got={got}");
+        }
+        assert_eq!(ratio_q30(5, 5), 1 << 30);
+        assert_eq!(ratio_q30(0, 7), 0);
+        assert_eq!(ratio_q30(3, 0), 0);
     }
 
     #[test]
