@@ -2,7 +2,6 @@
 //! to planar depth (mm) by a small ray-caster in this file: a pinhole mast camera 1.8 m above a
 //! heightfield, tilted down 30 deg.
 
-
 use rayon::prelude::*;
 use regolith_runner::sim::roughness::*;
 
