@@ -267,7 +267,10 @@ mod tests {
             let n = (state & 0xFFFF_FFFF) % (d + 1);
             let exact = (n << 30) / d;
             let got = ratio_q30(n, d);
-            assert!(got.abs_diff(exact) <= 8, "n={n} d={d} exact={exact} got={got}");
+            assert!(
+                got.abs_diff(exact) <= 8,
+                "n={n} d={d} exact={exact} got={got}"
+            );
         }
         assert_eq!(ratio_q30(5, 5), 1 << 30);
         assert_eq!(ratio_q30(0, 7), 0);
