@@ -21,7 +21,7 @@ use std::cell::RefCell;
 
 use proptest::prelude::*;
 mod common;
-use common::{run, try_run};
+use common::{direction, normalise, run, try_run};
 use proptest::test_runner::TestCaseResult;
 use regolith_core::eigen::smallest_eigenvector;
 use regolith_core::normals::{
@@ -56,10 +56,6 @@ fn unit_noise(state: &mut u64) -> f64 {
     (splitmix(state) >> 11) as f64 / (1u64 << 52) as f64 - 1.0
 }
 
-fn normalise(v: [f64; 3]) -> [f64; 3] {
-    let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-    [v[0] / n, v[1] / n, v[2] / n]
-}
 
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [
@@ -69,24 +65,6 @@ fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     ]
 }
 
-/// Surface normal directions: the whole sphere, axis-aligned, near-vertical normals
-/// (flat ground) and near-horizontal ones (walls).
-fn direction() -> impl Strategy<Value = [f64; 3]> {
-    prop_oneof![
-        5 => prop::array::uniform3(-1.0f64..1.0)
-            .prop_filter("not too short", |v| v.iter().map(|x| x * x).sum::<f64>() > 1e-2)
-            .prop_map(normalise),
-        2 => (0usize..6).prop_map(|i| {
-            let mut v = [0.0; 3];
-            v[i % 3] = if i < 3 { 1.0 } else { -1.0 };
-            v
-        }),
-        1 => (-0.02f64..0.02, -0.02f64..0.02, prop::bool::ANY)
-            .prop_map(|(x, y, up)| normalise([x, y, if up { 1.0 } else { -1.0 }])),
-        1 => (0.0f64..std::f64::consts::TAU, -0.02f64..0.02)
-            .prop_map(|(a, z)| normalise([a.cos(), a.sin(), z])),
-    ]
-}
 
 #[derive(Debug, Clone, Copy)]
 enum Shape {
@@ -155,9 +133,9 @@ fn surface() -> impl Strategy<Value = SurfaceSpec> {
     });
     (
         (1usize..=20, 1usize..=20),
-        direction(),
+        direction(0.02),
         0.0f64..std::f64::consts::TAU,
-        (range, direction(), pixel_angle, anisotropy),
+        (range, direction(0.02), pixel_angle, anisotropy),
         shape,
         noise,
         invalid,

@@ -14,7 +14,7 @@ use std::cell::RefCell;
 
 use proptest::prelude::*;
 mod common;
-use common::{run, try_run};
+use common::{direction, run, try_run};
 use proptest::test_runner::TestCaseResult;
 use regolith_core::angle::Angle;
 use regolith_core::cost::Cost;
@@ -26,32 +26,7 @@ use regolith_verify::reference::{angle_to_radians, slope_cost_f64, slope_deg_f64
 
 const SLOPE_TOL_DEG: f64 = 0.05;
 
-fn normalise(v: [f64; 3]) -> [f64; 3] {
-    let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-    [v[0] / n, v[1] / n, v[2] / n]
-}
 
-fn direction() -> impl Strategy<Value = [f64; 3]> {
-    prop_oneof![
-        5 => prop::array::uniform3(-1.0f64..1.0)
-            .prop_filter("not too short", |v| v.iter().map(|x| x * x).sum::<f64>() > 1e-2)
-            .prop_map(normalise),
-        2 => (0usize..6).prop_map(|i| {
-            let mut v = [0.0; 3];
-            v[i % 3] = if i < 3 { 1.0 } else { -1.0 };
-            v
-        }),
-        1 => (0usize..12).prop_map(|i| {
-            // Diagonals: 45 deg slopes and (1, 1, 1)-type directions.
-            let s = |b: usize| if i >> b & 1 == 1 { -1.0 } else { 1.0 };
-            if i < 8 { normalise([s(0), s(1), s(2)]) } else { normalise([s(0), 0.0, s(1)]) }
-        }),
-        1 => (-1e-3f64..1e-3, -1e-3f64..1e-3, prop::bool::ANY)
-            .prop_map(|(x, y, up)| normalise([x, y, if up { 1.0 } else { -1.0 }])),
-        1 => (0.0f64..std::f64::consts::TAU, -1e-3f64..1e-3)
-            .prop_map(|(a, z)| normalise([a.cos(), a.sin(), z])),
-    ]
-}
 
 /// Integer vector with the given direction and largest component `2^e`.
 fn scaled(dir: [f64; 3], e: f64) -> [i32; 3] {
@@ -99,14 +74,14 @@ fn slope_matches_f64() {
     let r1 = try_run(
         "slope_matches_f64 (normal range)",
         6000,
-        (direction(), 29.0f64..30.0),
+        (direction(1e-3), 29.0f64..30.0),
         |(d, e)| check_slope(scaled(d, e), &mut max_err.borrow_mut()),
     );
     // Any scale from 2^12 to 2^30.
     let r2 = try_run(
         "slope_matches_f64 (any scale >= 2^12)",
         6000,
-        (direction(), 12.0f64..30.0),
+        (direction(1e-3), 12.0f64..30.0),
         |(d, e)| check_slope(scaled(d, e), &mut max_err_any.borrow_mut()),
     );
     eprintln!(
@@ -127,7 +102,7 @@ fn slope_small_vectors() {
     let r = try_run(
         "slope_small_vectors",
         4000,
-        (direction(), 0.0f64..12.0),
+        (direction(1e-3), 0.0f64..12.0),
         |(d, e)| check_slope(scaled(d, e), &mut max_err.borrow_mut()),
     );
     eprintln!(
