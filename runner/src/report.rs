@@ -142,7 +142,7 @@ pub fn write_outputs(
     let slope = slope_degrees(run);
     let slope_ticks = [0.0, 15.0, 30.0, 45.0, 60.0, 70.0, 90.0];
     let scale = if w <= 320 { 2 } else { 1 };
-    let spec = PictureSpec {
+    let slope_spec = PictureSpec {
         title: "Slope per pixel (normal vs +Z)",
         units: "deg",
         min: 0.0,
@@ -161,7 +161,7 @@ pub fn write_outputs(
                 height: h,
                 values: &slope,
             },
-            &spec,
+            &slope_spec,
         ),
         &dir.join("slope_map.png"),
     )?;
@@ -224,33 +224,14 @@ pub fn write_outputs(
         flip_vertical: false,
         notes: &notes,
     };
-    let mut img = render_picture(
-        &Field {
-            width: gw,
-            height: gh,
-            values: &gd,
-        },
-        &spec,
-    );
-    let layout = crate::picture::picture_layout(
-        &Field {
-            width: gw,
-            height: gh,
-            values: &gd,
-        },
-        &spec,
-    );
-    let (mx, my) = crate::picture::field_to_picture(
-        &Field {
-            width: gw,
-            height: gh,
-            values: &gd,
-        },
-        &spec,
-        gw as f32 / 2.0,
-        gh as f32 / 2.0,
-    );
-    let _ = layout;
+    let grid_field = Field {
+        width: gw,
+        height: gh,
+        values: &gd,
+    };
+    let mut img = render_picture(&grid_field, &spec);
+    let (mx, my) =
+        crate::picture::field_to_picture(&grid_field, &spec, gw as f32 / 2.0, gh as f32 / 2.0);
     draw_marker(&mut img, mx, my, [255, 255, 255]);
     save(&img, &dir.join("cost_grid.png"))?;
     note("cost_grid.png");
@@ -259,15 +240,9 @@ pub fn write_outputs(
         let ts: Vec<f32> = t.slope_deg.iter().map(|&x| x as f32).collect();
         let spec = PictureSpec {
             title: "True slope (analytic scene)",
-            units: "deg",
-            min: 0.0,
-            max: 90.0,
-            colormap: Colormap::Turbo,
-            ticks: &slope_ticks,
-            scale,
             unknown_label: "no surface",
-            flip_vertical: false,
             notes: &[],
+            ..slope_spec
         };
         save(
             &render_picture(
