@@ -27,6 +27,7 @@ pub mod backproject;
 pub mod camera;
 pub mod checksum;
 pub mod cost;
+pub mod crc32;
 pub mod downscale;
 pub mod eigen;
 pub mod error;
@@ -37,6 +38,7 @@ pub mod grid;
 pub mod normals;
 pub mod slope;
 pub mod slope_cost;
+pub mod wire;
 
 pub use angle::Angle;
 pub use backproject::Point;
