@@ -25,6 +25,27 @@ pub enum ConfigError {
     Weights,
     /// The downscale factor is zero, too large, or does not divide the image size.
     Downscale,
+    /// A tensor dimension is zero, a size overflows `usize`, or the shapes of a kernel's
+    /// tensors do not fit together (see [`crate::nn`]).
+    TensorShape,
+    /// A tensor layout's channel window does not fit its pixel stride
+    /// (`offset + channels > stride`).
+    TensorLayout,
+    /// A zero point is outside `[-128, 127]`.
+    ZeroPoint,
+    /// Tensors that must share quantization (max-pool, concatenation) have different zero
+    /// points.
+    QuantMismatch,
+    /// A requantization multiplier is not 0 or in `[2^30, 2^31)`, or a shift is outside
+    /// `[-31, 30]` (see [`crate::quant`]).
+    Requant,
+    /// The fused activation range is not `-128 <= min <= max <= 127`.
+    Activation,
+    /// The convolution kernel size is not supported (odd, `1..=7`).
+    KernelSize,
+    /// The exp table of the classification head is invalid (entry 0 not positive, or an
+    /// entry outside `[0, 2^30]`), or the class count is outside `1..=256`.
+    ExpTable,
 }
 
 /// Which caller-provided buffer has the wrong size.
@@ -53,6 +74,26 @@ pub enum BufferKind {
     Scratch,
     /// Fusion input or output.
     Fusion,
+    /// An int8 kernel's (first) input activations.
+    NnInput,
+    /// An int8 kernel's second input activations (concatenation).
+    NnInput2,
+    /// An int8 kernel's output activations.
+    NnOutput,
+    /// Convolution weights (int8).
+    Weights,
+    /// Per-channel int32 bias.
+    Bias,
+    /// Per-channel requantization multipliers.
+    Multipliers,
+    /// Per-channel requantization shifts.
+    Shifts,
+    /// The head's exp table.
+    ExpTable,
+    /// The head's per-pixel class output.
+    Classes,
+    /// The head's per-pixel confidence output.
+    Confidence,
 }
 
 /// The error type of every fallible core function.

@@ -2,5 +2,6 @@
 //!
 //! The proptest suites in `tests/` hold `regolith-core` to these references.
 
+pub mod nn_reference;
 pub mod reference;
 pub mod scene;

@@ -56,7 +56,6 @@ fn unit_noise(state: &mut u64) -> f64 {
     (splitmix(state) >> 11) as f64 / (1u64 << 52) as f64 - 1.0
 }
 
-
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [
         a[1] * b[2] - a[2] * b[1],
@@ -64,7 +63,6 @@ fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
         a[0] * b[1] - a[1] * b[0],
     ]
 }
-
 
 #[derive(Debug, Clone, Copy)]
 enum Shape {

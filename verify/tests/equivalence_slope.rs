@@ -26,8 +26,6 @@ use regolith_verify::reference::{angle_to_radians, slope_cost_f64, slope_deg_f64
 
 const SLOPE_TOL_DEG: f64 = 0.05;
 
-
-
 /// Integer vector with the given direction and largest component `2^e`.
 fn scaled(dir: [f64; 3], e: f64) -> [i32; 3] {
     let m = dir.iter().fold(0.0f64, |a, x| a.max(x.abs()));
