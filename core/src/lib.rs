@@ -35,6 +35,7 @@ pub mod fixed;
 pub mod fusion;
 pub mod geometry;
 pub mod grid;
+pub mod model;
 pub mod nn;
 pub mod normals;
 pub mod quant;

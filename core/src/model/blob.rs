@@ -1,0 +1,920 @@
+//! The flight-model blob (format version 1) and its checked zero-copy view.
+//!
+//! A blob is little-endian on every host and is read field by field through
+//! [`crate::wire`] (no alignment, no `unsafe`, the same on big-endian CPUs).
+//! [`ModelView::new_checked`] validates the whole blob once, in the style of smoltcp's
+//! `new_checked`: any byte string either gives a view or a [`ModelError`] naming what is
+//! wrong, and nothing panics. After that the accessors ([`ModelView::tensor`],
+//! [`ModelView::layer`]) re-read the tables from the bytes (zero copy) and stay total.
+//!
+//! # Byte layout
+//!
+//! ```text
+//! offset        size      field
+//! 0             32        header
+//!   0           4           magic b"RGM1"
+//!   4           2           format version, u16 = 1
+//!   6           2           flags, u16 = 0 (none defined; any set bit is refused)
+//!   8           4           total length in bytes, u32 (= the slice length)
+//!   12          4           CRC-32 (IEEE, crate::crc32) of bytes[16..total length]
+//!   16          2           tensor count T, 1..=MAX_TENSORS
+//!   18          2           layer count L, 1..=MAX_LAYERS
+//!   20          2           input tensor id
+//!   22          2           output tensor id (the logits the head reads)
+//!   24          4           activation arena length in bytes, u32 (= the furthest
+//!                           tensor end, exactly)
+//!   28          2           input mode: 0 = int8 input, 1 = RGB u8 (q = x - 128)
+//!   30          2           reserved, 0
+//! 32            20 T      tensor table, entry i = tensor id i
+//!   +0          2           height, u16 >= 1
+//!   +2          2           width, u16 >= 1
+//!   +4          2           channels, u16 >= 1
+//!   +6          2           pixel stride (channels of the buffer), u16
+//!   +8          2           channel offset within the pixel, u16
+//!   +10         2           zero point, i16 in [-128, 127]
+//!   +12         2           parent tensor id (0xFFFF = none: a root buffer)
+//!   +14         2           reserved, 0
+//!   +16         4           arena offset in bytes, u32
+//! 32 + 20 T     36 L      layer table, run in order
+//!   +0          1           op: 1 Conv, 2 TransposeConv2x2, 3 MaxPool2x2, 4 Concat, 5 Head
+//!   +1          1           conv kernel side k (odd, 1..=7); 0 for other ops
+//!   +2          2           input 0 tensor id
+//!   +4          2           input 1 tensor id (Concat), else 0xFFFF
+//!   +6          2           output tensor id (0xFFFF for Head)
+//!   +8          2           activation min, i16 (Conv, TransposeConv2x2), else 0
+//!   +10         2           activation max, i16 (Conv, TransposeConv2x2), else 0
+//!   +12         4           weights offset  (int8 OHWI)   \
+//!   +16         4           weights length in bytes        |  offsets relative to the data
+//!   +20         4           bias offset     (LE i32 x Cout) |  section; all 0 where the op
+//!   +24         4           multiplier offset (LE i32 x Cout) | has no such parameter
+//!   +28         4           shift offset    (LE i32 x Cout) |
+//!   +32         4           exp table offset (LE i32 x 256, Head only)  /
+//! 32 + 20 T + 36 L          data section, to the end of the blob
+//! ```
+//!
+//! # What is validated
+//!
+//! Header: magic, version, flags, length, CRC, counts, reserved fields, ids in range.
+//! Tensors: non-zero dimensions, sizes without overflow, zero points, layouts, arena
+//! placement inside the activation arena. Layers: op codes, unused fields zero, tensor ids,
+//! every parameter range inside the data section (checked arithmetic), lengths, shapes by
+//! the kernels' own rules, multipliers and shifts ([`crate::quant::check_multiplier`]),
+//! activation ranges, shared zero points (max-pool, concatenation), the exp table
+//! ([`crate::nn::head::check_exp_table`]); exactly one Head, and it is the last layer and
+//! reads the output tensor.
+//!
+//! Graph order: time 0 is the input, layer `i` runs at time `i + 1`. A layer may read only
+//! the input or a tensor written at an earlier time; every tensor other than the input is
+//! written by exactly one layer, the input by none, and every tensor is read at least once.
+//!
+//! # Buffers, windows and liveness (the arena rule)
+//!
+//! A *root* tensor (parent 0xFFFF) is dense (`stride == channels`, offset 0) and occupies
+//! the bytes `[arena offset, arena offset + H W C)`. A *window* tensor `w` with parent `P`
+//! is the channel slice `offset..offset + C_w` of `P`'s pixels: `P` is a root, `w` has
+//! `P`'s height, width, zero point and arena offset, `stride == C_P`, and `w` is an input of
+//! the Concat layer that writes `P`, at the channel position where that Concat puts it
+//! (`0` for input 0, `C_in0` for input 1). The layer writing `w` thus writes straight into
+//! the concatenation, and the Concat copies nothing for that input.
+//!
+//! A *buffer* is a root with its windows. Its live interval is `[first write, last read]`
+//! over all its members (closed, in the times above). Rule: two buffers whose live
+//! intervals intersect occupy disjoint arena byte ranges. And no layer reads and writes the
+//! same buffer, except a Concat reading its own windows (which it then does not touch).
+//! Together these make every layer's inputs and output disjoint slices of the arena, so the
+//! engine obtains them with `split_at_mut`, and no tensor is overwritten while it may still
+//! be read.
+
+use crate::crc32::crc32;
+use crate::error::ConfigError;
+use crate::nn::head::{check_exp_table, EXP_TABLE_LEN, MAX_CLASSES};
+use crate::nn::pool::max_pool_2x2_output_shape;
+use crate::nn::tensor::{I32s, Layout, Shape};
+use crate::quant::{check_activation, check_multiplier, check_zero_point};
+use crate::wire::range;
+
+/// The magic number at offset 0.
+pub const MAGIC: [u8; 4] = *b"RGM1";
+/// The format version this core reads.
+pub const FORMAT_VERSION: u16 = 1;
+/// Header bytes.
+pub const HEADER_LEN: usize = 32;
+/// Bytes per tensor-table entry.
+pub const TENSOR_ENTRY_LEN: usize = 20;
+/// Bytes per layer-table entry.
+pub const LAYER_ENTRY_LEN: usize = 36;
+/// The CRC covers the blob from this offset to its end.
+pub const CRC_START: usize = 16;
+/// Most tensors in a model (bounds the validator's stack arrays: 3 x 2 bytes each).
+pub const MAX_TENSORS: usize = 256;
+/// Most layers in a model.
+pub const MAX_LAYERS: usize = 256;
+/// The "no tensor" id.
+pub const NO_TENSOR: u16 = 0xFFFF;
+/// Input mode 0: the caller provides the int8 input tensor.
+pub const INPUT_INT8: u16 = 0;
+/// Input mode 1: RGB u8 pixels, real value `x / 255`, quantized with scale 1/255 and zero
+/// point -128, i.e. `q = x - 128` exactly (the input tensor's zero point must be -128).
+pub const INPUT_RGB_U8: u16 = 1;
+
+/// What is wrong with a blob (or, from the engine, with a run).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum ModelError {
+    /// Shorter than the header.
+    TooShort,
+    /// The magic number is not `RGM1`.
+    Magic,
+    /// A format version this core does not read.
+    Version(u16),
+    /// Flags set that this version does not define.
+    Flags(u16),
+    /// The declared total length differs from the slice length.
+    Length {
+        /// Declared in the header.
+        declared: u32,
+        /// The slice length.
+        actual: usize,
+    },
+    /// The CRC does not match the bytes (corruption).
+    Crc {
+        /// Stored in the header.
+        stored: u32,
+        /// Computed over the bytes.
+        computed: u32,
+    },
+    /// Tensor or layer count zero or above the maximum, or the tables do not fit.
+    Counts,
+    /// A reserved header field is not zero, or the input mode is unknown.
+    Header,
+    /// The header's input or output tensor id is out of range, or the input is not a
+    /// root (or has zero point other than -128 in RGB mode).
+    InputOutput,
+    /// A tensor-table entry is invalid.
+    Tensor {
+        /// Tensor id.
+        tensor: u16,
+        /// What is wrong.
+        fault: TensorFault,
+    },
+    /// A layer-table entry is invalid.
+    Layer {
+        /// Layer index.
+        layer: u16,
+        /// What is wrong.
+        fault: LayerFault,
+    },
+    /// A tensor is never written (and is not the input), or never read.
+    Unused {
+        /// Tensor id.
+        tensor: u16,
+    },
+    /// A window tensor is not an input of the Concat that writes its parent.
+    Window {
+        /// Tensor id.
+        tensor: u16,
+    },
+    /// The header's activation arena length is not exactly the end of the furthest
+    /// tensor (a plan states its size tightly).
+    ArenaLen,
+    /// Two buffers live at the same time overlap in the arena.
+    Overlap {
+        /// Root tensor of one buffer.
+        a: u16,
+        /// Root tensor of the other.
+        b: u16,
+    },
+    /// The engine was given a buffer of the wrong length, or a kernel refused a layer
+    /// (a corrupted view; a validated blob does not do this).
+    Run(crate::error::Error),
+}
+
+/// What is wrong with a tensor entry.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum TensorFault {
+    /// A zero dimension, or a size that overflows.
+    Shape,
+    /// Zero point outside `[-128, 127]`.
+    ZeroPoint,
+    /// A root that is not dense, or a window whose channels do not fit its stride.
+    Layout,
+    /// The parent is out of range, itself a window, or does not match (height, width,
+    /// stride, zero point, arena offset).
+    Parent,
+    /// The tensor's bytes are not inside the activation arena.
+    Arena,
+    /// The reserved field is not zero.
+    Reserved,
+}
+
+/// What is wrong with a layer entry.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum LayerFault {
+    /// Unknown op code.
+    Op,
+    /// A field the op does not use is not zero (or 0xFFFF for tensor ids).
+    Unused,
+    /// A tensor id is out of range.
+    TensorId,
+    /// A parameter range is outside the data section (or overflows), or has the wrong
+    /// length.
+    Data,
+    /// The shapes do not fit the op.
+    Shape,
+    /// A quantization parameter is invalid (kernel size, zero points, multipliers, shifts,
+    /// activation range, exp table).
+    Quant(ConfigError),
+    /// Reads a tensor not yet written.
+    Order,
+    /// Writes a tensor already written (or the input).
+    Rewrite,
+    /// Reads and writes the same buffer.
+    SameBuffer,
+    /// The Head is missing, not last, repeated, or does not read the output tensor.
+    Head,
+}
+
+/// A layer's operation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum Op {
+    /// `k x k` convolution, stride 1, same padding ([`crate::nn::conv2d`]).
+    Conv {
+        /// Kernel side (odd, 1..=7).
+        k: usize,
+    },
+    /// 2x2 stride-2 transposed convolution ([`crate::nn::transpose_conv_2x2`]).
+    TransposeConv2x2,
+    /// 2x2 max-pool ([`crate::nn::max_pool_2x2`]).
+    MaxPool2x2,
+    /// Channel concatenation `[input 0 | input 1]`.
+    Concat,
+    /// Argmax and confidence ([`crate::nn::argmax_confidence`]).
+    Head,
+}
+
+impl Op {
+    /// The op code stored in the layer table.
+    pub fn code(self) -> u8 {
+        match self {
+            Op::Conv { .. } => 1,
+            Op::TransposeConv2x2 => 2,
+            Op::MaxPool2x2 => 3,
+            Op::Concat => 4,
+            Op::Head => 5,
+        }
+    }
+}
+
+/// A tensor-table entry.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct TensorInfo {
+    /// Where the tensor lies in its buffer (shape, stride, channel offset).
+    pub layout: Layout,
+    /// Zero point.
+    pub zero_point: i32,
+    /// The root tensor whose channel window this is, if any.
+    pub parent: Option<u16>,
+    /// Arena byte offset of the buffer.
+    pub arena_offset: usize,
+}
+
+impl TensorInfo {
+    /// The tensor's shape.
+    pub const fn shape(&self) -> Shape {
+        self.layout.shape
+    }
+
+    /// Bytes of its buffer, `H * W * stride` (`None` on a zero dimension, overflow or a
+    /// bad window).
+    pub fn buffer_len(&self) -> Option<usize> {
+        self.layout.buffer_len().ok()
+    }
+}
+
+/// A layer-table entry, with its parameters as slices of the blob.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct LayerInfo<'a> {
+    /// The operation.
+    pub op: Op,
+    /// Input tensor ids (`inputs[1]` is [`NO_TENSOR`] except for Concat).
+    pub inputs: [u16; 2],
+    /// Output tensor id ([`NO_TENSOR`] for Head).
+    pub output: u16,
+    /// Fused activation minimum (convolutions).
+    pub act_min: i32,
+    /// Fused activation maximum (convolutions).
+    pub act_max: i32,
+    /// Int8 weights (OHWI) as bytes; empty when the op has none.
+    pub weights: &'a [u8],
+    /// Bias, LE i32 per output channel.
+    pub bias: I32s<'a>,
+    /// Multipliers, LE i32 per output channel.
+    pub multipliers: I32s<'a>,
+    /// Shifts, LE i32 per output channel.
+    pub shifts: I32s<'a>,
+    /// Exp table (Head), LE i32 x 256.
+    pub exp_table: I32s<'a>,
+}
+
+/// A validated model blob.
+#[derive(Debug, Clone, Copy)]
+pub struct ModelView<'a> {
+    bytes: &'a [u8],
+    tensors: usize,
+    layers: usize,
+    input: u16,
+    output: u16,
+    activation_len: usize,
+    staging_len: usize,
+    input_mode: u16,
+}
+
+fn u16_at(b: &[u8], off: usize) -> Option<u16> {
+    let s = range(b, off, 2)?;
+    Some(u16::from_le_bytes([s[0], s[1]]))
+}
+
+fn u32_at(b: &[u8], off: usize) -> Option<u32> {
+    let s = range(b, off, 4)?;
+    Some(u32::from_le_bytes([s[0], s[1], s[2], s[3]]))
+}
+
+fn i16_at(b: &[u8], off: usize) -> Option<i32> {
+    u16_at(b, off).map(|v| v as i16 as i32)
+}
+
+/// A layer entry as stored, before interpretation.
+struct RawLayer {
+    op: u8,
+    k: u8,
+    in0: u16,
+    in1: u16,
+    out: u16,
+    act_min: i32,
+    act_max: i32,
+    w_off: u32,
+    w_len: u32,
+    bias: u32,
+    mult: u32,
+    shift: u32,
+    exp: u32,
+}
+
+impl<'a> ModelView<'a> {
+    /// Validates `bytes` as a version-1 model blob (see the module documentation for every
+    /// check). Cost: one CRC pass over the blob plus `O(T^2 + L)` table checks and one read
+    /// of every multiplier, shift and exp-table entry; stack below 2 KiB.
+    pub fn new_checked(bytes: &'a [u8]) -> Result<Self, ModelError> {
+        let mut view = Self::check_header(bytes)?;
+        view.check_tensors()?;
+        view.check_layers_and_graph()?;
+        Ok(view)
+    }
+
+    fn check_header(bytes: &'a [u8]) -> Result<Self, ModelError> {
+        if bytes.len() < HEADER_LEN {
+            return Err(ModelError::TooShort);
+        }
+        if bytes.get(0..4) != Some(&MAGIC[..]) {
+            return Err(ModelError::Magic);
+        }
+        let h = |off: usize| u16_at(bytes, off).unwrap_or(0);
+        let w = |off: usize| u32_at(bytes, off).unwrap_or(0);
+        let version = h(4);
+        if version != FORMAT_VERSION {
+            return Err(ModelError::Version(version));
+        }
+        let flags = h(6);
+        if flags != 0 {
+            return Err(ModelError::Flags(flags));
+        }
+        let declared = w(8);
+        if declared as usize != bytes.len() || declared as u64 != bytes.len() as u64 {
+            return Err(ModelError::Length {
+                declared,
+                actual: bytes.len(),
+            });
+        }
+        let stored = w(12);
+        let computed = crc32(bytes.get(CRC_START..).unwrap_or(&[]));
+        if stored != computed {
+            return Err(ModelError::Crc { stored, computed });
+        }
+        let (tensors, layers) = (h(16) as usize, h(18) as usize);
+        if tensors == 0 || tensors > MAX_TENSORS || layers == 0 || layers > MAX_LAYERS {
+            return Err(ModelError::Counts);
+        }
+        // Cannot overflow: counts are at most 256.
+        let data_start = HEADER_LEN + TENSOR_ENTRY_LEN * tensors + LAYER_ENTRY_LEN * layers;
+        if data_start > bytes.len() {
+            return Err(ModelError::Counts);
+        }
+        let input_mode = h(28);
+        if h(30) != 0 || (input_mode != INPUT_INT8 && input_mode != INPUT_RGB_U8) {
+            return Err(ModelError::Header);
+        }
+        let (input, output) = (h(20), h(22));
+        if input as usize >= tensors || output as usize >= tensors {
+            return Err(ModelError::InputOutput);
+        }
+        Ok(ModelView {
+            bytes,
+            tensors,
+            layers,
+            input,
+            output,
+            activation_len: w(24) as usize,
+            staging_len: 0,
+            input_mode,
+        })
+    }
+
+    fn data_start(&self) -> usize {
+        HEADER_LEN + TENSOR_ENTRY_LEN * self.tensors + LAYER_ENTRY_LEN * self.layers
+    }
+
+    /// The data section (empty if the view were inconsistent; never for a checked one).
+    fn data(&self) -> &'a [u8] {
+        self.bytes.get(self.data_start()..).unwrap_or(&[])
+    }
+
+    /// `n` bytes at data offset `off` (relative to the data section).
+    fn data_range(&self, off: u32, n: usize) -> Option<&'a [u8]> {
+        range(self.data(), off as usize, n)
+    }
+
+    fn raw_tensor(&self, i: usize) -> Option<(TensorInfo, u16)> {
+        if i >= self.tensors {
+            return None;
+        }
+        let b = HEADER_LEN + TENSOR_ENTRY_LEN * i;
+        let bytes = self.bytes;
+        let shape = Shape::new(
+            u16_at(bytes, b)? as usize,
+            u16_at(bytes, b + 2)? as usize,
+            u16_at(bytes, b + 4)? as usize,
+        );
+        let layout = Layout::window(
+            shape,
+            u16_at(bytes, b + 6)? as usize,
+            u16_at(bytes, b + 8)? as usize,
+        );
+        let parent = match u16_at(bytes, b + 12)? {
+            NO_TENSOR => None,
+            p => Some(p),
+        };
+        let info = TensorInfo {
+            layout,
+            zero_point: i16_at(bytes, b + 10)?,
+            parent,
+            arena_offset: u32_at(bytes, b + 16)? as usize,
+        };
+        Some((info, u16_at(bytes, b + 14)?))
+    }
+
+    fn raw_layer(&self, i: usize) -> Option<RawLayer> {
+        if i >= self.layers {
+            return None;
+        }
+        let b = HEADER_LEN + TENSOR_ENTRY_LEN * self.tensors + LAYER_ENTRY_LEN * i;
+        let bytes = self.bytes;
+        Some(RawLayer {
+            op: *bytes.get(b)?,
+            k: *bytes.get(b + 1)?,
+            in0: u16_at(bytes, b + 2)?,
+            in1: u16_at(bytes, b + 4)?,
+            out: u16_at(bytes, b + 6)?,
+            act_min: i16_at(bytes, b + 8)?,
+            act_max: i16_at(bytes, b + 10)?,
+            w_off: u32_at(bytes, b + 12)?,
+            w_len: u32_at(bytes, b + 16)?,
+            bias: u32_at(bytes, b + 20)?,
+            mult: u32_at(bytes, b + 24)?,
+            shift: u32_at(bytes, b + 28)?,
+            exp: u32_at(bytes, b + 32)?,
+        })
+    }
+
+    fn check_tensors(&self) -> Result<(), ModelError> {
+        let mut furthest = 0usize;
+        for i in 0..self.tensors {
+            let id = i as u16;
+            let fault = |fault| ModelError::Tensor { tensor: id, fault };
+            let (t, reserved) = self.raw_tensor(i).ok_or(ModelError::Counts)?;
+            if reserved != 0 {
+                return Err(fault(TensorFault::Reserved));
+            }
+            let s = t.shape();
+            if s.height == 0 || s.width == 0 || s.channels == 0 {
+                return Err(fault(TensorFault::Shape));
+            }
+            if check_zero_point(t.zero_point).is_err() {
+                return Err(fault(TensorFault::ZeroPoint));
+            }
+            let len = match t.layout.buffer_len() {
+                Ok(n) => n,
+                Err(crate::error::Error::Config(ConfigError::TensorLayout)) => {
+                    return Err(fault(TensorFault::Layout))
+                }
+                Err(_) => return Err(fault(TensorFault::Shape)),
+            };
+            match t.parent {
+                None => {
+                    if !t.layout.is_dense() {
+                        return Err(fault(TensorFault::Layout));
+                    }
+                }
+                Some(p) => {
+                    let (pt, _) = self
+                        .raw_tensor(p as usize)
+                        .ok_or(fault(TensorFault::Parent))?;
+                    let ps = pt.shape();
+                    if p == id
+                        || pt.parent.is_some()
+                        || ps.height != s.height
+                        || ps.width != s.width
+                        || t.layout.stride != ps.channels
+                        || pt.zero_point != t.zero_point
+                        || pt.arena_offset != t.arena_offset
+                    {
+                        return Err(fault(TensorFault::Parent));
+                    }
+                }
+            }
+            match t.arena_offset.checked_add(len) {
+                Some(end) if end <= self.activation_len => furthest = furthest.max(end),
+                _ => return Err(fault(TensorFault::Arena)),
+            }
+        }
+        if furthest != self.activation_len {
+            return Err(ModelError::ArenaLen);
+        }
+        Ok(())
+    }
+
+    /// Tensor `i` (checked at load; `None` out of range).
+    pub fn tensor(&self, i: u16) -> Option<TensorInfo> {
+        self.raw_tensor(i as usize).map(|(t, _)| t)
+    }
+
+    /// The root of tensor `i`'s buffer (itself, or its parent).
+    fn root(&self, i: u16) -> u16 {
+        match self.tensor(i) {
+            Some(TensorInfo {
+                parent: Some(p), ..
+            }) => p,
+            _ => i,
+        }
+    }
+
+    /// Arena byte range `(offset, len)` of tensor `i`'s buffer.
+    pub fn footprint(&self, i: u16) -> Option<(usize, usize)> {
+        let t = self.tensor(i)?;
+        Some((t.arena_offset, t.buffer_len()?))
+    }
+
+    /// Layer `i` with its parameters sliced from the blob. Checked at load for a view
+    /// from [`ModelView::new_checked`]; this re-checks only what it needs to stay total.
+    pub fn layer(&self, i: usize) -> Result<LayerInfo<'a>, ModelError> {
+        let li = i as u16;
+        let fault = |fault| ModelError::Layer { layer: li, fault };
+        let r = self.raw_layer(i).ok_or(ModelError::Counts)?;
+        let op = match r.op {
+            1 => Op::Conv { k: r.k as usize },
+            2 => Op::TransposeConv2x2,
+            3 => Op::MaxPool2x2,
+            4 => Op::Concat,
+            5 => Op::Head,
+            _ => return Err(fault(LayerFault::Op)),
+        };
+        let tensor_ok = |t: u16| (t as usize) < self.tensors;
+        let channels = |t: u16| self.tensor(t).map(|t| t.shape().channels).unwrap_or(0);
+        let empty = I32s::Le(&[]);
+        let mut info = LayerInfo {
+            op,
+            inputs: [r.in0, r.in1],
+            output: r.out,
+            act_min: r.act_min,
+            act_max: r.act_max,
+            weights: &[],
+            bias: empty,
+            multipliers: empty,
+            shifts: empty,
+            exp_table: empty,
+        };
+        if !tensor_ok(r.in0) {
+            return Err(fault(LayerFault::TensorId));
+        }
+        let uses_in1 = matches!(op, Op::Concat);
+        let uses_out = !matches!(op, Op::Head);
+        let uses_params = matches!(op, Op::Conv { .. } | Op::TransposeConv2x2);
+        if uses_in1 != (r.in1 != NO_TENSOR) || uses_out != (r.out != NO_TENSOR) {
+            return Err(fault(LayerFault::Unused));
+        }
+        if (uses_in1 && !tensor_ok(r.in1)) || (uses_out && !tensor_ok(r.out)) {
+            return Err(fault(LayerFault::TensorId));
+        }
+        if !matches!(op, Op::Conv { .. }) && r.k != 0 {
+            return Err(fault(LayerFault::Unused));
+        }
+        if !uses_params
+            && (r.act_min != 0
+                || r.act_max != 0
+                || r.w_off != 0
+                || r.w_len != 0
+                || r.bias != 0
+                || r.mult != 0
+                || r.shift != 0)
+        {
+            return Err(fault(LayerFault::Unused));
+        }
+        if !matches!(op, Op::Head) && r.exp != 0 {
+            return Err(fault(LayerFault::Unused));
+        }
+        if uses_params {
+            let cout = channels(r.out);
+            let n = cout.checked_mul(4).ok_or(fault(LayerFault::Data))?;
+            let get = |off| self.data_range(off, n).ok_or(fault(LayerFault::Data));
+            info.weights = self
+                .data_range(r.w_off, r.w_len as usize)
+                .ok_or(fault(LayerFault::Data))?;
+            info.bias = I32s::Le(get(r.bias)?);
+            info.multipliers = I32s::Le(get(r.mult)?);
+            info.shifts = I32s::Le(get(r.shift)?);
+        }
+        if matches!(op, Op::Head) {
+            info.exp_table = I32s::Le(
+                self.data_range(r.exp, EXP_TABLE_LEN * 4)
+                    .ok_or(fault(LayerFault::Data))?,
+            );
+        }
+        Ok(info)
+    }
+
+    /// Checks one layer's shapes and parameters (not the graph).
+    fn check_layer(&self, i: usize, l: &LayerInfo<'a>) -> Result<(), ModelError> {
+        let fault = |fault| ModelError::Layer {
+            layer: i as u16,
+            fault,
+        };
+        let quant = |e: ConfigError| fault(LayerFault::Quant(e));
+        let t = |id: u16| self.tensor(id).ok_or(fault(LayerFault::TensorId));
+        let a = t(l.inputs[0])?;
+        let (is, zin) = (a.shape(), a.zero_point);
+        let out = if l.output == NO_TENSOR {
+            None
+        } else {
+            Some(t(l.output)?)
+        };
+        match (l.op, out) {
+            (Op::Conv { .. }, Some(o)) | (Op::TransposeConv2x2, Some(o)) => {
+                let os = o.shape();
+                let (kk, up) = match l.op {
+                    Op::Conv { k } => {
+                        if k == 0 || k % 2 == 0 || k > crate::nn::conv::MAX_KERNEL_SIZE {
+                            return Err(quant(ConfigError::KernelSize));
+                        }
+                        (k, 1)
+                    }
+                    _ => (2, 2),
+                };
+                if is.height.checked_mul(up) != Some(os.height)
+                    || is.width.checked_mul(up) != Some(os.width)
+                {
+                    return Err(fault(LayerFault::Shape));
+                }
+                let n = (kk * kk)
+                    .checked_mul(is.channels)
+                    .and_then(|n| n.checked_mul(os.channels));
+                if n != Some(l.weights.len()) {
+                    return Err(fault(LayerFault::Data));
+                }
+                check_activation(l.act_min, l.act_max).map_err(quant)?;
+                for c in 0..os.channels {
+                    check_multiplier(l.multipliers.get(c), l.shifts.get(c)).map_err(quant)?;
+                }
+            }
+            (Op::MaxPool2x2, Some(o)) => {
+                if max_pool_2x2_output_shape(is) != Some(o.shape()) {
+                    return Err(fault(LayerFault::Shape));
+                }
+                if o.zero_point != zin {
+                    return Err(quant(ConfigError::QuantMismatch));
+                }
+            }
+            (Op::Concat, Some(o)) => {
+                let b = t(l.inputs[1])?;
+                let (bs, os) = (b.shape(), o.shape());
+                if is.height != os.height
+                    || is.width != os.width
+                    || bs.height != os.height
+                    || bs.width != os.width
+                    || is.channels.checked_add(bs.channels) != Some(os.channels)
+                {
+                    return Err(fault(LayerFault::Shape));
+                }
+                if zin != o.zero_point || b.zero_point != o.zero_point {
+                    return Err(quant(ConfigError::QuantMismatch));
+                }
+                // An input placed in the output's buffer must sit where the Concat puts it.
+                for (j, at) in [(0usize, 0usize), (1, is.channels)] {
+                    let x = if j == 0 { a } else { b };
+                    if x.parent == Some(l.output) && x.layout.offset != at {
+                        return Err(fault(LayerFault::SameBuffer));
+                    }
+                }
+            }
+            (Op::Head, None) => {
+                if is.channels > MAX_CLASSES {
+                    return Err(quant(ConfigError::ExpTable));
+                }
+                if check_exp_table(l.exp_table).is_err() {
+                    return Err(quant(ConfigError::ExpTable));
+                }
+            }
+            _ => return Err(fault(LayerFault::Unused)),
+        }
+        Ok(())
+    }
+
+    fn check_layers_and_graph(&mut self) -> Result<(), ModelError> {
+        const UNSET: u16 = u16::MAX;
+        // Times: 0 = input, layer i = i + 1 (<= 256).
+        let mut def = [UNSET; MAX_TENSORS];
+        let mut last = [UNSET; MAX_TENSORS];
+        let mut producer = [UNSET; MAX_TENSORS];
+        let input = self.tensor(self.input).ok_or(ModelError::InputOutput)?;
+        if input.parent.is_some() || (self.input_mode == INPUT_RGB_U8 && input.zero_point != -128) {
+            return Err(ModelError::InputOutput);
+        }
+        def[self.input as usize] = 0;
+        let mut staging = 0usize;
+        for i in 0..self.layers {
+            let fault = |fault| ModelError::Layer {
+                layer: i as u16,
+                fault,
+            };
+            let l = self.layer(i)?;
+            self.check_layer(i, &l)?;
+            staging = staging.max(l.weights.len());
+            let time = (i + 1) as u16;
+            let n_in = if matches!(l.op, Op::Concat) { 2 } else { 1 };
+            for &x in &l.inputs[..n_in] {
+                if def[x as usize] == UNSET {
+                    return Err(fault(LayerFault::Order));
+                }
+                last[x as usize] = time;
+            }
+            if matches!(l.op, Op::Head) {
+                if i + 1 != self.layers || l.inputs[0] != self.output {
+                    return Err(fault(LayerFault::Head));
+                }
+                continue;
+            }
+            if i + 1 == self.layers {
+                return Err(fault(LayerFault::Head));
+            }
+            let o = l.output;
+            if def[o as usize] != UNSET {
+                return Err(fault(LayerFault::Rewrite));
+            }
+            def[o as usize] = time;
+            producer[o as usize] = i as u16;
+            let ro = self.root(o);
+            for &x in &l.inputs[..n_in] {
+                let in_place =
+                    matches!(l.op, Op::Concat) && self.tensor(x).and_then(|t| t.parent) == Some(o);
+                if !in_place && self.root(x) == ro {
+                    return Err(fault(LayerFault::SameBuffer));
+                }
+            }
+        }
+        // Every tensor written (or the input) and read; windows are concat inputs.
+        for t in 0..self.tensors {
+            if def[t] == UNSET || last[t] == UNSET {
+                return Err(ModelError::Unused { tensor: t as u16 });
+            }
+            if let Some(p) = self.tensor(t as u16).and_then(|x| x.parent) {
+                let ok = match producer.get(p as usize) {
+                    Some(&l) if l != UNSET => match self.layer(l as usize) {
+                        Ok(c) => matches!(c.op, Op::Concat) && c.inputs.contains(&(t as u16)),
+                        Err(_) => false,
+                    },
+                    _ => false,
+                };
+                if !ok {
+                    return Err(ModelError::Window { tensor: t as u16 });
+                }
+            }
+        }
+        // Buffer live intervals: [min write, max read] over root and windows.
+        let mut start = [UNSET; MAX_TENSORS];
+        let mut end = [0u16; MAX_TENSORS];
+        for t in 0..self.tensors {
+            let r = self.root(t as u16) as usize;
+            start[r] = start[r].min(def[t]);
+            end[r] = end[r].max(last[t]);
+        }
+        for a in 0..self.tensors {
+            if self.tensor(a as u16).map(|t| t.parent.is_some()) != Some(false) {
+                continue;
+            }
+            let (ao, al) = self.footprint(a as u16).ok_or(ModelError::Counts)?;
+            for b in a + 1..self.tensors {
+                if self.tensor(b as u16).map(|t| t.parent.is_some()) != Some(false) {
+                    continue;
+                }
+                let (bo, bl) = self.footprint(b as u16).ok_or(ModelError::Counts)?;
+                let live_together = start[a] <= end[b] && start[b] <= end[a];
+                // Footprints end within the arena (checked), so these sums do not overflow.
+                let overlap = ao < bo + bl && bo < ao + al;
+                if live_together && overlap {
+                    return Err(ModelError::Overlap {
+                        a: a as u16,
+                        b: b as u16,
+                    });
+                }
+            }
+        }
+        if self.activation_len.checked_add(staging).is_none() {
+            return Err(ModelError::Counts);
+        }
+        self.staging_len = staging;
+        Ok(())
+    }
+
+    /// Re-computes the CRC over the blob and compares it with the header's (radiation
+    /// upsets in flash or RAM). Cost: one table lookup, one XOR and one shift per byte of
+    /// the blob (its whole length less 16 bytes), no other memory; see the crate README for
+    /// measured figures.
+    pub fn verify_crc(&self) -> Result<(), ModelError> {
+        let stored = u32_at(self.bytes, 12).unwrap_or(0);
+        let computed = crc32(self.bytes.get(CRC_START..).unwrap_or(&[]));
+        if stored == computed {
+            Ok(())
+        } else {
+            Err(ModelError::Crc { stored, computed })
+        }
+    }
+
+    /// Re-runs the whole load-time validation on the same bytes (CRC, tables and the arena
+    /// plan's invariants): a deeper check than [`ModelView::verify_crc`], `O(T^2 + L)`
+    /// beyond the CRC pass.
+    pub fn verify_all(&self) -> Result<(), ModelError> {
+        Self::new_checked(self.bytes).map(|_| ())
+    }
+
+    /// Bytes of caller memory [`crate::model::engine::run`] needs: the activation arena
+    /// followed by the weight staging area.
+    pub fn arena_len(&self) -> usize {
+        self.activation_len + self.staging_len
+    }
+
+    /// Bytes of the activation plan (tensors live here).
+    pub fn activation_len(&self) -> usize {
+        self.activation_len
+    }
+
+    /// Bytes of the weight staging area: the largest layer's weights. The nn kernels take
+    /// weights as `&[i8]` and safe Rust cannot view the blob's `&[u8]` as `&[i8]`, so the
+    /// engine copies each layer's weights there before running it (one pass over all
+    /// weights per frame).
+    pub fn staging_len(&self) -> usize {
+        self.staging_len
+    }
+
+    /// Number of tensors.
+    pub fn tensor_count(&self) -> usize {
+        self.tensors
+    }
+
+    /// Number of layers.
+    pub fn layer_count(&self) -> usize {
+        self.layers
+    }
+
+    /// The input tensor id.
+    pub fn input(&self) -> u16 {
+        self.input
+    }
+
+    /// The output (logits) tensor id.
+    pub fn output(&self) -> u16 {
+        self.output
+    }
+
+    /// [`INPUT_INT8`] or [`INPUT_RGB_U8`].
+    pub fn input_mode(&self) -> u16 {
+        self.input_mode
+    }
+
+    /// The blob.
+    pub fn bytes(&self) -> &'a [u8] {
+        self.bytes
+    }
+}

@@ -1,0 +1,432 @@
+//! Serialises a quantized graph into a Regolith model blob (format version 1; the byte
+//! layout is documented in `regolith_core::model::blob`), after planning its arena.
+//!
+//! Arena plan (as TensorFlow Lite Micro's greedy planner, plus in-place concatenation):
+//! 1. Windows: each Concat input that can be written straight into its channel slice of
+//!    the Concat output becomes a window of it, so the Concat copies nothing. An input
+//!    qualifies unless it is the model input, already a window, itself a Concat output,
+//!    the same tensor as the other input, or its producer reads (or a window's producer
+//!    reads it from) the Concat output's buffer (a layer may not read and write one
+//!    buffer).
+//! 2. Buffers (a root tensor and its windows) get the live interval
+//!    `[first write, last read]` (time 0 = input, layer i = time i + 1).
+//! 3. Buffers are placed in order of decreasing size (ties: earlier start, lower id), each
+//!    at the lowest offset that does not overlap any already placed buffer whose interval
+//!    intersects its own.
+//!
+//! The lower bound reported is the largest sum of buffer sizes live at one time; no plan
+//! with the same buffers can be smaller.
+
+use regolith_core::crc32::crc32;
+use regolith_core::model::blob::{
+    FORMAT_VERSION, HEADER_LEN, LAYER_ENTRY_LEN, MAGIC, NO_TENSOR, TENSOR_ENTRY_LEN,
+};
+
+/// A tensor of the graph: shape and zero point (its place is planned).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TensorDesc {
+    /// Height, width, channels.
+    pub shape: [usize; 3],
+    /// Zero point.
+    pub zero_point: i32,
+}
+
+/// Weights and per-channel parameters of a convolution.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ConvParams {
+    /// Int8 weights, OHWI.
+    pub weights: Vec<i8>,
+    /// Bias per output channel.
+    pub bias: Vec<i32>,
+    /// Q31 multiplier per output channel.
+    pub multipliers: Vec<i32>,
+    /// Shift per output channel.
+    pub shifts: Vec<i32>,
+    /// Activation minimum.
+    pub act_min: i32,
+    /// Activation maximum.
+    pub act_max: i32,
+}
+
+/// One layer, with tensor ids indexing [`GraphDesc::tensors`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum LayerDesc {
+    /// `k x k` convolution.
+    Conv {
+        /// Kernel side.
+        k: usize,
+        /// Input tensor.
+        input: usize,
+        /// Output tensor.
+        output: usize,
+        /// Parameters.
+        params: ConvParams,
+    },
+    /// 2x2 stride-2 transposed convolution.
+    TransposeConv2x2 {
+        /// Input tensor.
+        input: usize,
+        /// Output tensor.
+        output: usize,
+        /// Parameters.
+        params: ConvParams,
+    },
+    /// 2x2 max-pool.
+    MaxPool2x2 {
+        /// Input tensor.
+        input: usize,
+        /// Output tensor.
+        output: usize,
+    },
+    /// `[inputs[0] | inputs[1]]` along channels.
+    Concat {
+        /// Input tensors.
+        inputs: [usize; 2],
+        /// Output tensor.
+        output: usize,
+    },
+    /// Argmax + confidence.
+    Head {
+        /// Logits tensor.
+        input: usize,
+        /// Q30 exp table, 256 entries.
+        exp_table: Vec<i32>,
+    },
+}
+
+impl LayerDesc {
+    /// Input tensor ids.
+    pub fn inputs(&self) -> Vec<usize> {
+        match self {
+            LayerDesc::Conv { input, .. }
+            | LayerDesc::TransposeConv2x2 { input, .. }
+            | LayerDesc::MaxPool2x2 { input, .. }
+            | LayerDesc::Head { input, .. } => vec![*input],
+            LayerDesc::Concat { inputs, .. } => inputs.to_vec(),
+        }
+    }
+
+    /// Output tensor id (none for the head).
+    pub fn output(&self) -> Option<usize> {
+        match self {
+            LayerDesc::Conv { output, .. }
+            | LayerDesc::TransposeConv2x2 { output, .. }
+            | LayerDesc::MaxPool2x2 { output, .. }
+            | LayerDesc::Concat { output, .. } => Some(*output),
+            LayerDesc::Head { .. } => None,
+        }
+    }
+}
+
+/// A whole graph.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct GraphDesc {
+    /// Tensors (id = index).
+    pub tensors: Vec<TensorDesc>,
+    /// Layers in execution order (the head last).
+    pub layers: Vec<LayerDesc>,
+    /// The input tensor.
+    pub input: usize,
+    /// The logits tensor the head reads.
+    pub output: usize,
+    /// 0 = int8 input, 1 = RGB u8 (`q = x - 128`, input zero point -128).
+    pub input_mode: u16,
+}
+
+/// Planner options.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PlanOptions {
+    /// Place Concat inputs as windows of the Concat output (no copy).
+    pub in_place_concat: bool,
+}
+
+impl Default for PlanOptions {
+    fn default() -> Self {
+        PlanOptions {
+            in_place_concat: true,
+        }
+    }
+}
+
+/// An arena plan.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Plan {
+    /// Per tensor: the Concat output it is a window of, with its channel offset.
+    pub window: Vec<Option<(usize, usize)>>,
+    /// Per tensor: arena byte offset of its buffer.
+    pub offset: Vec<usize>,
+    /// Bytes of the activation arena.
+    pub arena_len: usize,
+    /// The largest sum of buffer sizes live at one time.
+    pub lower_bound: usize,
+    /// Concat inputs that still need a copy.
+    pub copies: usize,
+}
+
+fn elements(t: &TensorDesc) -> usize {
+    t.shape[0] * t.shape[1] * t.shape[2]
+}
+
+/// Def and last-read times of every tensor (time 0 = input, layer i = i + 1).
+fn lifetimes(g: &GraphDesc) -> Result<(Vec<usize>, Vec<usize>), String> {
+    let n = g.tensors.len();
+    let mut def = vec![usize::MAX; n];
+    let mut last = vec![usize::MAX; n];
+    *def.get_mut(g.input).ok_or("input id out of range")? = 0;
+    for (i, l) in g.layers.iter().enumerate() {
+        for x in l.inputs() {
+            if x >= n || def[x] == usize::MAX {
+                return Err(format!("layer {i} reads tensor {x} before it is written"));
+            }
+            last[x] = i + 1;
+        }
+        if let Some(o) = l.output() {
+            if o >= n || def[o] != usize::MAX {
+                return Err(format!("layer {i} writes tensor {o} twice or out of range"));
+            }
+            def[o] = i + 1;
+        }
+    }
+    for t in 0..n {
+        if def[t] == usize::MAX || last[t] == usize::MAX {
+            return Err(format!("tensor {t} is never written or never read"));
+        }
+    }
+    Ok((def, last))
+}
+
+/// Plans the arena of `g`.
+pub fn plan(g: &GraphDesc, opts: PlanOptions) -> Result<Plan, String> {
+    let n = g.tensors.len();
+    let (def, last) = lifetimes(g)?;
+    let mut producer = vec![usize::MAX; n];
+    for (i, l) in g.layers.iter().enumerate() {
+        if let Some(o) = l.output() {
+            producer[o] = i;
+        }
+    }
+    let mut window: Vec<Option<(usize, usize)>> = vec![None; n];
+    let mut copies = 0;
+    let is_concat_out = |t: usize| {
+        producer[t] != usize::MAX && matches!(g.layers[producer[t]], LayerDesc::Concat { .. })
+    };
+    for l in &g.layers {
+        let LayerDesc::Concat { inputs, output } = l else {
+            continue;
+        };
+        let root = |w: &Vec<Option<(usize, usize)>>, t: usize| w[t].map(|(p, _)| p).unwrap_or(t);
+        let mut at = 0;
+        for (j, &x) in inputs.iter().enumerate() {
+            let c = g.tensors[x].shape[2];
+            let ok = opts.in_place_concat
+                && x != g.input
+                && window[x].is_none()
+                && !is_concat_out(x)
+                && !(j == 1 && inputs[0] == x)
+                && g.tensors[x].zero_point == g.tensors[*output].zero_point
+                // x's producer must not read the output's buffer...
+                && g.layers[producer[x]]
+                    .inputs()
+                    .iter()
+                    .all(|&r| root(&window, r) != *output)
+                // ...and no producer of an existing window of the output may read x.
+                && (0..n).all(|y| {
+                    window[y].map(|(p, _)| p) != Some(*output)
+                        || !g.layers[producer[y]].inputs().contains(&x)
+                });
+            if ok {
+                window[x] = Some((*output, at));
+            } else {
+                copies += 1;
+            }
+            at += c;
+        }
+    }
+    // Buffers: intervals over root and windows.
+    let root = |t: usize| window[t].map(|(p, _)| p).unwrap_or(t);
+    let mut start = vec![usize::MAX; n];
+    let mut end = vec![0usize; n];
+    for t in 0..n {
+        let r = root(t);
+        start[r] = start[r].min(def[t]);
+        end[r] = end[r].max(last[t]);
+    }
+    let roots: Vec<usize> = (0..n).filter(|&t| window[t].is_none()).collect();
+    let mut order = roots.clone();
+    order.sort_by_key(|&t| (std::cmp::Reverse(elements(&g.tensors[t])), start[t], t));
+    let mut offset = vec![0usize; n];
+    let mut placed: Vec<usize> = Vec::new();
+    let mut arena_len = 0;
+    for &t in &order {
+        let size = elements(&g.tensors[t]);
+        let mut busy: Vec<(usize, usize)> = placed
+            .iter()
+            .filter(|&&p| start[p] <= end[t] && start[t] <= end[p])
+            .map(|&p| (offset[p], offset[p] + elements(&g.tensors[p])))
+            .collect();
+        busy.sort();
+        let mut at = 0;
+        for (b0, b1) in busy {
+            if at + size <= b0 {
+                break;
+            }
+            at = at.max(b1);
+        }
+        offset[t] = at;
+        arena_len = arena_len.max(at + size);
+        placed.push(t);
+    }
+    for t in 0..n {
+        offset[t] = offset[root(t)];
+    }
+    let lower_bound = (0..=g.layers.len())
+        .map(|time| {
+            roots
+                .iter()
+                .filter(|&&r| start[r] <= time && time <= end[r])
+                .map(|&r| elements(&g.tensors[r]))
+                .sum::<usize>()
+        })
+        .max()
+        .unwrap_or(0);
+    Ok(Plan {
+        window,
+        offset,
+        arena_len,
+        lower_bound,
+        copies,
+    })
+}
+
+fn put16(b: &mut Vec<u8>, v: u16) {
+    b.extend_from_slice(&v.to_le_bytes());
+}
+
+fn put32(b: &mut Vec<u8>, v: u32) {
+    b.extend_from_slice(&v.to_le_bytes());
+}
+
+fn u16_of(v: usize, what: &str) -> Result<u16, String> {
+    u16::try_from(v).map_err(|_| format!("{what} = {v} does not fit u16"))
+}
+
+fn u32_of(v: usize, what: &str) -> Result<u32, String> {
+    u32::try_from(v).map_err(|_| format!("{what} = {v} does not fit u32"))
+}
+
+/// Plans `g` and serialises it with that plan.
+pub fn write(g: &GraphDesc, opts: PlanOptions) -> Result<(Vec<u8>, Plan), String> {
+    let p = plan(g, opts)?;
+    let bytes = write_with_plan(g, &p)?;
+    Ok((bytes, p))
+}
+
+/// Serialises `g` with a given plan (tests use this to write deliberately bad plans; the
+/// loader is the judge of validity).
+pub fn write_with_plan(g: &GraphDesc, p: &Plan) -> Result<Vec<u8>, String> {
+    let (nt, nl) = (g.tensors.len(), g.layers.len());
+    let mut data: Vec<u8> = Vec::new();
+    let push_i32s = |data: &mut Vec<u8>, v: &[i32]| -> Result<u32, String> {
+        let off = u32_of(data.len(), "data offset")?;
+        for x in v {
+            data.extend_from_slice(&x.to_le_bytes());
+        }
+        Ok(off)
+    };
+    let mut table = Vec::with_capacity(LAYER_ENTRY_LEN * nl);
+    for l in &g.layers {
+        let ins = l.inputs();
+        let (op, k) = match l {
+            LayerDesc::Conv { k, .. } => (1u8, *k as u8),
+            LayerDesc::TransposeConv2x2 { .. } => (2, 0),
+            LayerDesc::MaxPool2x2 { .. } => (3, 0),
+            LayerDesc::Concat { .. } => (4, 0),
+            LayerDesc::Head { .. } => (5, 0),
+        };
+        table.push(op);
+        table.push(k);
+        put16(&mut table, u16_of(ins[0], "tensor id")?);
+        put16(
+            &mut table,
+            match ins.get(1) {
+                Some(&x) => u16_of(x, "tensor id")?,
+                None => NO_TENSOR,
+            },
+        );
+        put16(
+            &mut table,
+            match l.output() {
+                Some(o) => u16_of(o, "tensor id")?,
+                None => NO_TENSOR,
+            },
+        );
+        let mut fields = [0u32; 7];
+        let mut act = (0i32, 0i32);
+        match l {
+            LayerDesc::Conv { params, .. } | LayerDesc::TransposeConv2x2 { params, .. } => {
+                act = (params.act_min, params.act_max);
+                fields[0] = u32_of(data.len(), "data offset")?;
+                data.extend(params.weights.iter().map(|&w| w as u8));
+                fields[1] = u32_of(params.weights.len(), "weights length")?;
+                fields[2] = push_i32s(&mut data, &params.bias)?;
+                fields[3] = push_i32s(&mut data, &params.multipliers)?;
+                fields[4] = push_i32s(&mut data, &params.shifts)?;
+            }
+            LayerDesc::Head { exp_table, .. } => {
+                fields[5] = push_i32s(&mut data, exp_table)?;
+            }
+            _ => {}
+        }
+        put16(&mut table, act.0 as i16 as u16);
+        put16(&mut table, act.1 as i16 as u16);
+        // weights off, weights len, bias, mult, shift, exp.
+        for f in [
+            fields[0], fields[1], fields[2], fields[3], fields[4], fields[5],
+        ] {
+            put32(&mut table, f);
+        }
+    }
+    let mut b = Vec::new();
+    b.extend_from_slice(&MAGIC);
+    put16(&mut b, FORMAT_VERSION);
+    put16(&mut b, 0);
+    let total = HEADER_LEN + TENSOR_ENTRY_LEN * nt + LAYER_ENTRY_LEN * nl + data.len();
+    put32(&mut b, u32_of(total, "blob length")?);
+    put32(&mut b, 0); // CRC, filled in last
+    put16(&mut b, u16_of(nt, "tensor count")?);
+    put16(&mut b, u16_of(nl, "layer count")?);
+    put16(&mut b, u16_of(g.input, "input id")?);
+    put16(&mut b, u16_of(g.output, "output id")?);
+    put32(&mut b, u32_of(p.arena_len, "arena length")?);
+    put16(&mut b, g.input_mode);
+    put16(&mut b, 0);
+    for (t, d) in g.tensors.iter().enumerate() {
+        let [h, w, c] = d.shape;
+        put16(&mut b, u16_of(h, "height")?);
+        put16(&mut b, u16_of(w, "width")?);
+        put16(&mut b, u16_of(c, "channels")?);
+        let (stride, off, parent) = match p.window[t] {
+            Some((parent, at)) => (g.tensors[parent].shape[2], at, parent as u16),
+            None => (c, 0, NO_TENSOR),
+        };
+        put16(&mut b, u16_of(stride, "stride")?);
+        put16(&mut b, u16_of(off, "channel offset")?);
+        put16(&mut b, d.zero_point as i16 as u16);
+        put16(&mut b, parent);
+        put16(&mut b, 0);
+        put32(&mut b, u32_of(p.offset[t], "arena offset")?);
+    }
+    b.extend_from_slice(&table);
+    b.extend_from_slice(&data);
+    assert_eq!(b.len(), total);
+    fix_crc(&mut b);
+    Ok(b)
+}
+
+/// Recomputes and stores the header CRC (and nothing else) of a blob of at least 16 bytes.
+pub fn fix_crc(b: &mut [u8]) {
+    if b.len() >= 16 {
+        let c = crc32(&b[16..]);
+        b[12..16].copy_from_slice(&c.to_le_bytes());
+    }
+}

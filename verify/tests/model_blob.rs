@@ -1,0 +1,396 @@
+//! The model blob: a written blob loads; every single-bit flip and every truncation is
+//! refused; targeted corruptions (with the CRC recomputed, so validation itself is
+//! exercised) are refused with the right error; random and mutated byte strings never
+//! panic the loader (nor the engine, for those that load).
+
+mod model_common;
+
+use model_common::{unet, Rng};
+use regolith_core::model::blob::{
+    LayerFault, ModelError, ModelView, TensorFault, HEADER_LEN, LAYER_ENTRY_LEN, TENSOR_ENTRY_LEN,
+};
+use regolith_core::model::{run, Input};
+use regolith_quant::blob_writer::{fix_crc, plan, write, write_with_plan, GraphDesc, PlanOptions};
+
+fn small() -> GraphDesc {
+    unet(2, 4, 16, 16, 4, 1)
+}
+
+fn blob(g: &GraphDesc) -> Vec<u8> {
+    write(g, PlanOptions::default()).unwrap().0
+}
+
+#[test]
+fn written_blob_loads_with_its_plan() {
+    let g = small();
+    let (b, p) = write(&g, PlanOptions::default()).unwrap();
+    let v = ModelView::new_checked(&b).unwrap();
+    assert_eq!(v.tensor_count(), g.tensors.len());
+    assert_eq!(v.layer_count(), g.layers.len());
+    assert_eq!(v.activation_len(), p.arena_len);
+    assert!(p.arena_len >= p.lower_bound);
+    assert_eq!(p.copies, 0, "both UNet concat inputs are written in place");
+    v.verify_crc().unwrap();
+    v.verify_all().unwrap();
+    // Copying concat also loads.
+    let (b2, p2) = write(
+        &g,
+        PlanOptions {
+            in_place_concat: false,
+        },
+    )
+    .unwrap();
+    ModelView::new_checked(&b2).unwrap();
+    assert_eq!(p2.copies, 2);
+    println!(
+        "blob {} bytes; arena {} (lower bound {}), staging {}; copy-concat arena {} (lb {})",
+        b.len(),
+        p.arena_len,
+        p.lower_bound,
+        v.staging_len(),
+        p2.arena_len,
+        p2.lower_bound
+    );
+}
+
+#[test]
+fn every_single_bit_flip_is_refused() {
+    let b = blob(&small());
+    let mut m = b.clone();
+    for bit in 0..b.len() * 8 {
+        m[bit / 8] ^= 1 << (bit % 8);
+        assert!(ModelView::new_checked(&m).is_err(), "bit {bit} accepted");
+        m[bit / 8] ^= 1 << (bit % 8);
+    }
+    println!("{} bits flipped, all refused", b.len() * 8);
+}
+
+#[test]
+fn every_truncation_and_extension_is_refused() {
+    let b = blob(&small());
+    for n in 0..b.len() {
+        assert!(
+            ModelView::new_checked(&b[..n]).is_err(),
+            "length {n} accepted"
+        );
+    }
+    let mut e = b.clone();
+    e.push(0);
+    assert!(ModelView::new_checked(&e).is_err());
+    println!("{} truncations refused", b.len());
+}
+
+fn tensor_field(t: usize, off: usize) -> usize {
+    HEADER_LEN + TENSOR_ENTRY_LEN * t + off
+}
+
+fn layer_field(g: &GraphDesc, l: usize, off: usize) -> usize {
+    HEADER_LEN + TENSOR_ENTRY_LEN * g.tensors.len() + LAYER_ENTRY_LEN * l + off
+}
+
+fn patched(b: &[u8], at: usize, bytes: &[u8]) -> Vec<u8> {
+    let mut m = b.to_vec();
+    m[at..at + bytes.len()].copy_from_slice(bytes);
+    fix_crc(&mut m);
+    m
+}
+
+#[test]
+fn header_faults_are_named() {
+    let b = blob(&small());
+    assert_eq!(
+        ModelView::new_checked(&b[..10]).unwrap_err(),
+        ModelError::TooShort
+    );
+    assert_eq!(
+        ModelView::new_checked(&patched(&b, 0, b"RGM2")).unwrap_err(),
+        ModelError::Magic
+    );
+    assert_eq!(
+        ModelView::new_checked(&patched(&b, 4, &[2, 0])).unwrap_err(),
+        ModelError::Version(2)
+    );
+    assert_eq!(
+        ModelView::new_checked(&patched(&b, 6, &[1, 0])).unwrap_err(),
+        ModelError::Flags(1)
+    );
+    assert!(matches!(
+        ModelView::new_checked(&patched(&b, 8, &[0, 0, 0, 0])),
+        Err(ModelError::Length { .. })
+    ));
+    let mut c = b.clone();
+    c[40] ^= 1;
+    assert!(matches!(
+        ModelView::new_checked(&c),
+        Err(ModelError::Crc { .. })
+    ));
+    assert_eq!(
+        ModelView::new_checked(&patched(&b, 16, &[0, 0])).unwrap_err(),
+        ModelError::Counts
+    );
+    assert_eq!(
+        ModelView::new_checked(&patched(&b, 28, &[7, 0])).unwrap_err(),
+        ModelError::Header
+    );
+}
+
+#[test]
+fn table_and_graph_faults_are_named() {
+    let g = small();
+    let b = blob(&g);
+    // Tensor 1: zero point 300, zero height, reserved, arena offset far out.
+    let e = |m: Vec<u8>| ModelView::new_checked(&m).unwrap_err();
+    assert_eq!(
+        e(patched(&b, tensor_field(1, 10), &300i16.to_le_bytes())),
+        ModelError::Tensor {
+            tensor: 1,
+            fault: TensorFault::ZeroPoint
+        }
+    );
+    assert_eq!(
+        e(patched(&b, tensor_field(1, 0), &[0, 0])),
+        ModelError::Tensor {
+            tensor: 1,
+            fault: TensorFault::Shape
+        }
+    );
+    assert_eq!(
+        e(patched(&b, tensor_field(1, 14), &[1, 0])),
+        ModelError::Tensor {
+            tensor: 1,
+            fault: TensorFault::Reserved
+        }
+    );
+    assert_eq!(
+        e(patched(&b, tensor_field(1, 16), &u32::MAX.to_le_bytes())),
+        ModelError::Tensor {
+            tensor: 1,
+            fault: TensorFault::Arena
+        }
+    );
+    // Layer 0: unknown op; a multiplier below 2^30 (first multiplier of layer 0).
+    assert_eq!(
+        e(patched(&b, layer_field(&g, 0, 0), &[9])),
+        ModelError::Layer {
+            layer: 0,
+            fault: LayerFault::Op
+        }
+    );
+    let v = ModelView::new_checked(&b).unwrap();
+    let data_start = layer_field(&g, g.layers.len(), 0);
+    let mult_off =
+        u32::from_le_bytes(b[layer_field(&g, 0, 24)..][..4].try_into().unwrap()) as usize;
+    assert_eq!(
+        e(patched(&b, data_start + mult_off, &5i32.to_le_bytes())),
+        ModelError::Layer {
+            layer: 0,
+            fault: LayerFault::Quant(regolith_core::ConfigError::Requant)
+        }
+    );
+    // Layer 1 reads layer 2's output: order.
+    let t_late = v.layer(2).unwrap().output;
+    assert_eq!(
+        e(patched(&b, layer_field(&g, 1, 2), &t_late.to_le_bytes())),
+        ModelError::Layer {
+            layer: 1,
+            fault: LayerFault::Shape
+        }
+    );
+    // Weights length off by one.
+    let wl = u32::from_le_bytes(b[layer_field(&g, 0, 16)..][..4].try_into().unwrap());
+    assert_eq!(
+        e(patched(&b, layer_field(&g, 0, 16), &(wl + 1).to_le_bytes())),
+        ModelError::Layer {
+            layer: 0,
+            fault: LayerFault::Data
+        }
+    );
+}
+
+#[test]
+fn overlapping_live_tensors_are_refused() {
+    let g = small();
+    let mut p = plan(&g, PlanOptions::default()).unwrap();
+    // Put the first conv's output where the input is (both live at layer 0).
+    let o = g.layers[0].output().unwrap();
+    p.offset[o] = p.offset[g.input];
+    let b = write_with_plan(&g, &p).unwrap();
+    assert!(matches!(
+        ModelView::new_checked(&b),
+        Err(ModelError::Overlap { .. })
+    ));
+    // Overlap with a tensor that is dead by then is fine: the plan itself reuses memory.
+    let p = plan(&g, PlanOptions::default()).unwrap();
+    let distinct: std::collections::BTreeSet<_> = p.offset.iter().collect();
+    assert!(distinct.len() < g.tensors.len());
+}
+
+#[test]
+fn graph_order_and_window_rules() {
+    let g = small();
+    // Swap two layers: the second conv then reads a tensor not yet written.
+    let mut g2 = g.clone();
+    g2.layers.swap(0, 1);
+    let p = plan(&g, PlanOptions::default()).unwrap();
+    let b = write_with_plan(&g2, &p).unwrap();
+    assert_eq!(
+        ModelView::new_checked(&b).unwrap_err(),
+        ModelError::Layer {
+            layer: 0,
+            fault: LayerFault::Order
+        }
+    );
+    // A window at the wrong channel offset.
+    let mut p = plan(&g, PlanOptions::default()).unwrap();
+    let t = (0..g.tensors.len())
+        .find(|&t| matches!(p.window[t], Some((_, 0))))
+        .unwrap();
+    p.window[t] = Some((p.window[t].unwrap().0, 1));
+    let b = write_with_plan(&g, &p).unwrap();
+    assert!(ModelView::new_checked(&b).is_err());
+}
+
+fn try_run(b: &[u8]) -> (bool, bool) {
+    match ModelView::new_checked(b) {
+        Err(_) => (false, false),
+        Ok(v) => {
+            let mut arena = vec![0i8; v.arena_len().min(1 << 24)];
+            let t = v.tensor(v.output()).unwrap().shape();
+            let n = t.height * t.width;
+            let (hh, ww, cc) = {
+                let s = v.tensor(v.input()).unwrap().shape();
+                (s.height, s.width, s.channels)
+            };
+            let rgb = vec![77u8; hh * ww * cc];
+            let mut classes = vec![0u8; n];
+            let mut conf = vec![0u16; n];
+            let input = if v.input_mode() == 1 {
+                Input::Rgb(&rgb)
+            } else {
+                Input::Int8(bytemuck_i8(&rgb))
+            };
+            let r = run(&v, input, &mut arena, &mut classes, &mut conf);
+            if let Err(e) = r {
+                if std::env::var("SHOW_RUN_ERR").is_ok() {
+                    eprintln!("loaded but run failed: {e:?}");
+                }
+            }
+            (true, r.is_ok())
+        }
+    }
+}
+
+fn bytemuck_i8(x: &[u8]) -> &'static [i8] {
+    Box::leak(
+        x.iter()
+            .map(|&b| b as i8)
+            .collect::<Vec<_>>()
+            .into_boxed_slice(),
+    )
+}
+
+fn mutate(rng: &mut Rng, b: &mut Vec<u8>) {
+    let n = rng.range(1, 8);
+    for _ in 0..n {
+        let len = b.len().max(1);
+        match rng.range(0, 9) {
+            0..=3 => {
+                let i = rng.next() as usize % len;
+                if let Some(x) = b.get_mut(i) {
+                    *x ^= 1 << (rng.next() % 8);
+                }
+            }
+            4 | 5 => {
+                let i = rng.next() as usize % len;
+                if let Some(x) = b.get_mut(i) {
+                    *x = rng.next() as u8;
+                }
+            }
+            6 => {
+                // A table field set to an extreme.
+                let i = rng.next() as usize % len.min(HEADER_LEN + 2000);
+                let v: [u8; 2] = match rng.range(0, 3) {
+                    0 => [0, 0],
+                    1 => [0xFF, 0xFF],
+                    2 => [0xFF, 0x7F],
+                    _ => [0, 0x80],
+                };
+                for (k, x) in v.iter().enumerate() {
+                    if let Some(y) = b.get_mut(i + k) {
+                        *y = *x;
+                    }
+                }
+            }
+            7 => {
+                let cut = rng.next() as usize % (len + 1);
+                b.truncate(cut);
+            }
+            8 => {
+                let i = rng.next() as usize % (b.len() + 1);
+                b.insert(i, rng.next() as u8);
+            }
+            _ => {
+                // Copy a 4-byte field from elsewhere (valid-looking values, wrong places).
+                let i = rng.next() as usize % len;
+                let j = rng.next() as usize % len;
+                for k in 0..4 {
+                    if let (Some(&x), true) = (b.get(j + k), i + k < b.len()) {
+                        b[i + k] = x;
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn random_and_mutated_bytes_never_panic() {
+    let release = !cfg!(debug_assertions);
+    let n: usize = if release { 200_000 } else { 5_000 };
+    let seeds = [small(), unet(3, 2, 8, 8, 3, 9), unet(1, 3, 4, 6, 2, 4)];
+    let blobs: Vec<Vec<u8>> = seeds.iter().map(blob).collect();
+    let mut rng = Rng(0xC0FFEE);
+    let (mut loaded, mut ran_ok, mut total) = (0usize, 0usize, 0usize);
+    let mut kinds = std::collections::BTreeMap::<String, usize>::new();
+    for i in 0..n {
+        let mut b: Vec<u8> = match i % 4 {
+            0 => {
+                // Random bytes, sometimes behind a valid header prefix.
+                let len = rng.range(0, 2048) as usize;
+                let mut b: Vec<u8> = (0..len).map(|_| rng.next() as u8).collect();
+                if rng.next() & 1 == 0 && b.len() >= 32 {
+                    let src = &blobs[i % blobs.len()];
+                    b[..24].copy_from_slice(&src[..24]);
+                    b[8..12].copy_from_slice(&(len as u32).to_le_bytes());
+                    fix_crc(&mut b);
+                }
+                b
+            }
+            _ => {
+                let mut b = blobs[rng.next() as usize % blobs.len()].clone();
+                mutate(&mut rng, &mut b);
+                if i % 4 != 1 {
+                    // Make the CRC and length right so that validation itself is tested.
+                    if b.len() >= 16 {
+                        let l = b.len() as u32;
+                        b[8..12].copy_from_slice(&l.to_le_bytes());
+                    }
+                    fix_crc(&mut b);
+                }
+                b
+            }
+        };
+        total += 1;
+        let r = std::panic::catch_unwind(|| try_run(&b));
+        let (l, ok) = r.unwrap_or_else(|_| panic!("panic on case {i}: {:02x?}", b));
+        loaded += l as usize;
+        ran_ok += ok as usize;
+        if let Err(e) = ModelView::new_checked(&b) {
+            let k = format!("{e:?}");
+            let k = k.split([' ', '(']).next().unwrap_or("").to_string();
+            *kinds.entry(k).or_default() += 1;
+        }
+        b.clear();
+    }
+    println!("{total} cases, {loaded} loaded, {ran_ok} ran OK, errors by kind: {kinds:?}");
+}
