@@ -303,10 +303,10 @@ pub fn smallest_eigenvector(c: &Sym3) -> Option<[i32; 3]> {
         a = square(&a);
         normalise6(&mut a, LIMB);
         let next = dominant_column(&a)?;
-        if same_direction(&next, &v) {
-            if !well_separated(&a0, &next) {
-                return None;
-            }
+        // Two columns can agree on the middle eigenvector while (m2/m1)^(2^k) is still
+        // above 1/3 (the largest diagonal then belongs to it); the separation test tells,
+        // and further squaring moves the largest diagonal to the normal's column.
+        if same_direction(&next, &v) && well_separated(&a0, &next) {
             return Some([next[0] as i32, next[1] as i32, next[2] as i32]);
         }
         v = next;
@@ -348,6 +348,26 @@ mod tests {
         let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
         let cos = (n[0] + n[2]).abs() / (len * 2f64.sqrt());
         assert!(cos > 0.99999, "{v:?}");
+    }
+
+    #[test]
+    fn early_agreement_on_the_middle_eigenvector_is_not_final() {
+        // l = 516 / 647 / 127004 (l1/l2 = 0.80), normal nearly horizontal: the first
+        // columns agree on the middle eigenvector; squaring further must find the normal.
+        let c = [
+            76_863_076,
+            -76_548_276,
+            11_868_074,
+            77_499_576,
+            -11_917_899,
+            2_642_456,
+        ];
+        let v = smallest_eigenvector(&c).expect("l1/l2 = 0.8 is separated");
+        let n = [v[0] as f64, v[1] as f64, v[2] as f64];
+        let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+        let want = [0.708_445_8, 0.705_763_3, 0.001_655_6];
+        let cos = (n[0] * want[0] + n[1] * want[1] + n[2] * want[2]).abs() / len;
+        assert!(cos > 0.9999, "{v:?}");
     }
 
     #[test]
