@@ -10,9 +10,10 @@
 //! For an exact plane (`l1 = 0`) `A` has rank one and its columns *are* the normal.
 //! Most neighbourhoods are settled by one power step from `A`'s column with the largest
 //! diagonal: when the Rayleigh quotient already shows `l1/l2 <= 1/128` the step is final
-//! (error below 0.007 deg, see `clearly_planar`); otherwise a step that has converged is
-//! confirmed by the conditioning test below (which also rejects a step that landed on
-//! another eigenvector). Otherwise `A` is squared repeatedly (`A^(2^k)`, shift-normalised so entries stay below
+//! (error below 0.007 deg, see `clearly_planar`); otherwise a step that moved less than
+//! the tolerance is accepted when the conditioning test below shows `l1/l2 <= 1/2` (a
+//! single step shrinks the error by `l1/l2` only, so a small move proves a small error
+//! only then; the test also rejects a step that landed on another eigenvector). Otherwise `A` is squared repeatedly (`A^(2^k)`, shift-normalised so entries stay below
 //! `2^30` and products below `2^62`) and the column with the largest diagonal is taken
 //! each round: that column's component along the normal is at least `1/sqrt(3)` of it, so
 //! no start can be orthogonal to the answer, and its error shrinks like
@@ -160,10 +161,10 @@ fn same_direction(a: &[i64; 3], b: &[i64; 3]) -> bool {
     cross2 <= (pp >> 10) * (qq >> 10)
 }
 
-/// Whether `m2 <= (15/16) m1` for the adjugate `a` (entries below `2^30`) given its
+/// Whether `m2 <= (ratio_num/ratio_den) m1` for the adjugate `a` (entries below `2^30`) given its
 /// converged dominant eigenvector `v` (normalised). See the module docs for the algebra.
 #[inline]
-fn well_separated(a: &Sym3, v: &[i64; 3]) -> bool {
+fn separated_by(a: &Sym3, v: &[i64; 3], ratio_num: i64, ratio_den: i64) -> bool {
     // Work on b = a * 2^k with entries just below 2^28, so that t^2 below fits in i64 and
     // the integer division for m1 keeps about 28 bits.
     let k = 28 - bit_length(max_abs6(a)) as i32;
@@ -188,7 +189,7 @@ fn well_separated(a: &Sym3, v: &[i64; 3]) -> bool {
     // tr adj(b): the sum of the principal 2x2 minors (each below 2^57).
     let tr_adj = b[0] * b[3] - b[1] * b[1] + b[0] * b[5] - b[2] * b[2] + b[3] * b[5] - b[4] * b[4];
     let p = tr_adj - m1 * s;
-    let t = m1 * MAX_RATIO_NUM / MAX_RATIO_DEN;
+    let t = m1 * ratio_num / ratio_den;
     2 * t >= s && t * t - s * t + p >= 0
 }
 
@@ -289,10 +290,11 @@ pub fn smallest_eigenvector(c: &Sym3) -> Option<[i32; 3]> {
     if clearly_planar(&a0, &v0, &raw) {
         return Some([v1[0] as i32, v1[1] as i32, v1[2] as i32]);
     }
-    // One power step that has converged, confirmed by the separation test (which also
-    // rejects a v0 that converged to another eigenvector: its Rayleigh quotient is then
-    // not the largest eigenvalue).
-    if same_direction(&v1, &v0) && well_separated(&a0, &v1) {
+    // One power step that moved less than the tolerance. A step shrinks the error by
+    // l1/l2 only, so a small move proves a small error only when l1/l2 is well below 1:
+    // require l1/l2 <= 1/2 here (error <= the move). The test also rejects a v0 that sits
+    // on another eigenvector (its Rayleigh quotient is then not the largest eigenvalue).
+    if same_direction(&v1, &v0) && separated_by(&a0, &v1, 1, 2) {
         return Some([v1[0] as i32, v1[1] as i32, v1[2] as i32]);
     }
     // Robust path: columns of A^(2^k), which cannot stay orthogonal to the answer.
@@ -306,7 +308,7 @@ pub fn smallest_eigenvector(c: &Sym3) -> Option<[i32; 3]> {
         // Two columns can agree on the middle eigenvector while (m2/m1)^(2^k) is still
         // above 1/3 (the largest diagonal then belongs to it); the separation test tells,
         // and further squaring moves the largest diagonal to the normal's column.
-        if same_direction(&next, &v) && well_separated(&a0, &next) {
+        if same_direction(&next, &v) && separated_by(&a0, &next, MAX_RATIO_NUM, MAX_RATIO_DEN) {
             return Some([next[0] as i32, next[1] as i32, next[2] as i32]);
         }
         v = next;
