@@ -7,7 +7,7 @@
 
 use proptest::prelude::*;
 mod common;
-use common::run;
+use common::{len_strategy, pick_len, run, Len};
 use regolith_core::angle::Angle;
 use regolith_core::backproject::{backproject, Point};
 use regolith_core::camera::{Camera, Extrinsics, Intrinsics};
@@ -20,41 +20,16 @@ use regolith_core::normals::{estimate_normals, Normal, NormalConfig, WindowMomen
 use regolith_core::slope::slopes;
 use regolith_core::slope_cost::{slope_costs, SlopeCostParams};
 
-/// A buffer length: the right one, off by one, random small, or what wrapping arithmetic
-/// on the stated sizes gives (what a careless caller computes).
-#[derive(Debug, Clone, Copy)]
-enum Len {
-    Right,
-    Plus(usize),
-    Minus(usize),
-    Small(usize),
-}
-
 fn len() -> impl Strategy<Value = Len> {
-    prop_oneof![
-        8 => Just(Len::Right),
-        1 => (1usize..3).prop_map(Len::Plus),
-        1 => (1usize..3).prop_map(Len::Minus),
-        1 => (0usize..64).prop_map(Len::Small),
-    ]
+    len_strategy(8, 3, 64)
 }
 
 /// Largest buffer this suite allocates (elements).
 const CAP: usize = 1 << 16;
 
-/// The length to allocate for a buffer whose right length is `right` (`None`: not
-/// representable), or `None` when that would be too large (then a small wrong length).
+/// The right length, a deliberate error, or what wrapping arithmetic on the sizes gives.
 fn pick(l: Len, right: Option<usize>, wrapped: usize) -> usize {
-    let small_wrong = |s: usize| if Some(s) == right { s + 1 } else { s };
-    match (l, right) {
-        (Len::Right, Some(r)) if r <= CAP => r,
-        (Len::Plus(d), Some(r)) if r <= CAP => r + d,
-        (Len::Minus(d), Some(r)) if r <= CAP && r >= d => r - d,
-        (Len::Small(s), _) => small_wrong(s),
-        // Too big or not representable: the wrapped product when small, else a small one.
-        _ if wrapped <= CAP => wrapped,
-        _ => small_wrong(3),
-    }
+    pick_len(l, right, Some(wrapped), CAP)
 }
 
 fn dim16() -> impl Strategy<Value = u16> {

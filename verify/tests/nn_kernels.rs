@@ -132,6 +132,24 @@ fn le_bytes(v: &[i32]) -> Vec<u8> {
     v.iter().flat_map(|x| x.to_le_bytes()).collect()
 }
 
+/// The kernel's per-channel parameters, read natively or from little-endian bytes (as a
+/// model blob holds them).
+fn channel_requant<'a>(
+    le: bool,
+    native: (&'a [i32], &'a [i32], &'a [i32]),
+    bytes: (&'a [u8], &'a [u8], &'a [u8]),
+    (act_min, act_max): (i32, i32),
+) -> ChannelRequant<'a> {
+    let pick = |n: &'a [i32], b: &'a [u8]| if le { I32s::Le(b) } else { I32s::Native(n) };
+    ChannelRequant {
+        bias: pick(native.0, bytes.0),
+        multipliers: pick(native.1, bytes.1),
+        shifts: pick(native.2, bytes.2),
+        act_min,
+        act_max,
+    }
+}
+
 /// Output buffer fill outside the window, recognisable and position-dependent.
 fn fill(i: usize) -> i8 {
     (i.wrapping_mul(37) % 251) as i8
@@ -256,23 +274,7 @@ fn run_conv(c: ConvCase) -> TestCaseResult {
     );
     note_spread(&reference.data, lo, hi);
     let (bb, mb, sb) = (le_bytes(bias), le_bytes(mult), le_bytes(shift));
-    let requant = if c.le {
-        ChannelRequant {
-            bias: I32s::Le(&bb),
-            multipliers: I32s::Le(&mb),
-            shifts: I32s::Le(&sb),
-            act_min: lo,
-            act_max: hi,
-        }
-    } else {
-        ChannelRequant {
-            bias: I32s::Native(bias),
-            multipliers: I32s::Native(mult),
-            shifts: I32s::Native(shift),
-            act_min: lo,
-            act_max: hi,
-        }
-    };
+    let requant = channel_requant(c.le, (bias, mult, shift), (&bb, &mb, &sb), (lo, hi));
     let conv = Conv2d {
         kernel_size: c.k,
         weights: &c.weights,
@@ -386,23 +388,7 @@ fn run_upconv(c: ConvCase) -> TestCaseResult {
     );
     note_spread(&reference.data, lo, hi);
     let (bb, mb, sb) = (le_bytes(bias), le_bytes(mult), le_bytes(shift));
-    let requant = if c.le {
-        ChannelRequant {
-            bias: I32s::Le(&bb),
-            multipliers: I32s::Le(&mb),
-            shifts: I32s::Le(&sb),
-            act_min: lo,
-            act_max: hi,
-        }
-    } else {
-        ChannelRequant {
-            bias: I32s::Native(bias),
-            multipliers: I32s::Native(mult),
-            shifts: I32s::Native(shift),
-            act_min: lo,
-            act_max: hi,
-        }
-    };
+    let requant = channel_requant(c.le, (bias, mult, shift), (&bb, &mb, &sb), (lo, hi));
     let up = TransposeConv2x2 {
         weights: &c.weights,
         requant,

@@ -10,7 +10,7 @@ use std::cell::Cell;
 
 use proptest::prelude::*;
 mod common;
-use common::run;
+use common::{len_strategy, pick_len, run, Len};
 use regolith_core::nn::concat::{concat_channels, copy_channels};
 use regolith_core::nn::conv::{conv2d, Conv2d};
 use regolith_core::nn::head::argmax_confidence;
@@ -22,35 +22,13 @@ use regolith_core::quant::{check_activation, check_multiplier};
 /// Largest buffer this suite allocates (elements).
 const CAP: usize = 1 << 15;
 
-/// A buffer length: the right one, off by a little, or random small.
-#[derive(Debug, Clone, Copy)]
-enum Len {
-    Right,
-    Plus(usize),
-    Minus(usize),
-    Small(usize),
+/// The right length or a deliberate error (a small wrong one when too large).
+fn pick(l: Len, right: Option<usize>) -> usize {
+    pick_len(l, right, None, CAP)
 }
 
 fn len() -> impl Strategy<Value = Len> {
-    prop_oneof![
-        40 => Just(Len::Right),
-        1 => (1usize..5).prop_map(Len::Plus),
-        1 => (1usize..5).prop_map(Len::Minus),
-        1 => (0usize..40).prop_map(Len::Small),
-    ]
-}
-
-/// The length to allocate for a buffer whose right length is `right` (`None`: not
-/// representable): the right one or a deliberate error; a small wrong one when too large.
-fn pick(l: Len, right: Option<usize>) -> usize {
-    let small_wrong = |s: usize| if Some(s) == right { s + 1 } else { s };
-    match (l, right) {
-        (Len::Right, Some(r)) if r <= CAP => r,
-        (Len::Plus(d), Some(r)) if r <= CAP => r + d,
-        (Len::Minus(d), Some(r)) if r <= CAP && r >= d => r - d,
-        (Len::Small(s), _) => small_wrong(s),
-        _ => small_wrong(3),
-    }
+    len_strategy(40, 5, 40)
 }
 
 fn dim() -> impl Strategy<Value = usize> {

@@ -283,6 +283,24 @@ pub struct TensorInfo {
 }
 
 impl TensorInfo {
+    /// A kernel input view of this tensor over `data` (its buffer's bytes).
+    pub fn view<'a>(&self, data: &'a [i8]) -> crate::nn::tensor::TensorRef<'a> {
+        crate::nn::tensor::TensorRef {
+            data,
+            layout: self.layout,
+            zero_point: self.zero_point,
+        }
+    }
+
+    /// A kernel output view of this tensor over `data` (its buffer's bytes).
+    pub fn view_mut<'a>(&self, data: &'a mut [i8]) -> crate::nn::tensor::TensorMut<'a> {
+        crate::nn::tensor::TensorMut {
+            data,
+            layout: self.layout,
+            zero_point: self.zero_point,
+        }
+    }
+
     /// The tensor's shape.
     pub const fn shape(&self) -> Shape {
         self.layout.shape

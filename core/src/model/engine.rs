@@ -29,7 +29,7 @@ use crate::nn::conv::{conv2d, Conv2d};
 use crate::nn::head::argmax_confidence;
 use crate::nn::pool::max_pool_2x2;
 use crate::nn::requant::ChannelRequant;
-use crate::nn::tensor::{Layout, TensorMut, TensorRef};
+use crate::nn::tensor::{Layout, TensorMut};
 use crate::nn::upconv::{transpose_conv_2x2, TransposeConv2x2};
 
 /// The network input.
@@ -129,12 +129,7 @@ pub fn run(
         let a_fp = view.footprint(l.inputs[0]).ok_or(bad)?;
         if let Op::Head = l.op {
             let data = act.get(a_fp.0..a_fp.0.saturating_add(a_fp.1)).ok_or(bad)?;
-            let logits = TensorRef {
-                data,
-                layout: a.layout,
-                zero_point: a.zero_point,
-            };
-            argmax_confidence(logits, l.exp_table, classes, confidence).map_err(run_err)?;
+            argmax_confidence(a.view(data), l.exp_table, classes, confidence).map_err(run_err)?;
             continue;
         }
         let o = view.tensor(l.output).ok_or(bad)?;
@@ -155,16 +150,7 @@ pub fn run(
                 }
                 let w: &[i8] = w;
                 let (od, id) = split(act, o_fp, a_fp).ok_or(overlap)?;
-                let x = TensorRef {
-                    data: id,
-                    layout: a.layout,
-                    zero_point: a.zero_point,
-                };
-                let y = TensorMut {
-                    data: od,
-                    layout: o.layout,
-                    zero_point: o.zero_point,
-                };
+                let (x, y) = (a.view(id), o.view_mut(od));
                 let requant = ChannelRequant {
                     bias: l.bias,
                     multipliers: l.multipliers,
@@ -195,17 +181,7 @@ pub fn run(
             }
             Op::MaxPool2x2 => {
                 let (od, id) = split(act, o_fp, a_fp).ok_or(overlap)?;
-                let x = TensorRef {
-                    data: id,
-                    layout: a.layout,
-                    zero_point: a.zero_point,
-                };
-                let y = TensorMut {
-                    data: od,
-                    layout: o.layout,
-                    zero_point: o.zero_point,
-                };
-                max_pool_2x2(x, y).map_err(run_err)?;
+                max_pool_2x2(a.view(id), o.view_mut(od)).map_err(run_err)?;
             }
             Op::Concat => {
                 let mut at = 0usize;
@@ -217,11 +193,7 @@ pub fn run(
                         let x_fp = view.footprint(xi).ok_or(bad)?;
                         let (od, id) = split(act, o_fp, x_fp)
                             .ok_or(ModelError::Overlap { a: l.output, b: xi })?;
-                        let src = TensorRef {
-                            data: id,
-                            layout: x.layout,
-                            zero_point: x.zero_point,
-                        };
+                        let src = x.view(id);
                         let dst = TensorMut {
                             data: od,
                             layout: Layout::window(

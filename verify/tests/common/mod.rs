@@ -68,3 +68,44 @@ pub fn direction(near: f64) -> impl Strategy<Value = [f64; 3]> {
             .prop_map(|(a, z)| normalise([a.cos(), a.sin(), z])),
     ]
 }
+
+/// A buffer length: the right one, off by a little, or random small (robustness suites).
+#[derive(Debug, Clone, Copy)]
+pub enum Len {
+    Right,
+    Plus(usize),
+    Minus(usize),
+    Small(usize),
+}
+
+/// Mostly right (`right_weight` to 1 each), off by `1..max_delta`, or small in `0..small_max`.
+pub fn len_strategy(
+    right_weight: u32,
+    max_delta: usize,
+    small_max: usize,
+) -> impl Strategy<Value = Len> {
+    prop_oneof![
+        right_weight => Just(Len::Right),
+        1 => (1usize..max_delta).prop_map(Len::Plus),
+        1 => (1usize..max_delta).prop_map(Len::Minus),
+        1 => (0usize..small_max).prop_map(Len::Small),
+    ]
+}
+
+/// The length to allocate for a buffer whose right length is `right` (`None`: not
+/// representable) and which may hold at most `cap` elements: the right one or a deliberate
+/// error; when too large, `wrapped` (what wrapping arithmetic gives) if given and small,
+/// else a small wrong one.
+pub fn pick_len(l: Len, right: Option<usize>, wrapped: Option<usize>, cap: usize) -> usize {
+    let small_wrong = |s: usize| if Some(s) == right { s + 1 } else { s };
+    match (l, right) {
+        (Len::Right, Some(r)) if r <= cap => r,
+        (Len::Plus(d), Some(r)) if r <= cap => r + d,
+        (Len::Minus(d), Some(r)) if r <= cap && r >= d => r - d,
+        (Len::Small(s), _) => small_wrong(s),
+        _ => match wrapped {
+            Some(w) if w <= cap => w,
+            _ => small_wrong(3),
+        },
+    }
+}
