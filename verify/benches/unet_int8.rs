@@ -6,7 +6,9 @@
 //! and transposed conv, padding taps counted) and arena bytes, then criterion's timings.
 //!
 //! With `UNET_ONE_FRAME=8` (or `16`) in the environment the binary runs exactly one
-//! forward pass of that UNet and exits (for `bench/unet_callgrind.sh`).
+//! forward pass of that UNet and exits (for `bench/unet_callgrind.sh`); `UNET_REPEAT=n`
+//! makes it `n` passes and prints the mean time per frame (a quick check without
+//! criterion).
 
 #[path = "../tests/model_common/mod.rs"]
 mod model_common;
@@ -126,7 +128,19 @@ fn main() {
         let features: usize = v.parse().expect("UNET_ONE_FRAME: 8 or 16");
         let mut f = frame(features);
         let v = ModelView::new_checked(&f.blob).unwrap();
-        run_frame(&v, &f.rgb, &mut f.arena, &mut f.classes, &mut f.conf);
+        let repeat: usize = std::env::var("UNET_REPEAT")
+            .ok()
+            .and_then(|r| r.parse().ok())
+            .unwrap_or(1);
+        let t = std::time::Instant::now();
+        for _ in 0..repeat {
+            run_frame(&v, &f.rgb, &mut f.arena, &mut f.classes, &mut f.conf);
+        }
+        let ms = t.elapsed().as_secs_f64() * 1e3 / repeat as f64;
+        println!(
+            "UNet-{features}: {ms:.1} ms/frame ({:.2} GMAC/s) over {repeat} frame(s)",
+            f.macs as f64 / ms * 1e-6
+        );
         println!(
             "UNet-{features}: {} MACs/frame, arena {} bytes, class[0] {}",
             f.macs,

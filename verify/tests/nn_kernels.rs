@@ -220,11 +220,23 @@ struct ConvCase {
 }
 
 fn conv_case(kernels: Vec<usize>) -> impl Strategy<Value = ConvCase> {
+    conv_case_sized((1, 9), (1, 9), (1, 16), (1, 16), kernels)
+}
+
+/// [`conv_case`] with the given inclusive ranges of height, width, input and output
+/// channels.
+fn conv_case_sized(
+    h: (usize, usize),
+    w: (usize, usize),
+    cin: (usize, usize),
+    cout: (usize, usize),
+    kernels: Vec<usize>,
+) -> impl Strategy<Value = ConvCase> {
     (
-        1usize..=9,
-        1usize..=9,
-        1usize..=16,
-        1usize..=16,
+        h.0..=h.1,
+        w.0..=w.1,
+        cin.0..=cin.1,
+        cout.0..=cout.1,
         prop::sample::select(kernels),
     )
         .prop_flat_map(|(h, w, cin, cout, k)| {
@@ -325,6 +337,19 @@ fn conv2d_5x5_7x7_bit_exact() {
         run_conv,
     );
     assert_spread("conv2d_5x5_7x7_bit_exact", 0.2);
+}
+
+/// Wide rows and deep inputs: rows split into several input strips (the kernel converts
+/// `k` rows of at most 4096 / (k * cin) columns at a time), and inputs with
+/// `k * k * cin > 4096` that take the kernel's direct int8 path.
+#[test]
+fn conv2d_strips_and_deep_inputs_bit_exact() {
+    run(
+        "conv2d_strips_and_deep_inputs_bit_exact",
+        48,
+        conv_case_sized((1, 4), (20, 70), (40, 120), (1, 12), vec![3, 5, 7]),
+        run_conv,
+    );
 }
 
 #[test]

@@ -40,30 +40,125 @@ impl ChannelRequant<'_> {
         }
         Ok(())
     }
+}
 
-    /// Output value of channel `c` for the accumulated `sum` (bias not yet added).
+/// The requantization constants of `Q` consecutive output channels, read once per block
+/// of channels (not per pixel).
+pub(crate) struct BlockRequant<const Q: usize> {
+    bias: [i32; Q],
+    multipliers: [i32; Q],
+    shifts: [i32; Q],
+    zero_point: i32,
+    act_min: i32,
+    act_max: i32,
+}
+
+impl<const Q: usize> BlockRequant<Q> {
+    /// Channels `c0..c0 + Q` of `rq` (checked by the caller).
     #[inline]
-    pub(crate) fn output(&self, c: usize, sum: i32, zero_point: i32) -> i8 {
-        requantize(
-            sum.wrapping_add(self.bias.get(c)),
-            self.multipliers.get(c),
-            self.shifts.get(c),
+    pub(crate) fn new(rq: &ChannelRequant<'_>, c0: usize, zero_point: i32) -> Self {
+        BlockRequant {
+            bias: core::array::from_fn(|q| rq.bias.get(c0 + q)),
+            multipliers: core::array::from_fn(|q| rq.multipliers.get(c0 + q)),
+            shifts: core::array::from_fn(|q| rq.shifts.get(c0 + q)),
             zero_point,
-            self.act_min,
-            self.act_max,
-        )
+            act_min: rq.act_min,
+            act_max: rq.act_max,
+        }
+    }
+
+    /// Writes the outputs of the `Q` channels for their accumulated sums (bias not yet
+    /// added): the same value as [`ChannelRequant::output`] channel by channel.
+    #[inline(always)]
+    pub(crate) fn store(&self, acc: &[i32; Q], out: &mut [i8]) {
+        for (q, o) in out.iter_mut().enumerate().take(Q) {
+            *o = requantize(
+                acc[q].wrapping_add(self.bias[q]),
+                self.multipliers[q],
+                self.shifts[q],
+                self.zero_point,
+                self.act_min,
+                self.act_max,
+            );
+        }
     }
 }
 
-/// `sum_i (x[i] + offset) * w[i]` over the common length, wrapping as int32 (exact unless
-/// the model is malformed; see [`crate::quant`]). Written as a plain zip so that it
-/// vectorises: integer addition is associative, so any lane order gives the same bits.
-#[inline]
-pub(crate) fn dot_offset(x: &[i8], w: &[i8], offset: i32) -> i32 {
-    let mut acc = 0i32;
-    for (&a, &b) in x.iter().zip(w.iter()) {
-        // |a + offset| <= 255 and |b| <= 128: the product fits easily.
-        acc = acc.wrapping_add((a as i32 + offset) * b as i32);
+/// Output channels computed together by [`dot_tile`] and [`dot_tile16`] (each input
+/// element loaded once for all of them). Eight single-pixel dot products are what the
+/// x86_64 (SSE2) auto-vectoriser turns into `pmaddwd` loops; 4 x 4 pixel-channel tiles
+/// fell back to scalar code there.
+pub(crate) const TILE_CHANNELS: usize = 8;
+/// Output pixels computed together by [`dot_tile`] (each weight loaded once for all of
+/// them).
+pub(crate) const TILE_PIXELS: usize = 1;
+
+/// `acc[p][q] += sum_i (x[xo[p] + i] - zp) * w[wo[q] + i]` for `i < n`: `P x Q` dot
+/// products over contiguous runs, exact in int32 (wrapping only for a malformed model).
+///
+/// Written for the vectoriser: every `x - zp` is an exact i16 (`|x - zp| <= 255`) and
+/// every weight an i16, so each product is an i16 x i16 -> i32 multiply whose pairwise
+/// sums are SSE2's `pmaddwd` (and NEON's `smlal`); the `P + Q` loads of one step feed
+/// `P * Q` multiply-accumulates. Integer addition is associative, so the lane order the
+/// compiler picks gives the same bits. Panics only on out-of-range offsets, which the
+/// callers rule out.
+#[inline(always)]
+pub(crate) fn dot_tile<const P: usize, const Q: usize>(
+    x: &[i8],
+    xo: [usize; P],
+    w: &[i8],
+    wo: [usize; Q],
+    n: usize,
+    zp: i16,
+    acc: &mut [[i32; Q]; P],
+) {
+    let xs: [&[i8]; P] = core::array::from_fn(|p| &x[xo[p]..xo[p] + n]);
+    let ws: [&[i8]; Q] = core::array::from_fn(|q| &w[wo[q]..wo[q] + n]);
+    let mut a = *acc;
+    for i in 0..n {
+        for p in 0..P {
+            let xv = (xs[p][i] as i16).wrapping_sub(zp) as i32;
+            for q in 0..Q {
+                a[p][q] = a[p][q].wrapping_add(xv * ws[q][i] as i32);
+            }
+        }
     }
-    acc
+    *acc = a;
+}
+
+/// `i16` elements of the stack buffer that holds a converted input strip (8 KiB): see
+/// [`crate::nn::conv`] and [`crate::nn::upconv`].
+pub(crate) const STRIP_LEN: usize = 4096;
+
+/// [`dot_tile`] on input already converted to `x - zp` in `i16`: each step loads `P`
+/// inputs and `Q` weights for `P * Q` multiply-accumulates.
+#[inline(always)]
+pub(crate) fn dot_tile16<const P: usize, const Q: usize>(
+    x: &[i16],
+    xo: [usize; P],
+    w: &[i8],
+    wo: [usize; Q],
+    n: usize,
+    acc: &mut [[i32; Q]; P],
+) {
+    let xs: [&[i16]; P] = core::array::from_fn(|p| &x[xo[p]..xo[p] + n]);
+    let ws: [&[i8]; Q] = core::array::from_fn(|q| &w[wo[q]..wo[q] + n]);
+    let mut a = *acc;
+    for i in 0..n {
+        for p in 0..P {
+            let xv = xs[p][i] as i32;
+            for q in 0..Q {
+                a[p][q] = a[p][q].wrapping_add(xv * ws[q][i] as i32);
+            }
+        }
+    }
+    *acc = a;
+}
+
+/// Writes `x[i] - zp` of `src` into `dst` (same length), exact in `i16`.
+#[inline(always)]
+pub(crate) fn widen(src: &[i8], zp: i16, dst: &mut [i16]) {
+    for (d, &s) in dst.iter_mut().zip(src) {
+        *d = (s as i16).wrapping_sub(zp);
+    }
 }

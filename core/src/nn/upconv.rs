@@ -8,8 +8,8 @@
 //! integers. Weights are OHWI, `[out][ky][kx][in]`.
 
 use crate::error::{check_len, BufferKind, ConfigError, Error};
-use crate::nn::requant::{dot_offset, ChannelRequant};
-use crate::nn::tensor::{Shape, TensorMut, TensorRef};
+use crate::nn::requant::{dot_tile, BlockRequant, ChannelRequant, TILE_CHANNELS, TILE_PIXELS};
+use crate::nn::tensor::{Layout, Shape, TensorMut, TensorRef};
 
 /// Scratch needed by [`transpose_conv_2x2`]: none.
 pub const TRANSPOSE_CONV_2X2_SCRATCH_LEN: usize = 0;
@@ -47,30 +47,73 @@ pub fn transpose_conv_2x2(
     if Some(os.height) != is.height.checked_mul(2) || Some(os.width) != is.width.checked_mul(2) {
         return Err(ConfigError::TensorShape.into());
     }
-    let (w, cin, cout) = (is.width, is.channels, os.channels);
+    let (cin, cout) = (is.channels, os.channels);
     let per_out = cin.checked_mul(4).ok_or(ConfigError::TensorShape)?;
     let n_weights = per_out.checked_mul(cout).ok_or(ConfigError::TensorShape)?;
     check_len(BufferKind::Weights, n_weights, up.weights.len())?;
     up.requant.check(cout)?;
 
-    let offset = -input.zero_point;
     let (x, il) = (input.data, input.layout);
     let ol = output.layout;
     let out = output.data;
-    for oy in 0..os.height {
+    let zp = input.zero_point as i16;
+    let mut oc = 0;
+    while oc + TILE_CHANNELS <= cout {
+        up_channels::<TILE_CHANNELS>(up, x, il, oc, out, ol, output.zero_point, zp);
+        oc += TILE_CHANNELS;
+    }
+    while oc < cout {
+        up_channels::<1>(up, x, il, oc, out, ol, output.zero_point, zp);
+        oc += 1;
+    }
+    Ok(())
+}
+
+/// Output channels `oc0..oc0 + Q` of every output pixel, [`TILE_PIXELS`] input pixels of a
+/// row at a time (then single ones): output `(oy, 2 ix + kx)` takes input `(oy / 2, ix)`
+/// and tap `(oy % 2, kx)`.
+#[allow(clippy::too_many_arguments)]
+fn up_channels<const Q: usize>(
+    up: &TransposeConv2x2<'_>,
+    x: &[i8],
+    il: Layout,
+    oc0: usize,
+    out: &mut [i8],
+    ol: Layout,
+    zp_out: i32,
+    zp: i16,
+) {
+    let params = BlockRequant::<Q>::new(&up.requant, oc0, zp_out);
+    let is = il.shape;
+    let (w, cin) = (is.width, is.channels);
+    let per_out = 4 * cin;
+    let ow = 2 * w;
+    for oy in 0..2 * is.height {
         let (iy, ky) = (oy / 2, oy % 2);
-        for ox in 0..os.width {
-            let (ix, kx) = (ox / 2, ox % 2);
-            let ib = (iy * w + ix) * il.stride + il.offset;
-            let xs = &x[ib..ib + cin];
-            let ob = (oy * os.width + ox) * ol.stride + ol.offset;
-            let tap = (ky * 2 + kx) * cin;
-            for (oc, o) in out[ob..ob + cout].iter_mut().enumerate() {
-                let wi = oc * per_out + tap;
-                let acc = dot_offset(xs, &up.weights[wi..wi + cin], offset);
-                *o = up.requant.output(oc, acc, output.zero_point);
+        for kx in 0..2 {
+            let wo: [usize; Q] =
+                core::array::from_fn(|q| (oc0 + q) * per_out + (ky * 2 + kx) * cin);
+            let mut ix = 0;
+            while ix < w {
+                if ix + TILE_PIXELS <= w {
+                    let xo: [usize; TILE_PIXELS] =
+                        core::array::from_fn(|p| (iy * w + ix + p) * il.stride + il.offset);
+                    let mut acc = [[0i32; Q]; TILE_PIXELS];
+                    dot_tile::<TILE_PIXELS, Q>(x, xo, up.weights, wo, cin, zp, &mut acc);
+                    for (p, a) in acc.iter().enumerate() {
+                        let ob = (oy * ow + 2 * (ix + p) + kx) * ol.stride + ol.offset + oc0;
+                        params.store(a, &mut out[ob..ob + Q]);
+                    }
+                    ix += TILE_PIXELS;
+                } else {
+                    let xo = [(iy * w + ix) * il.stride + il.offset];
+                    let mut acc = [[0i32; Q]; 1];
+                    dot_tile::<1, Q>(x, xo, up.weights, wo, cin, zp, &mut acc);
+                    let ob = (oy * ow + 2 * ix + kx) * ol.stride + ol.offset + oc0;
+                    params.store(&acc[0], &mut out[ob..ob + Q]);
+                    ix += 1;
+                }
             }
         }
     }
-    Ok(())
 }
