@@ -1,12 +1,75 @@
-//! `regolith-quant`: will turn a float ONNX UNet into an int8 Regolith flight model.
+//! `regolith-quant`: float ONNX UNet -> int8 Regolith flight model (blob) and report.
 //!
-//! Not implemented yet: the quantized-inference issue fills this tool. Until then it says
-//! so and exits with a non-zero status instead of pretending to produce a model.
+//! `regolith-quant --onnx MODEL.onnx --calib DIR --out MODEL.rgm` writes `MODEL.rgm`,
+//! `MODEL.report.json` and `MODEL.report.txt` (the table is also printed).
+
+use clap::Parser;
+use regolith_quant::calibrate::RangeMethod;
+use regolith_quant::pipeline::{run, table, Job};
+use std::path::PathBuf;
+
+/// Quantize a float ONNX UNet (Conv, BatchNormalization, Relu, MaxPool, ConvTranspose,
+/// Concat, Softmax) to a TFLite-int8 Regolith model blob, calibrated with tract over RGB
+/// PNG images.
+#[derive(Parser, Debug)]
+#[command(name = "regolith-quant", version)]
+struct Args {
+    /// Float ONNX model (NCHW input, RGB scaled by 1/255).
+    #[arg(long)]
+    onnx: PathBuf,
+    /// Directory of RGB PNG calibration images, all of the model input size.
+    #[arg(long)]
+    calib: PathBuf,
+    /// Output blob.
+    #[arg(long)]
+    out: PathBuf,
+    /// Activation ranges: min/max, or percentile clipping.
+    #[arg(long, value_enum, default_value = "minmax")]
+    method: Method,
+    /// Percentile for --method percentile (in (50, 100]).
+    #[arg(long, default_value_t = 99.99)]
+    percentile: f64,
+    /// Use at most this many calibration images (sorted by name).
+    #[arg(long)]
+    max_images: Option<usize>,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+enum Method {
+    Minmax,
+    Percentile,
+}
 
 fn main() {
-    eprintln!(
-        "regolith-quant: ONNX -> int8 quantization is not implemented yet \
-         (see the README, 'Not supported yet')"
-    );
-    std::process::exit(2);
+    let a = Args::parse();
+    let job = Job {
+        onnx: a.onnx,
+        calib: a.calib,
+        method: match a.method {
+            Method::Minmax => RangeMethod::MinMax,
+            Method::Percentile => RangeMethod::Percentile(a.percentile),
+        },
+        max_images: a.max_images,
+    };
+    let out = match run(&job) {
+        Ok(o) => o,
+        Err(e) => {
+            eprintln!("regolith-quant: {e}");
+            std::process::exit(1);
+        }
+    };
+    let text = table(&out.report);
+    let json = serde_json::to_string_pretty(&out.report).unwrap_or_default();
+    let stem = a.out.with_extension("");
+    let write = |p: PathBuf, bytes: &[u8]| {
+        if let Err(e) = std::fs::write(&p, bytes) {
+            eprintln!("regolith-quant: {}: {e}", p.display());
+            std::process::exit(1);
+        }
+    };
+    write(a.out.clone(), &out.blob);
+    write(stem.with_extension("report.json"), json.as_bytes());
+    write(stem.with_extension("report.txt"), text.as_bytes());
+    print!("{text}");
+    println!("wrote {}", a.out.display());
 }

@@ -160,19 +160,7 @@ pub fn unet(
 
 /// `round(2^30 exp(-s d))` (the model tool's offline table).
 pub fn exp_table(scale: f64) -> Vec<i32> {
-    (0..256)
-        .map(|d| ((1u64 << 30) as f64 * (-scale * d as f64).exp()).round() as i32)
-        .collect()
-}
-
-fn requant<'a>(p: &'a ConvParams) -> ChannelRequant<'a> {
-    ChannelRequant {
-        bias: I32s::Native(&p.bias),
-        multipliers: I32s::Native(&p.multipliers),
-        shifts: I32s::Native(&p.shifts),
-        act_min: p.act_min,
-        act_max: p.act_max,
-    }
+    regolith_quant::quantize::exp_table(scale)
 }
 
 /// The graph run layer by layer with direct nn calls, each tensor in its own dense `Vec`.
@@ -228,89 +216,6 @@ pub fn centre_logits(g: &mut GraphDesc, rgb: &[u8]) {
 
 /// [`run_by_hand`], also returning every tensor.
 pub fn run_by_hand_all(g: &GraphDesc, rgb: &[u8]) -> (Vec<u8>, Vec<u16>, Vec<Vec<i8>>) {
-    let shape = |t: usize| {
-        let [h, w, c] = g.tensors[t].shape;
-        Shape::new(h, w, c)
-    };
-    let zp = |t: usize| g.tensors[t].zero_point;
-    let mut bufs: Vec<Vec<i8>> = g
-        .tensors
-        .iter()
-        .map(|t| vec![0i8; t.shape[0] * t.shape[1] * t.shape[2]])
-        .collect();
-    bufs[g.input] = rgb.iter().map(|&x| (x as i32 - 128) as i8).collect();
-    let (h, w) = (g.tensors[g.output].shape[0], g.tensors[g.output].shape[1]);
-    let mut classes = vec![0u8; h * w];
-    let mut conf = vec![0u16; h * w];
-    for l in &g.layers {
-        match l {
-            LayerDesc::Conv {
-                k,
-                input,
-                output,
-                params,
-            } => {
-                let mut out = vec![0i8; bufs[*output].len()];
-                let c = Conv2d {
-                    kernel_size: *k,
-                    weights: &params.weights,
-                    requant: requant(params),
-                };
-                conv2d(
-                    &c,
-                    TensorRef::dense(&bufs[*input], shape(*input), zp(*input)),
-                    TensorMut::dense(&mut out, shape(*output), zp(*output)),
-                )
-                .unwrap();
-                bufs[*output] = out;
-            }
-            LayerDesc::TransposeConv2x2 {
-                input,
-                output,
-                params,
-            } => {
-                let mut out = vec![0i8; bufs[*output].len()];
-                let c = TransposeConv2x2 {
-                    weights: &params.weights,
-                    requant: requant(params),
-                };
-                transpose_conv_2x2(
-                    &c,
-                    TensorRef::dense(&bufs[*input], shape(*input), zp(*input)),
-                    TensorMut::dense(&mut out, shape(*output), zp(*output)),
-                )
-                .unwrap();
-                bufs[*output] = out;
-            }
-            LayerDesc::MaxPool2x2 { input, output } => {
-                let mut out = vec![0i8; bufs[*output].len()];
-                max_pool_2x2(
-                    TensorRef::dense(&bufs[*input], shape(*input), zp(*input)),
-                    TensorMut::dense(&mut out, shape(*output), zp(*output)),
-                )
-                .unwrap();
-                bufs[*output] = out;
-            }
-            LayerDesc::Concat { inputs, output } => {
-                let mut out = vec![0i8; bufs[*output].len()];
-                concat_channels(
-                    TensorRef::dense(&bufs[inputs[0]], shape(inputs[0]), zp(inputs[0])),
-                    TensorRef::dense(&bufs[inputs[1]], shape(inputs[1]), zp(inputs[1])),
-                    TensorMut::dense(&mut out, shape(*output), zp(*output)),
-                )
-                .unwrap();
-                bufs[*output] = out;
-            }
-            LayerDesc::Head { input, exp_table } => {
-                argmax_confidence(
-                    TensorRef::dense(&bufs[*input], shape(*input), zp(*input)),
-                    I32s::Native(exp_table),
-                    &mut classes,
-                    &mut conf,
-                )
-                .unwrap();
-            }
-        }
-    }
-    (classes, conf, bufs)
+    let t = regolith_quant::trace::run_all(g, rgb).unwrap();
+    (t.classes, t.confidence, t.tensors)
 }

@@ -1,0 +1,417 @@
+//! The whole `regolith-quant` job: import, calibrate with tract, quantize, plan and write
+//! the blob, then measure the int8 network against the float one on the calibration set
+//! and describe every layer (the report).
+
+use crate::blob_writer::{self, PlanOptions};
+use crate::calibrate::{calibrate, RangeMethod};
+use crate::float_run::FloatRunner;
+use crate::onnx_import::{self, FloatNet};
+use crate::quantize::{quantize, Quantized};
+use crate::trace::{run_all, Trace};
+use regolith_core::model::blob::ModelView;
+use regolith_core::model::engine::{self, Input};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// What to quantize and how.
+#[derive(Debug, Clone)]
+pub struct Job {
+    /// The float ONNX model.
+    pub onnx: PathBuf,
+    /// A directory of RGB PNG calibration images, all of the model's input size.
+    pub calib: PathBuf,
+    /// Activation range method.
+    pub method: RangeMethod,
+    /// Use at most this many images (sorted by file name).
+    pub max_images: Option<usize>,
+}
+
+/// One layer of the report.
+#[derive(Debug, Clone, Serialize)]
+pub struct LayerRow {
+    pub index: usize,
+    pub op: String,
+    pub onnx_nodes: Vec<String>,
+    pub input_shapes: Vec<[usize; 3]>,
+    pub output_shape: [usize; 3],
+    pub input_scales: Vec<f64>,
+    pub input_zero_points: Vec<i32>,
+    pub output_scale: f64,
+    pub output_zero_point: i32,
+    /// Calibrated range of the output (before sharing with a pool/concat group).
+    pub output_range: (f32, f32),
+    pub weight_scale_min: Option<f64>,
+    pub weight_scale_max: Option<f64>,
+    pub macs: u64,
+    pub weight_bytes: usize,
+    pub param_bytes: usize,
+    /// SQNR of the dequantized int8 output against the float output over the calibration
+    /// set, dB (`10 log10(sum f^2 / sum (f - f_q)^2)`); `None` for the head.
+    pub sqnr_db: Option<f64>,
+}
+
+/// The report written next to the blob.
+#[derive(Debug, Clone, Serialize)]
+pub struct Report {
+    pub onnx: String,
+    pub opset: i64,
+    pub input_shape: [usize; 3],
+    pub calibration_dir: String,
+    pub calibration_images: usize,
+    pub method: String,
+    pub layers: Vec<LayerRow>,
+    pub total_macs: u64,
+    pub total_weight_bytes: usize,
+    pub total_param_bytes: usize,
+    pub blob_bytes: usize,
+    /// Bytes the caller provides: activations + weight staging.
+    pub arena_len: usize,
+    pub activation_len: usize,
+    pub staging_len: usize,
+    /// The largest sum of tensor buffers live at one time (no plan can be smaller).
+    pub activation_lower_bound: usize,
+    /// Concatenation inputs that still need a copy.
+    pub concat_copies: usize,
+    /// Per-pixel argmax agreement of int8 and float over the calibration images.
+    pub argmax_agreement: f64,
+    /// Mean and largest |confidence_int8 - softmax_float_of_that_class|.
+    pub mean_abs_confidence_diff: f64,
+    pub max_abs_confidence_diff: f64,
+    /// The engine (arena, windows, staging) gave exactly the layer-by-layer trace's result.
+    pub engine_matches_trace: bool,
+}
+
+/// The job's products.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    pub blob: Vec<u8>,
+    pub quantized: Quantized,
+    pub report: Report,
+}
+
+/// Reads an 8-bit RGB (or RGBA, alpha dropped) PNG: `(hwc, height, width)`.
+pub fn read_rgb_png(path: &Path) -> Result<(Vec<u8>, usize, usize), String> {
+    let file = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut dec = png::Decoder::new(std::io::BufReader::new(file));
+    dec.set_transformations(png::Transformations::EXPAND);
+    let mut reader = dec
+        .read_info()
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut buf = vec![0u8; reader.output_buffer_size()];
+    let info = reader
+        .next_frame(&mut buf)
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    if info.bit_depth != png::BitDepth::Eight {
+        return Err(format!("{}: need 8 bits per channel", path.display()));
+    }
+    let (w, h) = (info.width as usize, info.height as usize);
+    let px = &buf[..info.buffer_size()];
+    let rgb = match info.color_type {
+        png::ColorType::Rgb => px.to_vec(),
+        png::ColorType::Rgba => px
+            .chunks_exact(4)
+            .flat_map(|p| [p[0], p[1], p[2]])
+            .collect(),
+        c => return Err(format!("{}: colour type {c:?}, need RGB", path.display())),
+    };
+    Ok((rgb, h, w))
+}
+
+/// The `.png` files of `dir`, sorted, decoded; all must have one size.
+pub fn read_image_dir(
+    dir: &Path,
+    max: Option<usize>,
+) -> Result<(Vec<Vec<u8>>, usize, usize), String> {
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(|e| format!("{}: {e}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x.eq_ignore_ascii_case("png")))
+        .collect();
+    paths.sort();
+    if let Some(m) = max {
+        paths.truncate(m);
+    }
+    if paths.is_empty() {
+        return Err(format!("{}: no .png calibration images", dir.display()));
+    }
+    let mut images = Vec::new();
+    let mut size = None;
+    for p in &paths {
+        let (rgb, h, w) = read_rgb_png(p)?;
+        match size {
+            None => size = Some((h, w)),
+            Some(s) if s != (h, w) => {
+                return Err(format!(
+                    "{}: {h}x{w}, the other calibration images are {}x{} (the model has one input size)",
+                    p.display(),
+                    s.0,
+                    s.1
+                ))
+            }
+            _ => {}
+        }
+        images.push(rgb);
+    }
+    let (h, w) = size.unwrap_or((0, 0));
+    Ok((images, h, w))
+}
+
+/// Float runner over every layer output of `net` (and its probabilities, if any).
+pub fn layer_runner(
+    onnx: &Path,
+    net: &FloatNet,
+    h: usize,
+    w: usize,
+) -> Result<FloatRunner, String> {
+    let mut outs: Vec<String> = net.layers.iter().map(|l| l.output.clone()).collect();
+    if net.softmax {
+        outs.push(net.output.clone());
+    }
+    FloatRunner::new(onnx, h, w, net.input_channels, &outs)
+}
+
+/// Per-pixel class (first max wins) and probability of that class from float logits or
+/// probabilities (`softmax` false: logits, so a softmax is applied).
+pub fn float_classes(v: &[f32], classes: usize, softmax: bool) -> Vec<(u8, f64)> {
+    v.chunks_exact(classes)
+        .map(|px| {
+            let mut best = 0;
+            for (c, &x) in px.iter().enumerate() {
+                if x > px[best] {
+                    best = c;
+                }
+            }
+            let p = if softmax {
+                px[best] as f64
+            } else {
+                let m = px[best] as f64;
+                1.0 / px.iter().map(|&x| (x as f64 - m).exp()).sum::<f64>()
+            };
+            (best as u8, p)
+        })
+        .collect()
+}
+
+/// Agreement statistics of int8 results against float ones.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Agreement {
+    pub pixels: u64,
+    pub same_class: u64,
+    pub abs_conf_sum: f64,
+    pub abs_conf_max: f64,
+}
+
+impl Agreement {
+    /// Adds one image: int8 classes and Q15 confidences against float per-pixel
+    /// `(class, probability)`; confidence is compared with the float winner's probability.
+    pub fn add(&mut self, classes: &[u8], confidence: &[u16], float: &[(u8, f64)]) {
+        for ((&c, &q), &(fc, fp)) in classes.iter().zip(confidence).zip(float) {
+            self.pixels += 1;
+            self.same_class += (c == fc) as u64;
+            let d = (q as f64 / 32768.0 - fp).abs();
+            self.abs_conf_sum += d;
+            self.abs_conf_max = self.abs_conf_max.max(d);
+        }
+    }
+    /// Share of pixels with the same class.
+    pub fn rate(&self) -> f64 {
+        self.same_class as f64 / self.pixels.max(1) as f64
+    }
+    /// Mean |confidence difference|.
+    pub fn mean_conf_diff(&self) -> f64 {
+        self.abs_conf_sum / self.pixels.max(1) as f64
+    }
+}
+
+/// Runs the job.
+pub fn run(job: &Job) -> Result<Outcome, String> {
+    let net = onnx_import::load(&job.onnx)?;
+    let (images, h, w) = read_image_dir(&job.calib, job.max_images)?;
+    let runner = layer_runner(&job.onnx, &net, h, w)?;
+    let ranges = calibrate(&runner, &images, job.method)?;
+    let q = quantize(&net, h, w, &ranges)?;
+    let (blob, plan) = blob_writer::write(&q.graph, PlanOptions::default())?;
+    let view = ModelView::new_checked(&blob)
+        .map_err(|e| format!("the written blob does not load: {e:?}"))?;
+
+    // int8 against float, layer by layer and at the head.
+    let n_t = q.tensors.len();
+    let (mut sig, mut noise) = (vec![0f64; n_t], vec![0f64; n_t]);
+    let mut agree = Agreement::default();
+    let mut engine_ok = true;
+    let classes = q.tensors[n_t - 1].shape[2];
+    for (i, img) in images.iter().enumerate() {
+        let f = runner.run(img)?;
+        let t: Trace = run_all(&q.graph, img).map_err(|e| format!("int8 trace: {e:?}"))?;
+        for (li, l) in net.layers.iter().enumerate() {
+            let id = li + 1;
+            debug_assert_eq!(q.tensors[id].name, l.output);
+            let (s, zp) = (q.tensors[id].scale, q.tensors[id].zero_point as f64);
+            for (&fv, &qv) in f[li].0.iter().zip(&t.tensors[id]) {
+                let fv = fv as f64;
+                sig[id] += fv * fv;
+                let e = fv - s * (qv as f64 - zp);
+                noise[id] += e * e;
+            }
+        }
+        let probs = if net.softmax {
+            &f[net.layers.len()].0
+        } else {
+            &f[net.layers.len() - 1].0
+        };
+        agree.add(
+            &t.classes,
+            &t.confidence,
+            &float_classes(probs, classes, net.softmax),
+        );
+        if i == 0 {
+            let mut arena = vec![0i8; view.arena_len()];
+            let mut c = vec![0u8; t.classes.len()];
+            let mut conf = vec![0u16; t.classes.len()];
+            engine::run(&view, Input::Rgb(img), &mut arena, &mut c, &mut conf)
+                .map_err(|e| format!("engine: {e:?}"))?;
+            engine_ok = c == t.classes && conf == t.confidence;
+            if !engine_ok {
+                return Err("internal error: the engine and the layer trace disagree".into());
+            }
+        }
+    }
+
+    let sqnr = |id: usize| -> f64 {
+        if noise[id] == 0.0 {
+            f64::INFINITY
+        } else {
+            10.0 * (sig[id] / noise[id]).log10()
+        }
+    };
+    let rows: Vec<LayerRow> = q
+        .layers
+        .iter()
+        .enumerate()
+        .map(|(index, l)| {
+            let o = &q.tensors[l.output];
+            let head = l.op == "head";
+            LayerRow {
+                index,
+                op: l.op.clone(),
+                onnx_nodes: l.nodes.clone(),
+                input_shapes: l.inputs.iter().map(|&i| q.tensors[i].shape).collect(),
+                output_shape: o.shape,
+                input_scales: l.inputs.iter().map(|&i| q.tensors[i].scale).collect(),
+                input_zero_points: l.inputs.iter().map(|&i| q.tensors[i].zero_point).collect(),
+                output_scale: o.scale,
+                output_zero_point: o.zero_point,
+                output_range: o.range,
+                weight_scale_min: l.weight_scale.map(|w| w.0),
+                weight_scale_max: l.weight_scale.map(|w| w.1),
+                macs: l.macs,
+                weight_bytes: l.weight_bytes,
+                param_bytes: l.param_bytes,
+                sqnr_db: if head { None } else { Some(sqnr(l.output)) },
+            }
+        })
+        .collect();
+    let report = Report {
+        onnx: job.onnx.display().to_string(),
+        opset: net.opset,
+        input_shape: q.tensors[0].shape,
+        calibration_dir: job.calib.display().to_string(),
+        calibration_images: images.len(),
+        method: match job.method {
+            RangeMethod::MinMax => "minmax".into(),
+            RangeMethod::Percentile(p) => format!("percentile {p}"),
+        },
+        total_macs: rows.iter().map(|r| r.macs).sum(),
+        total_weight_bytes: rows.iter().map(|r| r.weight_bytes).sum(),
+        total_param_bytes: rows.iter().map(|r| r.param_bytes).sum(),
+        layers: rows,
+        blob_bytes: blob.len(),
+        arena_len: view.arena_len(),
+        activation_len: view.activation_len(),
+        staging_len: view.staging_len(),
+        activation_lower_bound: plan.lower_bound,
+        concat_copies: plan.copies,
+        argmax_agreement: agree.rate(),
+        mean_abs_confidence_diff: agree.mean_conf_diff(),
+        max_abs_confidence_diff: agree.abs_conf_max,
+        engine_matches_trace: engine_ok,
+    };
+    Ok(Outcome {
+        blob,
+        quantized: q,
+        report,
+    })
+}
+
+/// The report as a readable table.
+pub fn table(r: &Report) -> String {
+    let mut s = String::new();
+    let shape = |x: &[usize; 3]| format!("{}x{}x{}", x[0], x[1], x[2]);
+    s += &format!(
+        "model {} (opset {}), input {}, calibration {} images ({}), {}\n\n",
+        r.onnx,
+        r.opset,
+        shape(&r.input_shape),
+        r.calibration_images,
+        r.calibration_dir,
+        r.method
+    );
+    s += &format!(
+        "{:>3} {:<10} {:<20} {:<11} {:<24} {:<20} {:<19} {:>11} {:>8} {:>6} {:>8}\n",
+        "#",
+        "op",
+        "input",
+        "output",
+        "in scale/zp",
+        "out scale/zp",
+        "w scale min..max",
+        "MACs",
+        "w bytes",
+        "p bytes",
+        "SQNR dB"
+    );
+    for l in &r.layers {
+        let ins: Vec<String> = l.input_shapes.iter().map(shape).collect();
+        let inq: Vec<String> = l
+            .input_scales
+            .iter()
+            .zip(&l.input_zero_points)
+            .map(|(s, z)| format!("{s:.5}/{z}"))
+            .collect();
+        let ws = match (l.weight_scale_min, l.weight_scale_max) {
+            (Some(a), Some(b)) => format!("{a:.2e}..{b:.2e}"),
+            _ => "-".into(),
+        };
+        let sq = l.sqnr_db.map_or("-".into(), |v| format!("{v:.1}"));
+        s += &format!(
+            "{:>3} {:<10} {:<20} {:<11} {:<24} {:<20} {:<19} {:>11} {:>8} {:>6} {:>8}\n",
+            l.index,
+            l.op,
+            ins.join("+"),
+            shape(&l.output_shape),
+            inq.join(" "),
+            format!("{:.5}/{}", l.output_scale, l.output_zero_point),
+            ws,
+            l.macs,
+            l.weight_bytes,
+            l.param_bytes,
+            sq
+        );
+    }
+    s += &format!(
+        "\ntotal: {} MACs, {} weight bytes, {} parameter bytes, blob {} bytes\n",
+        r.total_macs, r.total_weight_bytes, r.total_param_bytes, r.blob_bytes
+    );
+    s += &format!(
+        "arena: {} bytes = activations {} (lower bound {}, {} concat copies) + weight staging {}\n",
+        r.arena_len, r.activation_len, r.activation_lower_bound, r.concat_copies, r.staging_len
+    );
+    s += &format!(
+        "int8 vs float on the calibration set: argmax agreement {:.4} %, confidence |diff| mean {:.5} max {:.5}; engine == trace: {}\n",
+        100.0 * r.argmax_agreement,
+        r.mean_abs_confidence_diff,
+        r.max_abs_confidence_diff,
+        r.engine_matches_trace
+    );
+    s
+}

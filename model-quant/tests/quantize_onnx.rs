@@ -1,0 +1,350 @@
+//! The quantizer on real ONNX files: BatchNorm folding checked against tract (which runs
+//! the BatchNorm nodes unfolded), refusal of unsupported graphs with the op and node named,
+//! and the quantization formulas against their definitions.
+
+use regolith_quant::calibrate::RangeMethod;
+use regolith_quant::onnx_import::{self, FloatOp};
+use regolith_quant::pipeline::{run, Job};
+use regolith_quant::quantize::{activation_params, quantize_multiplier};
+use std::path::{Path, PathBuf};
+use tract_onnx::pb;
+
+fn data(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
+}
+
+/// Writes `n` smooth, varied 32x32 RGB PNGs into a fresh directory.
+fn synthetic_images(dir: &Path, n: usize) {
+    let _ = std::fs::remove_dir_all(dir);
+    std::fs::create_dir_all(dir).unwrap();
+    for i in 0..n {
+        let mut px = Vec::with_capacity(32 * 32 * 3);
+        for y in 0..32u32 {
+            for x in 0..32u32 {
+                let t = i as u32 * 37;
+                px.push(((x * 8 + t) % 256) as u8);
+                px.push(((y * 8 + 2 * t) % 256) as u8);
+                px.push((((x ^ y) * 5 + 3 * t) % 256) as u8);
+            }
+        }
+        let f = std::fs::File::create(dir.join(format!("{i:02}.png"))).unwrap();
+        let mut e = png::Encoder::new(std::io::BufWriter::new(f), 32, 32);
+        e.set_color(png::ColorType::Rgb);
+        e.set_depth(png::BitDepth::Eight);
+        e.write_header().unwrap().write_image_data(&px).unwrap();
+    }
+}
+
+#[test]
+fn batch_norm_is_folded_and_the_int8_net_tracks_tract() {
+    let net = onnx_import::load(&data("unet2_bn.onnx")).unwrap();
+    let folded = net
+        .layers
+        .iter()
+        .filter(|l| l.nodes.iter().any(|n| n.contains("BatchNormalization")))
+        .count();
+    assert_eq!(folded, 18, "every BatchNormalization folded into its conv");
+    assert!(net.softmax);
+    assert_eq!(net.layers.len(), 31);
+
+    let dir = std::env::temp_dir().join(format!("regolith-quant-bn-{}", std::process::id()));
+    synthetic_images(&dir, 6);
+    for method in [RangeMethod::MinMax, RangeMethod::Percentile(99.9)] {
+        let out = run(&Job {
+            onnx: data("unet2_bn.onnx"),
+            calib: dir.clone(),
+            method,
+            max_images: None,
+        })
+        .unwrap();
+        let r = &out.report;
+        assert!(r.engine_matches_trace);
+        assert_eq!(r.calibration_images, 6);
+        // Greedy by size is not always optimal (here 8192 B against a 7936 B bound).
+        assert!(r.activation_len >= r.activation_lower_bound);
+        assert!(
+            r.activation_len * 4 <= r.activation_lower_bound * 5,
+            "{} vs {}",
+            r.activation_len,
+            r.activation_lower_bound
+        );
+        assert_eq!(r.concat_copies, 0);
+        // A wrong fold (scale or shift per channel) leaves the int8 tensor uncorrelated with
+        // tract's: SQNR near 0 dB. int8 of a correct fold gives tens of dB at the first
+        // layers and degrades slowly through the network.
+        let sq: Vec<f64> = r.layers.iter().filter_map(|l| l.sqnr_db).collect();
+        println!(
+            "{method:?}: SQNR dB {sq:.1?}, agreement {:.4}",
+            r.argmax_agreement
+        );
+        // Percentile clipping trades SQNR at the clipped tensors for resolution elsewhere.
+        let floor = if method == RangeMethod::MinMax {
+            30.0
+        } else {
+            10.0
+        };
+        assert!(sq.iter().all(|&s| s > floor), "{sq:?}");
+        assert!(r.argmax_agreement >= 0.99);
+        for l in &r.layers {
+            if l.op == "maxpool2x2" || l.op == "concat" {
+                assert!(l.input_scales.iter().all(|&s| s == l.output_scale));
+                assert!(l
+                    .input_zero_points
+                    .iter()
+                    .all(|&z| z == l.output_zero_point));
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn node(
+    op: &str,
+    name: &str,
+    inputs: &[&str],
+    outputs: &[&str],
+    attrs: Vec<pb::AttributeProto>,
+) -> pb::NodeProto {
+    pb::NodeProto {
+        op_type: op.into(),
+        name: name.into(),
+        input: inputs.iter().map(|s| s.to_string()).collect(),
+        output: outputs.iter().map(|s| s.to_string()).collect(),
+        attribute: attrs,
+        ..Default::default()
+    }
+}
+
+fn ints(name: &str, v: &[i64]) -> pb::AttributeProto {
+    pb::AttributeProto {
+        name: name.into(),
+        ints: v.to_vec(),
+        ..Default::default()
+    }
+}
+
+fn tensor_input(name: &str) -> pb::ValueInfoProto {
+    use pb::tensor_shape_proto::{dimension::Value, Dimension};
+    let dim = |v: i64| Dimension {
+        value: Some(Value::DimValue(v)),
+        ..Default::default()
+    };
+    pb::ValueInfoProto {
+        name: name.into(),
+        r#type: Some(pb::TypeProto {
+            value: Some(pb::type_proto::Value::TensorType(pb::type_proto::Tensor {
+                elem_type: 1,
+                shape: Some(pb::TensorShapeProto {
+                    dim: vec![dim(1), dim(3), dim(8), dim(8)],
+                }),
+            })),
+            ..Default::default()
+        }),
+        ..Default::default()
+    }
+}
+
+fn weights(name: &str, dims: &[i64]) -> pb::TensorProto {
+    let n: i64 = dims.iter().product();
+    pb::TensorProto {
+        name: name.into(),
+        dims: dims.to_vec(),
+        data_type: 1,
+        float_data: (0..n).map(|i| (i % 7) as f32 * 0.1 - 0.3).collect(),
+        ..Default::default()
+    }
+}
+
+fn model(nodes: Vec<pb::NodeProto>, inits: Vec<pb::TensorProto>, output: &str) -> pb::ModelProto {
+    pb::ModelProto {
+        opset_import: vec![pb::OperatorSetIdProto {
+            domain: String::new(),
+            version: 13,
+        }],
+        graph: Some(pb::GraphProto {
+            node: nodes,
+            initializer: inits,
+            input: vec![tensor_input("x")],
+            output: vec![pb::ValueInfoProto {
+                name: output.into(),
+                ..Default::default()
+            }],
+            ..Default::default()
+        }),
+        ..Default::default()
+    }
+}
+
+fn conv3(name: &str, x: &str, y: &str, strides: &[i64]) -> pb::NodeProto {
+    node(
+        "Conv",
+        name,
+        &[x, "w"],
+        &[y],
+        vec![
+            ints("kernel_shape", &[3, 3]),
+            ints("pads", &[1, 1, 1, 1]),
+            ints("strides", strides),
+        ],
+    )
+}
+
+#[test]
+fn a_well_formed_tiny_graph_imports() {
+    let m = model(
+        vec![conv3("c0", "x", "y", &[1, 1])],
+        vec![weights("w", &[4, 3, 3, 3])],
+        "y",
+    );
+    let net = onnx_import::from_proto(&m).unwrap();
+    assert_eq!(net.layers.len(), 1);
+    match &net.layers[0].op {
+        FloatOp::Conv {
+            k,
+            cout,
+            cin,
+            weights,
+            relu,
+            ..
+        } => {
+            assert_eq!((*k, *cout, *cin, *relu), (3, 4, 3, false));
+            // OIHW (o=1, i=2, ky=0, kx=1) -> OHWI (o=1, ky=0, kx=1, i=2).
+            let src = ((1 * 3 + 2) * 3 + 0) * 3 + 1;
+            assert_eq!(
+                weights[((1 * 3 + 0) * 3 + 1) * 3 + 2],
+                (src % 7) as f32 * 0.1 - 0.3
+            );
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn unsupported_ops_and_forms_are_refused_by_name() {
+    let w = || vec![weights("w", &[4, 3, 3, 3])];
+    let cases: Vec<(pb::ModelProto, &[&str])> = vec![
+        (
+            model(
+                vec![
+                    conv3("c0", "x", "y", &[1, 1]),
+                    node("Sigmoid", "act_7", &["y"], &["z"], vec![]),
+                ],
+                w(),
+                "z",
+            ),
+            &["Sigmoid", "act_7"],
+        ),
+        (
+            model(vec![conv3("down_2", "x", "y", &[2, 2])], w(), "y"),
+            &["down_2", "stride 1"],
+        ),
+        (
+            model(
+                vec![
+                    node(
+                        "MaxPool",
+                        "p0",
+                        &["x"],
+                        &["p"],
+                        vec![ints("kernel_shape", &[2, 2]), ints("strides", &[2, 2])],
+                    ),
+                    node("Relu", "r_after_pool", &["p"], &["r"], vec![]),
+                ],
+                vec![],
+                "r",
+            ),
+            &["r_after_pool", "Relu"],
+        ),
+        (
+            model(
+                vec![node(
+                    "MaxPool",
+                    "p3",
+                    &["x"],
+                    &["p"],
+                    vec![ints("kernel_shape", &[3, 3]), ints("strides", &[2, 2])],
+                )],
+                vec![],
+                "p",
+            ),
+            &["p3", "kernel 2"],
+        ),
+        (
+            model(
+                vec![node(
+                    "Conv",
+                    "c_dyn",
+                    &["x", "w_not_init"],
+                    &["y"],
+                    vec![ints("kernel_shape", &[3, 3])],
+                )],
+                vec![],
+                "y",
+            ),
+            &["c_dyn", "initializer"],
+        ),
+    ];
+    for (m, words) in cases {
+        let e = onnx_import::from_proto(&m).unwrap_err();
+        for w in words {
+            assert!(e.contains(w), "error {e:?} should name {w:?}");
+        }
+    }
+}
+
+#[test]
+fn quantize_multiplier_meets_its_definition() {
+    // M = q 2^(shift - 31), q in [2^30, 2^31): the representation is exact to half a unit
+    // of q's last place.
+    let mut x = 0x1234_5678_9abc_def0u64;
+    for i in 0..200_000 {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        let e = (x % 60) as i32 - 40; // 2^-40 .. 2^19
+        let f = 0.5 + (x >> 11) as f64 / (1u64 << 53) as f64 * 0.5;
+        let m = if i == 0 {
+            1.0 - 1e-12
+        } else {
+            f * 2f64.powi(e)
+        };
+        let (q, s) = quantize_multiplier(m).unwrap();
+        if q == 0 {
+            assert!(m < 2f64.powi(-31), "{m} became 0");
+            continue;
+        }
+        assert!((1 << 30..=i32::MAX).contains(&q), "{m}: q {q}");
+        let back = q as f64 * 2f64.powi(s - 31);
+        assert!(
+            (back - m).abs() <= 2f64.powi(s - 32) * 1.0000001,
+            "{m}: {q} {s}"
+        );
+    }
+    assert_eq!(quantize_multiplier(0.0).unwrap(), (0, 0));
+    assert!(quantize_multiplier(f64::NAN).is_err());
+    assert!(quantize_multiplier(-1.0).is_err());
+    assert!(quantize_multiplier(2f64.powi(40)).is_err());
+}
+
+#[test]
+fn activation_parameters_represent_zero_and_cover_the_range() {
+    for (lo, hi) in [
+        (0.0f32, 1.0f32),
+        (-1.0, 1.0),
+        (-3.0, 0.5),
+        (0.2, 7.0),
+        (-5.0, -1.0),
+        (0.0, 0.0),
+    ] {
+        let (s, zp) = activation_params(lo, hi);
+        assert!((-128..=127).contains(&zp));
+        // Real 0 is the integer zp exactly; the widened range fits in [-128, 127].
+        let (lo, hi) = (lo.min(0.0) as f64, hi.max(0.0) as f64);
+        assert!(s * (-128 - zp) as f64 <= lo + s, "{lo}..{hi}: {s} {zp}");
+        assert!(s * (127 - zp) as f64 >= hi - s, "{lo}..{hi}: {s} {zp}");
+    }
+    // A ReLU output range [0, x] has zp -128 (0 is the lowest value).
+    assert_eq!(activation_params(0.0, 4.0).1, -128);
+}
