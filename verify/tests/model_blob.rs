@@ -345,8 +345,13 @@ fn mutate(rng: &mut Rng, b: &mut Vec<u8>) {
 
 #[test]
 fn random_and_mutated_bytes_never_panic() {
+    // REGOLITH_FUZZ_CASES overrides the count (the 1M-case run:
+    // `REGOLITH_FUZZ_CASES=1000000 cargo test --release -p regolith-verify --test model_blob`).
     let release = !cfg!(debug_assertions);
-    let n: usize = if release { 200_000 } else { 5_000 };
+    let n: usize = std::env::var("REGOLITH_FUZZ_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(if release { 200_000 } else { 5_000 });
     let seeds = [small(), unet(3, 2, 8, 8, 3, 9), unet(1, 3, 4, 6, 2, 4)];
     let blobs: Vec<Vec<u8>> = seeds.iter().map(blob).collect();
     let mut rng = Rng(0xC0FFEE);

@@ -1,0 +1,106 @@
+//! The whole int8 network against the float model run by tract on the same ONNX file and
+//! images: a small UNet-8 trained on simulator frames (`verify/data/`, see its README),
+//! quantized by `regolith-quant` over the committed calibration images, run by the core
+//! engine on held-out test-split images.
+//!
+//! Asserted: per-pixel argmax agreement >= 99 % (the issue's target for a trained model),
+//! small mean confidence difference, int8 accuracy against the labels within 1 point of the
+//! float model's, and the engine equal to the layer-by-layer trace.
+
+use regolith_core::model::blob::ModelView;
+use regolith_core::model::engine::{self, Input};
+use regolith_quant::calibrate::RangeMethod;
+use regolith_quant::float_run::FloatRunner;
+use regolith_quant::onnx_import;
+use regolith_quant::pipeline::{float_classes, read_rgb_png, run, Agreement, Job};
+use std::path::{Path, PathBuf};
+
+fn data(p: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("data").join(p)
+}
+
+fn read_labels(p: &Path) -> Vec<u8> {
+    let mut dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(p).unwrap()));
+    dec.set_transformations(png::Transformations::IDENTITY);
+    let mut r = dec.read_info().unwrap();
+    let mut buf = vec![0u8; r.output_buffer_size()];
+    let info = r.next_frame(&mut buf).unwrap();
+    assert_eq!(info.color_type, png::ColorType::Grayscale);
+    buf.truncate(info.buffer_size());
+    buf
+}
+
+/// Eval images `NNNN.png` with their labels `NNNN_semantic.png`.
+fn eval_set() -> Vec<(Vec<u8>, Vec<u8>, String)> {
+    let mut names: Vec<String> = std::fs::read_dir(data("eval"))
+        .unwrap()
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter(|n| n.ends_with(".png") && !n.contains('_'))
+        .collect();
+    names.sort();
+    names
+        .into_iter()
+        .map(|n| {
+            let (rgb, _, _) = read_rgb_png(&data("eval").join(&n)).unwrap();
+            let labels = read_labels(&data("eval").join(n.replace(".png", "_semantic.png")));
+            (rgb, labels, n)
+        })
+        .collect()
+}
+
+#[test]
+fn int8_unet_agrees_with_tract_float() {
+    let onnx = data("unet8_semantic.onnx");
+    let out = run(&Job {
+        onnx: onnx.clone(),
+        calib: data("calib"),
+        method: RangeMethod::MinMax,
+        max_images: None,
+    })
+    .unwrap();
+    let r = &out.report;
+    assert!(r.engine_matches_trace);
+    let view = ModelView::new_checked(&out.blob).unwrap();
+    let [h, w, _] = r.input_shape;
+    let net = onnx_import::load(&onnx).unwrap();
+    let float = FloatRunner::new(&onnx, h, w, 3, &[net.output.clone()]).unwrap();
+
+    let set = eval_set();
+    assert!(set.len() >= 2, "eval images missing");
+    let mut arena = vec![0i8; view.arena_len()];
+    let (mut classes, mut conf) = (vec![0u8; h * w], vec![0u16; h * w]);
+    let mut agree = Agreement::default();
+    let (mut labelled, mut right_int8, mut right_float) = (0u64, 0u64, 0u64);
+    for (rgb, labels, name) in &set {
+        engine::run(&view, Input::Rgb(rgb), &mut arena, &mut classes, &mut conf).unwrap();
+        let f = float.run(rgb).unwrap();
+        let fc = float_classes(&f[0].0, 4, net.softmax);
+        let mut one = Agreement::default();
+        one.add(&classes, &conf, &fc);
+        println!("{name}: agreement {:.4} %, mean |conf diff| {:.5}", 100.0 * one.rate(), one.mean_conf_diff());
+        agree.add(&classes, &conf, &fc);
+        for ((&l, &c), &(f, _)) in labels.iter().zip(&classes).zip(&fc) {
+            if l < 4 {
+                labelled += 1;
+                right_int8 += (c == l) as u64;
+                right_float += (f == l) as u64;
+            }
+        }
+    }
+    let (acc_i, acc_f) = (right_int8 as f64 / labelled as f64, right_float as f64 / labelled as f64);
+    println!(
+        "{} eval images, {} pixels: argmax agreement {:.4} %, mean |conf diff| {:.5}, max {:.5}; \
+         pixel accuracy int8 {:.4} float {:.4}; calibration-set agreement {:.4} %",
+        set.len(),
+        agree.pixels,
+        100.0 * agree.rate(),
+        agree.mean_conf_diff(),
+        agree.abs_conf_max,
+        acc_i,
+        acc_f,
+        100.0 * r.argmax_agreement
+    );
+    assert!(agree.rate() >= 0.99, "agreement {}", agree.rate());
+    assert!(agree.mean_conf_diff() < 0.02, "mean confidence difference {}", agree.mean_conf_diff());
+    assert!(acc_i >= acc_f - 0.01, "int8 accuracy {acc_i} vs float {acc_f}");
+}
