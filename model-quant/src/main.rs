@@ -32,6 +32,9 @@ struct Args {
     /// Use at most this many calibration images (sorted by name).
     #[arg(long)]
     max_images: Option<usize>,
+    /// Held-out RGB PNGs on which int8 is also compared with float (report only).
+    #[arg(long)]
+    eval: Option<PathBuf>,
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug)]
@@ -50,6 +53,7 @@ fn main() {
             Method::Percentile => RangeMethod::Percentile(a.percentile),
         },
         max_images: a.max_images,
+        eval: a.eval,
     };
     let out = match run(&job) {
         Ok(o) => o,

@@ -24,6 +24,8 @@ pub struct Job {
     pub method: RangeMethod,
     /// Use at most this many images (sorted by file name).
     pub max_images: Option<usize>,
+    /// Optional held-out RGB PNGs (same size) on which int8 is also compared with float.
+    pub eval: Option<PathBuf>,
 }
 
 /// One layer of the report.
@@ -79,6 +81,19 @@ pub struct Report {
     pub max_abs_confidence_diff: f64,
     /// The engine (arena, windows, staging) gave exactly the layer-by-layer trace's result.
     pub engine_matches_trace: bool,
+    /// The same comparison on the held-out images, if given: images, agreement, mean and
+    /// largest confidence difference.
+    pub eval: Option<EvalRow>,
+}
+
+/// int8 against float on held-out images.
+#[derive(Debug, Clone, Serialize)]
+pub struct EvalRow {
+    pub dir: String,
+    pub images: usize,
+    pub argmax_agreement: f64,
+    pub mean_abs_confidence_diff: f64,
+    pub max_abs_confidence_diff: f64,
 }
 
 /// The job's products.
@@ -277,6 +292,38 @@ pub fn run(job: &Job) -> Result<Outcome, String> {
         }
     }
 
+    let eval = match &job.eval {
+        None => None,
+        Some(dir) => {
+            let (imgs, eh, ew) = read_image_dir(dir, None)?;
+            if (eh, ew) != (h, w) {
+                return Err(format!(
+                    "{}: eval images are {eh}x{ew}, the model {h}x{w}",
+                    dir.display()
+                ));
+            }
+            let probs =
+                FloatRunner::new(&job.onnx, h, w, net.input_channels, &[net.output.clone()])?;
+            let mut a = Agreement::default();
+            for img in &imgs {
+                let t = run_all(&q.graph, img).map_err(|e| format!("int8 trace: {e:?}"))?;
+                let f = probs.run(img)?;
+                a.add(
+                    &t.classes,
+                    &t.confidence,
+                    &float_classes(&f[0].0, classes, net.softmax),
+                );
+            }
+            Some(EvalRow {
+                dir: dir.display().to_string(),
+                images: imgs.len(),
+                argmax_agreement: a.rate(),
+                mean_abs_confidence_diff: a.mean_conf_diff(),
+                max_abs_confidence_diff: a.abs_conf_max,
+            })
+        }
+    };
+
     let sqnr = |id: usize| -> f64 {
         if noise[id] == 0.0 {
             f64::INFINITY
@@ -335,6 +382,7 @@ pub fn run(job: &Job) -> Result<Outcome, String> {
         mean_abs_confidence_diff: agree.mean_conf_diff(),
         max_abs_confidence_diff: agree.abs_conf_max,
         engine_matches_trace: engine_ok,
+        eval,
     };
     Ok(Outcome {
         blob,
@@ -413,5 +461,15 @@ pub fn table(r: &Report) -> String {
         r.max_abs_confidence_diff,
         r.engine_matches_trace
     );
+    if let Some(e) = &r.eval {
+        s += &format!(
+            "int8 vs float on {} held-out images ({}): argmax agreement {:.4} %, confidence |diff| mean {:.5} max {:.5}\n",
+            e.images,
+            e.dir,
+            100.0 * e.argmax_agreement,
+            e.mean_abs_confidence_diff,
+            e.max_abs_confidence_diff
+        );
+    }
     s
 }

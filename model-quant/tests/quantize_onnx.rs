@@ -57,6 +57,7 @@ fn batch_norm_is_folded_and_the_int8_net_tracks_tract() {
             calib: dir.clone(),
             method,
             max_images: None,
+            eval: None,
         })
         .unwrap();
         let r = &out.report;

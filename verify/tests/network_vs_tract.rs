@@ -56,6 +56,7 @@ fn int8_unet_agrees_with_tract_float() {
         calib: data("calib"),
         method: RangeMethod::MinMax,
         max_images: None,
+        eval: None,
     })
     .unwrap();
     let r = &out.report;
@@ -77,7 +78,11 @@ fn int8_unet_agrees_with_tract_float() {
         let fc = float_classes(&f[0].0, 4, net.softmax);
         let mut one = Agreement::default();
         one.add(&classes, &conf, &fc);
-        println!("{name}: agreement {:.4} %, mean |conf diff| {:.5}", 100.0 * one.rate(), one.mean_conf_diff());
+        println!(
+            "{name}: agreement {:.4} %, mean |conf diff| {:.5}",
+            100.0 * one.rate(),
+            one.mean_conf_diff()
+        );
         agree.add(&classes, &conf, &fc);
         for ((&l, &c), &(f, _)) in labels.iter().zip(&classes).zip(&fc) {
             if l < 4 {
@@ -87,7 +92,10 @@ fn int8_unet_agrees_with_tract_float() {
             }
         }
     }
-    let (acc_i, acc_f) = (right_int8 as f64 / labelled as f64, right_float as f64 / labelled as f64);
+    let (acc_i, acc_f) = (
+        right_int8 as f64 / labelled as f64,
+        right_float as f64 / labelled as f64,
+    );
     println!(
         "{} eval images, {} pixels: argmax agreement {:.4} %, mean |conf diff| {:.5}, max {:.5}; \
          pixel accuracy int8 {:.4} float {:.4}; calibration-set agreement {:.4} %",
@@ -101,6 +109,13 @@ fn int8_unet_agrees_with_tract_float() {
         100.0 * r.argmax_agreement
     );
     assert!(agree.rate() >= 0.99, "agreement {}", agree.rate());
-    assert!(agree.mean_conf_diff() < 0.02, "mean confidence difference {}", agree.mean_conf_diff());
-    assert!(acc_i >= acc_f - 0.01, "int8 accuracy {acc_i} vs float {acc_f}");
+    assert!(
+        agree.mean_conf_diff() < 0.02,
+        "mean confidence difference {}",
+        agree.mean_conf_diff()
+    );
+    assert!(
+        acc_i >= acc_f - 0.01,
+        "int8 accuracy {acc_i} vs float {acc_f}"
+    );
 }
