@@ -1,12 +1,9 @@
 //! Shared by the model suites: a deterministic PRNG, a random-weight UNet graph builder
-//! and the same UNet composed by hand from direct `regolith_core::nn` calls on `Vec`s.
+//! and the same UNet composed by hand from direct `regolith_core::nn` calls on `Vec`s
+//! (`regolith_quant::trace`, which the quantizer also uses for its report).
 
 #![allow(dead_code)]
 
-use regolith_core::nn::{
-    argmax_confidence, concat_channels, conv2d, max_pool_2x2, transpose_conv_2x2, ChannelRequant,
-    Conv2d, I32s, Shape, TensorMut, TensorRef, TransposeConv2x2,
-};
 use regolith_quant::blob_writer::{ConvParams, GraphDesc, LayerDesc, TensorDesc};
 
 /// SplitMix64.
