@@ -48,24 +48,14 @@ fn eval_set() -> Vec<(Vec<u8>, Vec<u8>, String)> {
         .collect()
 }
 
-#[test]
-fn int8_unet_agrees_with_tract_float() {
-    let onnx = data("unet8_semantic.onnx");
-    let out = run(&Job {
-        onnx: onnx.clone(),
-        calib: data("calib"),
-        method: RangeMethod::MinMax,
-        max_images: None,
-        eval: None,
-    })
-    .unwrap();
-    let r = &out.report;
-    assert!(r.engine_matches_trace);
-    let view = ModelView::new_checked(&out.blob).unwrap();
-    let [h, w, _] = r.input_shape;
-    let net = onnx_import::load(&onnx).unwrap();
-    let float = FloatRunner::new(&onnx, h, w, 3, &[net.output.clone()]).unwrap();
-
+/// Int8 (engine, `blob`) against tract float on the eval set: the agreement, and the pixel
+/// accuracy of int8 and float against the labels.
+fn compare(blob: &[u8], onnx: &Path) -> (Agreement, f64, f64) {
+    let view = ModelView::new_checked(blob).unwrap();
+    let t = view.tensor(view.input()).unwrap();
+    let (h, w) = (t.shape().height, t.shape().width);
+    let net = onnx_import::load(onnx).unwrap();
+    let float = FloatRunner::new(onnx, h, w, 3, &[net.output.clone()]).unwrap();
     let set = eval_set();
     assert!(set.len() >= 2, "eval images missing");
     let mut arena = vec![0i8; view.arena_len()];
@@ -92,21 +82,39 @@ fn int8_unet_agrees_with_tract_float() {
             }
         }
     }
-    let (acc_i, acc_f) = (
+    (
+        agree,
         right_int8 as f64 / labelled as f64,
         right_float as f64 / labelled as f64,
-    );
+    )
+}
+
+fn quantize_committed_model() -> regolith_quant::pipeline::Outcome {
+    run(&Job {
+        onnx: data("unet8_semantic.onnx"),
+        calib: data("calib"),
+        method: RangeMethod::MinMax,
+        max_images: None,
+        eval: None,
+    })
+    .unwrap()
+}
+
+#[test]
+fn int8_unet_agrees_with_tract_float() {
+    let out = quantize_committed_model();
+    assert!(out.report.engine_matches_trace);
+    let (agree, acc_i, acc_f) = compare(&out.blob, &data("unet8_semantic.onnx"));
     println!(
-        "{} eval images, {} pixels: argmax agreement {:.4} %, mean |conf diff| {:.5}, max {:.5}; \
+        "{} pixels: argmax agreement {:.4} %, mean |conf diff| {:.5}, max {:.5}; \
          pixel accuracy int8 {:.4} float {:.4}; calibration-set agreement {:.4} %",
-        set.len(),
         agree.pixels,
         100.0 * agree.rate(),
         agree.mean_conf_diff(),
         agree.abs_conf_max,
         acc_i,
         acc_f,
-        100.0 * r.argmax_agreement
+        100.0 * out.report.argmax_agreement
     );
     assert!(agree.rate() >= 0.99, "agreement {}", agree.rate());
     assert!(
@@ -118,4 +126,19 @@ fn int8_unet_agrees_with_tract_float() {
         acc_i >= acc_f - 0.01,
         "int8 accuracy {acc_i} vs float {acc_f}"
     );
+}
+
+/// The cross-target golden `tests/golden/unet8_semantic.rgm` must be a faithful int8 version
+/// of the committed ONNX. `REGOLITH_GOLDEN_BLESS=1` rewrites it from the quantizer (tract's
+/// float ranges could differ in the last bits between CPUs, so it is not compared byte for
+/// byte with a fresh quantization).
+#[test]
+fn golden_unet8_blob_is_a_quantization_of_the_committed_model() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/golden/unet8_semantic.rgm");
+    if std::env::var_os("REGOLITH_GOLDEN_BLESS").is_some() {
+        std::fs::write(&path, quantize_committed_model().blob).unwrap();
+    }
+    let blob = std::fs::read(&path).unwrap();
+    let (agree, _, _) = compare(&blob, &data("unet8_semantic.onnx"));
+    assert!(agree.rate() >= 0.99, "agreement {}", agree.rate());
 }
