@@ -241,6 +241,17 @@ pub fn quantize(net: &FloatNet, h: usize, w: usize, ranges: &Ranges) -> Result<Q
     let mut report = Vec::new();
     for (l, (ins, out)) in net.layers.iter().zip(&layer_io) {
         let (inp, o) = (&tensors[ins[0]], &tensors[*out]);
+        // Bias, multiplier and shift: 3 x 4 bytes per output channel.
+        let conv_row = |op: String, macs: usize, p: &ConvParams, ws| LayerQuant {
+            op,
+            nodes: l.nodes.clone(),
+            inputs: ins.clone(),
+            output: *out,
+            macs: macs as u64,
+            weight_bytes: p.weights.len(),
+            param_bytes: 12 * p.bias.len(),
+            weight_scale: Some(ws),
+        };
         match &l.op {
             FloatOp::Conv {
                 k,
@@ -253,16 +264,8 @@ pub fn quantize(net: &FloatNet, h: usize, w: usize, ranges: &Ranges) -> Result<Q
                 let (params, ws) =
                     conv_params(weights, bias, *cout, k * k * cin, inp.scale, o, *relu)
                         .map_err(|e| format!("{}: {e}", l.nodes[0]))?;
-                report.push(LayerQuant {
-                    op: format!("conv{k}x{k}"),
-                    nodes: l.nodes.clone(),
-                    inputs: ins.clone(),
-                    output: *out,
-                    macs: (o.shape[0] * o.shape[1] * cout * k * k * cin) as u64,
-                    weight_bytes: params.weights.len(),
-                    param_bytes: 12 * cout,
-                    weight_scale: Some(ws),
-                });
+                let macs = o.shape[0] * o.shape[1] * cout * k * k * cin;
+                report.push(conv_row(format!("conv{k}x{k}"), macs, &params, ws));
                 layers.push(LayerDesc::Conv {
                     k: *k,
                     input: ins[0],
@@ -279,16 +282,8 @@ pub fn quantize(net: &FloatNet, h: usize, w: usize, ranges: &Ranges) -> Result<Q
             } => {
                 let (params, ws) = conv_params(weights, bias, *cout, 4 * cin, inp.scale, o, *relu)
                     .map_err(|e| format!("{}: {e}", l.nodes[0]))?;
-                report.push(LayerQuant {
-                    op: "upconv2x2".into(),
-                    nodes: l.nodes.clone(),
-                    inputs: ins.clone(),
-                    output: *out,
-                    macs: (inp.shape[0] * inp.shape[1] * 4 * cout * cin) as u64,
-                    weight_bytes: params.weights.len(),
-                    param_bytes: 12 * cout,
-                    weight_scale: Some(ws),
-                });
+                let macs = inp.shape[0] * inp.shape[1] * 4 * cout * cin;
+                report.push(conv_row("upconv2x2".into(), macs, &params, ws));
                 layers.push(LayerDesc::TransposeConv2x2 {
                     input: ins[0],
                     output: *out,
