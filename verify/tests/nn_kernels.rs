@@ -352,6 +352,19 @@ fn conv2d_strips_and_deep_inputs_bit_exact() {
     );
 }
 
+/// Runs of every length through 130 in the 16-lane dot products (chunks, the 8-element
+/// block, single elements): 1x1 and 3x3 kernels with 17..=130 input channels and output
+/// channel counts that are not multiples of 8.
+#[test]
+fn conv2d_long_runs_bit_exact() {
+    run(
+        "conv2d_long_runs_bit_exact",
+        200,
+        conv_case_sized((1, 5), (1, 7), (17, 130), (1, 20), vec![1, 3]),
+        run_conv,
+    );
+}
+
 #[test]
 fn conv2d_macs_count() {
     assert_eq!(
@@ -367,7 +380,12 @@ fn conv2d_macs_count() {
 // ---------------------------------------------------------------------------------------
 
 fn upconv_case() -> impl Strategy<Value = ConvCase> {
-    (1usize..=9, 1usize..=9, 1usize..=16, 1usize..=16).prop_flat_map(|(h, w, cin, cout)| {
+    upconv_case_sized((1, 16), (1, 16))
+}
+
+/// [`upconv_case`] with the given inclusive ranges of input and output channels.
+fn upconv_case_sized(cin: (usize, usize), cout: (usize, usize)) -> impl Strategy<Value = ConvCase> {
+    (1usize..=9, 1usize..=9, cin.0..=cin.1, cout.0..=cout.1).prop_flat_map(|(h, w, cin, cout)| {
         (
             tensor(h, w, cin),
             prop::collection::vec(weight(), cout * 4 * cin),
@@ -451,6 +469,18 @@ fn transpose_conv_2x2_bit_exact() {
         run_upconv,
     );
     assert_spread("transpose_conv_2x2_bit_exact", 0.2);
+}
+
+/// Transposed convolutions with 17..=130 input channels (every run length of the 16-lane
+/// dot product) and 1..=20 output channels.
+#[test]
+fn transpose_conv_2x2_deep_bit_exact() {
+    run(
+        "transpose_conv_2x2_deep_bit_exact",
+        300,
+        upconv_case_sized((17, 130), (1, 20)),
+        run_upconv,
+    );
 }
 
 #[test]

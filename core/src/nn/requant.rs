@@ -95,13 +95,7 @@ pub(crate) const TILE_PIXELS: usize = 1;
 
 /// `acc[p][q] += sum_i (x[xo[p] + i] - zp) * w[wo[q] + i]` for `i < n`: `P x Q` dot
 /// products over contiguous runs, exact in int32 (wrapping only for a malformed model).
-///
-/// Written for the vectoriser: every `x - zp` is an exact i16 (`|x - zp| <= 255`) and
-/// every weight an i16, so each product is an i16 x i16 -> i32 multiply whose pairwise
-/// sums are SSE2's `pmaddwd` (and NEON's `smlal`); the `P + Q` loads of one step feed
-/// `P * Q` multiply-accumulates. Integer addition is associative, so the lane order the
-/// compiler picks gives the same bits. Panics only on out-of-range offsets, which the
-/// callers rule out.
+/// Each is [`dot_i8`]. Panics only on out-of-range offsets, which the callers rule out.
 #[inline(always)]
 pub(crate) fn dot_tile<const P: usize, const Q: usize>(
     x: &[i8],
@@ -112,26 +106,21 @@ pub(crate) fn dot_tile<const P: usize, const Q: usize>(
     zp: i16,
     acc: &mut [[i32; Q]; P],
 ) {
-    let xs: [&[i8]; P] = core::array::from_fn(|p| &x[xo[p]..xo[p] + n]);
-    let ws: [&[i8]; Q] = core::array::from_fn(|q| &w[wo[q]..wo[q] + n]);
-    let mut a = *acc;
-    for i in 0..n {
-        for p in 0..P {
-            let xv = (xs[p][i] as i16).wrapping_sub(zp) as i32;
-            for q in 0..Q {
-                a[p][q] = a[p][q].wrapping_add(xv * ws[q][i] as i32);
-            }
+    for p in 0..P {
+        let xs = &x[xo[p]..xo[p] + n];
+        for q in 0..Q {
+            let d = dot_i8(xs, zp, &w[wo[q]..wo[q] + n]);
+            acc[p][q] = acc[p][q].wrapping_add(d);
         }
     }
-    *acc = a;
 }
 
 /// `i16` elements of the stack buffer that holds a converted input strip (8 KiB): see
 /// [`crate::nn::conv`] and [`crate::nn::upconv`].
 pub(crate) const STRIP_LEN: usize = 4096;
 
-/// [`dot_tile`] on input already converted to `x - zp` in `i16`: each step loads `P`
-/// inputs and `Q` weights for `P * Q` multiply-accumulates.
+/// [`dot_tile`] on input already converted to `x - zp` in `i16`; each product is
+/// [`dot_i16`].
 #[inline(always)]
 pub(crate) fn dot_tile16<const P: usize, const Q: usize>(
     x: &[i16],
@@ -141,18 +130,87 @@ pub(crate) fn dot_tile16<const P: usize, const Q: usize>(
     n: usize,
     acc: &mut [[i32; Q]; P],
 ) {
-    let xs: [&[i16]; P] = core::array::from_fn(|p| &x[xo[p]..xo[p] + n]);
-    let ws: [&[i8]; Q] = core::array::from_fn(|q| &w[wo[q]..wo[q] + n]);
-    let mut a = *acc;
-    for i in 0..n {
-        for p in 0..P {
-            let xv = xs[p][i] as i32;
-            for q in 0..Q {
-                a[p][q] = a[p][q].wrapping_add(xv * ws[q][i] as i32);
-            }
+    for p in 0..P {
+        let xs = &x[xo[p]..xo[p] + n];
+        for q in 0..Q {
+            let d = dot_i16(xs, &w[wo[q]..wo[q] + n]);
+            acc[p][q] = acc[p][q].wrapping_add(d);
         }
     }
-    *acc = a;
+}
+
+/// Lanes of one step of [`dot_i16`] and [`dot_i8`].
+const LANES: usize = 16;
+
+/// `sum_i x[i] * w[i]` over the shorter of the two (the callers pass equal lengths),
+/// exact in int32 (`|x| <= 255`, `|w| <= 128`; wrapping only for a malformed model).
+///
+/// Written for the vectoriser: a loop over fixed 16-element chunks into 16 independent
+/// lane sums, reduced once at the end, then one 8-element block (its own reduction), then
+/// single elements. That shape (an add reduction of `i16 x i16 -> i32` products, in one
+/// loop) is what LLVM's x86 partial-reduction pass turns into full-width `pmaddwd` (8
+/// multiply-accumulates per 128-bit instruction; `vpmaddwd` with AVX2). A plain
+/// `sum += x[i] * w[i]` loop, several channels' accumulators interleaved in one loop, or
+/// lane sums carried across several runs (measured: 3.2 instructions/MAC) get a half-used
+/// `pmaddwd` (zeroed odd lanes) instead. Integer addition is associative, so the lane
+/// order gives the same bits.
+#[inline(always)]
+pub(crate) fn dot_i16(x: &[i16], w: &[i8]) -> i32 {
+    let xc = x.chunks_exact(LANES);
+    let wc = w.chunks_exact(LANES);
+    let (xr, wr) = (xc.remainder(), wc.remainder());
+    let mut s = [0i32; LANES];
+    for (xv, wv) in xc.zip(wc) {
+        for j in 0..LANES {
+            s[j] = s[j].wrapping_add(xv[j] as i32 * wv[j] as i32);
+        }
+    }
+    let mut t = s.iter().fold(0i32, |a, &b| a.wrapping_add(b));
+    let (xr, wr) = if xr.len() >= LANES / 2 && wr.len() >= LANES / 2 {
+        let mut u = 0i32;
+        for j in 0..LANES / 2 {
+            u = u.wrapping_add(xr[j] as i32 * wr[j] as i32);
+        }
+        t = t.wrapping_add(u);
+        (&xr[LANES / 2..], &wr[LANES / 2..])
+    } else {
+        (xr, wr)
+    };
+    for (&a, &b) in xr.iter().zip(wr) {
+        t = t.wrapping_add(a as i32 * b as i32);
+    }
+    t
+}
+
+/// [`dot_i16`] on int8 input: `sum_i (x[i] - zp) * w[i]`, each `x - zp` an exact `i16`
+/// (same shape, same vector code).
+#[inline(always)]
+pub(crate) fn dot_i8(x: &[i8], zp: i16, w: &[i8]) -> i32 {
+    let v = |a: i8| (a as i16).wrapping_sub(zp) as i32;
+    let xc = x.chunks_exact(LANES);
+    let wc = w.chunks_exact(LANES);
+    let (xr, wr) = (xc.remainder(), wc.remainder());
+    let mut s = [0i32; LANES];
+    for (xv, wv) in xc.zip(wc) {
+        for j in 0..LANES {
+            s[j] = s[j].wrapping_add(v(xv[j]) * wv[j] as i32);
+        }
+    }
+    let mut t = s.iter().fold(0i32, |a, &b| a.wrapping_add(b));
+    let (xr, wr) = if xr.len() >= LANES / 2 && wr.len() >= LANES / 2 {
+        let mut u = 0i32;
+        for j in 0..LANES / 2 {
+            u = u.wrapping_add(v(xr[j]) * wr[j] as i32);
+        }
+        t = t.wrapping_add(u);
+        (&xr[LANES / 2..], &wr[LANES / 2..])
+    } else {
+        (xr, wr)
+    };
+    for (&a, &b) in xr.iter().zip(wr) {
+        t = t.wrapping_add(v(a) * b as i32);
+    }
+    t
 }
 
 /// Writes `x[i] - zp` of `src` into `dst` (same length), exact in `i16`.
