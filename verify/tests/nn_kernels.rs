@@ -365,6 +365,21 @@ fn conv2d_long_runs_bit_exact() {
     );
 }
 
+/// The per-pixel im2col path: every kernel size, 1..=300 input channels (so
+/// `k * k * cin` from 1 to 14,700 taps: one gather segment or many, segment boundaries
+/// inside a tap and inside a kernel row), output channel counts that are not multiples of
+/// 8 (the last channel's padded-dot fallback), odd widths (the single-pixel tail of the
+/// pixel pairs), channel windows, extreme zero points and weights.
+#[test]
+fn conv2d_im2col_segments_bit_exact() {
+    run(
+        "conv2d_im2col_segments_bit_exact",
+        96,
+        conv_case_sized((1, 4), (1, 7), (1, 300), (1, 19), vec![1, 3, 5, 7]),
+        run_conv,
+    );
+}
+
 #[test]
 fn conv2d_macs_count() {
     assert_eq!(

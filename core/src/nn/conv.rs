@@ -7,11 +7,12 @@
 //! (real 0). Weights are OHWI, `[out][ky][kx][in]` (TFLite's layout).
 
 use crate::error::{check_len, BufferKind, ConfigError, Error};
-use crate::nn::requant::{
-    dot_tile, dot_tile16, widen, BlockRequant, ChannelRequant, STRIP_LEN, TILE_CHANNELS,
-    TILE_PIXELS,
-};
+use crate::nn::requant::{dot_i16, widen, BlockRequant, ChannelRequant, TILE_CHANNELS};
 use crate::nn::tensor::{Layout, Shape, TensorMut, TensorRef};
+
+/// `i16` elements of the stack buffer that holds one pixel's gathered taps (1 KiB); a
+/// pixel with more than this many taps (`k * k * in_channels`) is done in segments.
+pub const IM2COL_LEN: usize = 512;
 
 /// Largest supported kernel side.
 pub const MAX_KERNEL_SIZE: usize = 7;
@@ -82,137 +83,126 @@ pub fn conv2d(conv: &Conv2d<'_>, input: TensorRef<'_>, output: TensorMut<'_>) ->
         cin,
         per_out,
         zp,
-        dense: input.layout.is_dense(),
     };
     let ol = output.layout;
     let out = output.data;
-    // Output columns per strip: the strip holds k rows of (columns + 2 pad) pixels.
-    let strip_cols = STRIP_LEN / (k * cin).max(1);
-    if strip_cols > 2 * pad {
-        conv_strips(
-            &ctx,
-            &conv.requant,
-            strip_cols - 2 * pad,
-            cout,
-            out,
-            ol,
-            output.zero_point,
-        );
-        return Ok(());
-    }
-    // Inputs too deep for the strip buffer: the same sums straight from the int8 input.
+    let zp_out = output.zero_point;
     let mut oc = 0;
     while oc + TILE_CHANNELS <= cout {
-        conv_channels::<TILE_CHANNELS>(&ctx, &conv.requant, oc, out, ol, output.zero_point);
+        im2col_channels::<TILE_CHANNELS>(&ctx, &conv.requant, oc, out, ol, zp_out);
         oc += TILE_CHANNELS;
     }
     while oc < cout {
-        conv_channels::<1>(&ctx, &conv.requant, oc, out, ol, output.zero_point);
+        im2col_channels::<1>(&ctx, &conv.requant, oc, out, ol, zp_out);
         oc += 1;
     }
     Ok(())
 }
 
-/// The main path: each output row is done in strips of `tw` output columns. A strip's
-/// input rows, `x - zp` in `i16` with the padding columns set to 0 (real zero, the same as
-/// skipping them), are converted once into a stack buffer of [`STRIP_LEN`] elements and
-/// used by every output channel; each kernel row of a pixel is then one contiguous run of
-/// `k * cin` in both the strip and the OHWI weights, and every pixel takes the same tiled
-/// path (no border cases but the rows above and below the image, which are skipped).
-fn conv_strips(
-    c: &ConvCtx<'_>,
-    rq: &ChannelRequant<'_>,
-    tw: usize,
-    cout: usize,
-    out: &mut [i8],
-    ol: Layout,
-    zp_out: i32,
-) {
-    let (k, pad, w, cin) = (c.k, c.pad, c.wd, c.cin);
-    let mut strip = [0i16; STRIP_LEN];
-    for oy in 0..c.h {
-        let ky_lo = pad.saturating_sub(oy);
-        let ky_hi = k.min(c.h + pad - oy);
-        let mut x0 = 0;
-        while x0 < w {
-            let x1 = w.min(x0 + tw);
-            let cols = x1 - x0 + 2 * pad;
-            let row = cols * cin;
-            for ky in ky_lo..ky_hi {
-                let iy = oy + ky - pad;
-                let dst = &mut strip[ky * row..(ky + 1) * row];
-                for col in 0..cols {
-                    let d = &mut dst[col * cin..(col + 1) * cin];
-                    // Input column x0 + col - pad, when inside the image.
-                    match (x0 + col).checked_sub(pad) {
-                        Some(ix) if ix < w => {
-                            let s = (iy * w + ix) * c.il.stride + c.il.offset;
-                            widen(&c.x[s..s + cin], c.zp, d);
-                        }
-                        _ => d.fill(0),
-                    }
-                }
-            }
-            let strip: &[i16] = &strip;
-            let mut oc = 0;
-            while oc + TILE_CHANNELS <= cout {
-                strip_channels::<TILE_CHANNELS>(c, rq, strip, oc, oy, x0, x1, out, ol, zp_out);
-                oc += TILE_CHANNELS;
-            }
-            while oc < cout {
-                strip_channels::<1>(c, rq, strip, oc, oy, x0, x1, out, ol, zp_out);
-                oc += 1;
-            }
-            x0 = x1;
-        }
-    }
+/// Segments of a pixel's `per_out` taps: `(count, length)`, the length a multiple of 16
+/// lanes (but the last segment's) and at most [`IM2COL_LEN`].
+#[inline]
+fn segments(per_out: usize) -> (usize, usize) {
+    let n = per_out.div_ceil(IM2COL_LEN).max(1);
+    let len = per_out.div_ceil(n).next_multiple_of(16).min(IM2COL_LEN);
+    (per_out.div_ceil(len.max(1)).max(1), len.max(1))
 }
 
-/// Output channels `oc0..oc0 + Q` of pixels `(oy, x0..x1)` from a converted strip.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn strip_channels<const Q: usize>(
+/// Output channels `oc0..oc0 + Q` of every pixel, by per-pixel im2col: the pixel's taps
+/// `[ky][kx][ci]` (the OHWI weight order), `x - zp` in `i16` with padding taps 0 (real
+/// zero), are gathered into a stack buffer of [`IM2COL_LEN`] elements, one segment at a
+/// time, and each channel's sum over a segment is one contiguous [`dot_i16`] against its
+/// weights: one reduction per (pixel, channel, segment) whatever `k` and `cin`.
+fn im2col_channels<const Q: usize>(
     c: &ConvCtx<'_>,
     rq: &ChannelRequant<'_>,
-    strip: &[i16],
     oc0: usize,
-    oy: usize,
-    x0: usize,
-    x1: usize,
     out: &mut [i8],
     ol: Layout,
     zp_out: i32,
 ) {
     let params = BlockRequant::<Q>::new(rq, oc0, zp_out);
-    let (k, pad, cin) = (c.k, c.pad, c.cin);
-    let ky_lo = pad.saturating_sub(oy);
-    let ky_hi = k.min(c.h + pad - oy);
-    let row = (x1 - x0 + 2 * pad) * cin;
-    let n = k * cin;
-    let mut ox = x0;
-    while ox < x1 {
-        let ob0 = (oy * c.wd + ox) * ol.stride + ol.offset + oc0;
-        if ox + TILE_PIXELS <= x1 {
-            let mut acc = [[0i32; Q]; TILE_PIXELS];
-            for ky in ky_lo..ky_hi {
-                let xo = core::array::from_fn(|p| ky * row + (ox - x0 + p) * cin);
-                let wo = core::array::from_fn(|q| (oc0 + q) * c.per_out + ky * n);
-                dot_tile16::<TILE_PIXELS, Q>(strip, xo, c.w, wo, n, &mut acc);
+    let per_out = c.per_out;
+    let (nseg, seg) = segments(per_out);
+    let mut buf = [0i16; IM2COL_LEN];
+    for oy in 0..c.h {
+        for ox in 0..c.wd {
+            let mut acc = [0i32; Q];
+            for s in 0..nseg {
+                let s0 = s * seg;
+                let s1 = per_out.min(s0 + seg);
+                let n = s1 - s0;
+                gather(c, oy, ox, s0, s1, &mut buf[..n]);
+                // Zero taps up to a whole number of 16-lane chunks: their products are 0
+                // whatever weights they meet (the next channel's), so the sum is the same
+                // and the dot is one chunk loop without tails.
+                let n16 = n.next_multiple_of(16);
+                buf[n..n16].fill(0);
+                let (b, b16) = (&buf[..n], &buf[..n16]);
+                for q in 0..Q {
+                    let w0 = (oc0 + q) * per_out + s0;
+                    let d = match c.w.get(w0..w0 + n16) {
+                        Some(wp) => dot_i16(b16, wp),
+                        None => dot_i16(b, &c.w[w0..w0 + n]),
+                    };
+                    acc[q] = acc[q].wrapping_add(d);
+                }
             }
-            for (p, a) in acc.iter().enumerate() {
-                let ob = ob0 + p * ol.stride;
-                params.store(a, &mut out[ob..ob + Q]);
+            let ob = (oy * c.wd + ox) * ol.stride + ol.offset + oc0;
+            params.store(&acc, &mut out[ob..ob + Q]);
+        }
+    }
+}
+
+/// Writes taps `s0..s1` (flat `[ky][kx][ci]` indices) of output pixel `(oy, ox)` into
+/// `dst` (`s1 - s0` long) as `x - zp`, 0 for padding taps.
+#[inline(always)]
+fn gather(c: &ConvCtx<'_>, oy: usize, ox: usize, s0: usize, s1: usize, dst: &mut [i16]) {
+    let (k, pad, cin, w) = (c.k, c.pad, c.cin, c.wd);
+    let rl = k * cin;
+    // Kernel columns inside the image, as row-local flat bounds.
+    let lo = pad.saturating_sub(ox) * cin;
+    let hi = k.min(w + pad - ox) * cin;
+    let mut i = s0;
+    while i < s1 {
+        let ky = i / rl;
+        let (a, b) = (i - ky * rl, rl.min(s1 - ky * rl));
+        let d = &mut dst[i - s0..i - s0 + (b - a)];
+        i += b - a;
+        let iy = match (oy + ky).checked_sub(pad) {
+            Some(iy) if iy < c.h => iy,
+            _ => {
+                d.fill(0);
+                continue;
             }
-            ox += TILE_PIXELS;
+        };
+        let (va, vb) = (a.max(lo), b.min(hi));
+        if va >= vb {
+            d.fill(0);
+            continue;
+        }
+        // (Guarded: an empty fill is still a `memset` call.)
+        if va > a {
+            d[..va - a].fill(0);
+        }
+        if vb < b {
+            d[vb - a..].fill(0);
+        }
+        let dv = &mut d[va - a..vb - a];
+        // Row-local index r is input column ox + r / cin - pad, channel r % cin.
+        let px0 = iy * w + ox - pad;
+        if c.il.stride == cin {
+            let s = px0 * cin + c.il.offset + va;
+            widen(&c.x[s..s + (vb - va)], c.zp, dv);
         } else {
-            let mut acc = [[0i32; Q]; 1];
-            for ky in ky_lo..ky_hi {
-                let xo = [ky * row + (ox - x0) * cin];
-                let wo = core::array::from_fn(|q| (oc0 + q) * c.per_out + ky * n);
-                dot_tile16::<1, Q>(strip, xo, c.w, wo, n, &mut acc);
+            let mut r = va;
+            while r < vb {
+                let (t, ci) = (r / cin, r % cin);
+                let n = (cin - ci).min(vb - r);
+                let s = (px0 + t) * c.il.stride + c.il.offset + ci;
+                widen(&c.x[s..s + n], c.zp, &mut dv[r - va..r - va + n]);
+                r += n;
             }
-            params.store(&acc[0], &mut out[ob0..ob0 + Q]);
-            ox += 1;
         }
     }
 }
@@ -229,80 +219,4 @@ struct ConvCtx<'a> {
     cin: usize,
     per_out: usize,
     zp: i16,
-    dense: bool,
-}
-
-/// Output channels `oc0..oc0 + Q` of every pixel: tiles of [`TILE_PIXELS`] pixels where
-/// the whole kernel row lies inside the image, single pixels elsewhere (borders and the
-/// rest of a row).
-fn conv_channels<const Q: usize>(
-    c: &ConvCtx<'_>,
-    rq: &ChannelRequant<'_>,
-    oc0: usize,
-    out: &mut [i8],
-    ol: Layout,
-    zp_out: i32,
-) {
-    let params = BlockRequant::<Q>::new(rq, oc0, zp_out);
-    let (k, pad, w) = (c.k, c.pad, c.wd);
-    // Columns whose kernel row is whole: ox in [pad, w - pad).
-    let full_hi = w.saturating_sub(pad);
-    for oy in 0..c.h {
-        let mut ox = 0;
-        while ox < w {
-            if ox >= pad && ox + TILE_PIXELS <= full_hi {
-                let acc = conv_tile::<TILE_PIXELS, Q>(c, oc0, oy, ox, 0, k);
-                for (p, a) in acc.iter().enumerate() {
-                    let ob = (oy * w + ox + p) * ol.stride + ol.offset + oc0;
-                    params.store(a, &mut out[ob..ob + Q]);
-                }
-                ox += TILE_PIXELS;
-            } else {
-                let kx_lo = pad.saturating_sub(ox);
-                let kx_hi = k.min(w + pad - ox);
-                let acc = conv_tile::<1, Q>(c, oc0, oy, ox, kx_lo, kx_hi);
-                let ob = (oy * w + ox) * ol.stride + ol.offset + oc0;
-                params.store(&acc[0], &mut out[ob..ob + Q]);
-                ox += 1;
-            }
-        }
-    }
-}
-
-/// Accumulators of output channels `oc0..oc0 + Q` at pixels `(oy, ox + p)`, `p < P`, over
-/// kernel columns `kx_lo..kx_hi` (inside the image for all `P` pixels) and the kernel
-/// rows inside the image. Padding taps are skipped (real zero).
-#[inline(always)]
-fn conv_tile<const P: usize, const Q: usize>(
-    c: &ConvCtx<'_>,
-    oc0: usize,
-    oy: usize,
-    ox: usize,
-    kx_lo: usize,
-    kx_hi: usize,
-) -> [[i32; Q]; P] {
-    let (k, pad, cin, stride) = (c.k, c.pad, c.cin, c.il.stride);
-    let ky_lo = pad.saturating_sub(oy);
-    let ky_hi = k.min(c.h + pad - oy);
-    let taps = kx_hi - kx_lo;
-    let ix0 = ox + kx_lo - pad;
-    let mut acc = [[0i32; Q]; P];
-    for ky in ky_lo..ky_hi {
-        let iy = oy + ky - pad;
-        let ib = (iy * c.wd + ix0) * stride + c.il.offset;
-        let wb = (ky * k + kx_lo) * cin;
-        let wo: [usize; Q] = core::array::from_fn(|q| (oc0 + q) * c.per_out + wb);
-        if c.dense {
-            // The row's taps are contiguous in both input and weights.
-            let xo: [usize; P] = core::array::from_fn(|p| ib + p * stride);
-            dot_tile::<P, Q>(c.x, xo, c.w, wo, taps * cin, c.zp, &mut acc);
-        } else {
-            for t in 0..taps {
-                let xo: [usize; P] = core::array::from_fn(|p| ib + (p + t) * stride);
-                let wt: [usize; Q] = core::array::from_fn(|q| wo[q] + t * cin);
-                dot_tile::<P, Q>(c.x, xo, c.w, wt, cin, c.zp, &mut acc);
-            }
-        }
-    }
-    acc
 }

@@ -115,30 +115,6 @@ pub(crate) fn dot_tile<const P: usize, const Q: usize>(
     }
 }
 
-/// `i16` elements of the stack buffer that holds a converted input strip (8 KiB): see
-/// [`crate::nn::conv`] and [`crate::nn::upconv`].
-pub(crate) const STRIP_LEN: usize = 4096;
-
-/// [`dot_tile`] on input already converted to `x - zp` in `i16`; each product is
-/// [`dot_i16`].
-#[inline(always)]
-pub(crate) fn dot_tile16<const P: usize, const Q: usize>(
-    x: &[i16],
-    xo: [usize; P],
-    w: &[i8],
-    wo: [usize; Q],
-    n: usize,
-    acc: &mut [[i32; Q]; P],
-) {
-    for p in 0..P {
-        let xs = &x[xo[p]..xo[p] + n];
-        for q in 0..Q {
-            let d = dot_i16(xs, &w[wo[q]..wo[q] + n]);
-            acc[p][q] = acc[p][q].wrapping_add(d);
-        }
-    }
-}
-
 /// Lanes of one step of [`dot_i16`] and [`dot_i8`].
 const LANES: usize = 16;
 
