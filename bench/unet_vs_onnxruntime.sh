@@ -4,6 +4,7 @@
 #
 #   bench/unet_vs_onnxruntime.sh            # default target features
 #   X86_V3=1 bench/unet_vs_onnxruntime.sh   # also int8/tract built with -C target-cpu=x86-64-v3
+#   EXTRA_CPUS="x86-64-v3 native" bench/unet_vs_onnxruntime.sh   # any target-cpu list
 #
 # 1. ONNX into a temp dir: UNet-8 = verify/data/unet8_semantic.onnx (trained) if present, else
 #    training/export_random.py --features 8; UNet-16 = export_random.py --features 16 (random).
@@ -94,13 +95,18 @@ print(json.dumps(out))
 EOF
 }
 run_criterion default
-if [ "${X86_V3:-0}" = 1 ]; then
+# Extra builds: EXTRA_CPUS="x86-64-v3 native" (X86_V3=1 is EXTRA_CPUS=x86-64-v3). onnxruntime
+# picks its kernels at run time (AVX2 / AVX-512), so a build for this CPU is the like-for-like
+# comparison; the integer results are the same bits whatever the vector width.
+extra=${EXTRA_CPUS:-}
+if [ "${X86_V3:-0}" = 1 ]; then extra="x86-64-v3 $extra"; fi
+for cpu in $extra; do
     (
-        export RUSTFLAGS="-C target-cpu=x86-64-v3"
-        export CARGO_TARGET_DIR=$CARGO_TARGET_DIR/x86-64-v3
-        run_criterion x86-64-v3
+        export RUSTFLAGS="-C target-cpu=$cpu"
+        export CARGO_TARGET_DIR=$CARGO_TARGET_DIR/$cpu
+        run_criterion "$cpu"
     )
-fi
+done
 log "onnxruntime (1 thread); load $(cut -d' ' -f1-3 /proc/loadavg)"
 python3 bench/onnxruntime_time.py --image "$image" --runs "$ort_runs" \
     "$work/unet8.onnx" "$work/unet16.onnx" >"$work/ort.json"
