@@ -339,9 +339,8 @@ fn conv2d_5x5_7x7_bit_exact() {
     assert_spread("conv2d_5x5_7x7_bit_exact", 0.2);
 }
 
-/// Wide rows and deep inputs: rows split into several input strips (the kernel converts
-/// `k` rows of at most 4096 / (k * cin) columns at a time), and inputs with
-/// `k * k * cin > 4096` that take the kernel's direct int8 path.
+/// Wide rows and deep inputs: pixels with `k * k * cin` above the kernel's im2col buffer
+/// (512 taps), gathered in several segments, some splitting a tap's channels.
 #[test]
 fn conv2d_strips_and_deep_inputs_bit_exact() {
     run(

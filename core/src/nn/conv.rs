@@ -3,8 +3,26 @@
 //! weights, int32 bias, per-channel requantization and fused clamp, as TFLite's reference
 //! `ConvPerChannel`.
 //!
-//! Padding taps are skipped, which is the same as padding with the input zero point
-//! (real 0). Weights are OHWI, `[out][ky][kx][in]` (TFLite's layout).
+//! Padding taps count as real zero (the same as padding with the input zero point).
+//! Weights are OHWI, `[out][ky][kx][in]` (TFLite's layout).
+//!
+//! Method: per-pixel im2col. For each block of output channels (32, then 8, then single
+//! ones) and each output pixel, the pixel's `k * k * in_channels` taps, in the weights'
+//! `[ky][kx][ci]` order, are gathered as `x - zp` in `i16` (padding taps 0) into a stack
+//! buffer of [`IM2COL_LEN`] elements, zero-padded to a whole number of 16-lane chunks, and
+//! each channel's sum is one contiguous dot product against its weights (`pmaddwd` on
+//! x86_64): one horizontal reduction per (pixel, channel) instead of one per kernel row.
+//! Pixels with more than `IM2COL_LEN` taps are gathered in segments of at most
+//! `IM2COL_LEN` (one reduction per segment). Measured (callgrind, SSE2,
+//! `bench/unet_callgrind.sh`) against the previous 8 KiB input-strip kernel: UNet-8 2.191
+//! -> 2.044 instructions/MAC, UNet-16 1.520 -> 1.468.
+//!
+//! Stack: [`conv2d`]'s frame is 2,168 bytes on Cortex-M7 (thumbv7em-none-eabihf, release),
+//! set by `IM2COL_LEN = 512` (`i16`, 1 KiB) plus the 32-channel block's accumulators and
+//! requantization constants; it was 9,000 bytes with the strip buffer. `bench/stack_sizes.sh`
+//! (sum of every function's frame, no recursion) gives an upper bound of 11,144 bytes on the
+//! whole core's stack (18,928 before); the largest frame is now `ModelView::new_checked`
+//! (2,768 bytes).
 
 use crate::error::{check_len, BufferKind, ConfigError, Error};
 use crate::nn::requant::{dot_i16, widen, BlockRequant, ChannelRequant, TILE_CHANNELS};
@@ -17,9 +35,8 @@ pub const IM2COL_LEN: usize = 512;
 /// Largest supported kernel side.
 pub const MAX_KERNEL_SIZE: usize = 7;
 
-/// Scratch needed by [`conv2d`] from the caller: none. (It converts input strips into a
-/// fixed stack buffer of `STRIP_LEN = 4096` `i16`, 8 KiB, whatever the layer size; a layer
-/// with `k * k * in_channels > 4096` runs a slower path straight from the int8 input.)
+/// Scratch needed by [`conv2d`] from the caller: none. (It gathers each pixel's taps into
+/// a fixed stack buffer of [`IM2COL_LEN`] `i16`, 1 KiB, whatever the layer size.)
 pub const CONV2D_SCRATCH_LEN: usize = 0;
 
 /// A convolution layer's constants.
@@ -88,6 +105,12 @@ pub fn conv2d(conv: &Conv2d<'_>, input: TensorRef<'_>, output: TensorMut<'_>) ->
     let out = output.data;
     let zp_out = output.zero_point;
     let mut oc = 0;
+    // Deep layers: 32 channels per gathered pixel (the gather is then 1/32 element per
+    // multiply-accumulate).
+    while oc + 4 * TILE_CHANNELS <= cout {
+        im2col_channels::<{ 4 * TILE_CHANNELS }>(&ctx, &conv.requant, oc, out, ol, zp_out);
+        oc += 4 * TILE_CHANNELS;
+    }
     while oc + TILE_CHANNELS <= cout {
         im2col_channels::<TILE_CHANNELS>(&ctx, &conv.requant, oc, out, ol, zp_out);
         oc += TILE_CHANNELS;
