@@ -212,17 +212,19 @@ fn gather(c: &ConvCtx<'_>, oy: usize, ox: usize, s0: usize, s1: usize, dst: &mut
             d[vb - a..].fill(0);
         }
         let dv = &mut d[va - a..vb - a];
-        // Row-local index r is input column ox + r / cin - pad, channel r % cin.
-        let px0 = iy * w + ox - pad;
+        // Row-local index r is input pixel iy * w + ox + r / cin - pad, channel r % cin.
+        // r >= va >= lo keeps ox + r / cin >= pad, so adding before subtracting `pad` never
+        // goes below zero (`ox - pad` alone would, at the left border).
+        let row0 = iy * w + ox;
         if c.il.stride == cin {
-            let s = px0 * cin + c.il.offset + va;
+            let s = row0 * cin + c.il.offset + va - pad * cin;
             widen(&c.x[s..s + (vb - va)], c.zp, dv);
         } else {
             let mut r = va;
             while r < vb {
                 let (t, ci) = (r / cin, r % cin);
                 let n = (cin - ci).min(vb - r);
-                let s = (px0 + t) * c.il.stride + c.il.offset + ci;
+                let s = (row0 + t - pad) * c.il.stride + c.il.offset + ci;
                 widen(&c.x[s..s + n], c.zp, &mut dv[r - va..r - va + n]);
                 r += n;
             }
