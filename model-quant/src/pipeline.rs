@@ -253,7 +253,6 @@ pub fn run(job: &Job) -> Result<Outcome, String> {
     let n_t = q.tensors.len();
     let (mut sig, mut noise) = (vec![0f64; n_t], vec![0f64; n_t]);
     let mut agree = Agreement::default();
-    let mut engine_ok = true;
     let classes = q.tensors[n_t - 1].shape[2];
     for (i, img) in images.iter().enumerate() {
         let f = runner.run(img)?;
@@ -285,8 +284,7 @@ pub fn run(job: &Job) -> Result<Outcome, String> {
             let mut conf = vec![0u16; t.classes.len()];
             engine::run(&view, Input::Rgb(img), &mut arena, &mut c, &mut conf)
                 .map_err(|e| format!("engine: {e:?}"))?;
-            engine_ok = c == t.classes && conf == t.confidence;
-            if !engine_ok {
+            if c != t.classes || conf != t.confidence {
                 return Err("internal error: the engine and the layer trace disagree".into());
             }
         }
@@ -381,7 +379,8 @@ pub fn run(job: &Job) -> Result<Outcome, String> {
         argmax_agreement: agree.rate(),
         mean_abs_confidence_diff: agree.mean_conf_diff(),
         max_abs_confidence_diff: agree.abs_conf_max,
-        engine_matches_trace: engine_ok,
+        // Checked above on the first image; a mismatch returned an error.
+        engine_matches_trace: true,
         eval,
     };
     Ok(Outcome {
