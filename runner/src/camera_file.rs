@@ -21,7 +21,7 @@
 //!   pixel centres at integer coordinates (the centre of a 1024-wide image is `cx = 511.5`).
 //!   A pixel `(u, v)` with depth `d` is the optical-frame point
 //!   `((u - cx) d / fx, (v - cy) d / fy, d)`.
-//! * `depth_scale_mm` (optional, positive, default 1): multiplier from the stored depth units to
+//! * `depth_scale_mm` (optional, 0.001..=1000, default 1): multiplier from the stored depth units to
 //!   millimetres (e.g. 0.1 for a sensor storing 1/10 mm, 10 for one storing centimetres).
 //! * `camera_to_base_link`: the transform that maps points in the camera **optical** frame
 //!   (x right, y down, z forward — the REP-103 `_optical` convention) into `base_link`
@@ -65,6 +65,11 @@ pub struct CameraFile {
     /// Multiplier from stored depth units to millimetres.
     pub depth_scale_mm: f64,
 }
+
+/// Allowed `depth_scale_mm`: sensor units from 1 um to 1 m. Beyond these, most 16-bit samples
+/// (all of them below 1/131070 or from 65535) map outside the core's 1 mm ..= 65.534 m and
+/// become invalid depths.
+pub const DEPTH_SCALE_RANGE_MM: [f64; 2] = [0.001, 1000.0];
 
 /// Tolerance for orthonormality and determinant of a rotation matrix.
 pub const ROTATION_TOLERANCE: f64 = 1e-6;
@@ -158,9 +163,10 @@ impl CameraFile {
                 return Err(format!("field \"{name}\" must be a finite number, got {v}"));
             }
         }
-        if !(self.depth_scale_mm.is_finite() && self.depth_scale_mm > 0.0) {
+        let [lo, hi] = DEPTH_SCALE_RANGE_MM;
+        if !(self.depth_scale_mm.is_finite() && (lo..=hi).contains(&self.depth_scale_mm)) {
             return Err(format!(
-                "field \"depth_scale_mm\" must be a positive finite number, got {}",
+                "field \"depth_scale_mm\" {}: allowed {lo}..={hi} (stored units from 1 um to 1 m)",
                 self.depth_scale_mm
             ));
         }

@@ -9,6 +9,7 @@ use regolith_verify::scene::{render, SceneCamera, SceneOptions};
 use std::path::Path;
 
 /// Per-pixel truth of the analytic scene at working resolution.
+#[derive(Clone)]
 pub struct Truth {
     /// True slope, degrees (NaN: no surface).
     pub slope_deg: Vec<f64>,
@@ -19,6 +20,7 @@ pub struct Truth {
 }
 
 /// One RGB-D frame with its camera.
+#[derive(Clone)]
 pub struct Frame {
     /// Width in pixels.
     pub width: usize,
@@ -141,6 +143,8 @@ pub fn export_frame(frame: &Frame, dir: &Path) -> Result<(), String> {
 /// A user's frame: RGB PNG, 16-bit depth PNG and the camera JSON (see `camera_file`).
 pub fn user_frame(rgb_path: &Path, depth_path: &Path, camera_path: &Path) -> Result<Frame, String> {
     let cam: CameraFile = read_camera_file(camera_path).map_err(|e| e.to_string())?;
+    crate::options::check_camera_for_core(&cam)
+        .map_err(|e| format!("{}: {e}", camera_path.display()))?;
     let rgb = read_rgb_png(rgb_path).map_err(|e| e.to_string())?;
     let depth = read_depth_png(depth_path).map_err(|e| e.to_string())?;
     if (rgb.width, rgb.height) != (cam.width, cam.height) {
@@ -210,8 +214,10 @@ pub fn downscale(frame: Frame, k: usize, rule: &DepthRule) -> Result<Frame, Stri
     let mut depth = vec![0u16; w * h];
     let err = |e: regolith_core::Error| {
         format!(
-            "cannot downscale {}x{} by {k}: {e} (the factor must divide both sides)",
-            frame.width, frame.height
+            "cannot downscale {}x{} by {k}: {e} (the factor must be 1..={} and divide both sides)",
+            frame.width,
+            frame.height,
+            regolith_core::downscale::MAX_FACTOR
         )
     };
     downscale_rgb(&frame.rgb, frame.width, frame.height, k, &mut rgb).map_err(err)?;

@@ -5,6 +5,7 @@ pub mod frame_input;
 pub mod geometry_run;
 pub mod image_io;
 pub mod npy;
+pub mod options;
 pub mod picture;
 pub mod report;
 pub mod sim;

@@ -1,19 +1,28 @@
 //! `regolith`: runs the Regolith core on a frame and writes what a person and a script need.
 
+use clap::builder::RangedU64ValueParser;
 use clap::{Parser, Subcommand, ValueEnum};
-use regolith_core::downscale::DepthRule;
+use regolith_core::downscale::{DepthRule, MAX_FACTOR};
 use regolith_core::geometry::GeometryConfig;
 use regolith_core::grid::{Aggregation, GridConfig};
-use regolith_core::normals::NormalConfig;
+use regolith_core::normals::{NormalConfig, MAX_RADIUS};
 use regolith_core::slope_cost::SlopeCostParams;
 use regolith_runner::frame_input::{
     auto_factor, downscale, export_frame, sample_frame, user_frame, Frame,
 };
 use regolith_runner::geometry_run::GeometryRun;
+use regolith_runner::options;
 use regolith_runner::report::{summary, write_outputs};
 use regolith_verify::scene::SceneOptions;
 use std::path::PathBuf;
 use std::process::ExitCode;
+
+/// Side of the built-in sample frame, pixels.
+const SAMPLE_SIDE: usize = 1024;
+/// Largest `--repeat`.
+const MAX_REPEAT: u64 = 1000;
+/// Largest `--workers` (each holds a world and a frame).
+const MAX_WORKERS: usize = 64;
 
 #[derive(Parser)]
 #[command(
@@ -49,38 +58,43 @@ enum Command {
         /// Camera JSON of a user frame (see the README).
         #[arg(long, requires_all = ["rgb", "depth"])]
         camera: Option<PathBuf>,
-        /// Integer downscale factor to working resolution (default: towards 256 px wide).
-        #[arg(long)]
+        /// Integer downscale factor to working resolution, 1..=16, dividing both sides
+        /// (default: towards 256 px wide).
+        #[arg(long, value_parser = RangedU64ValueParser::<usize>::new().range(1..=MAX_FACTOR as u64))]
         downscale: Option<usize>,
-        /// Normal window radius in pixels (window (2r+1)^2).
-        #[arg(long, default_value_t = NormalConfig::DEFAULT.radius_px)]
+        /// Normal window radius in pixels (window (2r+1)^2), 1..=7.
+        #[arg(long, default_value_t = NormalConfig::DEFAULT.radius_px,
+              value_parser = clap::value_parser!(u8).range(1..=MAX_RADIUS as i64))]
         radius: u8,
-        /// Fewest valid points in the window for a normal.
+        /// Fewest valid points in the window for a normal, 3..=(2r+1)^2 (default: more than half).
         #[arg(long)]
         min_neighbours: Option<u16>,
-        /// Equation 1 soft threshold, degrees.
-        #[arg(long, default_value_t = 30.0)]
+        /// Equation 1 soft threshold, degrees (0 < t_soft < t).
+        #[arg(long, default_value_t = 30.0, value_parser = options::parse_threshold_deg)]
         t_soft_deg: f64,
-        /// Equation 1 threshold, degrees.
-        #[arg(long, default_value_t = 70.0)]
+        /// Equation 1 threshold, degrees (t <= 90).
+        #[arg(long, default_value_t = 70.0, value_parser = options::parse_threshold_deg)]
         t_deg: f64,
-        /// Grid side, metres (square grid centred on base_link).
-        #[arg(long, default_value_t = 10.0)]
+        /// Grid side, metres (square grid centred on base_link); a whole number of cells,
+        /// at most 2048 per side.
+        #[arg(long, default_value_t = 10.0, value_parser = options::parse_grid_m)]
         grid_m: f64,
-        /// Grid resolution, metres.
-        #[arg(long, default_value_t = 0.1)]
+        /// Grid resolution, metres (whole millimetres, 0.001..=65.535).
+        #[arg(long, default_value_t = 0.1, value_parser = options::parse_resolution_m)]
         resolution_m: f64,
         /// Per-cell aggregation.
         #[arg(long, value_enum, default_value_t = AggregationArg::Mean)]
         aggregation: AggregationArg,
-        /// Sample scene only: depth noise standard deviation at 1 m, mm (grows with range^2).
-        #[arg(long, default_value_t = 0.0)]
+        /// Sample scene only: depth noise standard deviation at 1 m, mm (grows with range^2),
+        /// 0..=1000.
+        #[arg(long, default_value_t = 0.0, value_parser = options::parse_noise_mm_at_1m)]
         noise_mm_at_1m: f64,
         /// Sample scene only: seed of the depth noise.
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        /// Times to run the geometry path on the frame (the fastest is reported).
-        #[arg(long, default_value_t = 5)]
+        /// Times to run the geometry path on the frame (the fastest is reported), 1..=1000.
+        #[arg(long, default_value_t = 5,
+              value_parser = RangedU64ValueParser::<usize>::new().range(1..=MAX_REPEAT))]
         repeat: usize,
     },
     /// Render the synthetic training set (paper Section 3.2): RGB, depth, semantic and roughness
@@ -92,8 +106,8 @@ enum Command {
     /// bench/geometry_vs_open3d.sh to bound the core's peak stack.
     #[command(hide = true)]
     ProbeStack {
-        /// Thread stack size in bytes.
-        #[arg(long)]
+        /// Thread stack size in bytes, 16 KiB..=1 GiB.
+        #[arg(long, value_parser = RangedU64ValueParser::<usize>::new().range(16 << 10..=1 << 30))]
         bytes: usize,
     },
 }
@@ -103,14 +117,15 @@ struct DatasetArgs {
     /// Output directory (created if missing).
     #[arg(long)]
     out: PathBuf,
-    /// Number of frames (the paper's set has 670).
+    /// Number of frames, 1..=10000 (the paper's set has 670).
     #[arg(long, default_value_t = 670)]
     count: usize,
     /// Dataset seed: the same seed and options give byte-identical files.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Worker threads (default: one per CPU); results do not depend on it.
-    #[arg(long)]
+    /// Worker threads, 1..=64 (default: one per CPU); results do not depend on it. Each
+    /// worker holds one world and one frame in memory.
+    #[arg(long, value_parser = RangedU64ValueParser::<usize>::new().range(1..=MAX_WORKERS as u64))]
     workers: Option<usize>,
     /// Render resolution (square), pixels.
     #[arg(long, default_value_t = 1024)]
@@ -121,10 +136,11 @@ struct DatasetArgs {
     /// Frames (rover poses) per generated world.
     #[arg(long, default_value_t = 5)]
     frames_per_scene: usize,
-    /// Stereo-like depth noise, standard deviation per metre of depth squared (0 = exact depth).
+    /// Stereo-like depth noise, standard deviation per metre of depth squared (0 = exact
+    /// depth), 0..=1.
     #[arg(long, default_value_t = 0.0)]
     depth_noise_per_m2: f64,
-    /// Side of each world, metres.
+    /// Side of each world, metres, 4..=100.
     #[arg(long, default_value_t = 40.0, hide = true)]
     world_size_m: f64,
     /// Do not draw the progress bar.
@@ -146,6 +162,7 @@ fn dataset(args: DatasetArgs) -> Result<(), String> {
         ..DatasetOptions::default()
     };
     opts.validate()?;
+    options::check_out_dir(&args.out, &[])?;
     let go = || generate_dataset(&args.out, &opts, !args.quiet);
     eprintln!(
         "regolith: rendering {} frames ({} scenes) at {}x{} -> {}x{} into {}",
@@ -158,7 +175,6 @@ fn dataset(args: DatasetArgs) -> Result<(), String> {
         args.out.display()
     );
     let report = match args.workers {
-        Some(0) => return Err("--workers must be at least 1".into()),
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build()
@@ -173,38 +189,10 @@ fn dataset(args: DatasetArgs) -> Result<(), String> {
     Ok(())
 }
 
-fn grid_config(
-    grid_m: f64,
-    resolution_m: f64,
-    aggregation: AggregationArg,
-) -> Result<GridConfig, String> {
-    if !(resolution_m.is_finite() && resolution_m >= 0.001 && resolution_m <= 65.0) {
-        return Err(format!(
-            "--resolution-m {resolution_m}: must be between 0.001 and 65 m"
-        ));
-    }
-    let cells = (grid_m / resolution_m).round();
-    if !(cells >= 1.0 && cells <= 2048.0) {
-        return Err(format!("--grid-m {grid_m} at --resolution-m {resolution_m}: gives {cells} cells per side; 1..=2048 allowed"));
-    }
-    let g = GridConfig {
-        cells_x: cells as u16,
-        cells_y: cells as u16,
-        resolution_mm: (resolution_m * 1000.0).round() as u16,
-        aggregation: match aggregation {
-            AggregationArg::Mean => Aggregation::Mean,
-            AggregationArg::Max => Aggregation::Max,
-        },
-    };
-    g.validate()
-        .map_err(|e| format!("grid rejected by the core: {e:?}"))?;
-    Ok(g)
-}
-
 /// See `Command::ProbeStack`. Buffers are allocated before the thread starts, so the
 /// thread's stack holds only the core's frames (plus the closure and thread start-up).
 fn probe_stack(bytes: usize) -> Result<(), String> {
-    let (frame, _) = sample_frame(1024, 4, &SceneOptions::default())?;
+    let (frame, _) = sample_frame(SAMPLE_SIDE, 4, &SceneOptions::default())?;
     let frame = downscale(frame, 4, &DepthRule::DEFAULT)?;
     let config = GeometryConfig {
         camera: frame.camera,
@@ -247,53 +235,54 @@ fn run(cmd: Command) -> Result<(), String> {
     else {
         return Err("not a run command".into());
     };
-    let side = 2 * radius as u16 + 1;
-    let normals = NormalConfig {
-        radius_px: radius,
-        min_neighbours: min_neighbours.unwrap_or(side * side / 2 + 1),
+    // Every option is checked before anything is read, rendered or created.
+    let normals = options::normal_config(radius, min_neighbours)?;
+    let slope_cost = options::slope_cost(t_soft_deg, t_deg)?;
+    let aggregation = match aggregation {
+        AggregationArg::Mean => Aggregation::Mean,
+        AggregationArg::Max => Aggregation::Max,
     };
-    normals.validate().map_err(|_| {
-        format!(
-            "--radius {radius} / --min-neighbours: radius must be 1..=7 and min-neighbours 3..={}",
-            side * side
-        )
-    })?;
-    let slope_cost = SlopeCostParams::from_degrees(t_soft_deg, t_deg).map_err(|_| {
-        format!("--t-soft-deg {t_soft_deg} --t-deg {t_deg}: need 0 < t_soft < t <= 90")
-    })?;
-    let grid = grid_config(grid_m, resolution_m, aggregation)?;
-
-    let (frame, truth): (Frame, _) = match (rgb, depth, camera) {
+    let grid = options::grid_config(grid_m, resolution_m, aggregation)?;
+    let user = match (rgb, depth, camera) {
         (Some(r), Some(d), Some(c)) => {
+            options::check_out_dir(&out, &[("--rgb", &r), ("--depth", &d), ("--camera", &c)])?;
+            Some((r, d, c))
+        }
+        _ => {
+            options::check_out_dir(&out, &[])?;
+            if let Some(k) = factor {
+                options::downscale_factor(k, SAMPLE_SIDE, SAMPLE_SIDE)?;
+            }
+            None
+        }
+    };
+
+    let (frame, truth): (Frame, _) = match &user {
+        Some((r, d, c)) => {
+            let f = user_frame(r, d, c)?;
             eprintln!(
-                "regolith: reading {}, {}, {}",
+                "regolith: read {}, {}, {}",
                 r.display(),
                 d.display(),
                 c.display()
             );
-            (user_frame(&r, &d, &c)?, None)
+            (f, None)
         }
-        _ => {
-            eprintln!("regolith: rendering the built-in analytic scene (1024x1024)");
+        None => {
+            eprintln!("regolith: rendering the built-in analytic scene ({SAMPLE_SIDE}x{SAMPLE_SIDE})");
             let options = SceneOptions {
                 noise_mm_at_1m,
                 seed,
             };
-            let k = factor.unwrap_or(4);
-            if k == 0 || 1024 % k != 0 {
-                return Err(format!("--downscale {k}: must divide 1024"));
-            }
-            let (f, t) = sample_frame(1024, k, &options)?;
-            let dir = out.join("sample_input");
-            export_frame(&f, &dir)?;
-            eprintln!(
-                "regolith: the sample frame is also in {} (rgb.png, depth.png, camera.json) for --rgb/--depth/--camera",
-                dir.display()
-            );
+            let (f, t) = sample_frame(SAMPLE_SIDE, factor.unwrap_or(4), &options)?;
             (f, Some(t))
         }
     };
-    let k = factor.unwrap_or_else(|| auto_factor(frame.width, frame.height));
+    let k = match factor {
+        Some(k) => options::downscale_factor(k, frame.width, frame.height)?,
+        None => auto_factor(frame.width, frame.height),
+    };
+    let sample = user.is_none().then(|| frame.clone());
     eprintln!(
         "regolith: downscaling {}x{} by {k} (integer, core kernels)",
         frame.width, frame.height
@@ -312,10 +301,10 @@ fn run(cmd: Command) -> Result<(), String> {
         "regolith: geometry path on {}x{} ({} runs)",
         frame.width,
         frame.height,
-        repeat.max(1)
+        repeat
     );
     let mut best = None;
-    for _ in 0..repeat.max(1) {
+    for _ in 0..repeat {
         let (stats, times) = run
             .process(&frame.depth)
             .map_err(|e| format!("frame rejected by the core: {e}"))?;
@@ -332,6 +321,14 @@ fn run(cmd: Command) -> Result<(), String> {
 
     std::fs::create_dir_all(&out)
         .map_err(|e| format!("{}: cannot create the output directory: {e}", out.display()))?;
+    if let Some(f) = &sample {
+        let dir = out.join("sample_input");
+        export_frame(f, &dir)?;
+        eprintln!(
+            "regolith: the sample frame is also in {} (rgb.png, depth.png, camera.json) for --rgb/--depth/--camera",
+            dir.display()
+        );
+    }
     let files = write_outputs(&out, &frame, truth.as_ref(), &run).map_err(|e| e.to_string())?;
     let s = summary(
         &frame,
@@ -339,7 +336,7 @@ fn run(cmd: Command) -> Result<(), String> {
         &run,
         &stats,
         &times,
-        repeat.max(1),
+        repeat,
         &files,
     );
     let path = out.join("summary.json");
@@ -372,7 +369,18 @@ fn run(cmd: Command) -> Result<(), String> {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) if !e.use_stderr() => {
+            // --help and --version go to stdout with their own exit code.
+            let _ = e.print();
+            return ExitCode::from(e.exit_code() as u8);
+        }
+        Err(e) => {
+            eprintln!("{}", options::one_line(&e.render().to_string()));
+            return ExitCode::FAILURE;
+        }
+    };
     let result = match cli.command {
         Command::ProbeStack { bytes } => probe_stack(bytes),
         Command::Dataset(args) => dataset(args),
@@ -381,7 +389,7 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("regolith: error: {e}");
+            eprintln!("{}", options::one_line(&format!("error: {e}")));
             ExitCode::FAILURE
         }
     }

@@ -96,6 +96,16 @@ pub const ROUGHNESS_NAMES: [&str; 4] = ["LV0", "LV1", "LV2", "LV3"];
 /// Split names, in [`Split`] order.
 pub const SPLIT_NAMES: [&str; 3] = ["train", "val", "test"];
 
+/// Most frames in a set: frame files are named with four digits.
+pub const MAX_FRAMES: usize = 10_000;
+/// Largest render side, pixels (per worker, the renderer holds a few dozen bytes per pixel).
+pub const MAX_RENDER_SIZE: usize = 8192;
+/// Allowed world side, metres: the terrain grid is `(side / 0.02 + 1)^2` nodes of about 19 bytes
+/// each, one world alive per worker.
+pub const WORLD_SIZE_RANGE_M: [f64; 2] = [4.0, 100.0];
+/// Largest depth noise: 1 m of standard deviation at 1 m already hides every surface.
+pub const MAX_DEPTH_NOISE_PER_M2: f64 = 1.0;
+
 /// Options of a dataset run. [`DatasetOptions::default`] is the paper's set.
 #[derive(Clone, Debug)]
 pub struct DatasetOptions {
@@ -163,13 +173,27 @@ impl DatasetOptions {
         self.count.div_ceil(self.frames_per_scene.max(1))
     }
 
-    /// Checks the options; the error names the offending one.
+    /// Checks the options; the error names the offending one, its value and the allowed range.
+    /// Nothing is created before this passes.
     pub fn validate(&self) -> Result<(), String> {
-        if self.count == 0 {
-            return Err("--count must be at least 1".into());
+        if !(1..=MAX_FRAMES).contains(&self.count) {
+            return Err(format!(
+                "--count {}: allowed 1..={MAX_FRAMES} (frame files are named 0000..{})",
+                self.count,
+                MAX_FRAMES - 1
+            ));
         }
-        if self.frames_per_scene == 0 {
-            return Err("frames per scene must be at least 1".into());
+        if !(1..=MAX_FRAMES).contains(&self.frames_per_scene) {
+            return Err(format!(
+                "--frames-per-scene {}: allowed 1..={MAX_FRAMES}",
+                self.frames_per_scene
+            ));
+        }
+        if !(1..=MAX_RENDER_SIZE).contains(&self.render_size) {
+            return Err(format!(
+                "--size {}: allowed 1..={MAX_RENDER_SIZE} pixels",
+                self.render_size
+            ));
         }
         if self.working_size == 0
             || self.render_size % self.working_size != 0
@@ -182,11 +206,18 @@ impl DatasetOptions {
                 regolith_core::downscale::MAX_FACTOR
             ));
         }
-        if self.render_size > 8192 {
-            return Err(format!("--size {}: at most 8192", self.render_size));
+        let [lo, hi] = WORLD_SIZE_RANGE_M;
+        if !(self.world_size_m.is_finite() && (lo..=hi).contains(&self.world_size_m)) {
+            return Err(format!(
+                "--world-size-m {}: allowed {lo}..={hi} m (a world holds about 19 bytes per 2 cm terrain node per worker: 480 MB at {hi} m)",
+                self.world_size_m
+            ));
         }
-        if !(self.world_size_m.is_finite() && self.world_size_m >= 4.0) {
-            return Err("world size must be at least 4 m".into());
+        let d = self.depth_noise_per_m2;
+        if !(d.is_finite() && (0.0..=MAX_DEPTH_NOISE_PER_M2).contains(&d)) {
+            return Err(format!(
+                "--depth-noise-per-m2 {d}: allowed 0..={MAX_DEPTH_NOISE_PER_M2} (standard deviation per metre of depth squared)"
+            ));
         }
         let fr = self.split_fractions;
         if fr.iter().any(|f| !(f.is_finite() && *f >= 0.0))

@@ -1,0 +1,296 @@
+//! Range checks of the `regolith` command's options, so that every refusal names the option,
+//! the value and the real limit (the core's, or what the host code can hold), and happens
+//! before anything is read, rendered or created.
+
+use crate::camera_file::CameraFile;
+use regolith_core::backproject::MAX_COORD_MM;
+use regolith_core::camera::MAX_DIMENSION;
+use regolith_core::downscale::MAX_FACTOR;
+use regolith_core::grid::{Aggregation, GridConfig, MAX_CELLS};
+use regolith_core::normals::{NormalConfig, MAX_RADIUS};
+use regolith_core::slope_cost::SlopeCostParams;
+use std::path::{Component, Path, PathBuf};
+
+/// Largest grid cells per side: the core holds at most [`MAX_CELLS`] cells and the grid is
+/// square.
+pub const MAX_GRID_SIDE_CELLS: usize = 2048;
+const _: () = assert!(MAX_GRID_SIDE_CELLS * MAX_GRID_SIDE_CELLS == MAX_CELLS);
+
+/// The core's grid resolution is a `u16` of millimetres.
+pub const MAX_RESOLUTION_MM: f64 = u16::MAX as f64;
+
+/// How far `grid_m / resolution_m` (in cells) and `resolution_m` (in mm) may be from a whole
+/// number: far below any resolution a user means, far above f64 rounding of decimal input.
+const WHOLE_TOLERANCE: f64 = 1e-6;
+
+/// One binary angle unit (`2^32` per turn), degrees.
+const ANGLE_LSB_DEG: f64 = 360.0 / 4_294_967_296.0;
+
+/// Parses a finite f64 in `lo..=hi` (a clap value parser; clap adds the option and value).
+pub fn f64_in(s: &str, lo: f64, hi: f64) -> Result<f64, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("not a number; allowed {lo}..={hi}"))?;
+    if !v.is_finite() {
+        return Err(format!("not a finite number; allowed {lo}..={hi}"));
+    }
+    if !(lo..=hi).contains(&v) {
+        return Err(format!("{v} is not in {lo}..={hi}"));
+    }
+    Ok(v)
+}
+
+/// `--t-soft-deg`, `--t-deg`: `0..=90` here; the order is checked by [`slope_cost`].
+pub fn parse_threshold_deg(s: &str) -> Result<f64, String> {
+    f64_in(s, 0.0, 90.0)
+}
+
+/// `--grid-m`: metres, up to the core's whole span of coordinates.
+pub fn parse_grid_m(s: &str) -> Result<f64, String> {
+    f64_in(s, 0.001, 2.0 * MAX_COORD_MM as f64 / 1000.0)
+}
+
+/// `--resolution-m`: the core's `u16` of millimetres.
+pub fn parse_resolution_m(s: &str) -> Result<f64, String> {
+    f64_in(s, 0.001, MAX_RESOLUTION_MM / 1000.0)
+}
+
+/// Largest `--noise-mm-at-1m`: beyond a metre at 1 m every depth of the sample scene is noise.
+pub const MAX_NOISE_MM_AT_1M: f64 = 1000.0;
+
+/// `--noise-mm-at-1m`.
+pub fn parse_noise_mm_at_1m(s: &str) -> Result<f64, String> {
+    f64_in(s, 0.0, MAX_NOISE_MM_AT_1M)
+}
+
+/// The normal-window configuration, with the range of `--min-neighbours` that the radius
+/// allows (`radius` is range-checked by clap).
+pub fn normal_config(radius: u8, min_neighbours: Option<u16>) -> Result<NormalConfig, String> {
+    if !(1..=MAX_RADIUS).contains(&radius) {
+        return Err(format!("--radius {radius}: allowed 1..={MAX_RADIUS}"));
+    }
+    let side = 2 * radius as u16 + 1;
+    let window = side * side;
+    let c = NormalConfig {
+        radius_px: radius,
+        min_neighbours: min_neighbours.unwrap_or(window / 2 + 1),
+    };
+    if !(3..=window).contains(&c.min_neighbours) {
+        return Err(format!(
+            "--min-neighbours {}: allowed 3..={window} at --radius {radius} (a {side}x{side} window)",
+            c.min_neighbours
+        ));
+    }
+    c.validate()
+        .map_err(|e| format!("--radius {radius} --min-neighbours {}: {e:?}", c.min_neighbours))?;
+    Ok(c)
+}
+
+/// Equation 1 thresholds: `0 < t_soft < t <= 90` degrees, distinct as binary angles.
+pub fn slope_cost(t_soft_deg: f64, t_deg: f64) -> Result<SlopeCostParams, String> {
+    if !(t_soft_deg.is_finite() && t_deg.is_finite() && t_soft_deg > 0.0) || t_soft_deg >= t_deg
+    {
+        return Err(format!(
+            "--t-soft-deg {t_soft_deg} --t-deg {t_deg}: need 0 < t_soft < t <= 90 deg"
+        ));
+    }
+    if t_deg > 90.0 {
+        return Err(format!("--t-deg {t_deg}: allowed up to 90 deg"));
+    }
+    SlopeCostParams::from_degrees(t_soft_deg, t_deg).map_err(|_| {
+        format!(
+            "--t-soft-deg {t_soft_deg} --t-deg {t_deg}: need 0 < t_soft < t <= 90 deg at least {ANGLE_LSB_DEG:.1e} deg apart (one binary angle)"
+        )
+    })
+}
+
+/// The square grid of `grid_m` per side at `resolution_m`: the resolution must be whole
+/// millimetres and the side a whole number of cells, at most [`MAX_GRID_SIDE_CELLS`].
+pub fn grid_config(
+    grid_m: f64,
+    resolution_m: f64,
+    aggregation: Aggregation,
+) -> Result<GridConfig, String> {
+    let max_res_m = MAX_RESOLUTION_MM / 1000.0;
+    if !(resolution_m.is_finite() && (0.001..=max_res_m).contains(&resolution_m)) {
+        return Err(format!(
+            "--resolution-m {resolution_m}: allowed 0.001..={max_res_m} m"
+        ));
+    }
+    let res_mm = resolution_m * 1000.0;
+    if (res_mm - res_mm.round()).abs() > WHOLE_TOLERANCE {
+        return Err(format!(
+            "--resolution-m {resolution_m}: must be a whole number of millimetres (the core's grid resolution is integer mm), 0.001..={max_res_m} m"
+        ));
+    }
+    if !(grid_m.is_finite() && grid_m > 0.0) {
+        return Err(format!(
+            "--grid-m {grid_m}: must be a positive number of metres"
+        ));
+    }
+    let res_mm = res_mm.round();
+    let cells = grid_m * 1000.0 / res_mm;
+    if (cells - cells.round()).abs() > WHOLE_TOLERANCE * cells.max(1.0) {
+        return Err(format!(
+            "--grid-m {grid_m}: not a whole number of {res_mm} mm cells ({cells:.3}); the side must be a multiple of --resolution-m"
+        ));
+    }
+    let cells = cells.round();
+    if !(1.0..=MAX_GRID_SIDE_CELLS as f64).contains(&cells) {
+        return Err(format!(
+            "--grid-m {grid_m} at --resolution-m {resolution_m}: {cells} cells per side; the core allows 1..={MAX_GRID_SIDE_CELLS} ({MAX_CELLS} cells)"
+        ));
+    }
+    let g = GridConfig {
+        cells_x: cells as u16,
+        cells_y: cells as u16,
+        resolution_mm: res_mm as u16,
+        aggregation,
+    };
+    g.validate()
+        .map_err(|e| format!("--grid-m {grid_m} --resolution-m {resolution_m}: rejected by the core: {e:?}"))?;
+    Ok(g)
+}
+
+/// A downscale factor for a `width x height` frame: `1..=MAX_FACTOR` and dividing both sides.
+pub fn downscale_factor(k: usize, width: usize, height: usize) -> Result<usize, String> {
+    if !(1..=MAX_FACTOR).contains(&k) {
+        return Err(format!("--downscale {k}: allowed 1..={MAX_FACTOR}"));
+    }
+    if width % k != 0 || height % k != 0 {
+        let fits: Vec<String> = (1..=MAX_FACTOR)
+            .filter(|f| width % f == 0 && height % f == 0)
+            .map(|f| f.to_string())
+            .collect();
+        return Err(format!(
+            "--downscale {k}: must divide both sides of the {width}x{height} frame (factors that do: {})",
+            fits.join(", ")
+        ));
+    }
+    Ok(k)
+}
+
+/// Checks a camera file's values against what the core accepts (image size, focal lengths,
+/// principal point, translation), naming the field, the value and the range.
+pub fn check_camera_for_core(cam: &CameraFile) -> Result<(), String> {
+    let max = MAX_DIMENSION as usize;
+    for (name, v) in [("width", cam.width), ("height", cam.height)] {
+        if !(1..=max).contains(&v) {
+            return Err(format!("field \"{name}\" {v}: allowed 1..={max} pixels"));
+        }
+    }
+    // Q16 pixels in an i32: the core refuses magnitudes above 32000.
+    const MAX_PX: f64 = 32_000.0;
+    for (name, v) in [("fx", cam.fx), ("fy", cam.fy)] {
+        if !(1.0..=MAX_PX).contains(&v) {
+            return Err(format!(
+                "field \"{name}\" {v}: allowed 1..={MAX_PX} pixels"
+            ));
+        }
+    }
+    for (name, v, side) in [("cx", cam.cx, cam.width), ("cy", cam.cy, cam.height)] {
+        let side = side as f64;
+        if !(-side..=2.0 * side).contains(&v) {
+            return Err(format!(
+                "field \"{name}\" {v}: allowed {}..={} pixels (within one image size of the image)",
+                -side,
+                2.0 * side
+            ));
+        }
+    }
+    let max_m = MAX_COORD_MM as f64 / 1000.0;
+    for (axis, v) in ["x", "y", "z"].iter().zip(cam.translation_m) {
+        if !(-max_m..=max_m).contains(&v) {
+            return Err(format!(
+                "field \"camera_to_base_link.translation_m\" {axis} {v}: allowed -{max_m}..={max_m} m"
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// `path` made absolute, with `.` and `..` resolved and the longest existing prefix
+/// canonicalised (symbolic links followed), so two spellings of one place compare equal even
+/// when the place does not exist yet.
+fn resolved(path: &Path) -> PathBuf {
+    let abs = if path.is_absolute() {
+        path.to_path_buf()
+    } else {
+        std::env::current_dir().unwrap_or_default().join(path)
+    };
+    let mut out = PathBuf::new();
+    for c in abs.components() {
+        match c {
+            Component::CurDir => {}
+            Component::ParentDir => {
+                out.pop();
+            }
+            other => out.push(other),
+        }
+    }
+    // Canonicalise the deepest existing ancestor and keep the rest as written.
+    let mut rest = Vec::new();
+    let mut base = out.clone();
+    loop {
+        if let Ok(c) = base.canonicalize() {
+            let mut p = c;
+            for r in rest.iter().rev() {
+                p.push(r);
+            }
+            return p;
+        }
+        match (base.file_name().map(|n| n.to_os_string()), base.parent()) {
+            (Some(name), Some(parent)) => {
+                rest.push(name);
+                base = parent.to_path_buf();
+            }
+            _ => return out,
+        }
+    }
+}
+
+/// Refuses an output directory that is an existing file, is one of the inputs, or is the
+/// directory holding one of them (the outputs would land beside, or on, the inputs).
+pub fn check_out_dir(out: &Path, inputs: &[(&str, &Path)]) -> Result<(), String> {
+    if out.exists() && !out.is_dir() {
+        return Err(format!(
+            "--out {}: is a file; --out names a directory",
+            out.display()
+        ));
+    }
+    let o = resolved(out);
+    for (option, input) in inputs {
+        let i = resolved(input);
+        if i == o {
+            return Err(format!(
+                "--out {}: is the input {option}; choose another directory",
+                out.display()
+            ));
+        }
+        if i.parent() == Some(o.as_path()) {
+            return Err(format!(
+                "--out {}: holds the input {option} {}; choose another directory",
+                out.display(),
+                input.display()
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// One line of a multi-line message (clap's usage and tips), starting with `error: `.
+pub fn one_line(message: &str) -> String {
+    let parts: Vec<&str> = message
+        .lines()
+        .map(str::trim)
+        .take_while(|l| !l.starts_with("Usage:") && !l.starts_with("For more information"))
+        .filter(|l| !l.is_empty())
+        .collect();
+    let line = parts.join(" ");
+    if line.starts_with("error: ") {
+        line
+    } else {
+        format!("error: {line}")
+    }
+}
