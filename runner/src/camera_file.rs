@@ -166,7 +166,7 @@ impl CameraFile {
         let [lo, hi] = DEPTH_SCALE_RANGE_MM;
         if !(self.depth_scale_mm.is_finite() && (lo..=hi).contains(&self.depth_scale_mm)) {
             return Err(format!(
-                "field \"depth_scale_mm\" {}: allowed {lo}..={hi} (stored units from 1 um to 1 m)",
+                "field \"depth_scale_mm\" {:?}: allowed {lo}..={hi} (stored units from 1 um to 1 m)",
                 self.depth_scale_mm
             ));
         }

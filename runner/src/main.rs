@@ -258,16 +258,7 @@ fn run(cmd: Command) -> Result<(), String> {
     };
 
     let (frame, truth): (Frame, _) = match &user {
-        Some((r, d, c)) => {
-            let f = user_frame(r, d, c)?;
-            eprintln!(
-                "regolith: read {}, {}, {}",
-                r.display(),
-                d.display(),
-                c.display()
-            );
-            (f, None)
-        }
+        Some((r, d, c)) => (user_frame(r, d, c)?, None),
         None => {
             eprintln!("regolith: rendering the built-in analytic scene ({SAMPLE_SIDE}x{SAMPLE_SIDE})");
             let options = SceneOptions {
@@ -282,6 +273,14 @@ fn run(cmd: Command) -> Result<(), String> {
         Some(k) => options::downscale_factor(k, frame.width, frame.height)?,
         None => auto_factor(frame.width, frame.height),
     };
+    if let Some((r, d, c)) = &user {
+        eprintln!(
+            "regolith: read {}, {}, {}",
+            r.display(),
+            d.display(),
+            c.display()
+        );
+    }
     let sample = user.is_none().then(|| frame.clone());
     eprintln!(
         "regolith: downscaling {}x{} by {k} (integer, core kernels)",

@@ -36,7 +36,7 @@ pub fn f64_in(s: &str, lo: f64, hi: f64) -> Result<f64, String> {
         return Err(format!("not a finite number; allowed {lo}..={hi}"));
     }
     if !(lo..=hi).contains(&v) {
-        return Err(format!("{v} is not in {lo}..={hi}"));
+        return Err(format!("{v:?} is not in {lo}..={hi}"));
     }
     Ok(v)
 }
@@ -92,15 +92,15 @@ pub fn slope_cost(t_soft_deg: f64, t_deg: f64) -> Result<SlopeCostParams, String
     if !(t_soft_deg.is_finite() && t_deg.is_finite() && t_soft_deg > 0.0) || t_soft_deg >= t_deg
     {
         return Err(format!(
-            "--t-soft-deg {t_soft_deg} --t-deg {t_deg}: need 0 < t_soft < t <= 90 deg"
+            "--t-soft-deg {t_soft_deg:?} --t-deg {t_deg:?}: need 0 < t_soft < t <= 90 deg"
         ));
     }
     if t_deg > 90.0 {
-        return Err(format!("--t-deg {t_deg}: allowed up to 90 deg"));
+        return Err(format!("--t-deg {t_deg:?}: allowed up to 90 deg"));
     }
     SlopeCostParams::from_degrees(t_soft_deg, t_deg).map_err(|_| {
         format!(
-            "--t-soft-deg {t_soft_deg} --t-deg {t_deg}: need 0 < t_soft < t <= 90 deg at least {ANGLE_LSB_DEG:.1e} deg apart (one binary angle)"
+            "--t-soft-deg {t_soft_deg:?} --t-deg {t_deg:?}: need 0 < t_soft < t <= 90 deg at least {ANGLE_LSB_DEG:.1e} deg apart (one binary angle)"
         )
     })
 }
@@ -115,31 +115,31 @@ pub fn grid_config(
     let max_res_m = MAX_RESOLUTION_MM / 1000.0;
     if !(resolution_m.is_finite() && (0.001..=max_res_m).contains(&resolution_m)) {
         return Err(format!(
-            "--resolution-m {resolution_m}: allowed 0.001..={max_res_m} m"
+            "--resolution-m {resolution_m:?}: allowed 0.001..={max_res_m} m"
         ));
     }
     let res_mm = resolution_m * 1000.0;
     if (res_mm - res_mm.round()).abs() > WHOLE_TOLERANCE {
         return Err(format!(
-            "--resolution-m {resolution_m}: must be a whole number of millimetres (the core's grid resolution is integer mm), 0.001..={max_res_m} m"
+            "--resolution-m {resolution_m:?}: must be a whole number of millimetres (the core's grid resolution is integer mm), 0.001..={max_res_m} m"
         ));
     }
     if !(grid_m.is_finite() && grid_m > 0.0) {
         return Err(format!(
-            "--grid-m {grid_m}: must be a positive number of metres"
+            "--grid-m {grid_m:?}: must be a positive number of metres"
         ));
     }
     let res_mm = res_mm.round();
     let cells = grid_m * 1000.0 / res_mm;
     if (cells - cells.round()).abs() > WHOLE_TOLERANCE * cells.max(1.0) {
         return Err(format!(
-            "--grid-m {grid_m}: not a whole number of {res_mm} mm cells ({cells:.3}); the side must be a multiple of --resolution-m"
+            "--grid-m {grid_m:?}: not a whole number of {res_mm} mm cells ({cells:.3}); the side must be a multiple of --resolution-m"
         ));
     }
     let cells = cells.round();
     if !(1.0..=MAX_GRID_SIDE_CELLS as f64).contains(&cells) {
         return Err(format!(
-            "--grid-m {grid_m} at --resolution-m {resolution_m}: {cells} cells per side; the core allows 1..={MAX_GRID_SIDE_CELLS} ({MAX_CELLS} cells)"
+            "--grid-m {grid_m:?} at --resolution-m {resolution_m:?}: {cells} cells per side; the core allows 1..={MAX_GRID_SIDE_CELLS} ({MAX_CELLS} cells)"
         ));
     }
     let g = GridConfig {
@@ -149,7 +149,7 @@ pub fn grid_config(
         aggregation,
     };
     g.validate()
-        .map_err(|e| format!("--grid-m {grid_m} --resolution-m {resolution_m}: rejected by the core: {e:?}"))?;
+        .map_err(|e| format!("--grid-m {grid_m:?} --resolution-m {resolution_m:?}: rejected by the core: {e:?}"))?;
     Ok(g)
 }
 
@@ -185,7 +185,7 @@ pub fn check_camera_for_core(cam: &CameraFile) -> Result<(), String> {
     for (name, v) in [("fx", cam.fx), ("fy", cam.fy)] {
         if !(1.0..=MAX_PX).contains(&v) {
             return Err(format!(
-                "field \"{name}\" {v}: allowed 1..={MAX_PX} pixels"
+                "field \"{name}\" {v:?}: allowed 1..={MAX_PX} pixels"
             ));
         }
     }
@@ -193,7 +193,7 @@ pub fn check_camera_for_core(cam: &CameraFile) -> Result<(), String> {
         let side = side as f64;
         if !(-side..=2.0 * side).contains(&v) {
             return Err(format!(
-                "field \"{name}\" {v}: allowed {}..={} pixels (within one image size of the image)",
+                "field \"{name}\" {v:?}: allowed {}..={} pixels (within one image size of the image)",
                 -side,
                 2.0 * side
             ));
@@ -203,7 +203,7 @@ pub fn check_camera_for_core(cam: &CameraFile) -> Result<(), String> {
     for (axis, v) in ["x", "y", "z"].iter().zip(cam.translation_m) {
         if !(-max_m..=max_m).contains(&v) {
             return Err(format!(
-                "field \"camera_to_base_link.translation_m\" {axis} {v}: allowed -{max_m}..={max_m} m"
+                "field \"camera_to_base_link.translation_m\" {axis} {v:?}: allowed -{max_m}..={max_m} m"
             ));
         }
     }

@@ -209,14 +209,14 @@ impl DatasetOptions {
         let [lo, hi] = WORLD_SIZE_RANGE_M;
         if !(self.world_size_m.is_finite() && (lo..=hi).contains(&self.world_size_m)) {
             return Err(format!(
-                "--world-size-m {}: allowed {lo}..={hi} m (a world holds about 19 bytes per 2 cm terrain node per worker: 480 MB at {hi} m)",
+                "--world-size-m {:?}: allowed {lo}..={hi} m (a world holds about 19 bytes per 2 cm terrain node per worker: 480 MB at {hi} m)",
                 self.world_size_m
             ));
         }
         let d = self.depth_noise_per_m2;
         if !(d.is_finite() && (0.0..=MAX_DEPTH_NOISE_PER_M2).contains(&d)) {
             return Err(format!(
-                "--depth-noise-per-m2 {d}: allowed 0..={MAX_DEPTH_NOISE_PER_M2} (standard deviation per metre of depth squared)"
+                "--depth-noise-per-m2 {d:?}: allowed 0..={MAX_DEPTH_NOISE_PER_M2} (standard deviation per metre of depth squared)"
             ));
         }
         let fr = self.split_fractions;
