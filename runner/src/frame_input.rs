@@ -38,23 +38,15 @@ pub struct Frame {
     pub source: String,
 }
 
-fn core_camera(
-    width: usize,
-    height: usize,
-    fx: f64,
-    fy: f64,
-    cx: f64,
-    cy: f64,
-    rotation: [[f64; 3]; 3],
-    translation_m: [f64; 3],
-) -> Result<Camera, String> {
+fn core_camera(cam: &CameraFile) -> Result<Camera, String> {
+    let (width, height) = (cam.width, cam.height);
     let (w, h) = (u16::try_from(width), u16::try_from(height));
     let (Ok(w), Ok(h)) = (w, h) else {
         return Err(format!("image size {width}x{height} is too large"));
     };
-    let intrinsics = Intrinsics::from_f64(w, h, fx, fy, cx, cy)
+    let intrinsics = Intrinsics::from_f64(w, h, cam.fx, cam.fy, cam.cx, cam.cy)
         .map_err(|e| format!("intrinsics rejected by the core: {e:?}"))?;
-    let extrinsics = Extrinsics::from_f64(rotation, translation_m)
+    let extrinsics = Extrinsics::from_f64(cam.rotation, cam.translation_m)
         .map_err(|e| format!("camera_to_base_link rejected by the core: {e:?}"))?;
     Ok(Camera {
         intrinsics,
@@ -177,17 +169,7 @@ pub fn user_frame(rgb_path: &Path, depth_path: &Path, camera_path: &Path) -> Res
             *x = if mm >= 65535.0 { 0 } else { mm as u16 };
         }
     }
-    let camera = core_camera(
-        cam.width,
-        cam.height,
-        cam.fx,
-        cam.fy,
-        cam.cx,
-        cam.cy,
-        cam.rotation,
-        cam.translation_m,
-    )
-    .map_err(|e| format!("{}: {e}", camera_path.display()))?;
+    let camera = core_camera(&cam).map_err(|e| format!("{}: {e}", camera_path.display()))?;
     Ok(Frame {
         width: cam.width,
         height: cam.height,
@@ -246,7 +228,7 @@ pub fn downscale(frame: Frame, k: usize, rule: &DepthRule) -> Result<Frame, Stri
 pub fn auto_factor(width: usize, height: usize) -> usize {
     let mut best = 1;
     for k in 1..=regolith_core::downscale::MAX_FACTOR {
-        if width % k == 0 && height % k == 0 && width / k >= 256 {
+        if width.is_multiple_of(k) && height.is_multiple_of(k) && width / k >= 256 {
             best = k;
         }
     }

@@ -158,9 +158,9 @@ pub fn downscale_factor(k: usize, width: usize, height: usize) -> Result<usize, 
     if !(1..=MAX_FACTOR).contains(&k) {
         return Err(format!("--downscale {k}: allowed 1..={MAX_FACTOR}"));
     }
-    if width % k != 0 || height % k != 0 {
+    if !width.is_multiple_of(k) || !height.is_multiple_of(k) {
         let fits: Vec<String> = (1..=MAX_FACTOR)
-            .filter(|f| width % f == 0 && height % f == 0)
+            .filter(|&f| width.is_multiple_of(f) && height.is_multiple_of(f))
             .map(|f| f.to_string())
             .collect();
         return Err(format!(

@@ -196,7 +196,7 @@ impl DatasetOptions {
             ));
         }
         if self.working_size == 0
-            || self.render_size % self.working_size != 0
+            || !self.render_size.is_multiple_of(self.working_size)
             || !(1..=regolith_core::downscale::MAX_FACTOR).contains(&self.factor())
         {
             return Err(format!(

@@ -5,7 +5,7 @@
 //!   craters, true slope, max-height pyramid);
 //! * [`camera`]: [`camera::SimCamera`] (mast camera with a world pose) and the camera-to-base_link
 //!   transform;
-//! * [`light`]: [`light::Lighting`];
+//! * [`light`]: the sun and sky, [`light::Lighting`];
 //! * [`render`]: [`render::render`] (RGB, planar depth, semantic, true slope), the label majority
 //!   downscale and the contact sheet;
 //! * [`noise`]: seeded RNG and noise used by all of the above.

@@ -710,7 +710,7 @@ fn render_pixel(
 /// id; 255 (none) is a label like any other (so a block that is mostly sky stays 255).
 pub fn downscale_labels_majority(labels: &[u8], w: usize, h: usize, k: usize) -> Vec<u8> {
     assert!(
-        k >= 1 && w % k == 0 && h % k == 0 && labels.len() == w * h,
+        k >= 1 && w.is_multiple_of(k) && h.is_multiple_of(k) && labels.len() == w * h,
         "bad label downscale shape"
     );
     let (ow, oh) = (w / k, h / k);

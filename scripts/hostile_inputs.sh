@@ -1,0 +1,107 @@
+#!/usr/bin/env bash
+# Runs each hostile-input reproduction of issue 8 against the `regolith` command under
+# `ulimit -v 4000000` (about 4 GB of address space) and prints one row per case: the exit code,
+# whether --out was created, and the first line of stderr. Every case should exit 1 with a
+# one-line `error: ` message and leave no --out behind; the script exits 1 if any does not.
+#
+# Usage: scripts/hostile_inputs.sh [path/to/regolith]   (default: target/release/regolith,
+# built with `cargo build --release -p regolith-runner` if missing)
+set -u
+cd "$(dirname "$0")/.."
+BIN=${1:-target/release/regolith}
+if [ ! -x "$BIN" ]; then
+    cargo build --release -p regolith-runner >&2 || exit 2
+fi
+BIN=$(realpath "$BIN")
+W=$(mktemp -d "${TMPDIR:-/tmp}/regolith-hostile.XXXXXX")
+trap 'rm -rf "$W"' EXIT
+
+# A user frame to start from: the exported sample (1024 x 1024).
+"$BIN" run --repeat 1 --out "$W/sample" >/dev/null 2>&1 || { echo "cannot make the sample frame" >&2; exit 2; }
+S="$W/sample/sample_input"
+
+python3 - "$W" "$S/camera.json" <<'EOF'
+import json, struct, sys, zlib
+w = sys.argv[1]
+
+def chunk(kind, data):
+    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
+
+def png(width, height, bit_depth, colour, idat, text=b""):
+    ihdr = struct.pack(">IIBBBBB", width, height, bit_depth, colour, 0, 0, 0)
+    extra = chunk(b"tEXt", text) if text else b""
+    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + extra + chunk(b"IDAT", idat) + chunk(b"IEND", b"")
+
+# 100 bytes whose header claims 100000 x 100000 RGB (30 GB decoded).
+idat = zlib.compress(b"\x00" * 64, 9)
+small = png(100000, 100000, 8, 2, idat, b"Comment\x00" + b"x" * (100 - 12 - len(png(1, 1, 8, 2, idat)) - 8))
+assert len(small) == 100, len(small)
+open(f"{w}/huge_header.png", "wb").write(small)
+
+# A zlib bomb: 16-bit grey 30000 x 30000 of zeros (1.8 GB decoded) in under 2 MB.
+width, height = 30000, 30000
+row = b"\x00" * (1 + 2 * width)
+c = zlib.compressobj(9)
+parts = [c.compress(row * 100) for _ in range(height // 100)]
+parts.append(c.flush())
+open(f"{w}/bomb_depth.png", "wb").write(png(width, height, 16, 0, b"".join(parts)))
+
+cam = json.load(open(sys.argv[2]))
+for name, v in [("scale_big", 1e300), ("scale_small", 1e-300)]:
+    c2 = dict(cam, depth_scale_mm=v)
+    json.dump(c2, open(f"{w}/{name}.json", "w"))
+EOF
+printf 'generated: huge_header.png %s bytes, bomb_depth.png %s bytes\n' \
+    "$(stat -c %s "$W/huge_header.png")" "$(stat -c %s "$W/bomb_depth.png")"
+
+USER_FRAME=(--rgb "$S/rgb.png" --depth "$S/depth.png" --camera "$S/camera.json")
+BAD=0
+N=0
+printf '%-50s %-3s %4s %-4s %s\n' "case" "ok" "exit" "out" "first line of stderr"
+# case NAME OUT ARGS...: runs `regolith ARGS...` with --out OUT under the memory limit.
+case_() {
+    local name=$1 out=$2
+    shift 2
+    local err rc created
+    err=$( (ulimit -v 4000000; timeout 120 "$BIN" "$@" --out "$out") 2>&1 >/dev/null)
+    rc=$?
+    created=no
+    if [ -e "$out" ] && [ "$out" != "$S" ] && [ "$out" != "$S/rgb.png" ]; then created=yes; fi
+    local lines
+    lines=$(printf '%s\n' "$err" | grep -c .)
+    N=$((N + 1))
+    local ok=yes
+    if [ "$rc" != 1 ] || [ "$created" = yes ] || [ "$lines" != 1 ] || [[ "$err" != error:* ]]; then
+        BAD=$((BAD + 1))
+        ok=NO
+    fi
+    printf '%-50s %-3s %4s %-4s %s\n' "$name" "$ok" "$rc" "$created" "$(printf '%s\n' "$err" | head -n1 | cut -c1-200)"
+}
+
+case_ "run --downscale 0 (user frame)" "$W/o1" run "${USER_FRAME[@]}" --downscale 0
+case_ "run --downscale 32 (user frame)" "$W/o2" run "${USER_FRAME[@]}" --downscale 32
+case_ "run --downscale 32 (sample)" "$W/o3" run --downscale 32
+case_ "run --downscale 3 (user frame, 1024 px)" "$W/o4" run "${USER_FRAME[@]}" --downscale 3
+case_ "dataset --count 1000000000000" "$W/o5" dataset --count 1000000000000
+case_ "dataset --count usize::MAX" "$W/o6" dataset --count 18446744073709551615
+case_ "dataset --world-size-m 1e9" "$W/o7" dataset --world-size-m 1e9
+case_ "dataset --depth-noise-per-m2 nan" "$W/o8" dataset --depth-noise-per-m2 nan
+case_ "dataset --workers 0" "$W/o9" dataset --workers 0
+case_ "run --resolution-m 0.0015 --grid-m 2" "$W/o10" run --resolution-m 0.0015 --grid-m 2
+case_ "run --grid-m 300 (3000 cells per side)" "$W/o11" run --grid-m 300
+case_ "run camera depth_scale_mm 1e300" "$W/o12" run --rgb "$S/rgb.png" --depth "$S/depth.png" --camera "$W/scale_big.json"
+case_ "run camera depth_scale_mm 1e-300" "$W/o13" run --rgb "$S/rgb.png" --depth "$S/depth.png" --camera "$W/scale_small.json"
+case_ "run --noise-mm-at-1m nan" "$W/o14" run --noise-mm-at-1m nan
+case_ "run --noise-mm-at-1m=-inf" "$W/o15" run --noise-mm-at-1m=-inf
+case_ "run --t-soft-deg inf" "$W/o16" run --t-soft-deg inf
+case_ "run --t-deg nan" "$W/o17" run --t-deg nan
+case_ "run --grid-m nan" "$W/o18" run --grid-m nan
+case_ "run --radius 0" "$W/o19" run --radius 0
+case_ "run --out = folder of the inputs" "$S" run "${USER_FRAME[@]}"
+case_ "run --out = the --rgb file" "$S/rgb.png" run "${USER_FRAME[@]}"
+case_ "run --rgb: 100-byte PNG claiming 100000x100000" "$W/o20" run --rgb "$W/huge_header.png" --depth "$S/depth.png" --camera "$S/camera.json"
+case_ "run --depth: zlib-bomb 16-bit PNG (30000x30000)" "$W/o21" run --rgb "$S/rgb.png" --depth "$W/bomb_depth.png" --camera "$S/camera.json"
+case_ "run --rgb /dev/zero" "$W/o22" run --rgb /dev/zero --depth "$S/depth.png" --camera "$S/camera.json"
+
+echo "$((N - BAD)) of $N cases exit 1 with one 'error: ' line and no --out"
+[ "$BAD" = 0 ]
