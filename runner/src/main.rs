@@ -375,6 +375,10 @@ fn main() -> ExitCode {
             let _ = e.print();
             return ExitCode::from(e.exit_code() as u8);
         }
+        Err(e) if e.kind() == clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+            eprintln!("error: no command given: use `regolith run` or `regolith dataset` (see regolith --help)");
+            return ExitCode::FAILURE;
+        }
         Err(e) => {
             eprintln!("{}", options::one_line(&e.render().to_string()));
             return ExitCode::FAILURE;

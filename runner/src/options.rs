@@ -294,3 +294,53 @@ pub fn one_line(message: &str) -> String {
         format!("error: {line}")
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn decimal_grids_give_the_cells_a_person_expects() {
+        // (grid_m, resolution_m, cells per side, mm): decimal inputs that are not exact in f64.
+        for (g, r, cells, mm) in [
+            (10.0, 0.1, 100, 100),
+            (0.9, 0.003, 300, 3),
+            (2.0, 0.002, 1000, 2),
+            (6.3, 0.007, 900, 7),
+            (204.8, 0.1, 2048, 100),
+        ] {
+            let c = grid_config(g, r, Aggregation::Mean).unwrap();
+            assert_eq!((c.cells_x, c.cells_y, c.resolution_mm), (cells, cells, mm), "{g} {r}");
+        }
+        assert!(grid_config(204.9, 0.1, Aggregation::Mean).is_err());
+        assert!(grid_config(2.0, 0.0015, Aggregation::Mean).is_err());
+        assert!(grid_config(2.0, 0.003, Aggregation::Mean).is_err());
+    }
+
+    #[test]
+    fn spellings_of_one_folder_resolve_alike() {
+        let d = std::env::temp_dir().join(format!("regolith-opt-{}", std::process::id()));
+        std::fs::create_dir_all(d.join("in")).unwrap();
+        let input = d.join("in").join("rgb.png");
+        std::fs::write(&input, b"x").unwrap();
+        let inputs = [("--rgb", input.as_path())];
+        for out in [d.join("in"), d.join("in/."), d.join("in/../in"), d.join("x/../in")] {
+            assert!(check_out_dir(&out, &inputs).is_err(), "{}", out.display());
+        }
+        assert!(check_out_dir(&d.join("in/rgb.png"), &inputs).is_err());
+        assert!(check_out_dir(&d.join("out"), &inputs).is_ok());
+        assert!(check_out_dir(&d, &inputs).is_ok());
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn one_line_keeps_the_message_and_drops_usage() {
+        let m = "error: unexpected argument '--x' found\n\n  tip: use '-- --x'\n\nUsage: regolith run\n\nFor more information, try '--help'.\n";
+        assert_eq!(
+            one_line(m),
+            "error: unexpected argument '--x' found tip: use '-- --x'"
+        );
+        assert_eq!(one_line("error: a\nb"), "error: a b");
+        assert!(one_line("plain").starts_with("error: plain"));
+    }
+}

@@ -293,6 +293,11 @@ fn usage_errors_are_one_line_and_exit_1() {
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert_eq!(err.lines().count(), 1, "{err}");
     assert!(err.starts_with("error: ") && err.contains("--out"), "{err}");
+    let o = regolith().output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.starts_with("error: no command"), "{err}");
     // Help is not an error.
     let o = regolith().args(["run", "--help"]).output().unwrap();
     assert_eq!(o.status.code(), Some(0));
