@@ -260,7 +260,9 @@ fn run(cmd: Command) -> Result<(), String> {
     let (frame, truth): (Frame, _) = match &user {
         Some((r, d, c)) => (user_frame(r, d, c)?, None),
         None => {
-            eprintln!("regolith: rendering the built-in analytic scene ({SAMPLE_SIDE}x{SAMPLE_SIDE})");
+            eprintln!(
+                "regolith: rendering the built-in analytic scene ({SAMPLE_SIDE}x{SAMPLE_SIDE})"
+            );
             let options = SceneOptions {
                 noise_mm_at_1m,
                 seed,
@@ -298,9 +300,7 @@ fn run(cmd: Command) -> Result<(), String> {
         GeometryRun::new(config).map_err(|e| format!("configuration rejected by the core: {e}"))?;
     eprintln!(
         "regolith: geometry path on {}x{} ({} runs)",
-        frame.width,
-        frame.height,
-        repeat
+        frame.width, frame.height, repeat
     );
     let mut best = None;
     for _ in 0..repeat {
@@ -329,15 +329,7 @@ fn run(cmd: Command) -> Result<(), String> {
         );
     }
     let files = write_outputs(&out, &frame, truth.as_ref(), &run).map_err(|e| e.to_string())?;
-    let s = summary(
-        &frame,
-        truth.as_ref(),
-        &run,
-        &stats,
-        &times,
-        repeat,
-        &files,
-    );
+    let s = summary(&frame, truth.as_ref(), &run, &stats, &times, repeat, &files);
     let path = out.join("summary.json");
     std::fs::write(
         &path,

@@ -82,15 +82,18 @@ pub fn normal_config(radius: u8, min_neighbours: Option<u16>) -> Result<NormalCo
             c.min_neighbours
         ));
     }
-    c.validate()
-        .map_err(|e| format!("--radius {radius} --min-neighbours {}: {e:?}", c.min_neighbours))?;
+    c.validate().map_err(|e| {
+        format!(
+            "--radius {radius} --min-neighbours {}: {e:?}",
+            c.min_neighbours
+        )
+    })?;
     Ok(c)
 }
 
 /// Equation 1 thresholds: `0 < t_soft < t <= 90` degrees, distinct as binary angles.
 pub fn slope_cost(t_soft_deg: f64, t_deg: f64) -> Result<SlopeCostParams, String> {
-    if !(t_soft_deg.is_finite() && t_deg.is_finite() && t_soft_deg > 0.0) || t_soft_deg >= t_deg
-    {
+    if !(t_soft_deg.is_finite() && t_deg.is_finite() && t_soft_deg > 0.0) || t_soft_deg >= t_deg {
         return Err(format!(
             "--t-soft-deg {t_soft_deg:?} --t-deg {t_deg:?}: need 0 < t_soft < t <= 90 deg"
         ));
@@ -148,8 +151,9 @@ pub fn grid_config(
         resolution_mm: res_mm as u16,
         aggregation,
     };
-    g.validate()
-        .map_err(|e| format!("--grid-m {grid_m:?} --resolution-m {resolution_m:?}: rejected by the core: {e:?}"))?;
+    g.validate().map_err(|e| {
+        format!("--grid-m {grid_m:?} --resolution-m {resolution_m:?}: rejected by the core: {e:?}")
+    })?;
     Ok(g)
 }
 
@@ -310,7 +314,11 @@ mod tests {
             (204.8, 0.1, 2048, 100),
         ] {
             let c = grid_config(g, r, Aggregation::Mean).unwrap();
-            assert_eq!((c.cells_x, c.cells_y, c.resolution_mm), (cells, cells, mm), "{g} {r}");
+            assert_eq!(
+                (c.cells_x, c.cells_y, c.resolution_mm),
+                (cells, cells, mm),
+                "{g} {r}"
+            );
         }
         assert!(grid_config(204.9, 0.1, Aggregation::Mean).is_err());
         assert!(grid_config(2.0, 0.0015, Aggregation::Mean).is_err());
@@ -324,7 +332,12 @@ mod tests {
         let input = d.join("in").join("rgb.png");
         std::fs::write(&input, b"x").unwrap();
         let inputs = [("--rgb", input.as_path())];
-        for out in [d.join("in"), d.join("in/."), d.join("in/../in"), d.join("x/../in")] {
+        for out in [
+            d.join("in"),
+            d.join("in/."),
+            d.join("in/../in"),
+            d.join("x/../in"),
+        ] {
             assert!(check_out_dir(&out, &inputs).is_err(), "{}", out.display());
         }
         assert!(check_out_dir(&d.join("in/rgb.png"), &inputs).is_err());

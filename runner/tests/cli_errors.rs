@@ -27,7 +27,11 @@ fn user_files() -> &'static Path {
             .arg(&d)
             .output()
             .expect("runs");
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         d.join("sample_input")
     })
 }
@@ -70,12 +74,20 @@ fn refused(sub: &str, args: &[&str], needles: &[&str]) -> String {
         .expect("runs");
     let err = String::from_utf8_lossy(&out.stderr).into_owned();
     assert_eq!(out.status.code(), Some(1), "{sub} {args:?}: {err}");
-    assert_eq!(err.lines().count(), 1, "{sub} {args:?}: not one line: {err}");
+    assert_eq!(
+        err.lines().count(),
+        1,
+        "{sub} {args:?}: not one line: {err}"
+    );
     assert!(err.starts_with("error: "), "{sub} {args:?}: {err}");
     for n in needles {
         assert!(err.contains(n), "{sub} {args:?}: {err:?} lacks {n:?}");
     }
-    assert!(!out_dir.exists(), "{sub} {args:?}: created {}", out_dir.display());
+    assert!(
+        !out_dir.exists(),
+        "{sub} {args:?}: created {}",
+        out_dir.display()
+    );
     err
 }
 
@@ -93,7 +105,11 @@ fn downscale_factor_states_the_real_limit() {
     }
     let mut a = user.clone();
     a.extend(["--downscale", "3"]);
-    let e = refused("run", &a, &["--downscale", "must divide both sides", "1024x1024"]);
+    let e = refused(
+        "run",
+        &a,
+        &["--downscale", "must divide both sides", "1024x1024"],
+    );
     assert!(e.contains("1, 2, 4, 8, 16"), "{e}");
 }
 
@@ -132,20 +148,40 @@ fn grid_must_be_whole_cells_within_the_core_limit() {
         &["--grid-m", "300", "--resolution-m", "0.1"],
         &["--grid-m", "3000", "1..=2048"],
     );
-    refused("run", &["--resolution-m", "0"], &["--resolution-m", "0.001..=65.535"]);
-    refused("run", &["--resolution-m", "70"], &["--resolution-m", "0.001..=65.535"]);
+    refused(
+        "run",
+        &["--resolution-m", "0"],
+        &["--resolution-m", "0.001..=65.535"],
+    );
+    refused(
+        "run",
+        &["--resolution-m", "70"],
+        &["--resolution-m", "0.001..=65.535"],
+    );
 }
 
 #[test]
 fn a_grid_of_whole_cells_is_used_exactly() {
     let d = scratch("grid-ok");
     let out = regolith()
-        .args(["run", "--repeat", "1", "--grid-m", "2", "--resolution-m", "0.002"])
+        .args([
+            "run",
+            "--repeat",
+            "1",
+            "--grid-m",
+            "2",
+            "--resolution-m",
+            "0.002",
+        ])
         .arg("--out")
         .arg(&d)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["config"]["grid_cells"], serde_json::json!([1000, 1000]));
@@ -176,14 +212,22 @@ fn non_finite_and_out_of_range_reals_are_refused() {
             &["--depth-noise-per-m2", "0..=1"],
         );
     }
-    refused("run", &["--noise-mm-at-1m=-1"], &["--noise-mm-at-1m", "0..=1000"]);
+    refused(
+        "run",
+        &["--noise-mm-at-1m=-1"],
+        &["--noise-mm-at-1m", "0..=1000"],
+    );
     refused("run", &["--t-deg", "91"], &["--t-deg", "0..=90"]);
     refused(
         "run",
         &["--t-soft-deg", "80", "--t-deg", "70"],
         &["--t-soft-deg", "0 < t_soft < t <= 90"],
     );
-    refused("run", &["--t-soft-deg", "0"], &["--t-soft-deg", "0 < t_soft"]);
+    refused(
+        "run",
+        &["--t-soft-deg", "0"],
+        &["--t-soft-deg", "0 < t_soft"],
+    );
     refused("run", &["--repeat", "0"], &["--repeat", "1..=1000"]);
 }
 
@@ -197,8 +241,16 @@ fn dataset_limits_are_checked_before_any_folder_is_made() {
     let max = usize::MAX.to_string();
     refused("dataset", &["--count", &max], &["--count", "1..=10000"]);
     refused("dataset", &["--count", "0"], &["--count", "1..=10000"]);
-    refused("dataset", &["--world-size-m", "1e9"], &["--world-size-m", "4..=100"]);
-    refused("dataset", &["--world-size-m", "3"], &["--world-size-m", "4..=100"]);
+    refused(
+        "dataset",
+        &["--world-size-m", "1e9"],
+        &["--world-size-m", "4..=100"],
+    );
+    refused(
+        "dataset",
+        &["--world-size-m", "3"],
+        &["--world-size-m", "4..=100"],
+    );
     refused("dataset", &["--workers", "0"], &["--workers", "1..=64"]);
     refused(
         "dataset",
@@ -219,7 +271,11 @@ fn depth_scale_outside_its_range_is_refused() {
         let cam = camera_with(&format!("scale{v}"), "depth_scale_mm", v);
         let a = user_args(&cam);
         let a: Vec<&str> = a.iter().map(String::as_str).collect();
-        refused("run", &a, &["depth_scale_mm", "0.001..=1000", "camera.json"]);
+        refused(
+            "run",
+            &a,
+            &["depth_scale_mm", "0.001..=1000", "camera.json"],
+        );
     }
 }
 
@@ -280,7 +336,10 @@ fn out_that_would_overwrite_an_input_is_refused() {
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(err.starts_with("error: --out ") && err.contains("is a file"), "{err}");
+    assert!(
+        err.starts_with("error: --out ") && err.contains("is a file"),
+        "{err}"
+    );
     assert_eq!(std::fs::read(&f).unwrap(), b"keep");
 }
 
