@@ -9,6 +9,7 @@ use regolith_verify::scene::{render, SceneCamera, SceneOptions};
 use std::path::Path;
 
 /// Per-pixel truth of the analytic scene at working resolution.
+#[derive(Clone)]
 pub struct Truth {
     /// True slope, degrees (NaN: no surface).
     pub slope_deg: Vec<f64>,
@@ -19,6 +20,7 @@ pub struct Truth {
 }
 
 /// One RGB-D frame with its camera.
+#[derive(Clone)]
 pub struct Frame {
     /// Width in pixels.
     pub width: usize,
@@ -36,23 +38,15 @@ pub struct Frame {
     pub source: String,
 }
 
-fn core_camera(
-    width: usize,
-    height: usize,
-    fx: f64,
-    fy: f64,
-    cx: f64,
-    cy: f64,
-    rotation: [[f64; 3]; 3],
-    translation_m: [f64; 3],
-) -> Result<Camera, String> {
+fn core_camera(cam: &CameraFile) -> Result<Camera, String> {
+    let (width, height) = (cam.width, cam.height);
     let (w, h) = (u16::try_from(width), u16::try_from(height));
     let (Ok(w), Ok(h)) = (w, h) else {
         return Err(format!("image size {width}x{height} is too large"));
     };
-    let intrinsics = Intrinsics::from_f64(w, h, fx, fy, cx, cy)
+    let intrinsics = Intrinsics::from_f64(w, h, cam.fx, cam.fy, cam.cx, cam.cy)
         .map_err(|e| format!("intrinsics rejected by the core: {e:?}"))?;
-    let extrinsics = Extrinsics::from_f64(rotation, translation_m)
+    let extrinsics = Extrinsics::from_f64(cam.rotation, cam.translation_m)
         .map_err(|e| format!("camera_to_base_link rejected by the core: {e:?}"))?;
     Ok(Camera {
         intrinsics,
@@ -141,6 +135,8 @@ pub fn export_frame(frame: &Frame, dir: &Path) -> Result<(), String> {
 /// A user's frame: RGB PNG, 16-bit depth PNG and the camera JSON (see `camera_file`).
 pub fn user_frame(rgb_path: &Path, depth_path: &Path, camera_path: &Path) -> Result<Frame, String> {
     let cam: CameraFile = read_camera_file(camera_path).map_err(|e| e.to_string())?;
+    crate::options::check_camera_for_core(&cam)
+        .map_err(|e| format!("{}: {e}", camera_path.display()))?;
     let rgb = read_rgb_png(rgb_path).map_err(|e| e.to_string())?;
     let depth = read_depth_png(depth_path).map_err(|e| e.to_string())?;
     if (rgb.width, rgb.height) != (cam.width, cam.height) {
@@ -173,17 +169,7 @@ pub fn user_frame(rgb_path: &Path, depth_path: &Path, camera_path: &Path) -> Res
             *x = if mm >= 65535.0 { 0 } else { mm as u16 };
         }
     }
-    let camera = core_camera(
-        cam.width,
-        cam.height,
-        cam.fx,
-        cam.fy,
-        cam.cx,
-        cam.cy,
-        cam.rotation,
-        cam.translation_m,
-    )
-    .map_err(|e| format!("{}: {e}", camera_path.display()))?;
+    let camera = core_camera(&cam).map_err(|e| format!("{}: {e}", camera_path.display()))?;
     Ok(Frame {
         width: cam.width,
         height: cam.height,
@@ -210,8 +196,10 @@ pub fn downscale(frame: Frame, k: usize, rule: &DepthRule) -> Result<Frame, Stri
     let mut depth = vec![0u16; w * h];
     let err = |e: regolith_core::Error| {
         format!(
-            "cannot downscale {}x{} by {k}: {e} (the factor must divide both sides)",
-            frame.width, frame.height
+            "cannot downscale {}x{} by {k}: {e} (the factor must be 1..={} and divide both sides)",
+            frame.width,
+            frame.height,
+            regolith_core::downscale::MAX_FACTOR
         )
     };
     downscale_rgb(&frame.rgb, frame.width, frame.height, k, &mut rgb).map_err(err)?;
@@ -240,7 +228,7 @@ pub fn downscale(frame: Frame, k: usize, rule: &DepthRule) -> Result<Frame, Stri
 pub fn auto_factor(width: usize, height: usize) -> usize {
     let mut best = 1;
     for k in 1..=regolith_core::downscale::MAX_FACTOR {
-        if width % k == 0 && height % k == 0 && width / k >= 256 {
+        if width.is_multiple_of(k) && height.is_multiple_of(k) && width / k >= 256 {
             best = k;
         }
     }
