@@ -104,32 +104,11 @@ pub struct Outcome {
     pub report: Report,
 }
 
-/// Reads an 8-bit RGB (or RGBA, alpha dropped) PNG: `(hwc, height, width)`.
+/// An RGB PNG as `(interleaved RGB8, height, width)`, through regolith-io's bounded reader (the
+/// declared size is checked against its limits before anything is allocated).
 pub fn read_rgb_png(path: &Path) -> Result<(Vec<u8>, usize, usize), String> {
-    let file = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut dec = png::Decoder::new(std::io::BufReader::new(file));
-    dec.set_transformations(png::Transformations::EXPAND);
-    let mut reader = dec
-        .read_info()
-        .map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut buf = vec![0u8; reader.output_buffer_size()];
-    let info = reader
-        .next_frame(&mut buf)
-        .map_err(|e| format!("{}: {e}", path.display()))?;
-    if info.bit_depth != png::BitDepth::Eight {
-        return Err(format!("{}: need 8 bits per channel", path.display()));
-    }
-    let (w, h) = (info.width as usize, info.height as usize);
-    let px = &buf[..info.buffer_size()];
-    let rgb = match info.color_type {
-        png::ColorType::Rgb => px.to_vec(),
-        png::ColorType::Rgba => px
-            .chunks_exact(4)
-            .flat_map(|p| [p[0], p[1], p[2]])
-            .collect(),
-        c => return Err(format!("{}: colour type {c:?}, need RGB", path.display())),
-    };
-    Ok((rgb, h, w))
+    let img = regolith_io::png_io::read_rgb_png(path).map_err(|e| e.to_string())?;
+    Ok((img.data, img.height, img.width))
 }
 
 /// The `.png` files of `dir`, sorted, decoded; all must have one size.

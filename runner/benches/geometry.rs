@@ -9,7 +9,7 @@ use regolith_core::normals::NormalConfig;
 use regolith_core::slope_cost::SlopeCostParams;
 use regolith_runner::frame_input::{downscale, sample_frame};
 use regolith_runner::geometry_run::GeometryRun;
-use regolith_verify::scene::SceneOptions;
+use regolith_sim::scene::SceneOptions;
 use std::hint::black_box;
 
 fn geometry(c: &mut Criterion) {

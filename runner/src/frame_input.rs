@@ -1,11 +1,12 @@
 //! Where a frame comes from: the built-in analytic sample scene or a user's files; and the
 //! integer downscale to working resolution (through the core, as on the rover).
 
-use crate::camera_file::{read_camera_file, CameraFile};
-use crate::image_io::{read_depth_png, read_rgb_png};
+use regolith_io::camera_file::{read_camera_file, CameraFile};
+use regolith_io::png_io::{read_depth_png_limited, read_rgb_png_limited, ReadLimits};
+use regolith_io::pose::{HostCamera, RigidTransform};
 use regolith_core::camera::{Camera, Extrinsics, Intrinsics};
 use regolith_core::downscale::{downscale_depth, downscale_rgb, DepthRule};
-use regolith_verify::scene::{render, SceneCamera, SceneOptions};
+use regolith_sim::scene::{render, SceneCamera, SceneOptions};
 use std::path::Path;
 
 /// Per-pixel truth of the analytic scene at working resolution.
@@ -114,21 +115,25 @@ pub fn export_frame(frame: &Frame, dir: &Path) -> Result<(), String> {
         }
     }
     let cam = CameraFile {
-        width: frame.width,
-        height: frame.height,
-        fx: q16(i.fx_q16),
-        fy: q16(i.fy_q16),
-        cx: q16(i.cx_q16),
-        cy: q16(i.cy_q16),
-        rotation,
-        translation_m: e.translation_mm.map(|t| t as f64 / 1000.0),
+        camera: HostCamera {
+            width: frame.width,
+            height: frame.height,
+            fx: q16(i.fx_q16),
+            fy: q16(i.fy_q16),
+            cx: q16(i.cx_q16),
+            cy: q16(i.cy_q16),
+            camera_to_base_link: RigidTransform {
+                rotation,
+                translation_m: e.translation_mm.map(|t| t as f64 / 1000.0),
+            },
+        },
         depth_scale_mm: 1.0,
     };
-    crate::camera_file::write_camera_file(&dir.join("camera.json"), &cam)
+    regolith_io::camera_file::write_camera_file(&dir.join("camera.json"), &cam)
         .map_err(|e| e.to_string())?;
-    crate::image_io::write_rgb_png(&dir.join("rgb.png"), frame.width, frame.height, &frame.rgb)
+    regolith_io::png_io::write_rgb_png(&dir.join("rgb.png"), frame.width, frame.height, &frame.rgb)
         .map_err(|e| e.to_string())?;
-    crate::image_io::write_gray16_png(
+    regolith_io::png_io::write_gray16_png(
         &dir.join("depth.png"),
         frame.width,
         frame.height,
@@ -141,8 +146,10 @@ pub fn export_frame(frame: &Frame, dir: &Path) -> Result<(), String> {
 /// A user's frame: RGB PNG, 16-bit depth PNG and the camera JSON (see `camera_file`).
 pub fn user_frame(rgb_path: &Path, depth_path: &Path, camera_path: &Path) -> Result<Frame, String> {
     let cam: CameraFile = read_camera_file(camera_path).map_err(|e| e.to_string())?;
-    let rgb = read_rgb_png(rgb_path).map_err(|e| e.to_string())?;
-    let depth = read_depth_png(depth_path).map_err(|e| e.to_string())?;
+    // The camera file's size bounds both decoders before they allocate.
+    let limits = ReadLimits::expecting(cam.width, cam.height);
+    let rgb = read_rgb_png_limited(rgb_path, &limits).map_err(|e| e.to_string())?;
+    let depth = read_depth_png_limited(depth_path, &limits).map_err(|e| e.to_string())?;
     if (rgb.width, rgb.height) != (cam.width, cam.height) {
         return Err(format!(
             "{}: image is {}x{} but {} says {}x{}",
@@ -180,8 +187,8 @@ pub fn user_frame(rgb_path: &Path, depth_path: &Path, camera_path: &Path) -> Res
         cam.fy,
         cam.cx,
         cam.cy,
-        cam.rotation,
-        cam.translation_m,
+        *cam.rotation(),
+        *cam.translation_m(),
     )
     .map_err(|e| format!("{}: {e}", camera_path.display()))?;
     Ok(Frame {

@@ -11,7 +11,7 @@ use regolith_runner::frame_input::{
 };
 use regolith_runner::geometry_run::GeometryRun;
 use regolith_runner::report::{summary, write_outputs};
-use regolith_verify::scene::SceneOptions;
+use regolith_sim::scene::SceneOptions;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -132,9 +132,9 @@ struct DatasetArgs {
     quiet: bool,
 }
 
-/// `regolith dataset`: see `regolith_runner::sim::dataset`.
+/// `regolith dataset`: see `regolith_sim::dataset`.
 fn dataset(args: DatasetArgs) -> Result<(), String> {
-    use regolith_runner::sim::dataset::{generate_dataset, DatasetOptions};
+    use regolith_sim::dataset::{generate_dataset, DatasetOptions};
     let opts = DatasetOptions {
         count: args.count,
         seed: args.seed,
@@ -343,11 +343,13 @@ fn run(cmd: Command) -> Result<(), String> {
         &files,
     );
     let path = out.join("summary.json");
-    std::fs::write(
+    regolith_io::atomic::write_bytes_atomic(
         &path,
-        serde_json::to_string_pretty(&s).expect("JSON of plain values"),
+        serde_json::to_string_pretty(&s)
+            .expect("JSON of plain values")
+            .as_bytes(),
     )
-    .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
+    .map_err(|e| e.to_string())?;
     eprintln!(
         "regolith: {:.2} ms geometry path; {} of {} pixels with a normal; {} of {} cells known",
         times.total_ms,

@@ -21,7 +21,7 @@
 //! here produces, so they cannot be mistaken for a cost. Values outside `[min, max]` clamp to
 //! the ends of the colour map (so do +/- infinity).
 
-use crate::image_io::RgbImage;
+use regolith_io::png_io::RgbImage;
 
 /// A colour map from `[0, 1]` to RGB, defined by a few control points interpolated linearly.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -2,8 +2,9 @@
 
 use crate::frame_input::{Frame, Truth};
 use crate::geometry_run::{GeometryRun, StageTimes};
-use crate::image_io::{write_rgb_png, FileError};
-use crate::npy::write_npy;
+use regolith_io::png_io::{write_rgb_png, RgbImage};
+use regolith_io::FileError;
+use regolith_io::npy::write_npy;
 use crate::picture::{draw_marker, render_picture, Colormap, Field, PictureSpec};
 use regolith_core::geometry::GeometryStats;
 use regolith_core::grid::NO_CELL;
@@ -86,7 +87,7 @@ pub fn slope_error_report(run: &GeometryRun, truth: &Truth) -> Value {
         }
     }
     per_feature.sort_by_key(|(id, _)| *id);
-    let names = regolith_verify::scene::feature_names();
+    let names = regolith_sim::scene::feature_names();
     let features: Vec<Value> = per_feature
         .into_iter()
         .map(|(id, v)| {
@@ -107,7 +108,7 @@ pub fn slope_error_report(run: &GeometryRun, truth: &Truth) -> Value {
     })
 }
 
-fn save(img: &crate::image_io::RgbImage, path: &Path) -> Result<(), FileError> {
+fn save(img: &RgbImage, path: &Path) -> Result<(), FileError> {
     img.save_png(path)
 }
 

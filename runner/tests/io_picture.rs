@@ -1,6 +1,6 @@
 //! Tests for `regolith_runner::picture`: colour maps, layout, unknown cells, the colour bar.
 
-use regolith_runner::image_io::{read_rgb_png, RgbImage};
+use regolith_io::png_io::{read_rgb_png, RgbImage};
 use regolith_runner::picture::{
     draw_marker, field_to_picture, format_tick, picture_layout, render_picture, text_width,
     Colormap, Field, PictureSpec, UNKNOWN_GREYS,

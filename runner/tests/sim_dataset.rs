@@ -15,11 +15,11 @@ use regolith_core::normals::NormalConfig;
 use regolith_core::slope_cost::SlopeCostParams;
 use regolith_runner::frame_input::user_frame;
 use regolith_runner::geometry_run::GeometryRun;
-use regolith_runner::image_io::{read_depth_png, read_rgb_png};
-use regolith_runner::sim::dataset::{
+use regolith_io::png_io::{read_depth_png, read_rgb_png};
+use regolith_sim::dataset::{
     generate_dataset, inverse_frequency_weights, split_scenes, DatasetOptions, Split,
 };
-use regolith_runner::sim::traverse::{render_traverse_in, traverse_world, TraverseOptions};
+use regolith_sim::traverse::{render_traverse_in, traverse_world, TraverseOptions};
 use serde_json::Value;
 
 fn pool(n: usize) -> rayon::ThreadPool {
@@ -101,7 +101,7 @@ fn read_gray8(path: &Path) -> (usize, usize, Vec<u8>) {
 
 fn read_f32_npy(path: &Path) -> (Vec<usize>, Vec<f32>) {
     let bytes = std::fs::read(path).unwrap();
-    let (descr, shape) = regolith_runner::npy::read_npy_header(&bytes).expect("npy header");
+    let (descr, shape) = regolith_io::npy::read_npy_header(&bytes).expect("npy header");
     assert_eq!(descr, "<f4");
     let hlen = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
     let data = bytes[10 + hlen..]
@@ -349,7 +349,7 @@ fn check_label_consistency(d: &Path, frames: usize) {
         }
         assert!(valid > w * h / 4, "frame {f}: only {valid} valid pixels");
         // The camera file reads back with the working size.
-        let cam = regolith_runner::camera_file::read_camera_file(
+        let cam = regolith_io::camera_file::read_camera_file(
             &d.join(format!("meta/{f:04}_camera.json")),
         )
         .unwrap();
@@ -359,7 +359,7 @@ fn check_label_consistency(d: &Path, frames: usize) {
         assert!((meta["intrinsics"]["fx"].as_f64().unwrap() - cam.fx).abs() < 1e-9);
         let t = &meta["camera_to_base_link"]["translation_m"];
         for k in 0..3 {
-            assert!((t[k].as_f64().unwrap() - cam.translation_m[k]).abs() < 1e-12);
+            assert!((t[k].as_f64().unwrap() - cam.translation_m()[k]).abs() < 1e-12);
         }
     }
 }

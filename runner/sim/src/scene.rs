@@ -54,6 +54,9 @@
 //! feature shows one plane only. Side and back faces carry [`FEATURE_WALL`]; they are invisible from
 //! the default navcam (back faces face away from it). From any other camera position they may show.
 
+use crate::rng::{splitmix64, unit_f64};
+use regolith_io::pose::{HostCamera, RigidTransform};
+
 /// Q30 fixed point: `2^30` = 1.0.
 pub const Q30_ONE: i32 = 1 << 30;
 
@@ -176,20 +179,43 @@ pub const STEP: Plateau = Plateau {
     lateral_max: 0.42,
 };
 
-/// Pinhole camera with its pose in base_link.
+/// Pinhole camera with its pose in base_link: the host camera ([`HostCamera`], reached through
+/// `Deref`: `cam.width`, `cam.fx`, ...) whose `camera_to_base_link` is exactly the quantized pose
+/// below, which the scene renders with and hands to the core.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SceneCamera {
-    pub width: usize,
-    pub height: usize,
-    pub fx: f64,
-    pub fy: f64,
-    pub cx: f64,
-    pub cy: f64,
+    pub camera: HostCamera,
     /// Rotation of the camera optical frame into base_link, Q30 fixed point (2^30 = 1.0), row-major:
     /// p_base = R * p_optical + t.
     pub rotation_q30: [[i32; 3]; 3],
     /// Camera optical-frame origin in base_link, millimetres.
     pub translation_mm: [i32; 3],
+}
+
+impl std::ops::Deref for SceneCamera {
+    type Target = HostCamera;
+    fn deref(&self) -> &HostCamera {
+        &self.camera
+    }
+}
+
+fn q30_to_f64(q: &[[i32; 3]; 3]) -> [[f64; 3]; 3] {
+    let inv = 1.0 / Q30_ONE as f64;
+    let mut r = [[0.0; 3]; 3];
+    for (ri, qi) in r.iter_mut().zip(q.iter()) {
+        for (rij, &qij) in ri.iter_mut().zip(qi.iter()) {
+            *rij = qij as f64 * inv;
+        }
+    }
+    r
+}
+
+fn mm_to_m(t: &[i32; 3]) -> [f64; 3] {
+    [
+        t[0] as f64 / 1000.0,
+        t[1] as f64 / 1000.0,
+        t[2] as f64 / 1000.0,
+    ]
 }
 
 impl SceneCamera {
@@ -209,12 +235,18 @@ impl SceneCamera {
         let rotation_q30 = [[0, -s, c], [-q, 0, 0], [0, -c, -s]];
         let f = (width as f64 / 2.0) * 3.0f64.sqrt();
         SceneCamera {
-            width,
-            height,
-            fx: f,
-            fy: f,
-            cx: (width as f64 - 1.0) / 2.0,
-            cy: (height as f64 - 1.0) / 2.0,
+            camera: HostCamera {
+                width,
+                height,
+                fx: f,
+                fy: f,
+                cx: (width as f64 - 1.0) / 2.0,
+                cy: (height as f64 - 1.0) / 2.0,
+                camera_to_base_link: RigidTransform {
+                    rotation: q30_to_f64(&rotation_q30),
+                    translation_m: mm_to_m(&NAVCAM_TRANSLATION_MM),
+                },
+            },
             rotation_q30,
             translation_mm: NAVCAM_TRANSLATION_MM,
         }
@@ -225,15 +257,8 @@ impl SceneCamera {
     /// `navcam(1024, 1024).downscaled(4) == navcam(256, 256)` exactly.
     pub fn downscaled(&self, k: usize) -> SceneCamera {
         assert!(k >= 1, "downscale factor must be >= 1");
-        let kf = k as f64;
-        let half = (kf - 1.0) / 2.0;
         SceneCamera {
-            width: self.width / k,
-            height: self.height / k,
-            fx: self.fx / kf,
-            fy: self.fy / kf,
-            cx: (self.cx - half) / kf,
-            cy: (self.cy - half) / kf,
+            camera: self.camera.downscaled(k),
             rotation_q30: self.rotation_q30,
             translation_mm: self.translation_mm,
         }
@@ -241,23 +266,12 @@ impl SceneCamera {
 
     /// Rotation as f64 (entries = q30 / 2^30, exact) — the renderer uses this quantized rotation.
     pub fn rotation_f64(&self) -> [[f64; 3]; 3] {
-        let inv = 1.0 / Q30_ONE as f64;
-        let mut r = [[0.0; 3]; 3];
-        for (ri, qi) in r.iter_mut().zip(self.rotation_q30.iter()) {
-            for (rij, &qij) in ri.iter_mut().zip(qi.iter()) {
-                *rij = qij as f64 * inv;
-            }
-        }
-        r
+        q30_to_f64(&self.rotation_q30)
     }
 
     /// Camera centre in base_link, metres (`translation_mm / 1000`).
     pub fn translation_m(&self) -> [f64; 3] {
-        [
-            self.translation_mm[0] as f64 / 1000.0,
-            self.translation_mm[1] as f64 / 1000.0,
-            self.translation_mm[2] as f64 / 1000.0,
-        ]
+        mm_to_m(&self.translation_mm)
     }
 
     /// Direction (not normalised; optical z = 1) of the ray through pixel centre `(u, v)`, in the
@@ -569,20 +583,6 @@ fn normalize(v: [f64; 3]) -> [f64; 3] {
 // ---------------------------------------------------------------------------------------------
 // Hashing, noise, shading
 // ---------------------------------------------------------------------------------------------
-
-#[inline]
-fn splitmix64(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
-}
-
-/// Uniform in [0, 1) from the top 53 bits (exact conversion).
-#[inline]
-fn unit_f64(h: u64) -> f64 {
-    (h >> 11) as f64 * (1.0 / 9_007_199_254_740_992.0)
-}
 
 /// Triangular on (-1, 1): difference of two independent uniforms.
 #[inline]

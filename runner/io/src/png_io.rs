@@ -9,57 +9,21 @@
 //!   colour, alpha, palette) is refused, because silently rescaling it would invent distances.
 //!
 //! Every failure is a [`FileError`] that names the file and says in plain words what is wrong.
+//!
+//! # Bounds
+//!
+//! Reading is bounded by [`ReadLimits`]: the file is read through a cap of
+//! [`ReadLimits::max_file_bytes`] (a device such as `/dev/zero` fails the signature check or the cap,
+//! it is never read to the end), and the image header is checked before any pixel buffer is
+//! allocated: the declared width x height must match the caller's expected size when one is given,
+//! and the decoded bytes it implies must fit [`ReadLimits::max_decoded_bytes`]. Inflation stops at
+//! the declared image size, so a zlib bomb costs no more than that.
 
-use std::fmt;
-use std::fs::File;
-use std::io::{BufWriter, Cursor, Write};
-use std::path::{Path, PathBuf};
-
-/// An error about one file: which file, and what is wrong with it in plain words.
-///
-/// Displayed as `"<path>: <what>"`. Shared by the `image_io`, `npy`, `camera_file` modules.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct FileError {
-    pub path: PathBuf,
-    pub what: String,
-}
-
-impl FileError {
-    pub fn new(path: &Path, what: impl Into<String>) -> FileError {
-        FileError {
-            path: path.to_path_buf(),
-            what: what.into(),
-        }
-    }
-
-    /// An error from opening/reading a file, phrased for a person ("file not found", ...).
-    pub fn from_read_io(path: &Path, e: &std::io::Error) -> FileError {
-        FileError::new(path, describe_io_error(e, "cannot read the file"))
-    }
-
-    /// An error from creating/writing a file.
-    pub fn from_write_io(path: &Path, e: &std::io::Error) -> FileError {
-        FileError::new(path, describe_io_error(e, "cannot write the file"))
-    }
-}
-
-impl fmt::Display for FileError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}: {}", self.path.display(), self.what)
-    }
-}
-
-impl std::error::Error for FileError {}
-
-fn describe_io_error(e: &std::io::Error, fallback: &str) -> String {
-    use std::io::ErrorKind;
-    match e.kind() {
-        ErrorKind::NotFound => "file not found (or its folder does not exist)".to_string(),
-        ErrorKind::PermissionDenied => "permission denied".to_string(),
-        ErrorKind::IsADirectory => "is a folder, not a file".to_string(),
-        _ => format!("{fallback}: {e}"),
-    }
-}
+use crate::atomic::write_atomic;
+use crate::bounded::{bytes_in_words, open_capped};
+use crate::error::{FileError, FileErrorKind};
+use std::io::{BufReader, Cursor, Read, Write};
+use std::path::Path;
 
 /// An 8-bit RGB image, rows top to bottom, pixels interleaved `R G B R G B ...`.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -121,24 +85,41 @@ pub struct DepthImage {
 
 const PNG_SIGNATURE: [u8; 8] = [0x89, b'P', b'N', b'G', 0x0D, 0x0A, 0x1A, 0x0A];
 
-/// Largest decoded image we agree to hold in memory (bytes).
-const DECODE_LIMIT_BYTES: usize = 1 << 30;
+/// Limits on what a PNG reader accepts before it allocates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ReadLimits {
+    /// Largest file read, bytes.
+    pub max_file_bytes: u64,
+    /// Largest decoded size the header may declare, bytes (the decoder's row buffer plus the
+    /// returned image).
+    pub max_decoded_bytes: u64,
+    /// When set, the header's width and height must equal these (e.g. the camera file's).
+    pub expect_size: Option<(usize, usize)>,
+}
 
-fn read_png_bytes(path: &Path) -> Result<Vec<u8>, FileError> {
-    let bytes = std::fs::read(path).map_err(|e| FileError::from_read_io(path, &e))?;
-    if bytes.is_empty() {
-        return Err(FileError::new(
-            path,
-            "the file is empty, expected a PNG image",
-        ));
+/// Default cap on a PNG file: 256 MiB.
+pub const DEFAULT_MAX_FILE_BYTES: u64 = 256 << 20;
+/// Default cap on the decoded size: 512 MiB (an 8192 x 8192 RGBA image and its RGB copy).
+pub const DEFAULT_MAX_DECODED_BYTES: u64 = 512 << 20;
+
+impl Default for ReadLimits {
+    fn default() -> Self {
+        ReadLimits {
+            max_file_bytes: DEFAULT_MAX_FILE_BYTES,
+            max_decoded_bytes: DEFAULT_MAX_DECODED_BYTES,
+            expect_size: None,
+        }
     }
-    if bytes.len() < 8 || bytes[..8] != PNG_SIGNATURE {
-        return Err(FileError::new(
-            path,
-            "not a PNG file (it does not start with the PNG signature)",
-        ));
+}
+
+impl ReadLimits {
+    /// The default limits, with the image size the caller expects.
+    pub fn expecting(width: usize, height: usize) -> ReadLimits {
+        ReadLimits {
+            expect_size: Some((width, height)),
+            ..ReadLimits::default()
+        }
     }
-    Ok(bytes)
 }
 
 fn decode_error(path: &Path, e: png::DecodingError) -> FileError {
@@ -148,12 +129,10 @@ fn decode_error(path: &Path, e: png::DecodingError) -> FileError {
             format!("the PNG file is truncated or unreadable: {io}"),
         ),
         png::DecodingError::Format(f) => FileError::new(path, format!("damaged PNG file: {f}")),
-        png::DecodingError::LimitsExceeded => FileError::new(
+        png::DecodingError::LimitsExceeded => FileError::with_kind(
+            FileErrorKind::TooLarge,
             path,
-            format!(
-                "the PNG image is too large to load (more than {} MiB decoded)",
-                DECODE_LIMIT_BYTES >> 20
-            ),
+            "the PNG file's metadata chunks are over the decoder's memory limit",
         ),
         other => FileError::new(path, format!("cannot decode the PNG file: {other}")),
     }
@@ -182,34 +161,96 @@ struct Decoded {
     buf: Vec<u8>,
 }
 
-fn decode(
+/// Decodes the first frame of the PNG stream `r`. `out_bytes_per_pixel` is what the caller
+/// allocates per pixel for its own result, counted against the limit with the decoder's buffer.
+fn decode<R: Read>(
     path: &Path,
-    bytes: &[u8],
+    mut r: R,
+    limits: &ReadLimits,
     transform: png::Transformations,
+    out_bytes_per_pixel: u64,
 ) -> Result<Decoded, FileError> {
+    let mut sig = [0u8; 8];
+    let mut got = 0;
+    while got < 8 {
+        match r.read(&mut sig[got..]) {
+            Ok(0) => break,
+            Ok(n) => got += n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(FileError::from_read_io(path, &e)),
+        }
+    }
+    if got == 0 {
+        return Err(FileError::new(
+            path,
+            "the file is empty, expected a PNG image",
+        ));
+    }
+    if got < 8 || sig != PNG_SIGNATURE {
+        return Err(FileError::new(
+            path,
+            "not a PNG file (it does not start with the PNG signature)",
+        ));
+    }
+    // The png crate's own allocations (metadata chunks, inflate state) stay under this.
+    let meta_limit = usize::try_from(limits.max_decoded_bytes.min(64 << 20)).unwrap_or(64 << 20);
     let mut decoder = png::Decoder::new_with_limits(
-        Cursor::new(bytes),
-        png::Limits {
-            bytes: DECODE_LIMIT_BYTES,
-        },
+        Cursor::new(sig).chain(r),
+        png::Limits { bytes: meta_limit },
     );
     decoder.set_transformations(transform);
-    let mut reader = decoder.read_info().map_err(|e| decode_error(path, e))?;
-    let (src_color, src_depth) = {
-        let info = reader.info();
-        (info.color_type, info.bit_depth)
+    let (w, h, src_color, src_depth) = {
+        let info = decoder
+            .read_header_info()
+            .map_err(|e| decode_error(path, e))?;
+        (info.width, info.height, info.color_type, info.bit_depth)
     };
-    let (color, depth) = reader.output_color_type();
-    let mut buf = vec![0u8; reader.output_buffer_size()];
-    let frame = reader
-        .next_frame(&mut buf)
-        .map_err(|e| decode_error(path, e))?;
-    if frame.width == 0 || frame.height == 0 {
+    let (width, height) = (w as usize, h as usize);
+    if width == 0 || height == 0 {
         return Err(FileError::new(
             path,
             "the PNG image has zero width or height",
         ));
     }
+    if let Some((ew, eh)) = limits.expect_size {
+        if (width, height) != (ew, eh) {
+            return Err(FileError::with_kind(
+                FileErrorKind::Mismatch,
+                path,
+                format!("the PNG header says {width}x{height} pixels, but {ew}x{eh} are expected"),
+            ));
+        }
+    }
+    // Worst case of the decoder's output: 8 bytes a pixel (RGBA, 16 bit) plus one filter byte a
+    // row; the exact figure is checked again below once the output layout is known.
+    let declared = |per_pixel: u64| {
+        (w as u64 * per_pixel + 1) * h as u64 + w as u64 * h as u64 * out_bytes_per_pixel
+    };
+    let too_large = |bytes: u64| {
+        FileError::with_kind(
+            FileErrorKind::TooLarge,
+            path,
+            format!(
+                "the PNG header declares {width}x{height} pixels, {} decoded, more than the limit of {}",
+                bytes_in_words(bytes),
+                bytes_in_words(limits.max_decoded_bytes)
+            ),
+        )
+    };
+    if declared(1) > limits.max_decoded_bytes {
+        return Err(too_large(declared(1)));
+    }
+    let mut reader = decoder.read_info().map_err(|e| decode_error(path, e))?;
+    let (color, depth) = reader.output_color_type();
+    let out_size = reader.output_buffer_size();
+    let total = out_size as u64 + w as u64 * h as u64 * out_bytes_per_pixel;
+    if total > limits.max_decoded_bytes {
+        return Err(too_large(total));
+    }
+    let mut buf = vec![0u8; out_size];
+    let frame = reader
+        .next_frame(&mut buf)
+        .map_err(|e| decode_error(path, e))?;
     Ok(Decoded {
         src_color,
         src_depth,
@@ -222,20 +263,45 @@ fn decode(
     })
 }
 
+fn open_png(path: &Path, limits: &ReadLimits) -> Result<impl Read, FileError> {
+    let file = open_capped(path, limits.max_file_bytes, "PNG file")?;
+    Ok(BufReader::new(file.take(limits.max_file_bytes)))
+}
+
 /// Reads a colour PNG as 8-bit RGB.
 ///
 /// Accepts RGB, RGBA (alpha dropped), grey (replicated), grey+alpha (alpha dropped) and palette
 /// images at any bit depth; 16-bit samples are reduced to 8 bits by keeping the high byte.
 pub fn read_rgb_png(path: &Path) -> Result<RgbImage, FileError> {
-    let bytes = read_png_bytes(path)?;
+    read_rgb_png_limited(path, &ReadLimits::default())
+}
+
+/// [`read_rgb_png`] under the given limits.
+pub fn read_rgb_png_limited(path: &Path, limits: &ReadLimits) -> Result<RgbImage, FileError> {
+    decode_rgb(path, open_png(path, limits)?, limits)
+}
+
+/// Decodes PNG bytes held in memory as [`read_rgb_png`] does; `path` only names them in errors.
+pub fn rgb_png_from_bytes(
+    path: &Path,
+    bytes: &[u8],
+    limits: &ReadLimits,
+) -> Result<RgbImage, FileError> {
+    decode_rgb(path, Cursor::new(bytes), limits)
+}
+
+fn decode_rgb<R: Read>(path: &Path, r: R, limits: &ReadLimits) -> Result<RgbImage, FileError> {
     // EXPAND: palette -> RGB(A), grey < 8 bit -> 8 bit, tRNS -> alpha. STRIP_16: keep high byte.
     let d = decode(
         path,
-        &bytes,
+        r,
+        limits,
         png::Transformations::EXPAND | png::Transformations::STRIP_16,
+        3,
     )?;
     if d.depth != png::BitDepth::Eight {
-        return Err(FileError::new(
+        return Err(FileError::with_kind(
+            FileErrorKind::Mismatch,
             path,
             format!(
                 "unsupported PNG layout ({} at {} bits per sample); expected an 8-bit RGB, RGBA or grey image",
@@ -277,10 +343,28 @@ pub fn read_rgb_png(path: &Path) -> Result<RgbImage, FileError> {
 ///
 /// PNG stores 16-bit samples big-endian; they are converted to native `u16`.
 pub fn read_depth_png(path: &Path) -> Result<DepthImage, FileError> {
-    let bytes = read_png_bytes(path)?;
-    let d = decode(path, &bytes, png::Transformations::IDENTITY)?;
+    read_depth_png_limited(path, &ReadLimits::default())
+}
+
+/// [`read_depth_png`] under the given limits.
+pub fn read_depth_png_limited(path: &Path, limits: &ReadLimits) -> Result<DepthImage, FileError> {
+    decode_depth(path, open_png(path, limits)?, limits)
+}
+
+/// Decodes PNG bytes held in memory as [`read_depth_png`] does; `path` only names them in errors.
+pub fn depth_png_from_bytes(
+    path: &Path,
+    bytes: &[u8],
+    limits: &ReadLimits,
+) -> Result<DepthImage, FileError> {
+    decode_depth(path, Cursor::new(bytes), limits)
+}
+
+fn decode_depth<R: Read>(path: &Path, r: R, limits: &ReadLimits) -> Result<DepthImage, FileError> {
+    let d = decode(path, r, limits, png::Transformations::IDENTITY, 2)?;
     if d.src_color != png::ColorType::Grayscale || d.src_depth != png::BitDepth::Sixteen {
-        return Err(FileError::new(
+        return Err(FileError::with_kind(
+            FileErrorKind::Mismatch,
             path,
             format!(
                 "this PNG is {} at {} bits per sample, but a depth image must be a 16-bit grey \
@@ -309,7 +393,8 @@ pub fn read_depth_png(path: &Path) -> Result<DepthImage, FileError> {
     })
 }
 
-fn check_size(
+/// Checks a writer's image size and data length; returns the PNG width and height.
+pub fn check_size(
     path: &Path,
     width: usize,
     height: usize,
@@ -347,6 +432,28 @@ fn check_size(
     Ok((w, h))
 }
 
+/// Encodes a PNG into `out`.
+pub fn encode_png<W: Write>(
+    path: &Path,
+    out: W,
+    w: u32,
+    h: u32,
+    color: png::ColorType,
+    depth: png::BitDepth,
+    bytes: &[u8],
+) -> Result<(), FileError> {
+    let mut enc = png::Encoder::new(out, w, h);
+    enc.set_color(color);
+    enc.set_depth(depth);
+    let enc_err = |e: png::EncodingError| match e {
+        png::EncodingError::IoError(io) => FileError::from_write_io(path, &io),
+        other => FileError::new(path, format!("cannot encode the PNG: {other}")),
+    };
+    let mut writer = enc.write_header().map_err(enc_err)?;
+    writer.write_image_data(bytes).map_err(enc_err)?;
+    writer.finish().map_err(enc_err)
+}
+
 fn write_png(
     path: &Path,
     w: u32,
@@ -355,23 +462,7 @@ fn write_png(
     depth: png::BitDepth,
     bytes: &[u8],
 ) -> Result<(), FileError> {
-    let file = File::create(path).map_err(|e| FileError::from_write_io(path, &e))?;
-    let mut out = BufWriter::new(file);
-    {
-        let mut enc = png::Encoder::new(&mut out, w, h);
-        enc.set_color(color);
-        enc.set_depth(depth);
-        let enc_err = |e: png::EncodingError| match e {
-            png::EncodingError::IoError(io) => FileError::from_write_io(path, &io),
-            other => FileError::new(path, format!("cannot encode the PNG: {other}")),
-        };
-        let mut writer = enc.write_header().map_err(enc_err)?;
-        writer.write_image_data(bytes).map_err(enc_err)?;
-        writer.finish().map_err(enc_err)?;
-    }
-    out.flush()
-        .map_err(|e| FileError::from_write_io(path, &e))?;
-    Ok(())
+    write_atomic(path, |out| encode_png(path, out, w, h, color, depth, bytes))
 }
 
 /// Writes `data` (`width * height * 3` bytes, interleaved RGB, rows top to bottom) as an 8-bit
@@ -406,5 +497,23 @@ pub fn write_gray16_png(
         png::ColorType::Grayscale,
         png::BitDepth::Sixteen,
         &bytes,
+    )
+}
+
+/// Writes `data` (`width * height` bytes, rows top to bottom) as an 8-bit grey PNG (label maps).
+pub fn write_gray8_png(
+    path: &Path,
+    width: usize,
+    height: usize,
+    data: &[u8],
+) -> Result<(), FileError> {
+    let (w, h) = check_size(path, width, height, data.len(), 1, "8-bit grey")?;
+    write_png(
+        path,
+        w,
+        h,
+        png::ColorType::Grayscale,
+        png::BitDepth::Eight,
+        data,
     )
 }

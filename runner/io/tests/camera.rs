@@ -1,6 +1,7 @@
-//! Tests for `regolith_runner::camera_file`: the `--camera FILE.json` format.
+//! Tests for `regolith_io::camera_file`: the `--camera FILE.json` format.
 
-use regolith_runner::camera_file::{
+use regolith_io::pose::{HostCamera, RigidTransform};
+use regolith_io::camera_file::{
     camera_json, det3, mast_tilt_rotation, parse_camera_json, quaternion_to_matrix,
     read_camera_file, write_camera_file, CameraFile,
 };
@@ -77,12 +78,12 @@ fn the_documented_example_parses_and_equals_the_30_degree_tilt() {
         (cam.fx, cam.fy, cam.cx, cam.cy),
         (886.8, 886.8, 511.5, 511.5)
     );
-    assert_eq!(cam.translation_m, [0.5, 0.0, 1.8]);
+    assert_eq!(*cam.translation_m(), [0.5, 0.0, 1.8]);
     assert_eq!(cam.depth_scale_mm, 1.0);
-    assert!(mats_close(&cam.rotation, &mast_tilt_rotation(30.0), 1e-6));
+    assert!(mats_close(&cam.rotation(), &mast_tilt_rotation(30.0), 1e-6));
 
     let tilt = parse_camera_json(&with_rotation(r#"{ "mast_tilt_deg": 30.0 }"#)).unwrap();
-    assert!(mats_close(&tilt.rotation, &cam.rotation, 1e-6));
+    assert!(mats_close(&tilt.rotation(), &cam.rotation(), 1e-6));
     assert_eq!(tilt.depth_scale_mm, 1.0, "default depth scale");
 }
 
@@ -130,7 +131,7 @@ fn matrices_must_be_rotations() {
     let m = mast_tilt_rotation(20.0);
     let text = with_rotation(&format!(r#"{{ "matrix": {:?} }}"#, m));
     assert!(mats_close(
-        &parse_camera_json(&text).unwrap().rotation,
+        &parse_camera_json(&text).unwrap().rotation(),
         &m,
         0.0
     ));
@@ -262,14 +263,18 @@ fn read_errors_name_the_file() {
 #[test]
 fn write_then_read_gives_the_same_camera() {
     let cam = CameraFile {
-        width: 640,
-        height: 480,
-        fx: 525.123456789,
-        fy: 524.987654321,
-        cx: 319.5,
-        cy: 239.5,
-        rotation: quaternion_to_matrix([0.1, -0.7, 0.2, 0.6]).unwrap(),
-        translation_m: [0.5, -0.05, 1.8],
+        camera: HostCamera {
+            width: 640,
+            height: 480,
+            fx: 525.123456789,
+            fy: 524.987654321,
+            cx: 319.5,
+            cy: 239.5,
+            camera_to_base_link: RigidTransform {
+                rotation: quaternion_to_matrix([0.1, -0.7, 0.2, 0.6]).unwrap(),
+                translation_m: [0.5, -0.05, 1.8],
+            },
+        },
         depth_scale_mm: 0.1,
     };
     let p = tmp("written.json");
@@ -289,7 +294,7 @@ fn write_then_read_gives_the_same_camera() {
     );
 
     let mut bad = cam.clone();
-    bad.fx = f64::NAN;
+    bad.camera.fx = f64::NAN;
     let e = write_camera_file(&tmp("invalid.json"), &bad).unwrap_err();
     assert!(e.what.contains("\"fx\""), "{e}");
 }

@@ -14,7 +14,8 @@
 //! then [`render_pose`] per step (world generation takes seconds; a frame well under that).
 //! Everything is deterministic: the same seed, poses and options give the same frames.
 
-use super::camera::{RigidTransform, SimCamera};
+use super::camera::SimCamera;
+use regolith_io::pose::RigidTransform;
 use super::dataset::{render_working, scene_world_params, WorkingFrame};
 use super::light::Lighting;
 use super::render::RenderOptions;

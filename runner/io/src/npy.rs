@@ -5,9 +5,10 @@
 //! `'\n'` so that the array data starts at a multiple of 64 bytes, as NumPy itself writes them.
 //! Elements are serialised with `to_le_bytes`, so the output is the same on any host.
 
-use crate::image_io::FileError;
-use std::fs::File;
-use std::io::{BufWriter, Write};
+use crate::atomic::write_atomic;
+use crate::bounded::read_capped;
+use crate::error::{FileError, FileErrorKind};
+use std::io::Write;
 use std::path::Path;
 
 /// An element type that can be stored in a `.npy` file.
@@ -102,20 +103,19 @@ pub fn write_npy<T: NpyElement>(path: &Path, shape: &[usize], data: &[T]) -> Res
             ),
         )
     })?;
-    let file = File::create(path).map_err(|e| FileError::from_write_io(path, &e))?;
-    let mut out = BufWriter::new(file);
-    let io = |e: std::io::Error| FileError::from_write_io(path, &e);
-    out.write_all(&header).map_err(io)?;
-    let mut chunk = Vec::with_capacity(64 * 1024);
-    for block in data.chunks(8192) {
-        chunk.clear();
-        for &v in block {
-            v.put_le(&mut chunk);
+    write_atomic(path, |out| {
+        let io = |e: std::io::Error| FileError::from_write_io(path, &e);
+        out.write_all(&header).map_err(io)?;
+        let mut chunk = Vec::with_capacity(64 * 1024);
+        for block in data.chunks(8192) {
+            chunk.clear();
+            for &v in block {
+                v.put_le(&mut chunk);
+            }
+            out.write_all(&chunk).map_err(io)?;
         }
-        out.write_all(&chunk).map_err(io)?;
-    }
-    out.flush().map_err(io)?;
-    Ok(())
+        Ok(())
+    })
 }
 
 /// Parses the header of a `.npy` file (format 1.x, 2.x or 3.x): returns the `descr` string and
@@ -173,4 +173,66 @@ pub fn read_npy_header(bytes: &[u8]) -> Option<(String, Vec<usize>)> {
         dims
     };
     Some((descr, shape))
+}
+
+/// Size in bytes of one element of a `descr` this module writes, or `None` for any other.
+pub fn descr_item_size(descr: &str) -> Option<usize> {
+    match descr {
+        "|u1" | "<u1" | "|i1" | "<i1" => Some(1),
+        "<u2" | "<i2" => Some(2),
+        "<u4" | "<i4" | "<f4" => Some(4),
+        "<u8" | "<i8" | "<f8" => Some(8),
+        _ => None,
+    }
+}
+
+/// A `.npy` array as read: element type, shape and the raw little-endian element bytes.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct NpyArray {
+    pub descr: String,
+    pub shape: Vec<usize>,
+    /// `product(shape) * item size` bytes, C order.
+    pub data: Vec<u8>,
+}
+
+/// Largest `.npy` file read by default: 1 GiB.
+pub const DEFAULT_NPY_LIMIT_BYTES: u64 = 1 << 30;
+
+/// Parses a whole `.npy` file held in memory; the header's shape must account for exactly the
+/// bytes that follow it (checked without wrapping before anything is copied).
+pub fn parse_npy(bytes: &[u8]) -> Result<NpyArray, String> {
+    let (descr, shape) = read_npy_header(bytes)
+        .ok_or("not a .npy file with a well-formed C-order header (format 1.0 to 3.0)")?;
+    let item = descr_item_size(&descr)
+        .ok_or_else(|| format!("unsupported element type {descr:?} (expected a little-endian integer or float)"))?;
+    let header_len = match bytes[6] {
+        1 => 10 + u16::from_le_bytes([bytes[8], bytes[9]]) as usize,
+        _ => 12 + u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize,
+    };
+    let payload = &bytes[header_len..];
+    let want = shape
+        .iter()
+        .try_fold(item, |acc, &n| acc.checked_mul(n));
+    match want {
+        Some(n) if n == payload.len() => Ok(NpyArray {
+            descr,
+            shape: shape.clone(),
+            data: payload.to_vec(),
+        }),
+        Some(n) => Err(format!(
+            "the header's shape {} of {descr:?} needs {n} data bytes, but the file holds {}",
+            shape_tuple(&shape),
+            payload.len()
+        )),
+        None => Err(format!(
+            "the header's shape {} overflows: it cannot describe a file",
+            shape_tuple(&shape)
+        )),
+    }
+}
+
+/// Reads a `.npy` file of at most `limit` bytes (see [`parse_npy`]).
+pub fn read_npy(path: &Path, limit: u64) -> Result<NpyArray, FileError> {
+    let bytes = read_capped(path, limit, ".npy file")?;
+    parse_npy(&bytes).map_err(|what| FileError::with_kind(FileErrorKind::Malformed, path, what))
 }

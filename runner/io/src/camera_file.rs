@@ -43,66 +43,49 @@
 //!
 //! [`write_camera_file`] always writes the matrix form.
 
-use crate::image_io::FileError;
+use crate::atomic::write_bytes_atomic;
+use crate::error::FileError;
+use crate::json::read_text_capped;
+pub use crate::pose::{mast_tilt_rotation, quaternion_to_matrix};
+use crate::pose::{HostCamera, RigidTransform};
 use serde_json::{Map, Value};
 use std::collections::HashMap;
 use std::path::Path;
 
-/// A camera description: intrinsics for a `width` x `height` image and the optical-frame ->
-/// `base_link` transform `p_base = rotation * p_optical + translation_m`.
+/// Largest camera file read (a camera JSON is well under 1 kB).
+pub const CAMERA_FILE_LIMIT_BYTES: u64 = 1 << 20;
+
+/// A camera description: the camera (intrinsics for a `width` x `height` image and the optical
+/// frame -> `base_link` transform) and the depth unit of the sensor. Reads of the camera's fields
+/// (`cam.width`, `cam.fx`, ...) go through `Deref` to [`HostCamera`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct CameraFile {
-    pub width: usize,
-    pub height: usize,
-    pub fx: f64,
-    pub fy: f64,
-    pub cx: f64,
-    pub cy: f64,
-    /// Row-major rotation, optical frame -> base_link.
-    pub rotation: [[f64; 3]; 3],
-    /// Optical centre in base_link, metres.
-    pub translation_m: [f64; 3],
+    pub camera: HostCamera,
     /// Multiplier from stored depth units to millimetres.
     pub depth_scale_mm: f64,
 }
 
+impl std::ops::Deref for CameraFile {
+    type Target = HostCamera;
+    fn deref(&self) -> &HostCamera {
+        &self.camera
+    }
+}
+
+impl CameraFile {
+    /// Row-major rotation, optical frame -> base_link.
+    pub fn rotation(&self) -> &[[f64; 3]; 3] {
+        &self.camera.camera_to_base_link.rotation
+    }
+
+    /// Optical centre in base_link, metres.
+    pub fn translation_m(&self) -> &[f64; 3] {
+        &self.camera.camera_to_base_link.translation_m
+    }
+}
+
 /// Tolerance for orthonormality and determinant of a rotation matrix.
 pub const ROTATION_TOLERANCE: f64 = 1e-6;
-
-/// The rotation of a camera looking along +x, pitched down by `tilt_deg` degrees.
-pub fn mast_tilt_rotation(tilt_deg: f64) -> [[f64; 3]; 3] {
-    let t = tilt_deg.to_radians();
-    let (s, c) = t.sin_cos();
-    // Columns are the images of optical x, y, z.
-    [[0.0, -s, c], [-1.0, 0.0, 0.0], [0.0, -c, -s]]
-}
-
-/// The rotation matrix of a unit quaternion `[x, y, z, w]` (normalised here; `None` if its norm is
-/// zero or not finite).
-pub fn quaternion_to_matrix(q: [f64; 4]) -> Option<[[f64; 3]; 3]> {
-    let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
-    if !n.is_finite() || n == 0.0 {
-        return None;
-    }
-    let (x, y, z, w) = (q[0] / n, q[1] / n, q[2] / n, q[3] / n);
-    Some([
-        [
-            1.0 - 2.0 * (y * y + z * z),
-            2.0 * (x * y - z * w),
-            2.0 * (x * z + y * w),
-        ],
-        [
-            2.0 * (x * y + z * w),
-            1.0 - 2.0 * (x * x + z * z),
-            2.0 * (y * z - x * w),
-        ],
-        [
-            2.0 * (x * z - y * w),
-            2.0 * (y * z + x * w),
-            1.0 - 2.0 * (x * x + y * y),
-        ],
-    ])
-}
 
 /// Determinant of a 3x3 matrix.
 pub fn det3(m: &[[f64; 3]; 3]) -> f64 {
@@ -164,10 +147,10 @@ impl CameraFile {
                 self.depth_scale_mm
             ));
         }
-        if self.translation_m.iter().any(|v| !v.is_finite()) {
+        if self.translation_m().iter().any(|v| !v.is_finite()) {
             return Err("field \"camera_to_base_link.translation_m\" has a value that is not a finite number".into());
         }
-        check_rotation(&self.rotation)
+        check_rotation(self.rotation())
             .map_err(|e| format!("field \"camera_to_base_link.rotation\" {e}"))?;
         Ok(())
     }
@@ -441,14 +424,18 @@ fn parse_root(root: &Value, ex: &ExactNumbers) -> Result<CameraFile, String> {
         ex,
     )?;
     let cam = CameraFile {
-        width,
-        height,
-        fx,
-        fy,
-        cx,
-        cy,
-        rotation,
-        translation_m,
+        camera: HostCamera {
+            width,
+            height,
+            fx,
+            fy,
+            cx,
+            cy,
+            camera_to_base_link: RigidTransform {
+                rotation,
+                translation_m,
+            },
+        },
         depth_scale_mm,
     };
     cam.validate()?;
@@ -457,15 +444,7 @@ fn parse_root(root: &Value, ex: &ExactNumbers) -> Result<CameraFile, String> {
 
 /// Reads and validates a camera JSON file (format in the module documentation).
 pub fn read_camera_file(path: &Path) -> Result<CameraFile, FileError> {
-    let text = match std::fs::read(path) {
-        Ok(bytes) => String::from_utf8(bytes).map_err(|_| {
-            FileError::new(
-                path,
-                "not a text file (not valid UTF-8), expected camera JSON",
-            )
-        })?,
-        Err(e) => return Err(FileError::from_read_io(path, &e)),
-    };
+    let text = read_text_capped(path, CAMERA_FILE_LIMIT_BYTES, "camera JSON")?;
     parse_camera_json(&text).map_err(|what| FileError::new(path, what))
 }
 
@@ -477,7 +456,7 @@ fn num(v: f64) -> String {
 /// The JSON text [`write_camera_file`] writes (matrix form of the rotation).
 pub fn camera_json(cam: &CameraFile) -> String {
     let row = |r: &[f64; 3]| format!("[{}, {}, {}]", num(r[0]), num(r[1]), num(r[2]));
-    let m = &cam.rotation;
+    let m = cam.rotation();
     format!(
         "{{\n  \"width\": {},\n  \"height\": {},\n  \"fx\": {},\n  \"fy\": {},\n  \"cx\": {},\n  \"cy\": {},\n  \
          \"depth_scale_mm\": {},\n  \"camera_to_base_link\": {{\n    \"translation_m\": {},\n    \"rotation\": {{\n      \
@@ -489,7 +468,7 @@ pub fn camera_json(cam: &CameraFile) -> String {
         num(cam.cx),
         num(cam.cy),
         num(cam.depth_scale_mm),
-        row(&cam.translation_m),
+        row(cam.translation_m()),
         row(&m[0]),
         row(&m[1]),
         row(&m[2]),
@@ -501,5 +480,5 @@ pub fn camera_json(cam: &CameraFile) -> String {
 pub fn write_camera_file(path: &Path, cam: &CameraFile) -> Result<(), FileError> {
     cam.validate()
         .map_err(|e| FileError::new(path, format!("refusing to write an invalid camera: {e}")))?;
-    std::fs::write(path, camera_json(cam)).map_err(|e| FileError::from_write_io(path, &e))
+    write_bytes_atomic(path, camera_json(cam).as_bytes())
 }

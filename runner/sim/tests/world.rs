@@ -3,8 +3,8 @@
 use std::sync::OnceLock;
 use std::time::Instant;
 
-use regolith_runner::sim::terrain::{SEM_BIG_ROCK, SEM_NONE};
-use regolith_runner::sim::{
+use regolith_sim::terrain::{SEM_BIG_ROCK, SEM_NONE};
+use regolith_sim::{
     contact_sheet, downscale_labels_majority, render, Lighting, RenderOptions, RenderedFrame,
     SimCamera, World, WorldParams, BIG_ROCK_HEIGHT_M,
 };
@@ -48,14 +48,14 @@ fn navcam_tilt(world: &World, size: usize, seed: u64, tilt_deg: f64) -> SimCamer
 fn camera_conventions() {
     let cam = SimCamera::mast(64, 64, 90.0, 1.5, 30.0, 1.0, 2.0, 90.0);
     // Optical axis: forward (+y in the world for yaw 90) and down 30 deg.
-    let z = [cam.rotation[0][2], cam.rotation[1][2], cam.rotation[2][2]];
+    let z = [cam.optical_to_world.rotation[0][2], cam.optical_to_world.rotation[1][2], cam.optical_to_world.rotation[2][2]];
     assert!(z[0].abs() < 1e-12 && (z[1] - 30f64.to_radians().cos()).abs() < 1e-12);
     assert!((z[2] + 0.5).abs() < 1e-12);
     // Image x (right) points to world +x when facing +y.
-    assert!((cam.rotation[0][0] - 1.0).abs() < 1e-12 && cam.rotation[1][0].abs() < 1e-12);
+    assert!((cam.optical_to_world.rotation[0][0] - 1.0).abs() < 1e-12 && cam.optical_to_world.rotation[1][0].abs() < 1e-12);
     // Camera 0.5 m ahead of the rover centre at mast height.
-    assert!((cam.position_m[0] - 1.0).abs() < 1e-12 && (cam.position_m[1] - 2.5).abs() < 1e-12);
-    assert!((cam.position_m[2] - 1.5).abs() < 1e-12);
+    assert!((cam.optical_to_world.translation_m[0] - 1.0).abs() < 1e-12 && (cam.optical_to_world.translation_m[1] - 2.5).abs() < 1e-12);
+    assert!((cam.optical_to_world.translation_m[2] - 1.5).abs() < 1e-12);
     // camera_to_base_link agrees with the analytic navcam convention (30 deg tilt).
     let cb = cam.camera_to_base_link();
     let p = cb.apply([0.0, 0.0, 1.0]);
@@ -143,7 +143,7 @@ fn labels_are_consistent_with_geometry() {
                 if d[2] >= 0.0 {
                     // Above the horizon: the world's max height is below the camera only if the ray
                     // misses; every upward ray from above the terrain is sky here.
-                    if cam.position_m[2] > w.height_range().1 as f64 {
+                    if cam.optical_to_world.translation_m[2] > w.height_range().1 as f64 {
                         assert_eq!(f.semantic[i], SEM_NONE);
                         assert_eq!(f.depth_mm[i], 0);
                         sky_px += 1;
@@ -355,7 +355,7 @@ fn contact_sheet_and_throughput() {
             light.sun_elevation_deg,
             w.class_fractions()
         );
-        regolith_runner::image_io::write_rgb_png(
+        regolith_io::png_io::write_rgb_png(
             std::path::Path::new(&format!("/tmp/sim_frame_{s}.png")),
             f.width,
             f.height,

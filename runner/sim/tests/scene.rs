@@ -1,6 +1,6 @@
-//! Tests of the analytic RGB-D scene (`regolith_verify::scene`).
+//! Tests of the analytic RGB-D scene (`regolith_sim::scene`).
 
-use regolith_verify::scene::*;
+use regolith_sim::scene::*;
 
 fn navcam256() -> SceneFrame {
     render(&SceneCamera::navcam(256, 256), &SceneOptions::default())

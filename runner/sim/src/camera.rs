@@ -18,44 +18,20 @@
 //! line, pitched down by the tilt (no roll, no pan), like the analytic navcam scene.
 
 use super::terrain::World;
+use regolith_io::pose::{matmul3, mast_tilt_rotation, HostCamera, RigidTransform};
 
 /// Forward offset of the mast camera from the rover centre, metres (as the analytic navcam).
 pub const MAST_FORWARD_M: f64 = 0.5;
 
-/// A rigid transform `p_to = rotation * p_from + translation_m`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct RigidTransform {
-    /// Row-major 3x3 rotation.
-    pub rotation: [[f64; 3]; 3],
-    pub translation_m: [f64; 3],
-}
-
-impl RigidTransform {
-    /// Applies the transform to a point.
-    pub fn apply(&self, p: [f64; 3]) -> [f64; 3] {
-        let r = &self.rotation;
-        let t = &self.translation_m;
-        [
-            r[0][0] * p[0] + r[0][1] * p[1] + r[0][2] * p[2] + t[0],
-            r[1][0] * p[0] + r[1][1] * p[1] + r[1][2] * p[2] + t[1],
-            r[2][0] * p[0] + r[2][1] * p[1] + r[2][2] * p[2] + t[2],
-        ]
-    }
-}
-
-/// A pinhole camera with a world pose.
+/// A pinhole camera on a rover with a world pose. The intrinsics and the optical ->
+/// `base_link` transform are the host camera ([`HostCamera`], reached through `Deref`:
+/// `cam.width`, `cam.fx`, ...); the rest places the rover in the world.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SimCamera {
-    pub width: usize,
-    pub height: usize,
-    pub fx: f64,
-    pub fy: f64,
-    pub cx: f64,
-    pub cy: f64,
-    /// Optical -> world rotation (row-major; columns are the optical axes in the world).
-    pub rotation: [[f64; 3]; 3],
-    /// Optical centre in the world, metres.
-    pub position_m: [f64; 3],
+    pub camera: HostCamera,
+    /// Optical -> world (rotation columns are the optical axes in the world; translation is the
+    /// optical centre in the world, metres).
+    pub optical_to_world: RigidTransform,
     /// Rover pose `(x, y, z, yaw_deg)` of the `base_link` origin in the world (see module docs).
     pub rover_pose: [f64; 4],
     /// Mast height (optical centre above `base_link` origin), metres.
@@ -64,14 +40,11 @@ pub struct SimCamera {
     pub tilt_deg: f64,
 }
 
-fn matmul(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
-    let mut m = [[0.0; 3]; 3];
-    for (i, row) in m.iter_mut().enumerate() {
-        for (j, v) in row.iter_mut().enumerate() {
-            *v = a[i][0] * b[0][j] + a[i][1] * b[1][j] + a[i][2] * b[2][j];
-        }
+impl std::ops::Deref for SimCamera {
+    type Target = HostCamera;
+    fn deref(&self) -> &HostCamera {
+        &self.camera
     }
-    m
 }
 
 impl SimCamera {
@@ -146,48 +119,45 @@ impl SimCamera {
         yaw_deg: f64,
     ) -> SimCamera {
         let f = (width as f64 / 2.0) / (hfov_deg.to_radians() / 2.0).tan();
-        let mut cam = SimCamera {
-            width,
-            height,
-            fx: f,
-            fy: f,
-            cx: (width as f64 - 1.0) / 2.0,
-            cy: (height as f64 - 1.0) / 2.0,
-            rotation: [[0.0; 3]; 3],
-            position_m: [0.0; 3],
-            rover_pose: [x, y, z, yaw_deg],
-            mast_height_m,
-            tilt_deg,
+        // Camera at `(MAST_FORWARD_M, 0, mast_height_m)` in the level `base_link`, pitched down.
+        let cb = RigidTransform {
+            rotation: mast_tilt_rotation(tilt_deg),
+            translation_m: [MAST_FORWARD_M, 0.0, mast_height_m],
         };
-        let cb = cam.camera_to_base_link();
         let yaw = yaw_deg.to_radians();
         let (s, c) = yaw.sin_cos();
         let rz = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]];
-        cam.rotation = matmul(&rz, &cb.rotation);
         let t = cb.translation_m;
-        cam.position_m = [x + c * t[0] - s * t[1], y + s * t[0] + c * t[1], z + t[2]];
-        cam
+        SimCamera {
+            camera: HostCamera {
+                width,
+                height,
+                fx: f,
+                fy: f,
+                cx: (width as f64 - 1.0) / 2.0,
+                cy: (height as f64 - 1.0) / 2.0,
+                camera_to_base_link: cb,
+            },
+            optical_to_world: RigidTransform {
+                rotation: matmul3(&rz, &cb.rotation),
+                translation_m: [x + c * t[0] - s * t[1], y + s * t[0] + c * t[1], z + t[2]],
+            },
+            rover_pose: [x, y, z, yaw_deg],
+            mast_height_m,
+            tilt_deg,
+        }
     }
 
     /// The fixed optical -> `base_link` transform of this camera (see the module docs for the
     /// level-`base_link` rover model): camera at `(MAST_FORWARD_M, 0, mast_height_m)`, optical
     /// axis pitched down by `tilt_deg`.
     pub fn camera_to_base_link(&self) -> RigidTransform {
-        let th = self.tilt_deg.to_radians();
-        let (s, c) = th.sin_cos();
-        // Columns: x_opt = (0, -1, 0), y_opt = (-s, 0, -c), z_opt = (c, 0, -s).
-        RigidTransform {
-            rotation: [[0.0, -s, c], [-1.0, 0.0, 0.0], [0.0, -c, -s]],
-            translation_m: [MAST_FORWARD_M, 0.0, self.mast_height_m],
-        }
+        self.camera.camera_to_base_link
     }
 
     /// The optical -> world transform.
     pub fn camera_to_world(&self) -> RigidTransform {
-        RigidTransform {
-            rotation: self.rotation,
-            translation_m: self.position_m,
-        }
+        self.optical_to_world
     }
 
     /// The `base_link` -> world transform (yaw and translation only; level rover).
@@ -204,7 +174,7 @@ impl SimCamera {
     #[inline]
     pub fn ray_dir(&self, u: f64, v: f64) -> [f64; 3] {
         let o = [(u - self.cx) / self.fx, (v - self.cy) / self.fy, 1.0];
-        let r = &self.rotation;
+        let r = &self.optical_to_world.rotation;
         [
             r[0][0] * o[0] + r[0][1] * o[1] + r[0][2] * o[2],
             r[1][0] * o[0] + r[1][1] * o[1] + r[1][2] * o[2],
@@ -214,26 +184,19 @@ impl SimCamera {
 
     /// Planar depth (optical z) of a world point, metres.
     pub fn planar_depth(&self, p: [f64; 3]) -> f64 {
-        let d = [
-            p[0] - self.position_m[0],
-            p[1] - self.position_m[1],
-            p[2] - self.position_m[2],
-        ];
-        self.rotation[0][2] * d[0] + self.rotation[1][2] * d[1] + self.rotation[2][2] * d[2]
+        let (r, o) = (
+            &self.optical_to_world.rotation,
+            &self.optical_to_world.translation_m,
+        );
+        let d = [p[0] - o[0], p[1] - o[1], p[2] - o[2]];
+        r[0][2] * d[0] + r[1][2] * d[1] + r[2][2] * d[2]
     }
 
-    /// The same camera at a resolution reduced by the integer factor `k` (block averaging), as
-    /// `SceneCamera::downscaled`: `f / k`, `c' = (c - (k - 1) / 2) / k`.
+    /// The same camera at a resolution reduced by the integer factor `k` (block averaging):
+    /// [`HostCamera::downscaled`].
     pub fn downscaled(&self, k: usize) -> SimCamera {
-        let kf = k as f64;
-        let half = (kf - 1.0) / 2.0;
         SimCamera {
-            width: self.width / k,
-            height: self.height / k,
-            fx: self.fx / kf,
-            fy: self.fy / kf,
-            cx: (self.cx - half) / kf,
-            cy: (self.cy - half) / kf,
+            camera: self.camera.downscaled(k),
             ..self.clone()
         }
     }

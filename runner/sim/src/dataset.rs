@@ -75,15 +75,19 @@ use std::time::Instant;
 use rayon::prelude::*;
 use serde_json::{json, Value};
 
-use super::camera::{RigidTransform, SimCamera};
+use super::camera::SimCamera;
+use regolith_io::pose::RigidTransform;
 use super::light::Lighting;
 use super::noise::{mix64, SplitMix64};
 use super::render::{contact_sheet, downscale_labels_majority, render, RenderOptions, RenderStats};
 use super::roughness::{roughness_from_depth, Intrinsics as RoughIntrinsics, RoughnessParams};
 use super::terrain::{World, WorldParams, SEM_NONE};
-use crate::camera_file::{write_camera_file, CameraFile};
-use crate::image_io::{write_gray16_png, write_rgb_png, FileError};
-use crate::npy::write_npy;
+use regolith_io::camera_file::{write_camera_file, CameraFile};
+pub use regolith_io::png_io::write_gray8_png;
+use regolith_io::png_io::{write_gray16_png, write_rgb_png};
+use regolith_io::pose::HostCamera;
+use regolith_io::FileError;
+use regolith_io::npy::write_npy;
 use regolith_core::downscale::{downscale_depth, downscale_rgb, DepthRule};
 
 /// Roughness label for "none" (no return, or no plane fit).
@@ -483,56 +487,15 @@ pub fn render_working(
     })
 }
 
-/// Writes `data` (`width * height` bytes, rows top to bottom) as an 8-bit grey PNG (label maps).
-pub fn write_gray8_png(
-    path: &Path,
-    width: usize,
-    height: usize,
-    data: &[u8],
-) -> Result<(), FileError> {
-    use std::io::Write;
-    if width == 0 || height == 0 || width.checked_mul(height) != Some(data.len()) {
-        return Err(FileError::new(
-            path,
-            format!(
-                "cannot write a {width}x{height} 8-bit grey image from {} bytes",
-                data.len()
-            ),
-        ));
-    }
-    let (Ok(w), Ok(h)) = (u32::try_from(width), u32::try_from(height)) else {
-        return Err(FileError::new(path, "image too large for PNG"));
-    };
-    let file = std::fs::File::create(path).map_err(|e| FileError::from_write_io(path, &e))?;
-    let mut out = std::io::BufWriter::new(file);
-    {
-        let mut enc = png::Encoder::new(&mut out, w, h);
-        enc.set_color(png::ColorType::Grayscale);
-        enc.set_depth(png::BitDepth::Eight);
-        let enc_err = |e: png::EncodingError| match e {
-            png::EncodingError::IoError(io) => FileError::from_write_io(path, &io),
-            other => FileError::new(path, format!("cannot encode the PNG: {other}")),
-        };
-        let mut writer = enc.write_header().map_err(enc_err)?;
-        writer.write_image_data(data).map_err(enc_err)?;
-        writer.finish().map_err(enc_err)?;
-    }
-    out.flush().map_err(|e| FileError::from_write_io(path, &e))
-}
-
 /// The `regolith run --camera` file of a working frame: working intrinsics and
 /// `camera_to_base_link`, depth in mm.
 pub fn camera_file_of(frame: &WorkingFrame) -> CameraFile {
-    let cb = frame.camera.camera_to_base_link();
     CameraFile {
-        width: frame.width,
-        height: frame.height,
-        fx: frame.camera.fx,
-        fy: frame.camera.fy,
-        cx: frame.camera.cx,
-        cy: frame.camera.cy,
-        rotation: cb.rotation,
-        translation_m: cb.translation_m,
+        camera: HostCamera {
+            width: frame.width,
+            height: frame.height,
+            ..frame.camera.camera
+        },
         depth_scale_mm: 1.0,
     }
 }
@@ -777,11 +740,7 @@ pub fn produce_frame(
     write_frame_images(dir, &name, &frame)?;
     let meta = frame_meta(spec, split, &setup, &frame, &world.params, opts);
     let meta_path = dir.join("meta").join(format!("{name}.json"));
-    std::fs::write(
-        &meta_path,
-        serde_json::to_string_pretty(&meta).expect("plain JSON") + "\n",
-    )
-    .map_err(|e| format!("{}: cannot write: {e}", meta_path.display()))?;
+    regolith_io::json::write_json(&meta_path, &meta).map_err(|e| e.to_string())?;
     write_camera_file(
         &dir.join("meta").join(format!("{name}_camera.json")),
         &camera_file_of(&frame),
@@ -973,15 +932,8 @@ pub fn generate_dataset(
     results.sort_by_key(|r| r.index);
 
     let write_json = |name: &str, v: &Value| -> Result<(), String> {
-        let p = out.join(name);
-        std::fs::write(
-            &p,
-            serde_json::to_string_pretty(v).expect("plain JSON") + "\n",
-        )
-        .map_err(|e| format!("{}: cannot write: {e}", p.display()))
+        regolith_io::json::write_json(&out.join(name), v).map_err(|e| e.to_string())
     };
-    write_json("splits.json", &splits_json(opts, &splits))?;
-    write_json("stats.json", &stats_json(opts, &splits, &results))?;
 
     let thumbs: Vec<&FrameResult> = results.iter().filter(|r| r.thumb.is_some()).collect();
     let (w, h) = (opts.working_size, opts.working_size);
@@ -1006,6 +958,9 @@ pub fn generate_dataset(
     contact_sheet(&rough_tiles, cols)
         .save_png(&out.join("contact_sheet_roughness.png"))
         .map_err(|e| e.to_string())?;
+    // The manifests last, so a folder holding them is complete.
+    write_json("stats.json", &stats_json(opts, &splits, &results))?;
+    write_json("splits.json", &splits_json(opts, &splits))?;
 
     let wall_s = start.elapsed().as_secs_f64();
     let report = DatasetReport {

@@ -610,7 +610,7 @@ fn render_pixel(
     let light = sh.light;
     let d = cam.ray_dir(u as f64, v as f64);
     let dl = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-    let o = cam.position_m;
+    let o = cam.optical_to_world.translation_m;
     let exposure = light.exposure;
     // Trace a bit beyond the label range so far terrain is still drawn.
     let t_draw = (opt.max_range_m * 2.0).max(80.0) / dl;
@@ -761,8 +761,8 @@ pub fn semantic_colour(id: u8) -> Option<[u8; 3]> {
 pub fn contact_sheet(
     frames: &[(&[u8], &[u8], usize, usize)],
     cols: usize,
-) -> crate::image_io::RgbImage {
-    use crate::image_io::RgbImage;
+) -> regolith_io::png_io::RgbImage {
+    use regolith_io::png_io::RgbImage;
     let cols = cols.max(1);
     let gap = 4;
     let tiles: Vec<(usize, usize, Vec<u8>, Vec<u8>)> = frames

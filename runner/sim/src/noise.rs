@@ -1,7 +1,7 @@
 //! Deterministic random numbers and procedural noise for the simulator.
 //!
 //! Nothing here touches OS randomness or hash-map iteration order: every value is a pure
-//! function of a `u64` seed and the inputs. [`SplitMix64`] is the sequential generator (used
+//! function of a `u64` seed and the inputs. [`SplitMix64`] (from [`crate::rng`]) is the sequential generator (used
 //! where the generation order is fixed, e.g. placing craters and rocks); [`hash2`] / [`hash3`]
 //! are stateless integer hashes used by the noise functions and by per-pixel noise, so that any
 //! sample can be computed independently (and therefore in parallel with identical results).
@@ -10,51 +10,7 @@
 //! on every IEEE-754 platform; callers that add `sin`, `exp`, `powf`, ... (libm) are marked where
 //! they do so.
 
-/// SplitMix64 (Steele, Lea, Flood 2014): a tiny, fast, well-mixed 64-bit generator.
-#[derive(Clone, Debug)]
-pub struct SplitMix64 {
-    state: u64,
-}
-
-impl SplitMix64 {
-    pub fn new(seed: u64) -> SplitMix64 {
-        SplitMix64 { state: seed }
-    }
-
-    /// Next raw 64-bit value.
-    pub fn next_u64(&mut self) -> u64 {
-        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        mix64(self.state)
-    }
-
-    /// Uniform in `[0, 1)` with 53 random bits.
-    pub fn next_f64(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
-    }
-
-    /// Uniform in `[lo, hi)`.
-    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next_f64()
-    }
-
-    /// Uniform integer in `0..n` (`n > 0`).
-    pub fn below(&mut self, n: u64) -> u64 {
-        ((self.next_u64() as u128 * n as u128) >> 64) as u64
-    }
-
-    /// A derived independent generator (for a sub-task with its own stream).
-    pub fn fork(&mut self) -> SplitMix64 {
-        SplitMix64::new(self.next_u64() ^ 0xD1B5_4A32_D192_ED03)
-    }
-}
-
-/// The SplitMix64 finaliser: a bijective 64-bit mixer.
-#[inline]
-pub fn mix64(mut z: u64) -> u64 {
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
+pub use crate::rng::{mix64, SplitMix64};
 
 /// Hash of a seed and two integer coordinates.
 #[inline]

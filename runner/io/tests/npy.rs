@@ -1,7 +1,7 @@
-//! Tests for `regolith_runner::npy`: the .npy writer, checked byte by byte and, where numpy is
+//! Tests for `regolith_io::npy`: the .npy writer, checked byte by byte and, where numpy is
 //! installed, against numpy itself.
 
-use regolith_runner::npy::{npy_header, read_npy_header, shape_tuple, write_npy};
+use regolith_io::npy::{npy_header, read_npy_header, shape_tuple, write_npy};
 use std::path::PathBuf;
 use std::process::Command;
 

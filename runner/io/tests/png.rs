@@ -1,8 +1,9 @@
-//! Tests for `regolith_runner::image_io`: PNG reading/writing and its error messages.
+//! Tests for `regolith_io::png_io`: PNG reading/writing and its error messages.
 
-use regolith_runner::image_io::{
-    read_depth_png, read_rgb_png, write_gray16_png, write_rgb_png, FileError, RgbImage,
+use regolith_io::png_io::{
+    read_depth_png, read_rgb_png, write_gray16_png, write_rgb_png, RgbImage,
 };
+use regolith_io::FileError;
 use std::path::{Path, PathBuf};
 
 fn tmp(name: &str) -> PathBuf {

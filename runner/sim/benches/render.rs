@@ -6,10 +6,10 @@
 //! `cargo bench -p regolith-runner --bench render`
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use regolith_runner::sim::dataset::{
+use regolith_sim::dataset::{
     frame_setup, frame_spec, produce_frame, scene_world_params, DatasetOptions, Split,
 };
-use regolith_runner::sim::{render, World};
+use regolith_sim::{render, World};
 use std::hint::black_box;
 
 fn benches_render(c: &mut Criterion) {

@@ -3,7 +3,7 @@
 //! heightfield, tilted down 30 deg.
 
 use rayon::prelude::*;
-use regolith_runner::sim::roughness::*;
+use regolith_sim::roughness::*;
 
 // ---------------------------------------------------------------------------------------------
 // Analytic world and ray-caster (world: X forward, Y left, Z up; camera optical: x right, y down,
