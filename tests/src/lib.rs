@@ -39,12 +39,7 @@ const Q16: i64 = 1 << 16;
 const Q30: i64 = 1 << 30;
 
 /// splitmix64 (Steele, Lea, Flood 2014): the integer hash behind the noise and dropouts.
-pub fn splitmix64(x: u64) -> u64 {
-    let mut z = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
-}
+pub use regolith_sim::rng::splitmix64;
 
 /// Hash of a pixel position under a seed.
 fn pixel_hash(seed: u64, u: u32, v: u32) -> u64 {

@@ -25,14 +25,10 @@ const EXPECTED: &str =
 fn input_rgb(h: usize, w: usize) -> Vec<u8> {
     // Smooth gradients plus a splitmix64 texture: varied, and the same bytes everywhere.
     let mut out = Vec::with_capacity(h * w * 3);
-    let mut s = 0x1234_5678_9ABC_DEF0u64;
+    let mut rng = regolith_sim::rng::SplitMix64::new(0x1234_5678_9ABC_DEF0);
     for y in 0..h {
         for x in 0..w {
-            s = s.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = s;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            z ^= z >> 31;
+            let z = rng.next_u64();
             out.push(((x * 8) as u64 + (z & 31)) as u8);
             out.push(((y * 8) as u64 + ((z >> 8) & 31)) as u8);
             out.push((((x + y) * 4) as u64 + ((z >> 16) & 63)) as u8);

@@ -66,7 +66,7 @@ pub fn frame(features: usize) -> Frame {
     );
     let (blob, _) = write(&g, PlanOptions::default()).unwrap();
     let arena_len = ModelView::new_checked(&blob).unwrap().arena_len();
-    let mut rng = Rng(7);
+    let mut rng = Rng::new(7);
     let rgb = (0..SIDE * SIDE * 3).map(|_| rng.next() as u8).collect();
     Frame {
         blob,

@@ -14,6 +14,7 @@ use proptest::prelude::*;
 mod common;
 use common::run;
 use regolith_core::cost::Cost;
+use regolith_sim::rng::SplitMix64;
 use regolith_core::downscale::{downscale_depth, downscale_rgb, DepthRule};
 use regolith_core::error::ConfigError;
 use regolith_core::fusion::{fuse, fuse_maps, UnknownPolicy, Weights};
@@ -240,13 +241,6 @@ fn image_dims() -> impl Strategy<Value = (usize, usize, usize)> {
     (1usize..=16, 1usize..=6, 1usize..=6).prop_map(|(k, bw, bh)| (k, bw * k, bh * k))
 }
 
-fn splitmix(state: &mut u64) -> u64 {
-    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
 
 #[test]
 fn downscale_rgb_matches_f64() {
@@ -255,10 +249,10 @@ fn downscale_rgb_matches_f64() {
         3000,
         (image_dims(), any::<u64>(), 0u32..3),
         |((k, w, h), seed, mode)| {
-            let mut st = seed;
+            let mut st = SplitMix64::new(seed);
             let src: Vec<u8> = (0..w * h * 3)
                 .map(|_| {
-                    let r = splitmix(&mut st);
+                    let r = st.next_u64();
                     match mode {
                         0 => r as u8,
                         // Saturated images: sums of 255s and ties.
@@ -293,16 +287,16 @@ fn downscale_depth_matches_rule() {
         |((k, w, h), rule, seed, p_invalid, spread_div)| {
             // Per block: a base depth; samples within base / spread_div of it, some 0 (with
             // probability p_invalid / 256), a few anywhere.
-            let mut st = seed;
+            let mut st = SplitMix64::new(seed);
             let (ow, oh) = (w / k, h / k);
             let bases: Vec<u32> = (0..ow * oh)
-                .map(|_| 1 + (splitmix(&mut st) % 65535) as u32)
+                .map(|_| 1 + (st.next_u64() % 65535) as u32)
                 .collect();
             let mut src = vec![0u16; w * h];
             for y in 0..h {
                 for x in 0..w {
                     let base = bases[(y / k) * ow + x / k];
-                    let r = splitmix(&mut st);
+                    let r = st.next_u64();
                     src[y * w + x] = if (r & 255) < p_invalid as u64 {
                         0
                     } else if (r >> 8) % 50 == 0 {

@@ -24,6 +24,7 @@ mod common;
 use common::{direction, normalise, run, try_run};
 use proptest::test_runner::TestCaseResult;
 use regolith_core::eigen::smallest_eigenvector;
+use regolith_sim::rng::SplitMix64;
 use regolith_core::normals::{
     estimate_normals, normal_from_moments, Normal, NormalConfig, WindowMoments,
 };
@@ -42,18 +43,10 @@ const L2_FLOOR: f64 = 1.0;
 /// Badly conditioned (must be UNKNOWN): `l1 > BAD * l2` (the core accepts up to 15/16).
 const BAD: f64 = 0.96;
 
-/// splitmix64: deterministic noise from a seed.
-fn splitmix(state: &mut u64) -> u64 {
-    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
 
 /// Uniform in `[-1, 1)`.
-fn unit_noise(state: &mut u64) -> f64 {
-    (splitmix(state) >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+fn unit_noise(rng: &mut SplitMix64) -> f64 {
+    (rng.next_u64() >> 11) as f64 / (1u64 << 52) as f64 - 1.0
 }
 
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
@@ -187,7 +180,7 @@ fn render(s: &SurfaceSpec) -> Vec<Point> {
         cs * a0[2] + sn * b0[2],
     ];
     let e2 = cross(n, e1);
-    let mut rng = s.seed;
+    let mut rng = SplitMix64::new(s.seed);
     let mut pts = Vec::with_capacity(s.w * s.h);
     for j in 0..s.h {
         for i in 0..s.w {
@@ -205,7 +198,7 @@ fn render(s: &SurfaceSpec) -> Vec<Point> {
                     }
                 }
             };
-            let invalid = (splitmix(&mut rng) >> 11) as f64 / (1u64 << 53) as f64 <= s.invalid_frac
+            let invalid = (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64 <= s.invalid_frac
                 && s.invalid_frac > 0.0;
             let p = match height {
                 Some(hgt) if !invalid => {

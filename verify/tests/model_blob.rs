@@ -354,7 +354,7 @@ fn random_and_mutated_bytes_never_panic() {
         .unwrap_or(if release { 200_000 } else { 5_000 });
     let seeds = [small(), unet(3, 2, 8, 8, 3, 9), unet(1, 3, 4, 6, 2, 4)];
     let blobs: Vec<Vec<u8>> = seeds.iter().map(blob).collect();
-    let mut rng = Rng(0xC0FFEE);
+    let mut rng = Rng::new(0xC0FFEE);
     let (mut loaded, mut ran_ok, mut total) = (0usize, 0usize, 0usize);
     let mut kinds = std::collections::BTreeMap::<String, usize>::new();
     for i in 0..n {

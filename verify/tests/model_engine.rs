@@ -13,7 +13,7 @@ use regolith_quant::blob_writer::{plan, write, GraphDesc, PlanOptions};
 /// pairs output.
 fn check(g: &GraphDesc, seed: u64, opts: PlanOptions) -> (usize, usize, usize, usize) {
     let [h, w, c] = g.tensors[g.input].shape;
-    let mut rng = Rng(seed);
+    let mut rng = Rng::new(seed);
     let rgb: Vec<u8> = (0..h * w * c).map(|_| rng.next() as u8).collect();
     let mut g = g.clone();
     centre_logits(&mut g, &rgb);

@@ -5,17 +5,18 @@
 #![allow(dead_code)]
 
 use regolith_quant::blob_writer::{ConvParams, GraphDesc, LayerDesc, TensorDesc};
+use regolith_sim::rng::SplitMix64;
 
-/// SplitMix64.
-pub struct Rng(pub u64);
+/// The workspace's SplitMix64 with an integer range helper.
+pub struct Rng(pub SplitMix64);
 
 impl Rng {
+    pub fn new(seed: u64) -> Rng {
+        Rng(SplitMix64::new(seed))
+    }
+
     pub fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+        self.0.next_u64()
     }
     /// Uniform in `lo..=hi`.
     pub fn range(&mut self, lo: i64, hi: i64) -> i64 {
@@ -33,7 +34,7 @@ pub fn unet(
     classes: usize,
     seed: u64,
 ) -> GraphDesc {
-    let mut rng = Rng(seed);
+    let mut rng = Rng::new(seed);
     let mut tensors = vec![TensorDesc {
         shape: [h, w, 3],
         zero_point: -128,
