@@ -44,7 +44,7 @@
 //! [`write_camera_file`] always writes the matrix form.
 
 use crate::atomic::write_bytes_atomic;
-use crate::error::FileError;
+use crate::error::{FileError, FileErrorKind};
 use crate::json::read_text_capped;
 pub use crate::pose::{mast_tilt_rotation, quaternion_to_matrix};
 use crate::pose::{HostCamera, RigidTransform};
@@ -445,7 +445,27 @@ fn parse_root(root: &Value, ex: &ExactNumbers) -> Result<CameraFile, String> {
 /// Reads and validates a camera JSON file (format in the module documentation).
 pub fn read_camera_file(path: &Path) -> Result<CameraFile, FileError> {
     let text = read_text_capped(path, CAMERA_FILE_LIMIT_BYTES, "camera JSON")?;
-    parse_camera_json(&text).map_err(|what| FileError::new(path, what))
+    parse_camera_json(&text).map_err(|what| FileError::with_kind(FileErrorKind::Invalid, path, what))
+}
+
+/// Parses camera JSON bytes held in memory as [`read_camera_file`] does; `path` only names them in
+/// errors.
+pub fn parse_camera_bytes(path: &Path, bytes: &[u8]) -> Result<CameraFile, FileError> {
+    if bytes.len() as u64 > CAMERA_FILE_LIMIT_BYTES {
+        return Err(crate::bounded::too_long(
+            path,
+            "camera JSON",
+            Some(bytes.len() as u64),
+            CAMERA_FILE_LIMIT_BYTES,
+        ));
+    }
+    let text = std::str::from_utf8(bytes).map_err(|_| {
+        FileError::new(
+            path,
+            "not a text file (not valid UTF-8), expected camera JSON",
+        )
+    })?;
+    parse_camera_json(text).map_err(|what| FileError::with_kind(FileErrorKind::Invalid, path, what))
 }
 
 fn num(v: f64) -> String {
