@@ -45,7 +45,7 @@
 
 use crate::atomic::write_bytes_atomic;
 use crate::error::{FileError, FileErrorKind};
-use crate::json::read_text_capped;
+use crate::bounded::read_capped;
 pub use crate::pose::{mast_tilt_rotation, quaternion_to_matrix};
 use crate::pose::{HostCamera, RigidTransform};
 use serde_json::{Map, Value};
@@ -444,8 +444,8 @@ fn parse_root(root: &Value, ex: &ExactNumbers) -> Result<CameraFile, String> {
 
 /// Reads and validates a camera JSON file (format in the module documentation).
 pub fn read_camera_file(path: &Path) -> Result<CameraFile, FileError> {
-    let text = read_text_capped(path, CAMERA_FILE_LIMIT_BYTES, "camera JSON")?;
-    parse_camera_json(&text).map_err(|what| FileError::with_kind(FileErrorKind::Invalid, path, what))
+    let bytes = read_capped(path, CAMERA_FILE_LIMIT_BYTES, "camera JSON")?;
+    parse_camera_bytes(path, &bytes)
 }
 
 /// Parses camera JSON bytes held in memory as [`read_camera_file`] does; `path` only names them in
