@@ -37,30 +37,6 @@ pub struct Frame {
     pub source: String,
 }
 
-fn core_camera(
-    width: usize,
-    height: usize,
-    fx: f64,
-    fy: f64,
-    cx: f64,
-    cy: f64,
-    rotation: [[f64; 3]; 3],
-    translation_m: [f64; 3],
-) -> Result<Camera, String> {
-    let (w, h) = (u16::try_from(width), u16::try_from(height));
-    let (Ok(w), Ok(h)) = (w, h) else {
-        return Err(format!("image size {width}x{height} is too large"));
-    };
-    let intrinsics = Intrinsics::from_f64(w, h, fx, fy, cx, cy)
-        .map_err(|e| format!("intrinsics rejected by the core: {e:?}"))?;
-    let extrinsics = Extrinsics::from_f64(rotation, translation_m)
-        .map_err(|e| format!("camera_to_base_link rejected by the core: {e:?}"))?;
-    Ok(Camera {
-        intrinsics,
-        extrinsics,
-    })
-}
-
 /// The built-in sample: the analytic scene rendered at `full` x `full` by the default
 /// navigation camera, to be downscaled by `k`; truth rendered directly at `full / k`.
 pub fn sample_frame(
@@ -180,17 +156,9 @@ pub fn user_frame(rgb_path: &Path, depth_path: &Path, camera_path: &Path) -> Res
             *x = if mm >= 65535.0 { 0 } else { mm as u16 };
         }
     }
-    let camera = core_camera(
-        cam.width,
-        cam.height,
-        cam.fx,
-        cam.fy,
-        cam.cx,
-        cam.cy,
-        *cam.rotation(),
-        *cam.translation_m(),
-    )
-    .map_err(|e| format!("{}: {e}", camera_path.display()))?;
+    let camera = cam
+        .camera
+        .to_core()    .map_err(|e| format!("{}: {e}", camera_path.display()))?;
     Ok(Frame {
         width: cam.width,
         height: cam.height,

@@ -321,7 +321,7 @@ fn run(cmd: Command) -> Result<(), String> {
             .map_err(|e| format!("frame rejected by the core: {e}"))?;
         if best
             .as_ref()
-            .is_none_or(|(_, t): &(_, regolith_runner::geometry_run::StageTimes)| {
+            .map_or(true, |(_, t): &(_, regolith_runner::geometry_run::StageTimes)| {
                 times.total_ms < t.total_ms
             })
         {

@@ -66,16 +66,16 @@ pub fn slope_error_report(run: &GeometryRun, truth: &Truth) -> Value {
     let mut interior = Vec::new();
     let mut per_feature: Vec<(u8, Vec<f64>)> = Vec::new();
     let mut truth_known = 0usize;
-    for i in 0..est.len() {
+    for (i, &est_deg) in est.iter().enumerate() {
         let t = truth.slope_deg[i];
         if !t.is_finite() {
             continue;
         }
         truth_known += 1;
-        if !est[i].is_finite() {
+        if !est_deg.is_finite() {
             continue;
         }
-        let e = (est[i] as f64 - t).abs();
+        let e = (est_deg as f64 - t).abs();
         all.push(e);
         if truth.edge_distance_px[i] > margin {
             interior.push(e);

@@ -1,18 +1,18 @@
 //! Host (std) file I/O around `regolith-core`, shared by the `regolith` command, the simulator and
 //! `regolith-quant`.
 //!
-//! * [`error`]: [`FileError`], one error type naming the file, what is wrong, and its kind;
-//! * [`bounded`]: whole-file reads capped at a byte limit (a device such as `/dev/zero` is refused,
+//! * [`error`] holds [`FileError`], one error type naming the file, what is wrong, and its kind;
+//! * [`bounded`] holds whole-file reads capped at a byte limit (a device such as `/dev/zero` is refused,
 //!   not read until memory runs out);
-//! * [`atomic`]: the atomic writer every output file goes through (temporary file in the same
+//! * [`atomic`] holds the atomic writer every output file goes through (temporary file in the same
 //!   folder, fsync, rename, fsync the folder), so a killed writer never leaves a truncated file
 //!   under the final name;
-//! * [`png_io`]: bounded 8-bit RGB and 16-bit depth PNG readers, RGB and 16-bit grey writers;
-//! * [`npy`]: `.npy` writer and bounded header reader;
-//! * [`json`]: bounded JSON reading and atomic pretty JSON writing;
-//! * [`pose`]: the one host camera type (intrinsics + camera-to-`base_link` transform) and its
+//! * [`png_io`] holds bounded 8-bit RGB and 16-bit depth PNG readers, RGB and 16-bit grey writers;
+//! * [`npy`] holds `.npy` writer and bounded header reader;
+//! * [`json`] holds bounded JSON reading and atomic pretty JSON writing;
+//! * [`pose`] holds the one host camera type (intrinsics + camera-to-`base_link` transform) and its
 //!   conversion to the core's camera;
-//! * [`camera_file`]: the `--camera FILE.json` format.
+//! * [`camera_file`] holds the `--camera FILE.json` format.
 
 pub mod atomic;
 pub mod bounded;

@@ -80,10 +80,10 @@ fn the_documented_example_parses_and_equals_the_30_degree_tilt() {
     );
     assert_eq!(*cam.translation_m(), [0.5, 0.0, 1.8]);
     assert_eq!(cam.depth_scale_mm, 1.0);
-    assert!(mats_close(&cam.rotation(), &mast_tilt_rotation(30.0), 1e-6));
+    assert!(mats_close(cam.rotation(), &mast_tilt_rotation(30.0), 1e-6));
 
     let tilt = parse_camera_json(&with_rotation(r#"{ "mast_tilt_deg": 30.0 }"#)).unwrap();
-    assert!(mats_close(&tilt.rotation(), &cam.rotation(), 1e-6));
+    assert!(mats_close(tilt.rotation(), cam.rotation(), 1e-6));
     assert_eq!(tilt.depth_scale_mm, 1.0, "default depth scale");
 }
 
@@ -131,7 +131,7 @@ fn matrices_must_be_rotations() {
     let m = mast_tilt_rotation(20.0);
     let text = with_rotation(&format!(r#"{{ "matrix": {:?} }}"#, m));
     assert!(mats_close(
-        &parse_camera_json(&text).unwrap().rotation(),
+        parse_camera_json(&text).unwrap().rotation(),
         &m,
         0.0
     ));

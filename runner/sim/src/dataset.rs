@@ -76,7 +76,6 @@ use rayon::prelude::*;
 use serde_json::{json, Value};
 
 use super::camera::SimCamera;
-use regolith_io::pose::RigidTransform;
 use super::light::Lighting;
 use super::noise::{mix64, SplitMix64};
 use super::render::{contact_sheet, downscale_labels_majority, render, RenderOptions, RenderStats};
@@ -85,7 +84,7 @@ use super::terrain::{World, WorldParams, SEM_NONE};
 use regolith_io::camera_file::{write_camera_file, CameraFile};
 pub use regolith_io::png_io::write_gray8_png;
 use regolith_io::png_io::{write_gray16_png, write_rgb_png};
-use regolith_io::pose::HostCamera;
+use regolith_io::pose::{HostCamera, RigidTransform};
 use regolith_io::FileError;
 use regolith_io::npy::write_npy;
 use regolith_core::downscale::{downscale_depth, downscale_rgb, DepthRule};
@@ -958,9 +957,6 @@ pub fn generate_dataset(
     contact_sheet(&rough_tiles, cols)
         .save_png(&out.join("contact_sheet_roughness.png"))
         .map_err(|e| e.to_string())?;
-    // The manifests last, so a folder holding them is complete.
-    write_json("stats.json", &stats_json(opts, &splits, &results))?;
-    write_json("splits.json", &splits_json(opts, &splits))?;
 
     let wall_s = start.elapsed().as_secs_f64();
     let report = DatasetReport {
@@ -991,5 +987,8 @@ pub fn generate_dataset(
             "_note": "sums are over frames/scenes that ran in parallel; this is the only file that differs between identical runs",
         }),
     )?;
+    // The manifests last, so a folder holding them is complete.
+    write_json("stats.json", &stats_json(opts, &splits, &results))?;
+    write_json("splits.json", &splits_json(opts, &splits))?;
     Ok(report)
 }

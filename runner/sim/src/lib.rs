@@ -2,17 +2,17 @@
 //! rendering with labels, the roughness ground truth, the dataset writer and traverses) and the
 //! analytic sample scene with known truth.
 //!
-//! * [`scene`]: the analytic RGB-D scene (the built-in sample of `regolith run` and the input of
+//! * [`scene`] holds the analytic RGB-D scene (the built-in sample of `regolith run` and the input of
 //!   the golden tests);
-//! * [`rng`]: the one seeded generator (SplitMix64) of the host crates and tests;
-//! * [`terrain`]: [`terrain::WorldParams`], [`terrain::World`] (heightfield, materials, rocks,
+//! * [`rng`] holds the one seeded generator (SplitMix64) of the host crates and tests;
+//! * [`terrain`] holds [`terrain::WorldParams`], [`terrain::World`] (heightfield, materials, rocks,
 //!   craters, true slope, max-height pyramid);
-//! * [`camera`]: [`camera::SimCamera`] (mast camera with a world pose) and the camera-to-base_link
+//! * [`camera`] holds [`camera::SimCamera`] (mast camera with a world pose) and the camera-to-base_link
 //!   transform;
-//! * [`light`]: [`light::Lighting`];
-//! * [`render`]: [`render::render`] (RGB, planar depth, semantic, true slope), the label majority
+//! * [`light`] holds [`light::Lighting`];
+//! * [`render`] holds [`render::render`] (RGB, planar depth, semantic, true slope), the label majority
 //!   downscale and the contact sheet;
-//! * [`noise`]: procedural noise used by all of the above.
+//! * [`noise`] holds procedural noise used by all of the above.
 
 pub mod camera;
 pub mod dataset;

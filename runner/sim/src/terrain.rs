@@ -180,7 +180,7 @@ impl WorldParams {
     /// A scene-to-scene varied world for `seed` (sandy plains, rocky fields, bedrock exposures,
     /// cratered terrain), for datasets. Same size and cell as [`WorldParams::new`].
     pub fn varied(seed: u64) -> WorldParams {
-        let mut r = SplitMix64::new(mix64(seed ^ 0x5EED_0F_AA));
+        let mut r = SplitMix64::new(mix64(seed ^ 0x5EED_0FAA));
         let mut p = WorldParams::new(seed);
         p.relief_m = r.range(0.3, 1.6);
         p.roughness = r.range(0.6, 1.5);

@@ -268,8 +268,8 @@ fn colour_alone_does_not_separate_the_classes() {
     for (_, _, f) in &frames {
         for (i, &s) in f.semantic.iter().enumerate() {
             if s < 4 {
-                for c in 0..3 {
-                    sum[s as usize][c] += f.rgb[i * 3 + c] as f64;
+                for (acc, &v) in sum[s as usize].iter_mut().zip(&f.rgb[i * 3..i * 3 + 3]) {
+                    *acc += v as f64;
                 }
                 cnt[s as usize] += 1;
             }
