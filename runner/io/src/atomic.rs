@@ -9,9 +9,10 @@ use crate::error::FileError;
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicUsize, Ordering};
 
-static COUNTER: AtomicU64 = AtomicU64::new(0);
+// `AtomicUsize`: 32-bit PowerPC has no 64-bit atomics.
+static COUNTER: AtomicUsize = AtomicUsize::new(0);
 
 /// Prefix of temporary files, so that a tool can recognise leftovers of a killed run.
 pub const TEMP_PREFIX: &str = ".regolith-tmp-";

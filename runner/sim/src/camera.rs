@@ -1,6 +1,6 @@
 //! The simulated mast camera: a pinhole camera with a pose in the world.
 //!
-//! Conventions (as in `regolith_verify::scene`):
+//! Conventions (as in `crate::scene`):
 //!
 //! * world and `base_link`: z up (REP-103); `base_link` x forward, y left;
 //! * camera optical frame: x right, y down, z forward along the optical axis;

@@ -1,7 +1,8 @@
-//! Tests of the synthetic training set (`runner::sim::dataset`), the traverse API
-//! (`runner::sim::traverse`) and `regolith dataset`: determinism for any worker count, splits by
+//! Tests of the synthetic training set (`regolith_sim::dataset`), the traverse API
+//! (`regolith_sim::traverse`) and `regolith dataset`: determinism for any worker count, splits by
 //! scene, class statistics and weights, label consistency, and the geometry core on simulated
-//! frames against the simulator's true slope.
+//! frames against the simulator's true slope. They stay with the runner because they read the
+//! dataset back through its frame input and geometry run (and its CLI), sharing one generated set.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -513,7 +514,7 @@ fn geometry_core_slope_agrees_with_simulator_truth() {
 }
 
 /// The same check over a whole set made by `regolith dataset`:
-/// `REGOLITH_DATASET_DIR=/tmp/ds20 cargo test --release -p regolith-runner --test sim_dataset -- --ignored --nocapture`
+/// `REGOLITH_DATASET_DIR=/tmp/ds20 cargo test --release -p regolith-runner --test dataset_through_run -- --ignored --nocapture`
 #[test]
 #[ignore = "needs REGOLITH_DATASET_DIR"]
 fn geometry_core_slope_on_a_dataset_dir() {
