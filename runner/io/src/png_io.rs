@@ -221,10 +221,13 @@ fn decode<R: Read>(
             ));
         }
     }
-    // Worst case of the decoder's output: 8 bytes a pixel (RGBA, 16 bit) plus one filter byte a
-    // row; the exact figure is checked again below once the output layout is known.
+    // A lower bound before `read_info`: one byte a pixel of decoder output plus a filter byte a
+    // row, and the caller's result; the exact figure is checked once the output layout is known.
+    // u128: a 2^31 x 2^31 header times bytes per pixel overflows u64.
     let declared = |per_pixel: u64| {
-        (w as u64 * per_pixel + 1) * h as u64 + w as u64 * h as u64 * out_bytes_per_pixel
+        let (w, h) = (w as u128, h as u128);
+        let bytes = (w * per_pixel as u128 + 1) * h + w * h * out_bytes_per_pixel as u128;
+        u64::try_from(bytes).unwrap_or(u64::MAX)
     };
     let too_large = |bytes: u64| {
         FileError::with_kind(

@@ -372,6 +372,15 @@ fn a_huge_declared_png_is_refused_before_allocating() {
     let msg = e.to_string();
     assert!(msg.contains("huge.png") && msg.contains("100000x100000") && msg.contains("limit"), "{msg}");
     assert!(peak < 1 << 20, "{peak} bytes allocated");
+    // The largest header PNG allows: the size arithmetic must not wrap to a small number.
+    let max = (1u32 << 31) - 1;
+    set_png_dims(&mut rgb, max, max);
+    let e = rgb_png_from_bytes(Path::new("huge.png"), &rgb, &ReadLimits::default()).unwrap_err();
+    assert_eq!(e.kind, FileErrorKind::TooLarge, "{e}");
+    let mut depth = base_depth();
+    set_png_dims(&mut depth, max, max);
+    let e = depth_png_from_bytes(Path::new("huge.png"), &depth, &ReadLimits::default()).unwrap_err();
+    assert_eq!(e.kind, FileErrorKind::TooLarge, "{e}");
 }
 
 #[test]
