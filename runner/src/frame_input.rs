@@ -1,11 +1,11 @@
 //! Where a frame comes from: the built-in analytic sample scene or a user's files; and the
 //! integer downscale to working resolution (through the core, as on the rover).
 
+use regolith_core::camera::{Camera, Extrinsics, Intrinsics};
+use regolith_core::downscale::{downscale_depth, downscale_rgb, DepthRule};
 use regolith_io::camera_file::{read_camera_file, CameraFile};
 use regolith_io::png_io::{read_depth_png_limited, read_rgb_png_limited, ReadLimits};
 use regolith_io::pose::{HostCamera, RigidTransform};
-use regolith_core::camera::{Camera, Extrinsics, Intrinsics};
-use regolith_core::downscale::{downscale_depth, downscale_rgb, DepthRule};
 use regolith_sim::scene::{render, SceneCamera, SceneOptions};
 use std::path::Path;
 
@@ -158,7 +158,8 @@ pub fn user_frame(rgb_path: &Path, depth_path: &Path, camera_path: &Path) -> Res
     }
     let camera = cam
         .camera
-        .to_core()    .map_err(|e| format!("{}: {e}", camera_path.display()))?;
+        .to_core()
+        .map_err(|e| format!("{}: {e}", camera_path.display()))?;
     Ok(Frame {
         width: cam.width,
         height: cam.height,

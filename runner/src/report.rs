@@ -2,12 +2,12 @@
 
 use crate::frame_input::{Frame, Truth};
 use crate::geometry_run::{GeometryRun, StageTimes};
-use regolith_io::png_io::{write_rgb_png, RgbImage};
-use regolith_io::FileError;
-use regolith_io::npy::write_npy;
 use crate::picture::{draw_marker, render_picture, Colormap, Field, PictureSpec};
 use regolith_core::geometry::GeometryStats;
 use regolith_core::grid::NO_CELL;
+use regolith_io::npy::write_npy;
+use regolith_io::png_io::{write_rgb_png, RgbImage};
+use regolith_io::FileError;
 use serde_json::{json, Value};
 use std::path::Path;
 

@@ -14,9 +14,9 @@ use regolith_core::geometry::GeometryConfig;
 use regolith_core::grid::GridConfig;
 use regolith_core::normals::NormalConfig;
 use regolith_core::slope_cost::SlopeCostParams;
+use regolith_io::png_io::{read_depth_png, read_rgb_png};
 use regolith_runner::frame_input::user_frame;
 use regolith_runner::geometry_run::GeometryRun;
-use regolith_io::png_io::{read_depth_png, read_rgb_png};
 use regolith_sim::dataset::{
     generate_dataset, inverse_frequency_weights, split_scenes, DatasetOptions, Split,
 };
@@ -350,10 +350,9 @@ fn check_label_consistency(d: &Path, frames: usize) {
         }
         assert!(valid > w * h / 4, "frame {f}: only {valid} valid pixels");
         // The camera file reads back with the working size.
-        let cam = regolith_io::camera_file::read_camera_file(
-            &d.join(format!("meta/{f:04}_camera.json")),
-        )
-        .unwrap();
+        let cam =
+            regolith_io::camera_file::read_camera_file(&d.join(format!("meta/{f:04}_camera.json")))
+                .unwrap();
         assert_eq!((cam.width, cam.height), (w, h));
         let meta = json(&d.join(format!("meta/{f:04}.json")));
         // (serde_json's default float parsing may differ from the written value by an ulp.)

@@ -14,7 +14,6 @@ use proptest::prelude::*;
 mod common;
 use common::run;
 use regolith_core::cost::Cost;
-use regolith_sim::rng::SplitMix64;
 use regolith_core::downscale::{downscale_depth, downscale_rgb, DepthRule};
 use regolith_core::error::ConfigError;
 use regolith_core::fusion::{fuse, fuse_maps, UnknownPolicy, Weights};
@@ -22,6 +21,7 @@ use regolith_core::grid::{
     aggregate, assign_cells, Aggregation, CellAccumulator, GridConfig, NO_CELL,
 };
 use regolith_core::Point;
+use regolith_sim::rng::SplitMix64;
 use regolith_verify::reference::{
     cell_of_f64, downscale_depth_f64, downscale_rgb_f64, fuse_f64, grid_reference, COST_ONE,
 };
@@ -240,7 +240,6 @@ fn weights_reject_other_sums() {
 fn image_dims() -> impl Strategy<Value = (usize, usize, usize)> {
     (1usize..=16, 1usize..=6, 1usize..=6).prop_map(|(k, bw, bh)| (k, bw * k, bh * k))
 }
-
 
 #[test]
 fn downscale_rgb_matches_f64() {

@@ -24,11 +24,11 @@ mod common;
 use common::{direction, normalise, run, try_run};
 use proptest::test_runner::TestCaseResult;
 use regolith_core::eigen::smallest_eigenvector;
-use regolith_sim::rng::SplitMix64;
 use regolith_core::normals::{
     estimate_normals, normal_from_moments, Normal, NormalConfig, WindowMoments,
 };
 use regolith_core::Point;
+use regolith_sim::rng::SplitMix64;
 use regolith_verify::reference::{
     angle_between_deg, normal_f64, rotation_from_quaternion, smallest_eigen_f64, sym3_to_matrix,
     window_points,
@@ -42,7 +42,6 @@ const WELL: f64 = 0.8;
 const L2_FLOOR: f64 = 1.0;
 /// Badly conditioned (must be UNKNOWN): `l1 > BAD * l2` (the core accepts up to 15/16).
 const BAD: f64 = 0.96;
-
 
 /// Uniform in `[-1, 1)`.
 fn unit_noise(rng: &mut SplitMix64) -> f64 {

@@ -44,8 +44,8 @@
 //! [`write_camera_file`] always writes the matrix form.
 
 use crate::atomic::write_bytes_atomic;
-use crate::error::{FileError, FileErrorKind};
 use crate::bounded::read_capped;
+use crate::error::{FileError, FileErrorKind};
 pub use crate::pose::{mast_tilt_rotation, quaternion_to_matrix};
 use crate::pose::{HostCamera, RigidTransform};
 use serde_json::{Map, Value};

@@ -203,16 +203,15 @@ pub const DEFAULT_NPY_LIMIT_BYTES: u64 = 1 << 30;
 pub fn parse_npy(bytes: &[u8]) -> Result<NpyArray, String> {
     let (descr, shape) = read_npy_header(bytes)
         .ok_or("not a .npy file with a well-formed C-order header (format 1.0 to 3.0)")?;
-    let item = descr_item_size(&descr)
-        .ok_or_else(|| format!("unsupported element type {descr:?} (expected a little-endian integer or float)"))?;
+    let item = descr_item_size(&descr).ok_or_else(|| {
+        format!("unsupported element type {descr:?} (expected a little-endian integer or float)")
+    })?;
     let header_len = match bytes[6] {
         1 => 10 + u16::from_le_bytes([bytes[8], bytes[9]]) as usize,
         _ => 12 + u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize,
     };
     let payload = &bytes[header_len..];
-    let want = shape
-        .iter()
-        .try_fold(item, |acc, &n| acc.checked_mul(n));
+    let want = shape.iter().try_fold(item, |acc, &n| acc.checked_mul(n));
     match want {
         Some(n) if n == payload.len() => Ok(NpyArray {
             descr,

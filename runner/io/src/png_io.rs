@@ -194,10 +194,8 @@ fn decode<R: Read>(
     }
     // The png crate's own allocations (metadata chunks, inflate state) stay under this.
     let meta_limit = usize::try_from(limits.max_decoded_bytes.min(64 << 20)).unwrap_or(64 << 20);
-    let mut decoder = png::Decoder::new_with_limits(
-        Cursor::new(sig).chain(r),
-        png::Limits { bytes: meta_limit },
-    );
+    let mut decoder =
+        png::Decoder::new_with_limits(Cursor::new(sig).chain(r), png::Limits { bytes: meta_limit });
     decoder.set_transformations(transform);
     let (w, h, src_color, src_depth) = {
         let info = decoder

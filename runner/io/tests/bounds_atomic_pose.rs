@@ -50,7 +50,11 @@ fn a_regular_file_over_the_cap_is_refused_with_its_size() {
     std::fs::write(&p, vec![b' '; 5000]).unwrap();
     let e = read_capped(&p, 4096, "JSON file").unwrap_err();
     assert_eq!(e.kind, FileErrorKind::TooLarge);
-    assert!(e.to_string().contains("is 5000 bytes, more than the limit of 4096 bytes"), "{e}");
+    assert!(
+        e.to_string()
+            .contains("is 5000 bytes, more than the limit of 4096 bytes"),
+        "{e}"
+    );
     assert_eq!(read_capped(&p, 5000, "JSON file").unwrap().len(), 5000);
 }
 
@@ -95,7 +99,10 @@ fn atomic_write_into_a_missing_folder_is_a_write_error_naming_the_target() {
 }
 
 fn close(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> bool {
-    a.iter().flatten().zip(b.iter().flatten()).all(|(x, y)| (x - y).abs() < 1e-12)
+    a.iter()
+        .flatten()
+        .zip(b.iter().flatten())
+        .all(|(x, y)| (x - y).abs() < 1e-12)
 }
 
 #[test]
@@ -103,16 +110,28 @@ fn quaternion_xyzw_gives_the_known_rotations() {
     let h = std::f64::consts::FRAC_1_SQRT_2;
     // +90 degrees about z: x -> y, y -> -x.
     let rz = quaternion_to_matrix([0.0, 0.0, h, h]).unwrap();
-    assert!(close(&rz, &[[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]), "{rz:?}");
+    assert!(
+        close(&rz, &[[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]),
+        "{rz:?}"
+    );
     // +90 degrees about x: y -> z, z -> -y.
     let rx = quaternion_to_matrix([h, 0.0, 0.0, h]).unwrap();
-    assert!(close(&rx, &[[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]]), "{rx:?}");
+    assert!(
+        close(&rx, &[[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]]),
+        "{rx:?}"
+    );
     // 180 degrees about y, unnormalised input.
     let ry = quaternion_to_matrix([0.0, 3.0, 0.0, 0.0]).unwrap();
-    assert!(close(&ry, &[[-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]]), "{ry:?}");
+    assert!(
+        close(&ry, &[[-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]]),
+        "{ry:?}"
+    );
     // Identity is w = 1 (scalar last): reading it as wxyz would give a 180-degree turn about x.
     let id = quaternion_to_matrix([0.0, 0.0, 0.0, 1.0]).unwrap();
-    assert!(close(&id, &[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]));
+    assert!(close(
+        &id,
+        &[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+    ));
     assert!(quaternion_to_matrix([0.0; 4]).is_none());
     assert!(quaternion_to_matrix([f64::NAN, 0.0, 0.0, 1.0]).is_none());
 }
@@ -136,7 +155,12 @@ fn host_camera_converts_to_the_core_fixed_point_camera() {
     assert_eq!((i.width, i.height), (640, 480));
     assert_eq!(
         (i.fx_q16, i.fy_q16, i.cx_q16, i.cy_q16),
-        (500 << 16, (500 << 16) + (1 << 15), (319 << 16) + (1 << 15), (239 << 16) + (1 << 14))
+        (
+            500 << 16,
+            (500 << 16) + (1 << 15),
+            (319 << 16) + (1 << 15),
+            (239 << 16) + (1 << 14)
+        )
     );
     let one = 1 << 30;
     assert_eq!(
@@ -146,9 +170,15 @@ fn host_camera_converts_to_the_core_fixed_point_camera() {
     assert_eq!(core.extrinsics.translation_mm, [250, -125, 1500]);
     // Downscaling by 2: f / 2, c' = (c - 0.5) / 2.
     let half = cam.downscaled(2);
-    assert_eq!((half.width, half.height, half.fx, half.cx, half.cy), (320, 240, 250.0, 159.5, 119.375));
+    assert_eq!(
+        (half.width, half.height, half.fx, half.cx, half.cy),
+        (320, 240, 250.0, 159.5, 119.375)
+    );
 
-    let too_wide = HostCamera { width: 70_000, ..cam };
+    let too_wide = HostCamera {
+        width: 70_000,
+        ..cam
+    };
     let e = too_wide.to_core().unwrap_err();
     assert!(e.to_string().contains("70000x480"), "{e}");
 }

@@ -1,10 +1,10 @@
 //! Tests for `regolith_io::camera_file`: the `--camera FILE.json` format.
 
-use regolith_io::pose::{HostCamera, RigidTransform};
 use regolith_io::camera_file::{
     camera_json, det3, mast_tilt_rotation, parse_camera_json, quaternion_to_matrix,
     read_camera_file, write_camera_file, CameraFile,
 };
+use regolith_io::pose::{HostCamera, RigidTransform};
 use std::path::PathBuf;
 
 fn tmp(name: &str) -> PathBuf {

@@ -8,9 +8,7 @@
 
 use regolith_io::camera_file::{camera_json, parse_camera_bytes, CameraFile};
 use regolith_io::npy::{npy_header, parse_npy};
-use regolith_io::png_io::{
-    depth_png_from_bytes, encode_png, rgb_png_from_bytes, ReadLimits,
-};
+use regolith_io::png_io::{depth_png_from_bytes, encode_png, rgb_png_from_bytes, ReadLimits};
 use regolith_io::pose::{HostCamera, RigidTransform};
 use regolith_io::FileErrorKind;
 use regolith_sim::rng::SplitMix64;
@@ -44,9 +42,8 @@ unsafe impl GlobalAlloc for Counting {
         let p = unsafe { System.realloc(ptr, layout, new_size) };
         if !p.is_null() {
             if new_size >= layout.size() {
-                let now =
-                    LIVE.fetch_add(new_size - layout.size(), Ordering::Relaxed) + new_size
-                        - layout.size();
+                let now = LIVE.fetch_add(new_size - layout.size(), Ordering::Relaxed) + new_size
+                    - layout.size();
                 PEAK.fetch_max(now, Ordering::Relaxed);
             } else {
                 LIVE.fetch_sub(layout.size() - new_size, Ordering::Relaxed);
@@ -97,7 +94,11 @@ fn crc32(bytes: &[u8]) -> u32 {
     for &b in bytes {
         c ^= b as u32;
         for _ in 0..8 {
-            c = if c & 1 != 0 { (c >> 1) ^ 0xEDB8_8320 } else { c >> 1 };
+            c = if c & 1 != 0 {
+                (c >> 1) ^ 0xEDB8_8320
+            } else {
+                c >> 1
+            };
         }
     }
     !c
@@ -143,7 +144,13 @@ fn base_depth() -> Vec<u8> {
     let data: Vec<u8> = (0..w * h)
         .flat_map(|i| ((i * 37 % 9000 + 500) as u16).to_be_bytes())
         .collect();
-    png_bytes(w, h, png::ColorType::Grayscale, png::BitDepth::Sixteen, &data)
+    png_bytes(
+        w,
+        h,
+        png::ColorType::Grayscale,
+        png::BitDepth::Sixteen,
+        &data,
+    )
 }
 
 fn base_camera() -> Vec<u8> {
@@ -214,7 +221,11 @@ fn mutate(rng: &mut Rng, base: &[u8], is_png: bool) -> Vec<u8> {
                 if b.len() >= 33 {
                     let big = [1u32 << 16, 100_000, 1 << 30, u32::MAX >> 1, 2_000_000_000];
                     let w = big[rng.below(big.len())];
-                    let h = if rng.below(2) == 0 { big[rng.below(big.len())] } else { 1 + rng.below(64) as u32 };
+                    let h = if rng.below(2) == 0 {
+                        big[rng.below(big.len())]
+                    } else {
+                        1 + rng.below(64) as u32
+                    };
                     set_png_dims(&mut b, w, h);
                 }
             }
@@ -235,7 +246,11 @@ fn fuzz_limits(rng: &mut Rng, w: usize, h: usize) -> ReadLimits {
     ReadLimits {
         max_file_bytes: 1 << 20,
         max_decoded_bytes: FUZZ_DECODE_LIMIT,
-        expect_size: if rng.below(2) == 0 { Some((w, h)) } else { None },
+        expect_size: if rng.below(2) == 0 {
+            Some((w, h))
+        } else {
+            None
+        },
     }
 }
 
@@ -252,7 +267,10 @@ fn mutated_rgb_pngs_give_a_typed_error_or_a_valid_image_within_bounded_memory() 
         let limits = fuzz_limits(&mut rng, 37, 23);
         let (r, peak) = peak_during(|| rgb_png_from_bytes(Path::new("m.png"), &bytes, &limits));
         worst = worst.max(peak);
-        assert!(peak <= FUZZ_PEAK_BOUND, "case {case}: {peak} bytes allocated");
+        assert!(
+            peak <= FUZZ_PEAK_BOUND,
+            "case {case}: {peak} bytes allocated"
+        );
         match r {
             Ok(img) => {
                 ok += 1;
@@ -288,7 +306,10 @@ fn mutated_depth_pngs_give_a_typed_error_or_a_valid_image_within_bounded_memory(
         let limits = fuzz_limits(&mut rng, 41, 19);
         let (r, peak) = peak_during(|| depth_png_from_bytes(Path::new("d.png"), &bytes, &limits));
         worst = worst.max(peak);
-        assert!(peak <= FUZZ_PEAK_BOUND, "case {case}: {peak} bytes allocated");
+        assert!(
+            peak <= FUZZ_PEAK_BOUND,
+            "case {case}: {peak} bytes allocated"
+        );
         match r {
             Ok(img) => {
                 ok += 1;
@@ -314,7 +335,10 @@ fn mutated_camera_files_give_a_typed_error_or_a_valid_camera() {
         let bytes = mutate(&mut rng, &base, false);
         let (r, peak) = peak_during(|| parse_camera_bytes(Path::new("c.json"), &bytes));
         // Parsing allocates a small multiple of the text (the JSON tree and number table).
-        assert!(peak <= 64 * bytes.len() + 64 * 1024, "case {case}: {peak} bytes");
+        assert!(
+            peak <= 64 * bytes.len() + 64 * 1024,
+            "case {case}: {peak} bytes"
+        );
         match r {
             Ok(cam) => {
                 ok += 1;
@@ -364,13 +388,15 @@ fn a_huge_declared_png_is_refused_before_allocating() {
     // A 100000 x 100000 RGB header over a tiny image: would be 30 GB decoded.
     let mut rgb = base_rgb();
     set_png_dims(&mut rgb, 100_000, 100_000);
-    let (r, peak) = peak_during(|| {
-        rgb_png_from_bytes(Path::new("huge.png"), &rgb, &ReadLimits::default())
-    });
+    let (r, peak) =
+        peak_during(|| rgb_png_from_bytes(Path::new("huge.png"), &rgb, &ReadLimits::default()));
     let e = r.unwrap_err();
     assert_eq!(e.kind, FileErrorKind::TooLarge, "{e}");
     let msg = e.to_string();
-    assert!(msg.contains("huge.png") && msg.contains("100000x100000") && msg.contains("limit"), "{msg}");
+    assert!(
+        msg.contains("huge.png") && msg.contains("100000x100000") && msg.contains("limit"),
+        "{msg}"
+    );
     assert!(peak < 1 << 20, "{peak} bytes allocated");
     // The largest header PNG allows: the size arithmetic must not wrap to a small number.
     let max = (1u32 << 31) - 1;
@@ -379,7 +405,8 @@ fn a_huge_declared_png_is_refused_before_allocating() {
     assert_eq!(e.kind, FileErrorKind::TooLarge, "{e}");
     let mut depth = base_depth();
     set_png_dims(&mut depth, max, max);
-    let e = depth_png_from_bytes(Path::new("huge.png"), &depth, &ReadLimits::default()).unwrap_err();
+    let e =
+        depth_png_from_bytes(Path::new("huge.png"), &depth, &ReadLimits::default()).unwrap_err();
     assert_eq!(e.kind, FileErrorKind::TooLarge, "{e}");
 }
 
@@ -390,16 +417,29 @@ fn a_zlib_bomb_depth_png_is_refused_by_its_declared_size() {
     let (w, h) = (4000u32, 4000u32);
     let bomb = {
         let zeros = vec![0u8; (w * h * 2) as usize];
-        png_bytes(w, h, png::ColorType::Grayscale, png::BitDepth::Sixteen, &zeros)
+        png_bytes(
+            w,
+            h,
+            png::ColorType::Grayscale,
+            png::BitDepth::Sixteen,
+            &zeros,
+        )
     };
     assert!(bomb.len() < 1 << 20, "bomb is {} bytes", bomb.len());
     // Against the camera's size.
     let (r, peak) = peak_during(|| {
-        depth_png_from_bytes(Path::new("bomb.png"), &bomb, &ReadLimits::expecting(1024, 1024))
+        depth_png_from_bytes(
+            Path::new("bomb.png"),
+            &bomb,
+            &ReadLimits::expecting(1024, 1024),
+        )
     });
     let e = r.unwrap_err();
     assert_eq!(e.kind, FileErrorKind::Mismatch, "{e}");
-    assert!(e.to_string().contains("4000x4000") && e.to_string().contains("1024x1024"), "{e}");
+    assert!(
+        e.to_string().contains("4000x4000") && e.to_string().contains("1024x1024"),
+        "{e}"
+    );
     assert!(peak < 1 << 20, "{peak} bytes allocated");
     // Against the decoded-size limit.
     let limits = ReadLimits {

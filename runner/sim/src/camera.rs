@@ -18,7 +18,7 @@
 //! line, pitched down by the tilt (no roll, no pan), like the analytic navcam scene.
 
 use super::terrain::World;
-use regolith_io::pose::{matmul3, mast_tilt_rotation, HostCamera, RigidTransform};
+use regolith_io::pose::{mast_tilt_rotation, matmul3, HostCamera, RigidTransform};
 
 /// Forward offset of the mast camera from the rover centre, metres (as the analytic navcam).
 pub const MAST_FORWARD_M: f64 = 0.5;

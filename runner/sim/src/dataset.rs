@@ -81,13 +81,13 @@ use super::noise::{mix64, SplitMix64};
 use super::render::{contact_sheet, downscale_labels_majority, render, RenderOptions, RenderStats};
 use super::roughness::{roughness_from_depth, Intrinsics as RoughIntrinsics, RoughnessParams};
 use super::terrain::{World, WorldParams, SEM_NONE};
+use regolith_core::downscale::{downscale_depth, downscale_rgb, DepthRule};
 use regolith_io::camera_file::{write_camera_file, CameraFile};
+use regolith_io::npy::write_npy;
 pub use regolith_io::png_io::write_gray8_png;
 use regolith_io::png_io::{write_gray16_png, write_rgb_png};
 use regolith_io::pose::{HostCamera, RigidTransform};
 use regolith_io::FileError;
-use regolith_io::npy::write_npy;
-use regolith_core::downscale::{downscale_depth, downscale_rgb, DepthRule};
 
 /// Roughness label for "none" (no return, or no plane fit).
 pub const ROUGH_NONE: u8 = 255;

@@ -26,7 +26,7 @@ pub mod terrain;
 pub mod traverse;
 
 pub use camera::SimCamera;
-pub use regolith_io::pose::{HostCamera, RigidTransform};
 pub use light::Lighting;
+pub use regolith_io::pose::{HostCamera, RigidTransform};
 pub use render::{contact_sheet, downscale_labels_majority, render, RenderOptions, RenderedFrame};
 pub use terrain::{Material, World, WorldParams, BIG_ROCK_HEIGHT_M};

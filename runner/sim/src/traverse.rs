@@ -15,12 +15,12 @@
 //! Everything is deterministic: the same seed, poses and options give the same frames.
 
 use super::camera::SimCamera;
-use regolith_io::pose::RigidTransform;
 use super::dataset::{render_working, scene_world_params, WorkingFrame};
 use super::light::Lighting;
 use super::render::RenderOptions;
 use super::roughness::RoughnessParams;
 use super::terrain::World;
+use regolith_io::pose::RigidTransform;
 
 /// Camera, light and resolution of a traverse.
 #[derive(Clone, Debug)]

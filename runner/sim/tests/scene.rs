@@ -422,11 +422,17 @@ fn render_1024_timing() {
 
 #[test]
 fn scene_camera_host_pose_is_exactly_its_quantized_pose() {
-    for cam in [SceneCamera::navcam(256, 256), SceneCamera::navcam(640, 480).downscaled(2)] {
+    for cam in [
+        SceneCamera::navcam(256, 256),
+        SceneCamera::navcam(640, 480).downscaled(2),
+    ] {
         let core = cam.camera.to_core().expect("navcam fits the core");
         assert_eq!(core.extrinsics.rotation_q30, cam.rotation_q30);
         assert_eq!(core.extrinsics.translation_mm, cam.translation_mm);
         assert_eq!(cam.camera.camera_to_base_link.rotation, cam.rotation_f64());
-        assert_eq!(cam.camera.camera_to_base_link.translation_m, cam.translation_m());
+        assert_eq!(
+            cam.camera.camera_to_base_link.translation_m,
+            cam.translation_m()
+        );
     }
 }

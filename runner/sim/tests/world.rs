@@ -48,13 +48,23 @@ fn navcam_tilt(world: &World, size: usize, seed: u64, tilt_deg: f64) -> SimCamer
 fn camera_conventions() {
     let cam = SimCamera::mast(64, 64, 90.0, 1.5, 30.0, 1.0, 2.0, 90.0);
     // Optical axis: forward (+y in the world for yaw 90) and down 30 deg.
-    let z = [cam.optical_to_world.rotation[0][2], cam.optical_to_world.rotation[1][2], cam.optical_to_world.rotation[2][2]];
+    let z = [
+        cam.optical_to_world.rotation[0][2],
+        cam.optical_to_world.rotation[1][2],
+        cam.optical_to_world.rotation[2][2],
+    ];
     assert!(z[0].abs() < 1e-12 && (z[1] - 30f64.to_radians().cos()).abs() < 1e-12);
     assert!((z[2] + 0.5).abs() < 1e-12);
     // Image x (right) points to world +x when facing +y.
-    assert!((cam.optical_to_world.rotation[0][0] - 1.0).abs() < 1e-12 && cam.optical_to_world.rotation[1][0].abs() < 1e-12);
+    assert!(
+        (cam.optical_to_world.rotation[0][0] - 1.0).abs() < 1e-12
+            && cam.optical_to_world.rotation[1][0].abs() < 1e-12
+    );
     // Camera 0.5 m ahead of the rover centre at mast height.
-    assert!((cam.optical_to_world.translation_m[0] - 1.0).abs() < 1e-12 && (cam.optical_to_world.translation_m[1] - 2.5).abs() < 1e-12);
+    assert!(
+        (cam.optical_to_world.translation_m[0] - 1.0).abs() < 1e-12
+            && (cam.optical_to_world.translation_m[1] - 2.5).abs() < 1e-12
+    );
     assert!((cam.optical_to_world.translation_m[2] - 1.5).abs() < 1e-12);
     // camera_to_base_link agrees with the analytic navcam convention (30 deg tilt).
     let cb = cam.camera_to_base_link();
