@@ -13,7 +13,7 @@ use regolith_runner::frame_input::{
 use regolith_runner::geometry_run::GeometryRun;
 use regolith_runner::options;
 use regolith_runner::report::{summary, write_outputs};
-use regolith_verify::scene::SceneOptions;
+use regolith_sim::scene::SceneOptions;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -148,9 +148,9 @@ struct DatasetArgs {
     quiet: bool,
 }
 
-/// `regolith dataset`: see `regolith_runner::sim::dataset`.
+/// `regolith dataset`: see `regolith_sim::dataset`.
 fn dataset(args: DatasetArgs) -> Result<(), String> {
-    use regolith_runner::sim::dataset::{generate_dataset, DatasetOptions};
+    use regolith_sim::dataset::{generate_dataset, DatasetOptions};
     let opts = DatasetOptions {
         count: args.count,
         seed: args.seed,
@@ -307,12 +307,10 @@ fn run(cmd: Command) -> Result<(), String> {
         let (stats, times) = run
             .process(&frame.depth)
             .map_err(|e| format!("frame rejected by the core: {e}"))?;
-        if best
-            .as_ref()
-            .is_none_or(|(_, t): &(_, regolith_runner::geometry_run::StageTimes)| {
-                times.total_ms < t.total_ms
-            })
-        {
+        if best.as_ref().map_or(
+            true,
+            |(_, t): &(_, regolith_runner::geometry_run::StageTimes)| times.total_ms < t.total_ms,
+        ) {
             best = Some((stats, times));
         }
     }
@@ -331,11 +329,13 @@ fn run(cmd: Command) -> Result<(), String> {
     let files = write_outputs(&out, &frame, truth.as_ref(), &run).map_err(|e| e.to_string())?;
     let s = summary(&frame, truth.as_ref(), &run, &stats, &times, repeat, &files);
     let path = out.join("summary.json");
-    std::fs::write(
+    regolith_io::atomic::write_bytes_atomic(
         &path,
-        serde_json::to_string_pretty(&s).expect("JSON of plain values"),
+        serde_json::to_string_pretty(&s)
+            .expect("JSON of plain values")
+            .as_bytes(),
     )
-    .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
+    .map_err(|e| e.to_string())?;
     eprintln!(
         "regolith: {:.2} ms geometry path; {} of {} pixels with a normal; {} of {} cells known",
         times.total_ms,

@@ -2,11 +2,12 @@
 
 use crate::frame_input::{Frame, Truth};
 use crate::geometry_run::{GeometryRun, StageTimes};
-use crate::image_io::{write_rgb_png, FileError};
-use crate::npy::write_npy;
 use crate::picture::{draw_marker, render_picture, Colormap, Field, PictureSpec};
 use regolith_core::geometry::GeometryStats;
 use regolith_core::grid::NO_CELL;
+use regolith_io::npy::write_npy;
+use regolith_io::png_io::{write_rgb_png, RgbImage};
+use regolith_io::FileError;
 use serde_json::{json, Value};
 use std::path::Path;
 
@@ -65,16 +66,16 @@ pub fn slope_error_report(run: &GeometryRun, truth: &Truth) -> Value {
     let mut interior = Vec::new();
     let mut per_feature: Vec<(u8, Vec<f64>)> = Vec::new();
     let mut truth_known = 0usize;
-    for (i, &s) in est.iter().enumerate() {
+    for (i, &est_deg) in est.iter().enumerate() {
         let t = truth.slope_deg[i];
         if !t.is_finite() {
             continue;
         }
         truth_known += 1;
-        if !s.is_finite() {
+        if !est_deg.is_finite() {
             continue;
         }
-        let e = (s as f64 - t).abs();
+        let e = (est_deg as f64 - t).abs();
         all.push(e);
         if truth.edge_distance_px[i] > margin {
             interior.push(e);
@@ -86,7 +87,7 @@ pub fn slope_error_report(run: &GeometryRun, truth: &Truth) -> Value {
         }
     }
     per_feature.sort_by_key(|(id, _)| *id);
-    let names = regolith_verify::scene::feature_names();
+    let names = regolith_sim::scene::feature_names();
     let features: Vec<Value> = per_feature
         .into_iter()
         .map(|(id, v)| {
@@ -107,7 +108,7 @@ pub fn slope_error_report(run: &GeometryRun, truth: &Truth) -> Value {
     })
 }
 
-fn save(img: &crate::image_io::RgbImage, path: &Path) -> Result<(), FileError> {
+fn save(img: &RgbImage, path: &Path) -> Result<(), FileError> {
     img.save_png(path)
 }
 
