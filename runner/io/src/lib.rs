@@ -10,6 +10,8 @@
 //! * [`png_io`] holds bounded 8-bit RGB and 16-bit depth PNG readers, RGB and 16-bit grey writers;
 //! * [`npy`] holds `.npy` writer and bounded header reader;
 //! * [`json`] holds bounded JSON reading and atomic pretty JSON writing;
+//! * [`out_dir`] holds the output-folder policy: which files a tool owns, refusal of others
+//!   unless `--force`, clearing manifests first, and manifest entries (length, CRC-32);
 //! * [`pose`] holds the one host camera type (intrinsics + camera-to-`base_link` transform) and its
 //!   conversion to the core's camera;
 //! * [`camera_file`] holds the `--camera FILE.json` format.
@@ -20,6 +22,7 @@ pub mod camera_file;
 pub mod error;
 pub mod json;
 pub mod npy;
+pub mod out_dir;
 pub mod png_io;
 pub mod pose;
 
