@@ -12,7 +12,8 @@ use regolith_runner::frame_input::{
 };
 use regolith_runner::geometry_run::GeometryRun;
 use regolith_runner::options;
-use regolith_runner::report::{summary, write_outputs};
+use regolith_io::out_dir;
+use regolith_runner::report::{summary, write_outputs, RUN_MANIFEST, RUN_OUTPUT_SET};
 use regolith_sim::scene::SceneOptions;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -96,6 +97,10 @@ enum Command {
         #[arg(long, default_value_t = 5,
               value_parser = RangedU64ValueParser::<usize>::new().range(1..=MAX_REPEAT))]
         repeat: usize,
+        /// Write into an --out folder that also holds files regolith run did not write
+        /// (they are left alone; regolith run's own files are cleared first).
+        #[arg(long)]
+        force: bool,
     },
     /// Render the synthetic training set (paper Section 3.2): RGB, depth, semantic and roughness
     /// labels, true slope and metadata per frame at working resolution, plus splits.json,
@@ -146,6 +151,10 @@ struct DatasetArgs {
     /// Do not draw the progress bar.
     #[arg(long)]
     quiet: bool,
+    /// Write into an --out folder holding other files or a dataset made with other options:
+    /// the dataset's own files are cleared first, other files are left alone.
+    #[arg(long)]
+    force: bool,
 }
 
 /// `regolith dataset`: see `regolith_sim::dataset`.
@@ -231,6 +240,7 @@ fn run(cmd: Command) -> Result<(), String> {
         noise_mm_at_1m,
         seed,
         repeat,
+        force,
     } = cmd
     else {
         return Err("not a run command".into());
@@ -256,6 +266,8 @@ fn run(cmd: Command) -> Result<(), String> {
             None
         }
     };
+    // Refused before any work; cleared (manifest first) only once there is something to write.
+    out_dir::check(&out, &RUN_OUTPUT_SET, force)?;
 
     let (frame, truth): (Frame, _) = match &user {
         Some((r, d, c)) => (user_frame(r, d, c)?, None),
@@ -316,8 +328,7 @@ fn run(cmd: Command) -> Result<(), String> {
     }
     let (stats, times) = best.expect("at least one run");
 
-    std::fs::create_dir_all(&out)
-        .map_err(|e| format!("{}: cannot create the output directory: {e}", out.display()))?;
+    out_dir::prepare(&out, &RUN_OUTPUT_SET, force)?;
     if let Some(f) = &sample {
         let dir = out.join("sample_input");
         export_frame(f, &dir)?;
@@ -326,9 +337,16 @@ fn run(cmd: Command) -> Result<(), String> {
             dir.display()
         );
     }
-    let files = write_outputs(&out, &frame, truth.as_ref(), &run).map_err(|e| e.to_string())?;
-    let s = summary(&frame, truth.as_ref(), &run, &stats, &times, repeat, &files);
-    let path = out.join("summary.json");
+    let mut files = write_outputs(&out, &frame, truth.as_ref(), &run).map_err(|e| e.to_string())?;
+    if sample.is_some() {
+        files.extend(["sample_input/rgb.png", "sample_input/depth.png", "sample_input/camera.json"].map(String::from));
+    }
+    let entries = files
+        .iter()
+        .map(|f| out_dir::file_entry(&out, f))
+        .collect::<Result<Vec<_>, _>>()?;
+    let s = summary(&frame, truth.as_ref(), &run, &stats, &times, repeat, &entries);
+    let path = out.join(RUN_MANIFEST);
     regolith_io::atomic::write_bytes_atomic(
         &path,
         serde_json::to_string_pretty(&s)

@@ -126,6 +126,45 @@ fn grid_display(run: &GeometryRun) -> (usize, usize, Vec<f32>) {
     (cy, cx, out)
 }
 
+/// Every file `regolith run` writes into `--out` (besides `summary.json`, its manifest).
+pub const RUN_OUTPUTS: &[&str] = &[
+    "input_rgb.png",
+    "slope_map.png",
+    "pixel_cost.png",
+    "cost_grid.png",
+    "true_slope.png",
+    "slope_error.png",
+    "true_slope_deg.npy",
+    "slope_deg.npy",
+    "pixel_cost.npy",
+    "cost_grid.npy",
+    "slope_bam.npy",
+    "pixel_cost_q15.npy",
+    "cost_grid_q15.npy",
+    "points_mm.npy",
+    "pixel_cells.npy",
+    "depth_mm.npy",
+    "sample_input/rgb.png",
+    "sample_input/depth.png",
+    "sample_input/camera.json",
+];
+
+/// The manifest of `regolith run`, written last.
+pub const RUN_MANIFEST: &str = "summary.json";
+
+fn run_owns(rel: &str) -> bool {
+    RUN_OUTPUTS.contains(&rel)
+}
+
+/// The output set of `regolith run` for `regolith_io::out_dir`.
+pub const RUN_OUTPUT_SET: regolith_io::out_dir::OutputSet<'static> =
+    regolith_io::out_dir::OutputSet {
+        tool: "regolith run",
+        manifests: &[RUN_MANIFEST],
+        removed_last: &[],
+        owns: &run_owns,
+    };
+
 /// Writes every output into `dir`; returns the file names written.
 pub fn write_outputs(
     dir: &Path,
@@ -325,7 +364,8 @@ pub fn write_outputs(
     Ok(files)
 }
 
-/// The summary as JSON.
+/// The summary as JSON; `entries` ([`regolith_io::out_dir::file_entry`]) list every other output
+/// file with its length and CRC-32, so a reader can check the folder is complete.
 pub fn summary(
     frame: &Frame,
     truth: Option<&Truth>,
@@ -333,7 +373,7 @@ pub fn summary(
     stats: &GeometryStats,
     times: &StageTimes,
     repeats: usize,
-    files: &[String],
+    entries: &[Value],
 ) -> Value {
     let cfg = &run.config;
     let i = &cfg.camera.intrinsics;
@@ -384,6 +424,7 @@ pub fn summary(
             "scratch": cfg.scratch_bytes(),
         },
         "slope_error_deg": truth.map(|t| slope_error_report(run, t)),
-        "outputs": files,
+        "outputs": entries.iter().map(|e| e["path"].clone()).collect::<Vec<_>>(),
+        "files": entries,
     })
 }
