@@ -159,7 +159,7 @@ struct DatasetArgs {
 
 /// `regolith dataset`: see `regolith_sim::dataset`.
 fn dataset(args: DatasetArgs) -> Result<(), String> {
-    use regolith_sim::dataset::{generate_dataset, DatasetOptions};
+    use regolith_sim::dataset::{generate_dataset_into, DatasetOptions};
     let opts = DatasetOptions {
         count: args.count,
         seed: args.seed,
@@ -172,7 +172,7 @@ fn dataset(args: DatasetArgs) -> Result<(), String> {
     };
     opts.validate()?;
     options::check_out_dir(&args.out, &[])?;
-    let go = || generate_dataset(&args.out, &opts, !args.quiet);
+    let go = || generate_dataset_into(&args.out, &opts, !args.quiet, args.force);
     eprintln!(
         "regolith: rendering {} frames ({} scenes) at {}x{} -> {}x{} into {}",
         opts.count,
@@ -191,6 +191,12 @@ fn dataset(args: DatasetArgs) -> Result<(), String> {
             .install(go)?,
         None => go()?,
     };
+    if report.kept > 0 {
+        eprintln!(
+            "regolith: kept {} complete frames of an earlier run with the same options",
+            report.kept
+        );
+    }
     eprintln!(
         "regolith: {} frames in {:.1} s ({:.3} frames/s, {} workers); wrote splits.json, stats.json, contact_sheet.png, timing.json",
         report.frames, report.wall_s, report.frames_per_s, report.workers

@@ -44,8 +44,9 @@
 //! | `slope/NNNN.npy` | f32 `(h, w)`, true slope in degrees, NaN none |
 //! | `meta/NNNN.json` | seeds, split, intrinsics (working and render), camera pose in the world, camera_to_base_link, rover pose, mast, sun, lighting, world and roughness parameters |
 //! | `meta/NNNN_camera.json` | the camera file of `regolith run --camera` (working resolution) |
+//! | `dataset.json` | the options the folder is rendered with (written before any frame) |
 //! | `splits.json` | train / val / test frame ids and scenes (split by scene) |
-//! | `stats.json` | pixel shares per class and the Weighted Cross Entropy class weights |
+//! | `stats.json` | pixel shares per class and the Weighted Cross Entropy class weights; written last, it lists `splits.json`, the contact sheets and every frame's meta (length, CRC-32) |
 //! | `contact_sheet.png` | up to 12 frames: RGB and semantic overlay |
 //! | `contact_sheet_roughness.png` | the same frames with the roughness levels as overlay (LV0 yellow, LV1 blue, LV2 green, LV3 red) |
 //! | `timing.json` | wall time, frames/s, render and roughness time, rays |
@@ -53,6 +54,16 @@
 //! `NNNN` is the frame index, zero-padded to 4 digits. Every file except `timing.json` is
 //! byte-identical for the same options (seed, count, sizes, frames per scene...) whatever the
 //! number of workers; `timing.json` holds the only non-deterministic values (times).
+//!
+//! # Resume
+//!
+//! Every file is written atomically, and a frame's `meta/NNNN.json` after its other files,
+//! listing them (`written`: path, length, CRC-32). A rerun into a folder whose `dataset.json`
+//! equals the options keeps each frame whose meta exists and whose listed files all have their
+//! listed length and CRC-32, renders the others, and writes the contact sheets, `timing.json`,
+//! `splits.json` and `stats.json` again; the result is byte-identical to an uninterrupted run's.
+//! Other options (or dataset files without `dataset.json`) are refused unless `force`, which
+//! clears the dataset's own files first (`stats.json` and `splits.json` before anything else).
 //!
 //! # Splits
 //!
@@ -83,6 +94,7 @@ use super::roughness::{roughness_from_depth, Intrinsics as RoughIntrinsics, Roug
 use super::terrain::{World, WorldParams, SEM_NONE};
 use regolith_core::downscale::{downscale_depth, downscale_rgb, DepthRule};
 use regolith_io::camera_file::{write_camera_file, CameraFile};
+use regolith_io::out_dir::{self, OutputSet};
 use regolith_io::npy::write_npy;
 pub use regolith_io::png_io::write_gray8_png;
 use regolith_io::png_io::{write_gray16_png, write_rgb_png};
@@ -768,14 +780,20 @@ pub fn produce_frame(
     )?;
     let name = frame_name(spec.index);
     write_frame_images(dir, &name, &frame)?;
-    let meta = frame_meta(spec, split, &setup, &frame, &world.params, opts);
-    let meta_path = dir.join("meta").join(format!("{name}.json"));
-    regolith_io::json::write_json(&meta_path, &meta).map_err(|e| e.to_string())?;
     write_camera_file(
         &dir.join("meta").join(format!("{name}_camera.json")),
         &camera_file_of(&frame),
     )
     .map_err(|e| e.to_string())?;
+    // The meta last, listing the files above: it marks the frame complete.
+    let mut meta = frame_meta(spec, split, &setup, &frame, &world.params, opts);
+    let written = frame_files(spec.index)
+        .iter()
+        .map(|f| out_dir::file_entry(dir, f))
+        .collect::<Result<Vec<_>, _>>()?;
+    meta["written"] = Value::Array(written);
+    regolith_io::json::write_json(&dir.join(frame_meta_path(spec.index)), &meta)
+        .map_err(|e| e.to_string())?;
     Ok(FrameResult {
         index: spec.index,
         semantic: ClassCounts::of(&frame.semantic),
@@ -786,10 +804,189 @@ pub fn produce_frame(
     })
 }
 
+/// The options record of a dataset folder.
+pub const DATASET_RECORD: &str = "dataset.json";
+/// The dataset's manifests in the order they are written (`stats.json` last).
+pub const DATASET_MANIFESTS: &[&str] = &["splits.json", "stats.json"];
+/// The dataset's other top-level files.
+pub const DATASET_TOP_FILES: &[&str] = &[
+    "contact_sheet.png",
+    "contact_sheet_roughness.png",
+    "timing.json",
+];
+/// Per-frame files: (folder, suffix after `NNNN`); the meta, listed last, is written last.
+const FRAME_FILES: [(&str, &str); 7] = [
+    ("rgb", ".png"),
+    ("depth", ".png"),
+    ("semantic", ".png"),
+    ("roughness", ".png"),
+    ("slope", ".npy"),
+    ("meta", "_camera.json"),
+    ("meta", ".json"),
+];
+
+/// The data files of frame `index` (relative paths), as its meta lists them.
+pub fn frame_files(index: usize) -> Vec<String> {
+    let name = frame_name(index);
+    FRAME_FILES[..6]
+        .iter()
+        .map(|(d, s)| format!("{d}/{name}{s}"))
+        .collect()
+}
+
+/// `meta/NNNN.json`.
+pub fn frame_meta_path(index: usize) -> String {
+    format!("meta/{}.json", frame_name(index))
+}
+
+/// The frame index of a per-frame file (`rgb/0012.png` -> 12), if `rel` is one.
+pub fn frame_file_index(rel: &str) -> Option<usize> {
+    let (dir, file) = rel.split_once('/')?;
+    FRAME_FILES.iter().find_map(|(d, suffix)| {
+        let digits = file.strip_suffix(suffix).filter(|_| *d == dir)?;
+        (digits.len() == 4 && digits.bytes().all(|b| b.is_ascii_digit()))
+            .then(|| digits.parse().ok())
+            .flatten()
+    })
+}
+
+fn dataset_owns(rel: &str) -> bool {
+    DATASET_TOP_FILES.contains(&rel) || frame_file_index(rel).is_some()
+}
+
+/// The output set of `regolith dataset` for `regolith_io::out_dir`.
+pub const DATASET_OUTPUT_SET: OutputSet<'static> = OutputSet {
+    tool: "regolith dataset",
+    manifests: DATASET_MANIFESTS,
+    removed_last: &[DATASET_RECORD],
+    owns: &dataset_owns,
+};
+
+/// The `dataset.json` document: every option that changes a file's content.
+pub fn options_json(opts: &DatasetOptions) -> Value {
+    json!({
+        "count": opts.count,
+        "seed": opts.seed,
+        "render_size": opts.render_size,
+        "working_size": opts.working_size,
+        "frames_per_scene": opts.frames_per_scene,
+        "world_size_m": opts.world_size_m,
+        "hfov_deg": opts.hfov_deg,
+        "mast_height_m": opts.mast_height_m,
+        "tilt_deg": opts.tilt_deg,
+        "depth_noise_per_m2": opts.depth_noise_per_m2,
+        "max_range_m": opts.max_range_m,
+        "roughness": roughness_params_json(&opts.roughness),
+        "split_fractions": opts.split_fractions,
+        "contact_sheet_frames": opts.contact_sheet_frames,
+    })
+}
+
+/// Readies `out` for the dataset `opts`; returns whether complete frames there may be kept
+/// (see the module docs, Resume).
+fn prepare_out(out: &Path, opts: &DatasetOptions, force: bool) -> Result<bool, String> {
+    let set = DATASET_OUTPUT_SET;
+    let scan = out_dir::check(out, &set, force)?;
+    let want = options_json(opts);
+    let record = out.join(DATASET_RECORD);
+    let prev = record
+        .is_file()
+        .then(|| regolith_io::json::read_json(&record, 1 << 20).ok())
+        .flatten();
+    let resume = prev.as_ref() == Some(&want);
+    if !resume && !force {
+        if let Some(p) = &prev {
+            let key = want
+                .as_object()
+                .and_then(|w| w.iter().find(|(k, v)| p.get(k.as_str()) != Some(v)))
+                .map(|(k, v)| format!("{k} {} there, {v} asked", p.get(k.as_str()).unwrap_or(&Value::Null)))
+                .unwrap_or_else(|| "unreadable options".into());
+            return Err(format!(
+                "--out {}: holds a dataset made with other options ({key}); pass --force to clear it first, or choose another folder",
+                out.display()
+            ));
+        }
+        if let Some(f) = scan.owned.first() {
+            return Err(format!(
+                "--out {}: holds dataset files ({f}) but no {DATASET_RECORD}, so their options are unknown; pass --force to clear them first, or choose another folder",
+                out.display()
+            ));
+        }
+    }
+    std::fs::create_dir_all(out)
+        .map_err(|e| format!("{}: cannot create: {e}", out.display()))?;
+    if resume {
+        let count = opts.count;
+        out_dir::clear(out, &set, &scan, &|r| {
+            r == DATASET_RECORD || frame_file_index(r).is_some_and(|i| i < count)
+        })?;
+    } else {
+        out_dir::clear(out, &set, &scan, &|_| false)?;
+        regolith_io::json::write_json(&record, &want).map_err(|e| e.to_string())?;
+    }
+    Ok(resume)
+}
+
+/// The meta of frame `index` if the frame is complete: the meta parses and lists exactly the
+/// frame's files, each with its listed length and CRC-32.
+pub fn complete_frame_meta(out: &Path, index: usize) -> Option<Value> {
+    let meta = regolith_io::json::read_json(&out.join(frame_meta_path(index)), 1 << 20).ok()?;
+    let written = meta.get("written")?.as_array()?;
+    let paths: Vec<&str> = written.iter().filter_map(|e| e["path"].as_str()).collect();
+    if paths != frame_files(index) {
+        return None;
+    }
+    written
+        .iter()
+        .all(|e| out_dir::verify_entry(out, e).is_ok())
+        .then_some(meta)
+}
+
+/// The statistics of a complete frame kept from an earlier run, read back from its files.
+fn kept_frame(
+    out: &Path,
+    index: usize,
+    meta: &Value,
+    opts: &DatasetOptions,
+    thumb: bool,
+) -> Result<FrameResult, String> {
+    let w = opts.working_size;
+    let limits = regolith_io::png_io::ReadLimits::expecting(w, w);
+    let name = frame_name(index);
+    let read = |dir: &str| {
+        regolith_io::png_io::read_rgb_png_limited(&out.join(dir).join(format!("{name}.png")), &limits)
+            .map(|i| i.data)
+            .map_err(|e| e.to_string())
+    };
+    // Grey PNGs are read as RGB with the grey value replicated.
+    let grey = |dir: &str| read(dir).map(|d| d.chunks_exact(3).map(|p| p[0]).collect::<Vec<u8>>());
+    let semantic = grey("semantic")?;
+    let roughness = grey("roughness")?;
+    let rays = |k: &str| meta["render"][k].as_u64().unwrap_or(0);
+    Ok(FrameResult {
+        index,
+        semantic: ClassCounts::of(&semantic),
+        roughness: ClassCounts::of(&roughness),
+        stats: RenderStats {
+            primary_rays: rays("primary_rays"),
+            shadow_rays: rays("shadow_rays"),
+            steps: 0,
+        },
+        times: FrameTimes::default(),
+        thumb: if thumb {
+            Some((read("rgb")?, semantic, roughness))
+        } else {
+            None
+        },
+    })
+}
+
 /// Summary of a dataset run (also written to `timing.json`).
 #[derive(Clone, Debug, Default)]
 pub struct DatasetReport {
     pub frames: usize,
+    /// Frames kept from an earlier, interrupted run with the same options.
+    pub kept: usize,
     pub scenes: usize,
     pub workers: usize,
     pub wall_s: f64,
@@ -886,14 +1083,27 @@ pub fn stats_json(opts: &DatasetOptions, splits: &[Split], results: &[FrameResul
 }
 
 /// Generates the whole set into `out` (see the module docs) on the current rayon pool; `progress`
-/// shows an indicatif bar on stderr (drawn only when stderr is a terminal).
+/// shows an indicatif bar on stderr (drawn only when stderr is a terminal). Resumes an
+/// interrupted run with the same options; refuses other contents (see [`generate_dataset_into`]).
 pub fn generate_dataset(
     out: &Path,
     opts: &DatasetOptions,
     progress: bool,
 ) -> Result<DatasetReport, String> {
+    generate_dataset_into(out, opts, progress, false)
+}
+
+/// [`generate_dataset`]; `force` clears the dataset's own files from `out` first, whatever
+/// options made them, and writes beside files the dataset did not write.
+pub fn generate_dataset_into(
+    out: &Path,
+    opts: &DatasetOptions,
+    progress: bool,
+    force: bool,
+) -> Result<DatasetReport, String> {
     opts.validate()?;
     let start = Instant::now();
+    let resume = prepare_out(out, opts, force)?;
     for sub in ["rgb", "depth", "semantic", "roughness", "slope", "meta"] {
         let d = out.join(sub);
         std::fs::create_dir_all(&d).map_err(|e| format!("{}: cannot create: {e}", d.display()))?;
@@ -919,32 +1129,41 @@ pub fn generate_dataset(
     let workers = rayon::current_num_threads();
     let scenes: Vec<usize> = (0..n_scenes).collect();
     let mut results: Vec<FrameResult> = Vec::with_capacity(opts.count);
+    let mut kept = 0;
     let mut world_gen_s = 0.0;
     // Scenes in batches of `workers` so that at most that many worlds are alive at once.
     for batch in scenes.chunks(workers.max(1)) {
-        let out_batch: Vec<Result<(f64, Vec<FrameResult>), String>> = batch
+        type SceneResult = Result<(f64, Vec<(bool, FrameResult)>), String>;
+        let out_batch: Vec<SceneResult> = batch
             .par_iter()
             .map(|&scene| {
-                let t = Instant::now();
-                let world = World::generate(&scene_world_params(
-                    scene_seed(opts.seed, scene),
-                    opts.world_size_m,
-                ));
-                let gen_s = t.elapsed().as_secs_f64();
                 let first = scene * opts.frames_per_scene;
                 let last = (first + opts.frames_per_scene).min(opts.count);
-                let frames: Result<Vec<FrameResult>, String> = (first..last)
+                let kept: Vec<Option<Value>> = (first..last)
+                    .map(|i| resume.then(|| complete_frame_meta(out, i)).flatten())
+                    .collect();
+                let t = Instant::now();
+                // A scene whose frames are all kept needs no world.
+                let world = kept.iter().any(Option::is_none).then(|| {
+                    World::generate(&scene_world_params(
+                        scene_seed(opts.seed, scene),
+                        opts.world_size_m,
+                    ))
+                });
+                let gen_s = t.elapsed().as_secs_f64();
+                let frames: Result<Vec<(bool, FrameResult)>, String> = (first..last)
                     .into_par_iter()
                     .map(|i| {
                         let spec = frame_spec(opts.seed, opts.frames_per_scene, i);
-                        let r = produce_frame(
-                            out,
-                            &world,
-                            &spec,
-                            splits[scene],
-                            opts,
-                            sheet.contains(&i),
-                        );
+                        let thumb = sheet.contains(&i);
+                        let r = match (&kept[i - first], &world) {
+                            (Some(meta), _) => kept_frame(out, i, meta, opts, thumb).map(|f| (true, f)),
+                            (None, Some(world)) => {
+                                produce_frame(out, world, &spec, splits[scene], opts, thumb)
+                                    .map(|f| (false, f))
+                            }
+                            (None, None) => Err("internal: a frame to render has no world".into()),
+                        };
                         bar.inc(1);
                         r
                     })
@@ -955,7 +1174,8 @@ pub fn generate_dataset(
         for r in out_batch {
             let (g, f) = r?;
             world_gen_s += g;
-            results.extend(f);
+            kept += f.iter().filter(|(k, _)| *k).count();
+            results.extend(f.into_iter().map(|(_, f)| f));
         }
     }
     bar.finish_and_clear();
@@ -992,6 +1212,7 @@ pub fn generate_dataset(
     let wall_s = start.elapsed().as_secs_f64();
     let report = DatasetReport {
         frames: results.len(),
+        kept,
         scenes: n_scenes,
         workers,
         wall_s,
@@ -1006,6 +1227,7 @@ pub fn generate_dataset(
         "timing.json",
         &json!({
             "frames": report.frames,
+            "kept_from_an_earlier_run": report.kept,
             "scenes": report.scenes,
             "workers": report.workers,
             "wall_s": report.wall_s,
@@ -1018,8 +1240,20 @@ pub fn generate_dataset(
             "_note": "sums are over frames/scenes that ran in parallel; this is the only file that differs between identical runs",
         }),
     )?;
-    // The manifests last, so a folder holding them is complete.
-    write_json("stats.json", &stats_json(opts, &splits, &results))?;
+    // The manifests last, so a folder holding them is complete; stats.json, last of all, lists
+    // splits.json, the contact sheets and every frame's meta (which lists the frame's files).
     write_json("splits.json", &splits_json(opts, &splits))?;
+    let mut listed: Vec<String> = ["splits.json", "contact_sheet.png", "contact_sheet_roughness.png"]
+        .map(String::from)
+        .to_vec();
+    listed.extend((0..opts.count).map(frame_meta_path));
+    let mut stats = stats_json(opts, &splits, &results);
+    stats["files"] = Value::Array(
+        listed
+            .iter()
+            .map(|f| out_dir::file_entry(out, f))
+            .collect::<Result<Vec<_>, _>>()?,
+    );
+    write_json("stats.json", &stats)?;
     Ok(report)
 }
