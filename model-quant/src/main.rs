@@ -6,7 +6,7 @@
 use clap::Parser;
 use regolith_quant::calibrate::RangeMethod;
 use regolith_quant::pipeline::{run, table, Job};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Quantize a float ONNX UNet (Conv, BatchNormalization, Relu, MaxPool, ConvTranspose,
 /// Concat, Softmax) to a TFLite-int8 Regolith model blob, calibrated with tract over RGB
@@ -63,17 +63,43 @@ fn main() {
         }
     };
     let text = table(&out.report);
-    let json = serde_json::to_string_pretty(&out.report).unwrap_or_default();
     let stem = a.out.with_extension("");
-    let write = |p: PathBuf, bytes: &[u8]| {
-        if let Err(e) = std::fs::write(&p, bytes) {
-            eprintln!("regolith-quant: {}: {e}", p.display());
-            std::process::exit(1);
-        }
-    };
-    write(a.out.clone(), &out.blob);
-    write(stem.with_extension("report.json"), json.as_bytes());
-    write(stem.with_extension("report.txt"), text.as_bytes());
+    let report_json = stem.with_extension("report.json");
+    let report_txt = stem.with_extension("report.txt");
+    if let Err(e) = write_outputs(&a.out, &report_txt, &report_json, &out, &text) {
+        eprintln!("regolith-quant: {e}");
+        std::process::exit(1);
+    }
     print!("{text}");
     println!("wrote {}", a.out.display());
+}
+
+/// Writes the blob, the text report, then the JSON report (the manifest: it lists the other two
+/// with length and CRC-32), each atomically; an earlier JSON report is removed first.
+fn write_outputs(
+    blob: &Path,
+    txt: &Path,
+    json: &Path,
+    out: &regolith_quant::pipeline::Outcome,
+    text: &str,
+) -> Result<(), String> {
+    use regolith_io::atomic::write_bytes_atomic;
+    use regolith_io::out_dir::{file_entry, retire_manifest};
+    retire_manifest(json)?;
+    write_bytes_atomic(blob, &out.blob).map_err(|e| e.to_string())?;
+    write_bytes_atomic(txt, text.as_bytes()).map_err(|e| e.to_string())?;
+    let dir = match json.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let entry = |p: &Path| {
+        let name = p.file_name().map(|n| n.to_string_lossy().into_owned());
+        file_entry(dir, &name.unwrap_or_default())
+    };
+    let mut report = serde_json::to_value(&out.report).map_err(|e| e.to_string())?;
+    if let Some(m) = report.as_object_mut() {
+        m.insert("files".into(), serde_json::Value::Array(vec![entry(blob)?, entry(txt)?]));
+    }
+    let bytes = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
+    write_bytes_atomic(json, bytes.as_bytes()).map_err(|e| e.to_string())
 }

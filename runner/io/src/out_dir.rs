@@ -175,6 +175,22 @@ fn remove(dir: &Path, rel: &str) -> Result<(), String> {
     }
 }
 
+/// Removes the manifest `path` if present and syncs its folder: the first step of writing again
+/// into a place an earlier run finished, so a kill cannot leave the old manifest beside new,
+/// half-written files.
+pub fn retire_manifest(path: &Path) -> Result<(), String> {
+    let (dir, name) = match (path.parent(), path.file_name()) {
+        (Some(d), Some(n)) if !d.as_os_str().is_empty() => (d, n),
+        (_, Some(n)) => (Path::new("."), n),
+        _ => return Err(format!("{}: not a file name", path.display())),
+    };
+    remove(dir, &name.to_string_lossy())?;
+    if dir.exists() {
+        sync_folder(dir)?;
+    }
+    Ok(())
+}
+
 /// Removes the owned files of `scan` that `keep` does not keep: the manifests first
 /// (last-written first) and the folder synced, then the rest, then [`OutputSet::removed_last`].
 pub fn clear(
@@ -383,6 +399,16 @@ mod tests {
         assert!(!d.join("man.json").exists());
         assert!(!d.join("a.bin").exists() && !d.join("opts.json").exists());
         assert!(d.join("sub/b.bin").exists());
+    }
+
+    #[test]
+    fn retire_manifest_removes_only_it() {
+        let d = tmp("retire");
+        put(&d, "m.report.json", b"{}");
+        put(&d, "m.rgm", b"blob");
+        retire_manifest(&d.join("m.report.json")).unwrap();
+        assert!(!d.join("m.report.json").exists() && d.join("m.rgm").exists());
+        retire_manifest(&d.join("m.report.json")).unwrap();
     }
 
     #[test]
