@@ -161,6 +161,7 @@ pub const RUN_OUTPUT_SET: regolith_io::out_dir::OutputSet<'static> =
     regolith_io::out_dir::OutputSet {
         tool: "regolith run",
         manifests: &[RUN_MANIFEST],
+        item_manifest: &|_| false,
         removed_last: &[],
         owns: &run_owns,
     };

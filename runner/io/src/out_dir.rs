@@ -32,6 +32,9 @@ pub struct OutputSet<'a> {
     pub tool: &'a str,
     /// Manifests in the order they are written; cleared first, last-written first.
     pub manifests: &'a [&'a str],
+    /// Per-item manifests (such as a dataset frame's meta), removed right after `manifests` so
+    /// that none is left beside a file already removed.
+    pub item_manifest: &'a dyn Fn(&str) -> bool,
     /// Files removed after every other owned file (a record of how the folder was made).
     pub removed_last: &'a [&'a str],
     /// Whether a `/`-separated path relative to the folder is one of the tool's own names.
@@ -192,7 +195,8 @@ pub fn retire_manifest(path: &Path) -> Result<(), String> {
 }
 
 /// Removes the owned files of `scan` that `keep` does not keep: the manifests first
-/// (last-written first) and the folder synced, then the rest, then [`OutputSet::removed_last`].
+/// (last-written first), then the per-item manifests, each step synced, then the rest, then
+/// [`OutputSet::removed_last`].
 pub fn clear(
     dir: &Path,
     set: &OutputSet,
@@ -206,9 +210,21 @@ pub fn clear(
         remove(dir, m)?;
     }
     sync_folder(dir)?;
+    let gone = |r: &str| !keep(r) && !set.manifests.contains(&r);
+    let mut synced = Vec::new();
+    for r in scan.owned.iter().filter(|r| (set.item_manifest)(r) && gone(r)) {
+        remove(dir, r)?;
+        let parent = Path::new(r).parent().map(Path::to_path_buf).unwrap_or_default();
+        if !synced.contains(&parent) {
+            synced.push(parent);
+        }
+    }
+    for p in &synced {
+        sync_folder(&dir.join(p))?;
+    }
     let last = |r: &str| set.removed_last.contains(&r);
     for r in &scan.owned {
-        if !keep(r) && !last(r) && !set.manifests.contains(&r.as_str()) {
+        if gone(r) && !last(r) && !(set.item_manifest)(r) {
             remove(dir, r)?;
         }
     }
@@ -316,9 +332,14 @@ mod tests {
         matches!(rel, "a.bin" | "sub/b.bin" | "opts.json")
     }
 
+    fn item_manifest(rel: &str) -> bool {
+        rel == "sub/b.bin"
+    }
+
     const SET: OutputSet<'static> = OutputSet {
         tool: "tool",
         manifests: &["first.json", "man.json"],
+        item_manifest: &item_manifest,
         removed_last: &["opts.json"],
         owns: &owns,
     };

@@ -850,6 +850,10 @@ pub fn frame_file_index(rel: &str) -> Option<usize> {
     })
 }
 
+fn is_frame_meta(rel: &str) -> bool {
+    frame_file_index(rel).is_some_and(|i| rel == frame_meta_path(i))
+}
+
 fn dataset_owns(rel: &str) -> bool {
     DATASET_TOP_FILES.contains(&rel) || frame_file_index(rel).is_some()
 }
@@ -858,6 +862,7 @@ fn dataset_owns(rel: &str) -> bool {
 pub const DATASET_OUTPUT_SET: OutputSet<'static> = OutputSet {
     tool: "regolith dataset",
     manifests: DATASET_MANIFESTS,
+    item_manifest: &is_frame_meta,
     removed_last: &[DATASET_RECORD],
     owns: &dataset_owns,
 };
