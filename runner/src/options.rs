@@ -205,7 +205,7 @@ pub fn check_camera_for_core(cam: &CameraFile) -> Result<(), String> {
     }
     let max_m = MAX_COORD_MM as f64 / 1000.0;
     for (axis, v) in ["x", "y", "z"].iter().zip(cam.translation_m()) {
-        if !(-max_m..=max_m).contains(&v) {
+        if !(-max_m..=max_m).contains(v) {
             return Err(format!(
                 "field \"camera_to_base_link.translation_m\" {axis} {v:?}: allowed -{max_m}..={max_m} m"
             ));
