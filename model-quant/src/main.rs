@@ -98,7 +98,10 @@ fn write_outputs(
     };
     let mut report = serde_json::to_value(&out.report).map_err(|e| e.to_string())?;
     if let Some(m) = report.as_object_mut() {
-        m.insert("files".into(), serde_json::Value::Array(vec![entry(blob)?, entry(txt)?]));
+        m.insert(
+            "files".into(),
+            serde_json::Value::Array(vec![entry(blob)?, entry(txt)?]),
+        );
     }
     let bytes = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
     write_bytes_atomic(json, bytes.as_bytes()).map_err(|e| e.to_string())

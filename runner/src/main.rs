@@ -7,12 +7,12 @@ use regolith_core::geometry::GeometryConfig;
 use regolith_core::grid::{Aggregation, GridConfig};
 use regolith_core::normals::{NormalConfig, MAX_RADIUS};
 use regolith_core::slope_cost::SlopeCostParams;
+use regolith_io::out_dir;
 use regolith_runner::frame_input::{
     auto_factor, downscale, export_frame, sample_frame, user_frame, Frame,
 };
 use regolith_runner::geometry_run::GeometryRun;
 use regolith_runner::options;
-use regolith_io::out_dir;
 use regolith_runner::report::{summary, write_outputs, RUN_MANIFEST, RUN_OUTPUT_SET};
 use regolith_sim::scene::SceneOptions;
 use std::path::PathBuf;
@@ -347,13 +347,28 @@ fn run(cmd: Command) -> Result<(), String> {
     }
     let mut files = write_outputs(&out, &frame, truth.as_ref(), &run).map_err(|e| e.to_string())?;
     if sample.is_some() {
-        files.extend(["sample_input/rgb.png", "sample_input/depth.png", "sample_input/camera.json"].map(String::from));
+        files.extend(
+            [
+                "sample_input/rgb.png",
+                "sample_input/depth.png",
+                "sample_input/camera.json",
+            ]
+            .map(String::from),
+        );
     }
     let entries = files
         .iter()
         .map(|f| out_dir::file_entry(&out, f))
         .collect::<Result<Vec<_>, _>>()?;
-    let s = summary(&frame, truth.as_ref(), &run, &stats, &times, repeat, &entries);
+    let s = summary(
+        &frame,
+        truth.as_ref(),
+        &run,
+        &stats,
+        &times,
+        repeat,
+        &entries,
+    );
     let path = out.join(RUN_MANIFEST);
     regolith_io::atomic::write_bytes_atomic(
         &path,

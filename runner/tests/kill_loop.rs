@@ -76,7 +76,11 @@ fn tree(dir: &Path) -> BTreeMap<String, Vec<u8>> {
             if p.is_dir() {
                 stack.push(p);
             } else {
-                let rel = p.strip_prefix(dir).unwrap().to_string_lossy().replace('\\', "/");
+                let rel = p
+                    .strip_prefix(dir)
+                    .unwrap()
+                    .to_string_lossy()
+                    .replace('\\', "/");
                 out.insert(rel, std::fs::read(&p).unwrap());
             }
         }
@@ -96,11 +100,17 @@ fn parses(dir: &Path, rel: &str) -> Result<(), String> {
     let p = dir.join(rel);
     let e = |e: regolith_io::FileError| e.to_string();
     if rel.ends_with(".npy") {
-        regolith_io::npy::read_npy(&p, 1 << 30).map(|_| ()).map_err(e)
+        regolith_io::npy::read_npy(&p, 1 << 30)
+            .map(|_| ())
+            .map_err(e)
     } else if rel.ends_with(".json") {
-        regolith_io::json::read_json(&p, 1 << 30).map(|_| ()).map_err(e)
+        regolith_io::json::read_json(&p, 1 << 30)
+            .map(|_| ())
+            .map_err(e)
     } else if rel.ends_with("depth.png") || rel.starts_with("depth/") {
-        regolith_io::png_io::read_depth_png(&p).map(|_| ()).map_err(e)
+        regolith_io::png_io::read_depth_png(&p)
+            .map(|_| ())
+            .map_err(e)
     } else if rel.ends_with(".png") {
         regolith_io::png_io::read_rgb_png(&p).map(|_| ()).map_err(e)
     } else {
@@ -113,7 +123,10 @@ fn check_every_file_parses(dir: &Path) {
     let output = |r: &str| [".png", ".npy", ".json"].iter().any(|x| r.ends_with(x));
     for rel in tree(dir).keys().filter(|r| !is_temp(r) && output(r)) {
         if let Err(e) = parses(dir, rel) {
-            panic!("{}: a file under its final name is broken: {e}", dir.display());
+            panic!(
+                "{}: a file under its final name is broken: {e}",
+                dir.display()
+            );
         }
     }
 }
@@ -173,14 +186,20 @@ fn killed_runs_never_leave_a_manifest_beside_a_broken_file() {
         "run: clean {:.2} s; {killed} of {KILLS} killed, {with_manifest} folders with summary.json",
         t.as_secs_f64()
     );
-    assert!(killed >= KILLS / 2, "most runs are killed before they finish");
+    assert!(
+        killed >= KILLS / 2,
+        "most runs are killed before they finish"
+    );
 
     run_clean(&args, &dir);
     let m = read_manifest(&dir, "summary.json").unwrap();
     check_manifest(&dir, &m);
     assert_eq!(without_timings(m), reference);
     let left: Vec<String> = tree(&dir).into_keys().filter(|r| is_temp(r)).collect();
-    assert!(left.is_empty(), "temporary files left after a clean rerun: {left:?}");
+    assert!(
+        left.is_empty(),
+        "temporary files left after a clean rerun: {left:?}"
+    );
 }
 
 /// The dataset's manifest chain: stats.json lists splits.json, the sheets and every frame's
@@ -199,7 +218,10 @@ fn check_dataset(dir: &Path, count: usize) -> bool {
         Some(m) => {
             check_manifest(dir, &m);
             for i in 0..count {
-                assert!(complete_frame_meta(dir, i).is_some(), "frame {i} incomplete");
+                assert!(
+                    complete_frame_meta(dir, i).is_some(),
+                    "frame {i} incomplete"
+                );
             }
             true
         }
@@ -295,8 +317,14 @@ fn dataset_with_other_options_is_refused_and_force_clears_it() {
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success());
-    assert!(err.contains("other options") && err.contains("--force"), "{err}");
-    assert!(dir.join("meta/0002.json").exists(), "a refusal removes nothing");
+    assert!(
+        err.contains("other options") && err.contains("--force"),
+        "{err}"
+    );
+    assert!(
+        dir.join("meta/0002.json").exists(),
+        "a refusal removes nothing"
+    );
 
     std::fs::write(dir.join("notes.txt"), b"mine").unwrap();
     run_clean(&with(&["--count", "1", "--force"]), &dir);
@@ -305,7 +333,10 @@ fn dataset_with_other_options_is_refused_and_force_clears_it() {
         .into_keys()
         .filter(|r| frame_file_index(r).is_some_and(|i| i > 0))
         .collect();
-    assert!(frames.is_empty(), "frames splits.json does not list: {frames:?}");
+    assert!(
+        frames.is_empty(),
+        "frames splits.json does not list: {frames:?}"
+    );
     assert_eq!(std::fs::read(dir.join("notes.txt")).unwrap(), b"mine");
 }
 
@@ -322,7 +353,10 @@ fn run_refuses_foreign_files_and_force_keeps_them() {
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success());
-    assert!(err.contains("notes.txt") && err.contains("--force"), "{err}");
+    assert!(
+        err.contains("notes.txt") && err.contains("--force"),
+        "{err}"
+    );
     assert_eq!(err.trim().lines().count(), 1, "{err}");
     assert!(!dir.join("summary.json").exists());
 
@@ -354,7 +388,14 @@ fn run_refuses_foreign_files_and_force_keeps_them() {
         .arg(s("camera.json"))
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    assert!(!copy.join("true_slope.png").exists(), "stale truth layer kept");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        !copy.join("true_slope.png").exists(),
+        "stale truth layer kept"
+    );
     check_manifest(&copy, &read_manifest(&copy, "summary.json").unwrap());
 }

@@ -212,9 +212,16 @@ pub fn clear(
     sync_folder(dir)?;
     let gone = |r: &str| !keep(r) && !set.manifests.contains(&r);
     let mut synced = Vec::new();
-    for r in scan.owned.iter().filter(|r| (set.item_manifest)(r) && gone(r)) {
+    for r in scan
+        .owned
+        .iter()
+        .filter(|r| (set.item_manifest)(r) && gone(r))
+    {
         remove(dir, r)?;
-        let parent = Path::new(r).parent().map(Path::to_path_buf).unwrap_or_default();
+        let parent = Path::new(r)
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_default();
         if !synced.contains(&parent) {
             synced.push(parent);
         }
@@ -252,7 +259,8 @@ pub fn prepare(dir: &Path, set: &OutputSet, force: bool) -> Result<(), String> {
 /// The manifest entry of `dir/rel`: path, byte length and CRC-32 (IEEE) of its content.
 pub fn file_entry(dir: &Path, rel: &str) -> Result<Value, String> {
     let p = dir.join(rel);
-    let (bytes, crc) = measure(&p).map_err(|e| format!("{}: cannot read back: {e}", p.display()))?;
+    let (bytes, crc) =
+        measure(&p).map_err(|e| format!("{}: cannot read back: {e}", p.display()))?;
     Ok(json!({ "path": rel, "bytes": bytes, "crc32": format!("0x{crc:08x}") }))
 }
 
@@ -320,10 +328,8 @@ mod tests {
     use std::path::PathBuf;
 
     fn tmp(name: &str) -> PathBuf {
-        let d = std::env::temp_dir().join(format!(
-            "regolith-io-out-dir-{}-{name}",
-            std::process::id()
-        ));
+        let d =
+            std::env::temp_dir().join(format!("regolith-io-out-dir-{}-{name}", std::process::id()));
         let _ = std::fs::remove_dir_all(&d);
         d
     }
@@ -447,7 +453,9 @@ mod tests {
         assert!(verify_entry(&d, &e).is_err());
         std::fs::remove_file(d.join("a.bin")).unwrap();
         assert!(verify_entry(&d, &e).is_err());
-        assert!(verify_entry(&d, &json!({"path": "../a.bin", "bytes": 1, "crc32": "0x0"})).is_err());
+        assert!(
+            verify_entry(&d, &json!({"path": "../a.bin", "bytes": 1, "crc32": "0x0"})).is_err()
+        );
         let m = json!({ "files": [e] });
         assert!(verify_manifest(&d, &m).is_err());
     }

@@ -94,8 +94,8 @@ use super::roughness::{roughness_from_depth, Intrinsics as RoughIntrinsics, Roug
 use super::terrain::{World, WorldParams, SEM_NONE};
 use regolith_core::downscale::{downscale_depth, downscale_rgb, DepthRule};
 use regolith_io::camera_file::{write_camera_file, CameraFile};
-use regolith_io::out_dir::{self, OutputSet};
 use regolith_io::npy::write_npy;
+use regolith_io::out_dir::{self, OutputSet};
 pub use regolith_io::png_io::write_gray8_png;
 use regolith_io::png_io::{write_gray16_png, write_rgb_png};
 use regolith_io::pose::{HostCamera, RigidTransform};
@@ -904,7 +904,12 @@ fn prepare_out(out: &Path, opts: &DatasetOptions, force: bool) -> Result<bool, S
             let key = want
                 .as_object()
                 .and_then(|w| w.iter().find(|(k, v)| p.get(k.as_str()) != Some(v)))
-                .map(|(k, v)| format!("{k} {} there, {v} asked", p.get(k.as_str()).unwrap_or(&Value::Null)))
+                .map(|(k, v)| {
+                    format!(
+                        "{k} {} there, {v} asked",
+                        p.get(k.as_str()).unwrap_or(&Value::Null)
+                    )
+                })
                 .unwrap_or_else(|| "unreadable options".into());
             return Err(format!(
                 "--out {}: holds a dataset made with other options ({key}); pass --force to clear it first, or choose another folder",
@@ -918,8 +923,7 @@ fn prepare_out(out: &Path, opts: &DatasetOptions, force: bool) -> Result<bool, S
             ));
         }
     }
-    std::fs::create_dir_all(out)
-        .map_err(|e| format!("{}: cannot create: {e}", out.display()))?;
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: cannot create: {e}", out.display()))?;
     if resume {
         let count = opts.count;
         out_dir::clear(out, &set, &scan, &|r| {
@@ -959,9 +963,12 @@ fn kept_frame(
     let limits = regolith_io::png_io::ReadLimits::expecting(w, w);
     let name = frame_name(index);
     let read = |dir: &str| {
-        regolith_io::png_io::read_rgb_png_limited(&out.join(dir).join(format!("{name}.png")), &limits)
-            .map(|i| i.data)
-            .map_err(|e| e.to_string())
+        regolith_io::png_io::read_rgb_png_limited(
+            &out.join(dir).join(format!("{name}.png")),
+            &limits,
+        )
+        .map(|i| i.data)
+        .map_err(|e| e.to_string())
     };
     // Grey PNGs are read as RGB with the grey value replicated.
     let grey = |dir: &str| read(dir).map(|d| d.chunks_exact(3).map(|p| p[0]).collect::<Vec<u8>>());
@@ -1162,7 +1169,9 @@ pub fn generate_dataset_into(
                         let spec = frame_spec(opts.seed, opts.frames_per_scene, i);
                         let thumb = sheet.contains(&i);
                         let r = match (&kept[i - first], &world) {
-                            (Some(meta), _) => kept_frame(out, i, meta, opts, thumb).map(|f| (true, f)),
+                            (Some(meta), _) => {
+                                kept_frame(out, i, meta, opts, thumb).map(|f| (true, f))
+                            }
                             (None, Some(world)) => {
                                 produce_frame(out, world, &spec, splits[scene], opts, thumb)
                                     .map(|f| (false, f))
@@ -1248,9 +1257,13 @@ pub fn generate_dataset_into(
     // The manifests last, so a folder holding them is complete; stats.json, last of all, lists
     // splits.json, the contact sheets and every frame's meta (which lists the frame's files).
     write_json("splits.json", &splits_json(opts, &splits))?;
-    let mut listed: Vec<String> = ["splits.json", "contact_sheet.png", "contact_sheet_roughness.png"]
-        .map(String::from)
-        .to_vec();
+    let mut listed: Vec<String> = [
+        "splits.json",
+        "contact_sheet.png",
+        "contact_sheet_roughness.png",
+    ]
+    .map(String::from)
+    .to_vec();
     listed.extend((0..opts.count).map(frame_meta_path));
     let mut stats = stats_json(opts, &splits, &results);
     stats["files"] = Value::Array(
