@@ -131,8 +131,9 @@ fn same_seed_gives_identical_bytes_for_any_worker_count() {
     let files: Vec<&String> = ta.keys().collect();
     assert_eq!(files, tb.keys().collect::<Vec<_>>());
     assert_eq!(files, tc.keys().collect::<Vec<_>>());
-    // 5 frames x (rgb, depth, semantic, roughness, slope, meta, camera) + splits, stats, 2 sheets, timing.
-    assert_eq!(ta.len(), 5 * 7 + 5, "{files:?}");
+    // 5 frames x (rgb, depth, semantic, roughness, slope, meta, camera) + dataset.json, splits,
+    // stats, 2 sheets, timing.
+    assert_eq!(ta.len(), 5 * 7 + 6, "{files:?}");
     let mut compared = 0;
     for (k, v) in &ta {
         if k == "timing.json" {
