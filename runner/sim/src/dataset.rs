@@ -1275,3 +1275,77 @@ pub fn generate_dataset_into(
     write_json("stats.json", &stats)?;
     Ok(report)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frame_files_are_recognised_by_name_and_nothing_else_is() {
+        for i in [0, 7, 9999] {
+            for f in frame_files(i).iter().chain([frame_meta_path(i)].iter()) {
+                assert_eq!(frame_file_index(f), Some(i), "{f}");
+                assert!(dataset_owns(f), "{f}");
+            }
+            assert!(is_frame_meta(&frame_meta_path(i)));
+            assert!(!is_frame_meta(&format!(
+                "meta/{}_camera.json",
+                frame_name(i)
+            )));
+        }
+        for f in [
+            "rgb/0001.jpg",
+            "rgb/001.png",
+            "rgb/00001.png",
+            "rgb/00a1.png",
+            "depth/0001.npy",
+            "slope/0001.png",
+            "0001.png",
+            "meta/0001_camera.json.bak",
+            "x/rgb/0001.png",
+            "notes.txt",
+        ] {
+            assert_eq!(frame_file_index(f), None, "{f}");
+            assert!(!dataset_owns(f), "{f}");
+        }
+        assert!(dataset_owns("contact_sheet.png") && dataset_owns("timing.json"));
+    }
+
+    #[test]
+    fn options_record_changes_with_every_content_option() {
+        let base = DatasetOptions::default();
+        let changed = [
+            DatasetOptions {
+                count: 3,
+                ..base.clone()
+            },
+            DatasetOptions {
+                seed: 2,
+                ..base.clone()
+            },
+            DatasetOptions {
+                working_size: 128,
+                ..base.clone()
+            },
+            DatasetOptions {
+                frames_per_scene: 4,
+                ..base.clone()
+            },
+            DatasetOptions {
+                world_size_m: 20.0,
+                ..base.clone()
+            },
+            DatasetOptions {
+                depth_noise_per_m2: 0.01,
+                ..base.clone()
+            },
+            DatasetOptions {
+                contact_sheet_frames: 4,
+                ..base.clone()
+            },
+        ];
+        for c in &changed {
+            assert_ne!(options_json(c), options_json(&base));
+        }
+    }
+}
