@@ -18,8 +18,10 @@
 //! with the same buffers can be smaller.
 
 use regolith_core::crc32::crc32;
-use regolith_core::model::blob::{
-    FORMAT_VERSION, HEADER_LEN, LAYER_ENTRY_LEN, MAGIC, NO_TENSOR, TENSOR_ENTRY_LEN,
+use regolith_core::model::blob::Op;
+use regolith_core::model::layout::{
+    self, data_start, entry_mut, layer_entry_start, tensor_entry_start, HeaderRepr, LayerRepr,
+    ParamOffsets, TensorRepr, NO_TENSOR,
 };
 
 /// A tensor of the graph: shape and zero point (its place is planned).
@@ -298,14 +300,6 @@ pub fn plan(g: &GraphDesc, opts: PlanOptions) -> Result<Plan, String> {
     })
 }
 
-fn put16(b: &mut Vec<u8>, v: u16) {
-    b.extend_from_slice(&v.to_le_bytes());
-}
-
-fn put32(b: &mut Vec<u8>, v: u32) {
-    b.extend_from_slice(&v.to_le_bytes());
-}
-
 fn u16_of(v: usize, what: &str) -> Result<u16, String> {
     u16::try_from(v).map_err(|_| format!("{what} = {v} does not fit u16"))
 }
@@ -322,111 +316,134 @@ pub fn write(g: &GraphDesc, opts: PlanOptions) -> Result<(Vec<u8>, Plan), String
 }
 
 /// Serialises `g` with a given plan (tests use this to write deliberately bad plans; the
-/// loader is the judge of validity).
+/// loader is the judge of validity). Every table entry goes through core's
+/// [`regolith_core::model::layout`] `emit`.
 pub fn write_with_plan(g: &GraphDesc, p: &Plan) -> Result<Vec<u8>, String> {
     let (nt, nl) = (g.tensors.len(), g.layers.len());
     let mut data: Vec<u8> = Vec::new();
-    let push_i32s = |data: &mut Vec<u8>, v: &[i32]| -> Result<u32, String> {
-        let off = u32_of(data.len(), "data offset")?;
-        for x in v {
-            data.extend_from_slice(&x.to_le_bytes());
-        }
-        Ok(off)
-    };
-    let mut table = Vec::with_capacity(LAYER_ENTRY_LEN * nl);
+    let mut layers = Vec::with_capacity(nl);
     for l in &g.layers {
-        let ins = l.inputs();
-        let (op, k) = match l {
-            LayerDesc::Conv { k, .. } => (1u8, *k as u8),
-            LayerDesc::TransposeConv2x2 { .. } => (2, 0),
-            LayerDesc::MaxPool2x2 { .. } => (3, 0),
-            LayerDesc::Concat { .. } => (4, 0),
-            LayerDesc::Head { .. } => (5, 0),
-        };
-        table.push(op);
-        table.push(k);
-        put16(&mut table, u16_of(ins[0], "tensor id")?);
-        put16(
-            &mut table,
-            match ins.get(1) {
-                Some(&x) => u16_of(x, "tensor id")?,
-                None => NO_TENSOR,
-            },
-        );
-        put16(
-            &mut table,
-            match l.output() {
-                Some(o) => u16_of(o, "tensor id")?,
-                None => NO_TENSOR,
-            },
-        );
-        let mut fields = [0u32; 7];
-        let mut act = (0i32, 0i32);
-        match l {
-            LayerDesc::Conv { params, .. } | LayerDesc::TransposeConv2x2 { params, .. } => {
-                act = (params.act_min, params.act_max);
-                fields[0] = u32_of(data.len(), "data offset")?;
-                data.extend(params.weights.iter().map(|&w| w as u8));
-                fields[1] = u32_of(params.weights.len(), "weights length")?;
-                fields[2] = push_i32s(&mut data, &params.bias)?;
-                fields[3] = push_i32s(&mut data, &params.multipliers)?;
-                fields[4] = push_i32s(&mut data, &params.shifts)?;
-            }
-            LayerDesc::Head { exp_table, .. } => {
-                fields[5] = push_i32s(&mut data, exp_table)?;
-            }
-            _ => {}
-        }
-        put16(&mut table, act.0 as i16 as u16);
-        put16(&mut table, act.1 as i16 as u16);
-        // weights off, weights len, bias, mult, shift, exp.
-        for f in [
-            fields[0], fields[1], fields[2], fields[3], fields[4], fields[5],
-        ] {
-            put32(&mut table, f);
-        }
+        layers.push(layer_repr(l, &mut data)?);
     }
-    let mut b = Vec::new();
-    b.extend_from_slice(&MAGIC);
-    put16(&mut b, FORMAT_VERSION);
-    put16(&mut b, 0);
-    let total = HEADER_LEN + TENSOR_ENTRY_LEN * nt + LAYER_ENTRY_LEN * nl + data.len();
-    put32(&mut b, u32_of(total, "blob length")?);
-    put32(&mut b, 0); // CRC, filled in last
-    put16(&mut b, u16_of(nt, "tensor count")?);
-    put16(&mut b, u16_of(nl, "layer count")?);
-    put16(&mut b, u16_of(g.input, "input id")?);
-    put16(&mut b, u16_of(g.output, "output id")?);
-    put32(&mut b, u32_of(p.arena_len, "arena length")?);
-    put16(&mut b, g.input_mode);
-    put16(&mut b, 0);
+    let data_at = data_start(nt, nl);
+    let total = data_at
+        .checked_add(data.len())
+        .ok_or("blob length overflows usize")?;
+    let mut b = vec![0u8; total];
+    let header = HeaderRepr {
+        total_len: u32_of(total, "blob length")?,
+        crc: 0, // filled in last
+        tensors: u16_of(nt, "tensor count")?,
+        layers: u16_of(nl, "layer count")?,
+        input: u16_of(g.input, "input id")?,
+        output: u16_of(g.output, "output id")?,
+        arena_len: u32_of(p.arena_len, "arena length")?,
+        input_mode: g.input_mode,
+    };
+    header.emit(entry_mut(&mut b, 0).ok_or("blob shorter than its header")?);
     for (t, d) in g.tensors.iter().enumerate() {
-        let [h, w, c] = d.shape;
-        put16(&mut b, u16_of(h, "height")?);
-        put16(&mut b, u16_of(w, "width")?);
-        put16(&mut b, u16_of(c, "channels")?);
-        let (stride, off, parent) = match p.window[t] {
-            Some((parent, at)) => (g.tensors[parent].shape[2], at, parent as u16),
-            None => (c, 0, NO_TENSOR),
-        };
-        put16(&mut b, u16_of(stride, "stride")?);
-        put16(&mut b, u16_of(off, "channel offset")?);
-        put16(&mut b, d.zero_point as i16 as u16);
-        put16(&mut b, parent);
-        put16(&mut b, 0);
-        put32(&mut b, u32_of(p.offset[t], "arena offset")?);
+        let e = entry_mut(&mut b, tensor_entry_start(t)).ok_or("tensor table overflows")?;
+        tensor_repr(g, p, t, d)?.emit(e);
     }
-    b.extend_from_slice(&table);
-    b.extend_from_slice(&data);
-    assert_eq!(b.len(), total);
+    for (i, r) in layers.iter().enumerate() {
+        let e = entry_mut(&mut b, layer_entry_start(nt, i)).ok_or("layer table overflows")?;
+        r.emit(e)
+            .map_err(|e| format!("layer {i} cannot be written: {e:?}"))?;
+    }
+    b[data_at..].copy_from_slice(&data);
     fix_crc(&mut b);
     Ok(b)
 }
 
+fn i16_of(v: i32, what: &str) -> Result<i16, String> {
+    i16::try_from(v).map_err(|_| format!("{what} = {v} does not fit i16"))
+}
+
+/// The tensor entry of tensor `t` under plan `p`.
+fn tensor_repr(g: &GraphDesc, p: &Plan, t: usize, d: &TensorDesc) -> Result<TensorRepr, String> {
+    let [h, w, c] = d.shape;
+    let (stride, off, parent) = match p.window.get(t).copied().flatten() {
+        Some((parent, at)) => {
+            let pc = g
+                .tensors
+                .get(parent)
+                .ok_or(format!("tensor {t}: parent {parent} out of range"))?
+                .shape[2];
+            (pc, at, Some(u16_of(parent, "parent id")?))
+        }
+        None => (c, 0, None),
+    };
+    let arena_offset = *p
+        .offset
+        .get(t)
+        .ok_or(format!("tensor {t}: no arena offset in the plan"))?;
+    Ok(TensorRepr {
+        height: u16_of(h, "height")?,
+        width: u16_of(w, "width")?,
+        channels: u16_of(c, "channels")?,
+        stride: u16_of(stride, "stride")?,
+        channel_offset: u16_of(off, "channel offset")?,
+        zero_point: i16_of(d.zero_point, "zero point")?,
+        parent,
+        arena_offset: u32_of(arena_offset, "arena offset")?,
+    })
+}
+
+/// Appends `v` as little-endian i32s to the data section, returning its offset.
+fn push_i32s(data: &mut Vec<u8>, v: &[i32]) -> Result<u32, String> {
+    let off = u32_of(data.len(), "data offset")?;
+    for x in v {
+        data.extend_from_slice(&x.to_le_bytes());
+    }
+    Ok(off)
+}
+
+/// The layer entry of `l`, appending its parameters to the data section.
+fn layer_repr(l: &LayerDesc, data: &mut Vec<u8>) -> Result<LayerRepr, String> {
+    let ins = l.inputs();
+    let op = match l {
+        LayerDesc::Conv { k, .. } => Op::Conv { k: *k },
+        LayerDesc::TransposeConv2x2 { .. } => Op::TransposeConv2x2,
+        LayerDesc::MaxPool2x2 { .. } => Op::MaxPool2x2,
+        LayerDesc::Concat { .. } => Op::Concat,
+        LayerDesc::Head { .. } => Op::Head,
+    };
+    let id = |x: Option<usize>| match x {
+        Some(x) => u16_of(x, "tensor id"),
+        None => Ok(NO_TENSOR),
+    };
+    let mut r = LayerRepr {
+        op,
+        inputs: [id(ins.first().copied())?, id(ins.get(1).copied())?],
+        output: id(l.output())?,
+        act_min: 0,
+        act_max: 0,
+        params: ParamOffsets::default(),
+    };
+    match l {
+        LayerDesc::Conv { params, .. } | LayerDesc::TransposeConv2x2 { params, .. } => {
+            r.act_min = i16_of(params.act_min, "activation min")?;
+            r.act_max = i16_of(params.act_max, "activation max")?;
+            r.params.weights = u32_of(data.len(), "data offset")?;
+            data.extend(params.weights.iter().map(|&w| w as u8));
+            r.params.weights_len = u32_of(params.weights.len(), "weights length")?;
+            r.params.bias = push_i32s(data, &params.bias)?;
+            r.params.multipliers = push_i32s(data, &params.multipliers)?;
+            r.params.shifts = push_i32s(data, &params.shifts)?;
+        }
+        LayerDesc::Head { exp_table, .. } => {
+            r.params.exp_table = push_i32s(data, exp_table)?;
+        }
+        LayerDesc::MaxPool2x2 { .. } | LayerDesc::Concat { .. } => {}
+    }
+    Ok(r)
+}
+
 /// Recomputes and stores the header CRC (and nothing else) of a blob of at least 16 bytes.
 pub fn fix_crc(b: &mut [u8]) {
-    if b.len() >= 16 {
-        let c = crc32(&b[16..]);
-        b[12..16].copy_from_slice(&c.to_le_bytes());
+    let start = layout::header::CRC_START;
+    if b.len() >= start {
+        let c = crc32(&b[start..]);
+        b[layout::header::field::CRC].copy_from_slice(&c.to_le_bytes());
     }
 }

@@ -98,6 +98,7 @@ fn patched(b: &[u8], at: usize, bytes: &[u8]) -> Vec<u8> {
 #[test]
 fn header_faults_are_named() {
     let b = blob(&small());
+    let g_layers = small().layers.len();
     assert_eq!(
         ModelView::new_checked(&b[..10]).unwrap_err(),
         ModelError::TooShort
@@ -126,11 +127,24 @@ fn header_faults_are_named() {
     ));
     assert_eq!(
         ModelView::new_checked(&patched(&b, 16, &[0, 0])).unwrap_err(),
-        ModelError::Counts
+        ModelError::Counts {
+            tensors: 0,
+            layers: g_layers
+        }
     );
     assert_eq!(
         ModelView::new_checked(&patched(&b, 28, &[7, 0])).unwrap_err(),
-        ModelError::Header
+        ModelError::Header {
+            input_mode: 7,
+            reserved: 0
+        }
+    );
+    assert_eq!(
+        ModelView::new_checked(&patched(&b, 30, &[0, 2])).unwrap_err(),
+        ModelError::Header {
+            input_mode: small().input_mode,
+            reserved: 0x200
+        }
     );
 }
 
@@ -158,7 +172,7 @@ fn table_and_graph_faults_are_named() {
         e(patched(&b, tensor_field(1, 14), &[1, 0])),
         ModelError::Tensor {
             tensor: 1,
-            fault: TensorFault::Reserved
+            fault: TensorFault::Reserved(1)
         }
     );
     assert_eq!(
@@ -173,7 +187,7 @@ fn table_and_graph_faults_are_named() {
         e(patched(&b, layer_field(&g, 0, 0), &[9])),
         ModelError::Layer {
             layer: 0,
-            fault: LayerFault::Op
+            fault: LayerFault::Op(9)
         }
     );
     let v = ModelView::new_checked(&b).unwrap();
@@ -398,4 +412,199 @@ fn random_and_mutated_bytes_never_panic() {
         b.clear();
     }
     println!("{total} cases, {loaded} loaded, {ran_ok} ran OK, errors by kind: {kinds:?}");
+}
+
+mod layout_round_trip {
+    //! `parse(emit(r)) == r` for every repr the layout accepts, and `emit(parse(b)) == b`
+    //! for every entry `parse` accepts (entries drawn with the fixed and unused fields
+    //! often right, so that both outcomes occur).
+    use proptest::prelude::*;
+    use regolith_core::model::blob::Op;
+    use regolith_core::model::layout::{
+        header, layer, tensor, HeaderRepr, LayerRepr, ParamOffsets, TensorRepr, FORMAT_VERSION,
+        MAGIC, NO_TENSOR,
+    };
+
+    fn op() -> impl Strategy<Value = Op> {
+        prop_oneof![
+            (0usize..=255).prop_map(|k| Op::Conv { k }),
+            Just(Op::TransposeConv2x2),
+            Just(Op::MaxPool2x2),
+            Just(Op::Concat),
+            Just(Op::Head),
+        ]
+    }
+
+    /// A layer repr obeying the local rules: fields the op does not use are zero.
+    fn valid_layer() -> impl Strategy<Value = LayerRepr> {
+        (
+            op(),
+            any::<[u16; 3]>(),
+            any::<[i16; 2]>(),
+            any::<[u32; 6]>(),
+        )
+            .prop_map(|(op, ids, act, p)| {
+                let params = op.has_params();
+                let head = matches!(op, Op::Head);
+                LayerRepr {
+                    op,
+                    inputs: [
+                        ids[0],
+                        if matches!(op, Op::Concat) {
+                            ids[1]
+                        } else {
+                            NO_TENSOR
+                        },
+                    ],
+                    output: if head { NO_TENSOR } else { ids[2] },
+                    act_min: if params { act[0] } else { 0 },
+                    act_max: if params { act[1] } else { 0 },
+                    params: if params {
+                        ParamOffsets {
+                            weights: p[0],
+                            weights_len: p[1],
+                            bias: p[2],
+                            multipliers: p[3],
+                            shifts: p[4],
+                            exp_table: 0,
+                        }
+                    } else {
+                        ParamOffsets {
+                            exp_table: if head { p[5] } else { 0 },
+                            ..ParamOffsets::default()
+                        }
+                    },
+                }
+            })
+            .prop_filter("ids other than 0xFFFF where used", |r| {
+                r.inputs[0] != NO_TENSOR
+                    && (!matches!(r.op, Op::Concat) || r.inputs[1] != NO_TENSOR)
+                    && (matches!(r.op, Op::Head) || r.output != NO_TENSOR)
+            })
+    }
+
+    /// A u16/u32 that is often zero.
+    fn often_zero<T: Arbitrary + Default + Clone + core::fmt::Debug + 'static>(
+    ) -> impl Strategy<Value = T> {
+        prop_oneof![Just(T::default()), any::<T>()]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(4000))]
+
+        #[test]
+        fn header_round_trips(
+            total_len in any::<u32>(), crc in any::<u32>(), counts in any::<[u16; 4]>(),
+            arena_len in any::<u32>(), input_mode in 0u16..=1,
+        ) {
+            let r = HeaderRepr {
+                total_len, crc, tensors: counts[0], layers: counts[1], input: counts[2],
+                output: counts[3], arena_len, input_mode,
+            };
+            let mut b = [0xAAu8; header::LEN];
+            r.emit(&mut b);
+            prop_assert_eq!(&b[..4], &MAGIC[..]);
+            prop_assert_eq!(HeaderRepr::parse(&b), Ok(r));
+        }
+
+        #[test]
+        fn header_bytes_round_trip(
+            mut b in any::<[u8; header::LEN]>(), fix in any::<[bool; 4]>(),
+            mode in 0u16..=2, flags in often_zero::<u16>(), reserved in often_zero::<u16>(),
+        ) {
+            if fix[0] { b[..4].copy_from_slice(&MAGIC); }
+            if fix[1] { b[4..6].copy_from_slice(&FORMAT_VERSION.to_le_bytes()); }
+            if fix[2] { b[6..8].copy_from_slice(&flags.to_le_bytes()); }
+            if fix[3] {
+                b[28..30].copy_from_slice(&mode.to_le_bytes());
+                b[30..32].copy_from_slice(&reserved.to_le_bytes());
+            }
+            if let Ok(r) = HeaderRepr::parse(&b) {
+                let mut out = [0u8; header::LEN];
+                r.emit(&mut out);
+                prop_assert_eq!(out, b);
+            }
+        }
+
+        #[test]
+        fn tensor_round_trips(
+            d in any::<[u16; 5]>(), zero_point in any::<i16>(),
+            parent in proptest::option::of(0u16..NO_TENSOR), arena_offset in any::<u32>(),
+        ) {
+            let r = TensorRepr {
+                height: d[0], width: d[1], channels: d[2], stride: d[3], channel_offset: d[4],
+                zero_point, parent, arena_offset,
+            };
+            let mut b = [0x55u8; tensor::LEN];
+            r.emit(&mut b);
+            prop_assert_eq!(TensorRepr::parse(&b), Ok(r));
+        }
+
+        #[test]
+        fn tensor_bytes_round_trip(mut b in any::<[u8; tensor::LEN]>(), reserved in often_zero::<u16>()) {
+            b[14..16].copy_from_slice(&reserved.to_le_bytes());
+            match TensorRepr::parse(&b) {
+                Ok(r) => {
+                    let mut out = [0u8; tensor::LEN];
+                    r.emit(&mut out);
+                    prop_assert_eq!(out, b);
+                }
+                Err(_) => prop_assert_ne!(reserved, 0),
+            }
+        }
+
+        #[test]
+        fn layer_round_trips(r in valid_layer()) {
+            let mut b = [0x33u8; layer::LEN];
+            prop_assert_eq!(r.emit(&mut b), Ok(()));
+            prop_assert_eq!(b[0], r.op.code());
+            prop_assert_eq!(LayerRepr::parse(&b), Ok(r));
+        }
+
+        #[test]
+        fn layer_bytes_round_trip(
+            mut b in any::<[u8; layer::LEN]>(), code in 0u8..=7, k in often_zero::<u8>(),
+            zeroed in any::<[bool; 10]>(),
+        ) {
+            b[0] = code;
+            b[1] = k;
+            // Clear or set to 0xFFFF some fields, so that unused-field rules often hold.
+            let fields: [core::ops::Range<usize>; 10] =
+                [4..6, 6..8, 8..10, 10..12, 12..16, 16..20, 20..24, 24..28, 28..32, 32..36];
+            for (f, z) in fields.iter().zip(zeroed) {
+                if z {
+                    let fill = if f.start < 8 { 0xFF } else { 0 };
+                    b[f.clone()].iter_mut().for_each(|x| *x = fill);
+                }
+            }
+            if let Ok(r) = LayerRepr::parse(&b) {
+                prop_assert!((1..=5).contains(&code));
+                let mut out = [0u8; layer::LEN];
+                prop_assert_eq!(r.emit(&mut out), Ok(()));
+                prop_assert_eq!(out, b);
+            } else if !(1..=5).contains(&code) {
+                prop_assert!(LayerRepr::parse(&b).is_err());
+            }
+        }
+    }
+
+    #[test]
+    fn op_codes_are_a_bijection_on_1_to_5() {
+        let ops = [
+            Op::Conv { k: 3 },
+            Op::TransposeConv2x2,
+            Op::MaxPool2x2,
+            Op::Concat,
+            Op::Head,
+        ];
+        for (i, op) in ops.iter().enumerate() {
+            assert_eq!(op.code() as usize, i + 1);
+            let k = if matches!(op, Op::Conv { .. }) { 3 } else { 0 };
+            assert_eq!(Op::from_code(op.code(), k), Ok(*op));
+        }
+        for code in (0..=255u8).filter(|c| !(1..=5).contains(c)) {
+            assert!(Op::from_code(code, 0).is_err(), "code {code}");
+        }
+        assert!(Op::from_code(2, 1).is_err(), "a kernel side on a non-Conv op");
+    }
 }

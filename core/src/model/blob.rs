@@ -87,35 +87,30 @@
 
 use crate::crc32::crc32;
 use crate::error::ConfigError;
+use crate::model::layout::{
+    self, data_start, entry, layer_entry_start, tensor_entry_start, HeaderRepr, LayerRepr,
+    TensorRepr,
+};
 use crate::nn::head::{check_exp_table, EXP_TABLE_LEN, MAX_CLASSES};
 use crate::nn::pool::max_pool_2x2_output_shape;
 use crate::nn::tensor::{I32s, Layout, Shape};
 use crate::quant::{check_activation, check_multiplier, check_zero_point};
-use crate::wire::range;
+use crate::wire::{range, u32_at};
 
-/// The magic number at offset 0.
-pub const MAGIC: [u8; 4] = *b"RGM1";
-/// The format version this core reads.
-pub const FORMAT_VERSION: u16 = 1;
+pub use crate::model::layout::{FORMAT_VERSION, INPUT_INT8, INPUT_RGB_U8, MAGIC, NO_TENSOR};
+
 /// Header bytes.
-pub const HEADER_LEN: usize = 32;
+pub const HEADER_LEN: usize = layout::header::LEN;
 /// Bytes per tensor-table entry.
-pub const TENSOR_ENTRY_LEN: usize = 20;
+pub const TENSOR_ENTRY_LEN: usize = layout::tensor::LEN;
 /// Bytes per layer-table entry.
-pub const LAYER_ENTRY_LEN: usize = 36;
+pub const LAYER_ENTRY_LEN: usize = layout::layer::LEN;
 /// The CRC covers the blob from this offset to its end.
-pub const CRC_START: usize = 16;
+pub const CRC_START: usize = layout::header::CRC_START;
 /// Most tensors in a model (bounds the validator's stack arrays: 3 x 2 bytes each).
 pub const MAX_TENSORS: usize = 256;
 /// Most layers in a model.
 pub const MAX_LAYERS: usize = 256;
-/// The "no tensor" id.
-pub const NO_TENSOR: u16 = 0xFFFF;
-/// Input mode 0: the caller provides the int8 input tensor.
-pub const INPUT_INT8: u16 = 0;
-/// Input mode 1: RGB u8 pixels, real value `x / 255`, quantized with scale 1/255 and zero
-/// point -128, i.e. `q = x - 128` exactly (the input tensor's zero point must be -128).
-pub const INPUT_RGB_U8: u16 = 1;
 
 /// What is wrong with a blob (or, from the engine, with a run).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -144,9 +139,19 @@ pub enum ModelError {
         computed: u32,
     },
     /// Tensor or layer count zero or above the maximum, or the tables do not fit.
-    Counts,
+    Counts {
+        /// Declared tensors (1..=[`MAX_TENSORS`]).
+        tensors: usize,
+        /// Declared layers (1..=[`MAX_LAYERS`]).
+        layers: usize,
+    },
     /// A reserved header field is not zero, or the input mode is unknown.
-    Header,
+    Header {
+        /// The input mode field (0 and 1 are defined).
+        input_mode: u16,
+        /// The reserved field (must be 0).
+        reserved: u16,
+    },
     /// The header's input or output tensor id is out of range, or the input is not a
     /// root (or has zero point other than -128 in RGB mode).
     InputOutput,
@@ -176,7 +181,19 @@ pub enum ModelError {
     },
     /// The header's activation arena length is not exactly the end of the furthest
     /// tensor (a plan states its size tightly).
-    ArenaLen,
+    ArenaLen {
+        /// Declared in the header.
+        declared: usize,
+        /// Where the furthest tensor ends.
+        furthest: usize,
+    },
+    /// The activation arena and the weight staging area together overflow `usize`.
+    ArenaTooLarge {
+        /// Activation bytes.
+        activation: usize,
+        /// Staging bytes.
+        staging: usize,
+    },
     /// Two buffers live at the same time overlap in the arena.
     Overlap {
         /// Root tensor of one buffer.
@@ -204,16 +221,16 @@ pub enum TensorFault {
     Parent,
     /// The tensor's bytes are not inside the activation arena.
     Arena,
-    /// The reserved field is not zero.
-    Reserved,
+    /// The reserved field is not zero (its value).
+    Reserved(u16),
 }
 
 /// What is wrong with a layer entry.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum LayerFault {
-    /// Unknown op code.
-    Op,
+    /// Unknown op code (its value).
+    Op(u8),
     /// A field the op does not use is not zero (or 0xFFFF for tensor ids).
     Unused,
     /// A tensor id is out of range.
@@ -256,8 +273,8 @@ pub enum Op {
 }
 
 impl Op {
-    /// The op code stored in the layer table.
-    pub fn code(self) -> u8 {
+    /// The op code stored in the layer table (the inverse of [`Op::from_code`]).
+    pub const fn code(self) -> u8 {
         match self {
             Op::Conv { .. } => 1,
             Op::TransposeConv2x2 => 2,
@@ -265,6 +282,29 @@ impl Op {
             Op::Concat => 4,
             Op::Head => 5,
         }
+    }
+
+    /// The op of a layer-table op code and kernel byte: [`LayerFault::Op`] for an unknown
+    /// code, [`LayerFault::Unused`] for a kernel side on an op other than Conv.
+    pub const fn from_code(code: u8, k: u8) -> Result<Op, LayerFault> {
+        let op = match code {
+            1 => return Ok(Op::Conv { k: k as usize }),
+            2 => Op::TransposeConv2x2,
+            3 => Op::MaxPool2x2,
+            4 => Op::Concat,
+            5 => Op::Head,
+            _ => return Err(LayerFault::Op(code)),
+        };
+        if k == 0 {
+            Ok(op)
+        } else {
+            Err(LayerFault::Unused)
+        }
+    }
+
+    /// Whether the op has weights, bias, multipliers, shifts and an activation range.
+    pub const fn has_params(self) -> bool {
+        matches!(self, Op::Conv { .. } | Op::TransposeConv2x2)
     }
 }
 
@@ -352,37 +392,6 @@ pub struct ModelView<'a> {
     input_mode: u16,
 }
 
-fn u16_at(b: &[u8], off: usize) -> Option<u16> {
-    let s = range(b, off, 2)?;
-    Some(u16::from_le_bytes([s[0], s[1]]))
-}
-
-fn u32_at(b: &[u8], off: usize) -> Option<u32> {
-    let s = range(b, off, 4)?;
-    Some(u32::from_le_bytes([s[0], s[1], s[2], s[3]]))
-}
-
-fn i16_at(b: &[u8], off: usize) -> Option<i32> {
-    u16_at(b, off).map(|v| v as i16 as i32)
-}
-
-/// A layer entry as stored, before interpretation.
-struct RawLayer {
-    op: u8,
-    k: u8,
-    in0: u16,
-    in1: u16,
-    out: u16,
-    act_min: i32,
-    act_max: i32,
-    w_off: u32,
-    w_len: u32,
-    bias: u32,
-    mult: u32,
-    shift: u32,
-    exp: u32,
-}
-
 impl<'a> ModelView<'a> {
     /// Validates `bytes` as a version-1 model blob (see the module documentation for every
     /// check). Cost: one CRC pass over the blob plus `O(T^2 + L)` table checks and one read
@@ -395,70 +404,47 @@ impl<'a> ModelView<'a> {
     }
 
     fn check_header(bytes: &'a [u8]) -> Result<Self, ModelError> {
-        if bytes.len() < HEADER_LEN {
-            return Err(ModelError::TooShort);
-        }
-        if bytes.get(0..4) != Some(&MAGIC[..]) {
-            return Err(ModelError::Magic);
-        }
-        let h = |off: usize| u16_at(bytes, off).unwrap_or(0);
-        let w = |off: usize| u32_at(bytes, off).unwrap_or(0);
-        let version = h(4);
-        if version != FORMAT_VERSION {
-            return Err(ModelError::Version(version));
-        }
-        let flags = h(6);
-        if flags != 0 {
-            return Err(ModelError::Flags(flags));
-        }
-        let declared = w(8);
-        if declared as usize != bytes.len() || declared as u64 != bytes.len() as u64 {
+        let h = HeaderRepr::parse(entry(bytes, 0).ok_or(ModelError::TooShort)?)?;
+        if h.total_len as usize != bytes.len() || h.total_len as u64 != bytes.len() as u64 {
             return Err(ModelError::Length {
-                declared,
+                declared: h.total_len,
                 actual: bytes.len(),
             });
         }
-        let stored = w(12);
         let computed = crc32(bytes.get(CRC_START..).unwrap_or(&[]));
-        if stored != computed {
-            return Err(ModelError::Crc { stored, computed });
+        if h.crc != computed {
+            return Err(ModelError::Crc {
+                stored: h.crc,
+                computed,
+            });
         }
-        let (tensors, layers) = (h(16) as usize, h(18) as usize);
+        let (tensors, layers) = (h.tensors as usize, h.layers as usize);
         if tensors == 0 || tensors > MAX_TENSORS || layers == 0 || layers > MAX_LAYERS {
-            return Err(ModelError::Counts);
+            return Err(ModelError::Counts { tensors, layers });
         }
-        // Cannot overflow: counts are at most 256.
-        let data_start = HEADER_LEN + TENSOR_ENTRY_LEN * tensors + LAYER_ENTRY_LEN * layers;
-        if data_start > bytes.len() {
-            return Err(ModelError::Counts);
+        if data_start(tensors, layers) > bytes.len() {
+            return Err(ModelError::Counts { tensors, layers });
         }
-        let input_mode = h(28);
-        if h(30) != 0 || (input_mode != INPUT_INT8 && input_mode != INPUT_RGB_U8) {
-            return Err(ModelError::Header);
-        }
-        let (input, output) = (h(20), h(22));
-        if input as usize >= tensors || output as usize >= tensors {
+        if h.input as usize >= tensors || h.output as usize >= tensors {
             return Err(ModelError::InputOutput);
         }
         Ok(ModelView {
             bytes,
             tensors,
             layers,
-            input,
-            output,
-            activation_len: w(24) as usize,
+            input: h.input,
+            output: h.output,
+            activation_len: h.arena_len as usize,
             staging_len: 0,
-            input_mode,
+            input_mode: h.input_mode,
         })
-    }
-
-    fn data_start(&self) -> usize {
-        HEADER_LEN + TENSOR_ENTRY_LEN * self.tensors + LAYER_ENTRY_LEN * self.layers
     }
 
     /// The data section (empty if the view were inconsistent; never for a checked one).
     fn data(&self) -> &'a [u8] {
-        self.bytes.get(self.data_start()..).unwrap_or(&[])
+        self.bytes
+            .get(data_start(self.tensors, self.layers)..)
+            .unwrap_or(&[])
     }
 
     /// `n` bytes at data offset `off` (relative to the data section).
@@ -466,56 +452,22 @@ impl<'a> ModelView<'a> {
         range(self.data(), off as usize, n)
     }
 
-    fn raw_tensor(&self, i: usize) -> Option<(TensorInfo, u16)> {
+    /// Tensor entry `i` as stored, or `None` out of range; `Err` for a reserved field set.
+    fn raw_tensor(&self, i: usize) -> Option<Result<TensorInfo, TensorFault>> {
         if i >= self.tensors {
             return None;
         }
-        let b = HEADER_LEN + TENSOR_ENTRY_LEN * i;
-        let bytes = self.bytes;
-        let shape = Shape::new(
-            u16_at(bytes, b)? as usize,
-            u16_at(bytes, b + 2)? as usize,
-            u16_at(bytes, b + 4)? as usize,
-        );
-        let layout = Layout::window(
-            shape,
-            u16_at(bytes, b + 6)? as usize,
-            u16_at(bytes, b + 8)? as usize,
-        );
-        let parent = match u16_at(bytes, b + 12)? {
-            NO_TENSOR => None,
-            p => Some(p),
+        let r = match TensorRepr::parse(entry(self.bytes, tensor_entry_start(i))?) {
+            Ok(r) => r,
+            Err(e) => return Some(Err(e)),
         };
-        let info = TensorInfo {
-            layout,
-            zero_point: i16_at(bytes, b + 10)?,
-            parent,
-            arena_offset: u32_at(bytes, b + 16)? as usize,
-        };
-        Some((info, u16_at(bytes, b + 14)?))
-    }
-
-    fn raw_layer(&self, i: usize) -> Option<RawLayer> {
-        if i >= self.layers {
-            return None;
-        }
-        let b = HEADER_LEN + TENSOR_ENTRY_LEN * self.tensors + LAYER_ENTRY_LEN * i;
-        let bytes = self.bytes;
-        Some(RawLayer {
-            op: *bytes.get(b)?,
-            k: *bytes.get(b + 1)?,
-            in0: u16_at(bytes, b + 2)?,
-            in1: u16_at(bytes, b + 4)?,
-            out: u16_at(bytes, b + 6)?,
-            act_min: i16_at(bytes, b + 8)?,
-            act_max: i16_at(bytes, b + 10)?,
-            w_off: u32_at(bytes, b + 12)?,
-            w_len: u32_at(bytes, b + 16)?,
-            bias: u32_at(bytes, b + 20)?,
-            mult: u32_at(bytes, b + 24)?,
-            shift: u32_at(bytes, b + 28)?,
-            exp: u32_at(bytes, b + 32)?,
-        })
+        let shape = Shape::new(r.height as usize, r.width as usize, r.channels as usize);
+        Some(Ok(TensorInfo {
+            layout: Layout::window(shape, r.stride as usize, r.channel_offset as usize),
+            zero_point: r.zero_point as i32,
+            parent: r.parent,
+            arena_offset: r.arena_offset as usize,
+        }))
     }
 
     fn check_tensors(&self) -> Result<(), ModelError> {
@@ -523,10 +475,7 @@ impl<'a> ModelView<'a> {
         for i in 0..self.tensors {
             let id = i as u16;
             let fault = |fault| ModelError::Tensor { tensor: id, fault };
-            let (t, reserved) = self.raw_tensor(i).ok_or(ModelError::Counts)?;
-            if reserved != 0 {
-                return Err(fault(TensorFault::Reserved));
-            }
+            let t = self.raw_tensor(i).ok_or(self.counts_err())?.map_err(fault)?;
             let s = t.shape();
             if s.height == 0 || s.width == 0 || s.channels == 0 {
                 return Err(fault(TensorFault::Shape));
@@ -548,9 +497,7 @@ impl<'a> ModelView<'a> {
                     }
                 }
                 Some(p) => {
-                    let (pt, _) = self
-                        .raw_tensor(p as usize)
-                        .ok_or(fault(TensorFault::Parent))?;
+                    let pt = self.tensor(p).ok_or(fault(TensorFault::Parent))?;
                     let ps = pt.shape();
                     if p == id
                         || pt.parent.is_some()
@@ -570,14 +517,25 @@ impl<'a> ModelView<'a> {
             }
         }
         if furthest != self.activation_len {
-            return Err(ModelError::ArenaLen);
+            return Err(ModelError::ArenaLen {
+                declared: self.activation_len,
+                furthest,
+            });
         }
         Ok(())
     }
 
     /// Tensor `i` (checked at load; `None` out of range).
     pub fn tensor(&self, i: u16) -> Option<TensorInfo> {
-        self.raw_tensor(i as usize).map(|(t, _)| t)
+        self.raw_tensor(i as usize)?.ok()
+    }
+
+    /// The error for tables that do not fit the counts (a corrupted view only).
+    fn counts_err(&self) -> ModelError {
+        ModelError::Counts {
+            tensors: self.tensors,
+            layers: self.layers,
+        }
     }
 
     /// The root of tensor `i`'s buffer (itself, or its parent).
@@ -601,73 +559,49 @@ impl<'a> ModelView<'a> {
     pub fn layer(&self, i: usize) -> Result<LayerInfo<'a>, ModelError> {
         let li = i as u16;
         let fault = |fault| ModelError::Layer { layer: li, fault };
-        let r = self.raw_layer(i).ok_or(ModelError::Counts)?;
-        let op = match r.op {
-            1 => Op::Conv { k: r.k as usize },
-            2 => Op::TransposeConv2x2,
-            3 => Op::MaxPool2x2,
-            4 => Op::Concat,
-            5 => Op::Head,
-            _ => return Err(fault(LayerFault::Op)),
-        };
+        if i >= self.layers {
+            return Err(self.counts_err());
+        }
+        let e = entry(self.bytes, layer_entry_start(self.tensors, i)).ok_or(self.counts_err())?;
+        let r = LayerRepr::parse(e).map_err(fault)?;
         let tensor_ok = |t: u16| (t as usize) < self.tensors;
         let channels = |t: u16| self.tensor(t).map(|t| t.shape().channels).unwrap_or(0);
         let empty = I32s::Le(&[]);
         let mut info = LayerInfo {
-            op,
-            inputs: [r.in0, r.in1],
-            output: r.out,
-            act_min: r.act_min,
-            act_max: r.act_max,
+            op: r.op,
+            inputs: r.inputs,
+            output: r.output,
+            act_min: r.act_min as i32,
+            act_max: r.act_max as i32,
             weights: &[],
             bias: empty,
             multipliers: empty,
             shifts: empty,
             exp_table: empty,
         };
-        if !tensor_ok(r.in0) {
-            return Err(fault(LayerFault::TensorId));
-        }
-        let uses_in1 = matches!(op, Op::Concat);
-        let uses_out = !matches!(op, Op::Head);
-        let uses_params = matches!(op, Op::Conv { .. } | Op::TransposeConv2x2);
-        if uses_in1 != (r.in1 != NO_TENSOR) || uses_out != (r.out != NO_TENSOR) {
-            return Err(fault(LayerFault::Unused));
-        }
-        if (uses_in1 && !tensor_ok(r.in1)) || (uses_out && !tensor_ok(r.out)) {
-            return Err(fault(LayerFault::TensorId));
-        }
-        if !matches!(op, Op::Conv { .. }) && r.k != 0 {
-            return Err(fault(LayerFault::Unused));
-        }
-        if !uses_params
-            && (r.act_min != 0
-                || r.act_max != 0
-                || r.w_off != 0
-                || r.w_len != 0
-                || r.bias != 0
-                || r.mult != 0
-                || r.shift != 0)
+        let uses_in1 = matches!(r.op, Op::Concat);
+        let uses_out = !matches!(r.op, Op::Head);
+        if !tensor_ok(r.inputs[0])
+            || (uses_in1 && !tensor_ok(r.inputs[1]))
+            || (uses_out && !tensor_ok(r.output))
         {
-            return Err(fault(LayerFault::Unused));
+            return Err(fault(LayerFault::TensorId));
         }
-        if !matches!(op, Op::Head) && r.exp != 0 {
-            return Err(fault(LayerFault::Unused));
-        }
-        if uses_params {
-            let cout = channels(r.out);
+        let p = r.params;
+        if r.op.has_params() {
+            let cout = channels(r.output);
             let n = cout.checked_mul(4).ok_or(fault(LayerFault::Data))?;
             let get = |off| self.data_range(off, n).ok_or(fault(LayerFault::Data));
             info.weights = self
-                .data_range(r.w_off, r.w_len as usize)
+                .data_range(p.weights, p.weights_len as usize)
                 .ok_or(fault(LayerFault::Data))?;
-            info.bias = I32s::Le(get(r.bias)?);
-            info.multipliers = I32s::Le(get(r.mult)?);
-            info.shifts = I32s::Le(get(r.shift)?);
+            info.bias = I32s::Le(get(p.bias)?);
+            info.multipliers = I32s::Le(get(p.multipliers)?);
+            info.shifts = I32s::Le(get(p.shifts)?);
         }
-        if matches!(op, Op::Head) {
+        if matches!(r.op, Op::Head) {
             info.exp_table = I32s::Le(
-                self.data_range(r.exp, EXP_TABLE_LEN * 4)
+                self.data_range(p.exp_table, EXP_TABLE_LEN * 4)
                     .ok_or(fault(LayerFault::Data))?,
             );
         }
@@ -842,12 +776,12 @@ impl<'a> ModelView<'a> {
             if self.tensor(a as u16).map(|t| t.parent.is_some()) != Some(false) {
                 continue;
             }
-            let (ao, al) = self.footprint(a as u16).ok_or(ModelError::Counts)?;
+            let (ao, al) = self.footprint(a as u16).ok_or(self.counts_err())?;
             for b in a + 1..self.tensors {
                 if self.tensor(b as u16).map(|t| t.parent.is_some()) != Some(false) {
                     continue;
                 }
-                let (bo, bl) = self.footprint(b as u16).ok_or(ModelError::Counts)?;
+                let (bo, bl) = self.footprint(b as u16).ok_or(self.counts_err())?;
                 let live_together = start[a] <= end[b] && start[b] <= end[a];
                 // Footprints end within the arena (checked), so these sums do not overflow.
                 let overlap = ao < bo + bl && bo < ao + al;
@@ -860,7 +794,10 @@ impl<'a> ModelView<'a> {
             }
         }
         if self.activation_len.checked_add(staging).is_none() {
-            return Err(ModelError::Counts);
+            return Err(ModelError::ArenaTooLarge {
+                activation: self.activation_len,
+                staging,
+            });
         }
         self.staging_len = staging;
         Ok(())
@@ -871,7 +808,7 @@ impl<'a> ModelView<'a> {
     /// the blob (its whole length less 16 bytes), no other memory; see the crate README for
     /// measured figures.
     pub fn verify_crc(&self) -> Result<(), ModelError> {
-        let stored = u32_at(self.bytes, 12).unwrap_or(0);
+        let stored = u32_at(self.bytes, layout::header::field::CRC).unwrap_or(0);
         let computed = crc32(self.bytes.get(CRC_START..).unwrap_or(&[]));
         if stored == computed {
             Ok(())

@@ -8,6 +8,7 @@
 
 pub mod blob;
 pub mod engine;
+pub mod layout;
 
 pub use blob::{LayerFault, LayerInfo, ModelError, ModelView, Op, TensorFault, TensorInfo};
 pub use engine::{run, Input};

@@ -216,16 +216,7 @@ impl<'a> I32s<'a> {
                 Some(&v) => v,
                 None => 0,
             },
-            I32s::Le(b) => {
-                let start = match i.checked_mul(4) {
-                    Some(s) => s,
-                    None => return 0,
-                };
-                match b.get(start..start.saturating_add(4)) {
-                    Some(&[b0, b1, b2, b3]) => i32::from_le_bytes([b0, b1, b2, b3]),
-                    _ => 0,
-                }
-            }
+            I32s::Le(b) => crate::wire::i32_at(b, i).unwrap_or(0),
         }
     }
 
