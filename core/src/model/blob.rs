@@ -87,14 +87,14 @@
 
 use crate::crc32::crc32;
 use crate::error::ConfigError;
+use crate::model::ops::{prepare, Step};
 use crate::model::layout::{
     self, data_start, entry, layer_entry_start, tensor_entry_start, HeaderRepr, LayerRepr,
     TensorRepr,
 };
-use crate::nn::head::{check_exp_table, EXP_TABLE_LEN, MAX_CLASSES};
-use crate::nn::pool::max_pool_2x2_output_shape;
+use crate::nn::head::EXP_TABLE_LEN;
 use crate::nn::tensor::{I32s, Layout, Shape};
-use crate::quant::{check_activation, check_multiplier, check_zero_point};
+use crate::quant::check_zero_point;
 use crate::wire::{range, u32_at};
 
 pub use crate::model::layout::{FORMAT_VERSION, INPUT_INT8, INPUT_RGB_U8, MAGIC, NO_TENSOR};
@@ -608,92 +608,6 @@ impl<'a> ModelView<'a> {
         Ok(info)
     }
 
-    /// Checks one layer's shapes and parameters (not the graph).
-    fn check_layer(&self, i: usize, l: &LayerInfo<'a>) -> Result<(), ModelError> {
-        let fault = |fault| ModelError::Layer {
-            layer: i as u16,
-            fault,
-        };
-        let quant = |e: ConfigError| fault(LayerFault::Quant(e));
-        let t = |id: u16| self.tensor(id).ok_or(fault(LayerFault::TensorId));
-        let a = t(l.inputs[0])?;
-        let (is, zin) = (a.shape(), a.zero_point);
-        let out = if l.output == NO_TENSOR {
-            None
-        } else {
-            Some(t(l.output)?)
-        };
-        match (l.op, out) {
-            (Op::Conv { .. }, Some(o)) | (Op::TransposeConv2x2, Some(o)) => {
-                let os = o.shape();
-                let (kk, up) = match l.op {
-                    Op::Conv { k } => {
-                        if k == 0 || k % 2 == 0 || k > crate::nn::conv::MAX_KERNEL_SIZE {
-                            return Err(quant(ConfigError::KernelSize));
-                        }
-                        (k, 1)
-                    }
-                    _ => (2, 2),
-                };
-                if is.height.checked_mul(up) != Some(os.height)
-                    || is.width.checked_mul(up) != Some(os.width)
-                {
-                    return Err(fault(LayerFault::Shape));
-                }
-                let n = (kk * kk)
-                    .checked_mul(is.channels)
-                    .and_then(|n| n.checked_mul(os.channels));
-                if n != Some(l.weights.len()) {
-                    return Err(fault(LayerFault::Data));
-                }
-                check_activation(l.act_min, l.act_max).map_err(quant)?;
-                for c in 0..os.channels {
-                    check_multiplier(l.multipliers.get(c), l.shifts.get(c)).map_err(quant)?;
-                }
-            }
-            (Op::MaxPool2x2, Some(o)) => {
-                if max_pool_2x2_output_shape(is) != Some(o.shape()) {
-                    return Err(fault(LayerFault::Shape));
-                }
-                if o.zero_point != zin {
-                    return Err(quant(ConfigError::QuantMismatch));
-                }
-            }
-            (Op::Concat, Some(o)) => {
-                let b = t(l.inputs[1])?;
-                let (bs, os) = (b.shape(), o.shape());
-                if is.height != os.height
-                    || is.width != os.width
-                    || bs.height != os.height
-                    || bs.width != os.width
-                    || is.channels.checked_add(bs.channels) != Some(os.channels)
-                {
-                    return Err(fault(LayerFault::Shape));
-                }
-                if zin != o.zero_point || b.zero_point != o.zero_point {
-                    return Err(quant(ConfigError::QuantMismatch));
-                }
-                // An input placed in the output's buffer must sit where the Concat puts it.
-                for (j, at) in [(0usize, 0usize), (1, is.channels)] {
-                    let x = if j == 0 { a } else { b };
-                    if x.parent == Some(l.output) && x.layout.offset != at {
-                        return Err(fault(LayerFault::SameBuffer));
-                    }
-                }
-            }
-            (Op::Head, None) => {
-                if is.channels > MAX_CLASSES {
-                    return Err(quant(ConfigError::ExpTable));
-                }
-                if check_exp_table(l.exp_table).is_err() {
-                    return Err(quant(ConfigError::ExpTable));
-                }
-            }
-            _ => return Err(fault(LayerFault::Unused)),
-        }
-        Ok(())
-    }
-
     fn check_layers_and_graph(&mut self) -> Result<(), ModelError> {
         const UNSET: u16 = u16::MAX;
         // Times: 0 = input, layer i = i + 1 (<= 256).
@@ -711,9 +625,9 @@ impl<'a> ModelView<'a> {
                 layer: i as u16,
                 fault,
             };
-            let l = self.layer(i)?;
-            self.check_layer(i, &l)?;
-            staging = staging.max(l.weights.len());
+            let step = Step::resolve(self, i)?;
+            staging = staging.max(prepare(&step)?);
+            let l = step.layer;
             let time = (i + 1) as u16;
             let n_in = if matches!(l.op, Op::Concat) { 2 } else { 1 };
             for &x in &l.inputs[..n_in] {

@@ -23,14 +23,8 @@
 //! exact, with no rounding. The input tensor is dense HWC with the model's channel count.
 
 use crate::error::{check_len, BufferKind, Error};
-use crate::model::blob::{ModelError, ModelView, Op, INPUT_RGB_U8};
-use crate::nn::concat::copy_channels;
-use crate::nn::conv::{conv2d, Conv2d};
-use crate::nn::head::argmax_confidence;
-use crate::nn::pool::max_pool_2x2;
-use crate::nn::requant::ChannelRequant;
-use crate::nn::tensor::{Layout, TensorMut};
-use crate::nn::upconv::{transpose_conv_2x2, TransposeConv2x2};
+use crate::model::blob::{ModelError, ModelView, INPUT_RGB_U8};
+use crate::model::ops::{eval, Buffers, Step};
 
 /// The network input.
 #[derive(Debug, Clone, Copy)]
@@ -46,59 +40,9 @@ fn run_err(e: Error) -> ModelError {
     ModelError::Run(e)
 }
 
-fn len_err(buffer: BufferKind, expected: usize, actual: usize) -> ModelError {
-    ModelError::Run(Error::BufferLength {
-        buffer,
-        expected,
-        actual,
-    })
-}
-
-/// The output range `out` mutably and the input range `inp` immutably, if both lie in
-/// `act` and do not overlap.
-fn split<'b>(
-    act: &'b mut [i8],
-    out: (usize, usize),
-    inp: (usize, usize),
-) -> Option<(&'b mut [i8], &'b [i8])> {
-    let (oo, ol) = out;
-    let (io, il) = inp;
-    let oe = oo.checked_add(ol)?;
-    let ie = io.checked_add(il)?;
-    if oe > act.len() || ie > act.len() {
-        return None;
-    }
-    let (left, rest) = act.split_at_mut(oo);
-    let (o, right) = rest.split_at_mut(ol);
-    let (left, right): (&'b [i8], &'b [i8]) = (left, right);
-    if ie <= oo {
-        Some((o, left.get(io..ie)?))
-    } else if io >= oe {
-        Some((o, right.get(io - oe..ie - oe)?))
-    } else {
-        None
-    }
-}
-
-/// Runs every layer of `view` on `input`, writing per-pixel classes and Q15 confidences
-/// (`H * W` each, for the logits' `H x W`).
-///
-/// Errors: wrong buffer lengths ([`ModelError::Run`] with the buffer named), an input kind
-/// the model does not take, and, only for a view whose bytes changed after validation,
-/// whatever the re-checks find. Nothing panics.
-pub fn run(
-    view: &ModelView<'_>,
-    input: Input<'_>,
-    arena: &mut [i8],
-    classes: &mut [u8],
-    confidence: &mut [u16],
-) -> Result<(), ModelError> {
-    check_len(BufferKind::Scratch, view.arena_len(), arena.len()).map_err(run_err)?;
-    let (act, staging) = arena.split_at_mut(view.activation_len().min(arena.len()));
-
-    // The input tensor.
-    let it = view.input();
-    let (off, len) = view.footprint(it).ok_or(ModelError::InputOutput)?;
+/// Writes `input` into the input tensor's place in the activation region `act`.
+fn write_input(view: &ModelView<'_>, input: Input<'_>, act: &mut [i8]) -> Result<(), ModelError> {
+    let (off, len) = view.footprint(view.input()).ok_or(ModelError::InputOutput)?;
     let dst = act
         .get_mut(off..off.saturating_add(len))
         .ok_or(ModelError::InputOutput)?;
@@ -118,98 +62,33 @@ pub fn run(
             dst.copy_from_slice(x);
         }
     }
+    Ok(())
+}
 
+/// Runs every layer of `view` on `input`, writing per-pixel classes and Q15 confidences
+/// (`H * W` each, for the logits' `H x W`).
+///
+/// Errors: wrong buffer lengths ([`ModelError::Run`] with the buffer named), an input kind
+/// the model does not take, and, only for a view whose bytes changed after validation,
+/// whatever the re-checks find. Nothing panics.
+pub fn run(
+    view: &ModelView<'_>,
+    input: Input<'_>,
+    arena: &mut [i8],
+    classes: &mut [u8],
+    confidence: &mut [u16],
+) -> Result<(), ModelError> {
+    check_len(BufferKind::Scratch, view.arena_len(), arena.len()).map_err(run_err)?;
+    let (act, staging) = arena.split_at_mut(view.activation_len().min(arena.len()));
+    write_input(view, input, act)?;
+    let mut m = Buffers {
+        act,
+        staging,
+        classes,
+        confidence,
+    };
     for i in 0..view.layer_count() {
-        let l = view.layer(i)?;
-        let bad = ModelError::Layer {
-            layer: i as u16,
-            fault: crate::model::blob::LayerFault::TensorId,
-        };
-        let a = view.tensor(l.inputs[0]).ok_or(bad)?;
-        let a_fp = view.footprint(l.inputs[0]).ok_or(bad)?;
-        if let Op::Head = l.op {
-            let data = act.get(a_fp.0..a_fp.0.saturating_add(a_fp.1)).ok_or(bad)?;
-            argmax_confidence(a.view(data), l.exp_table, classes, confidence).map_err(run_err)?;
-            continue;
-        }
-        let o = view.tensor(l.output).ok_or(bad)?;
-        let o_fp = view.footprint(l.output).ok_or(bad)?;
-        let overlap = ModelError::Overlap {
-            a: l.output,
-            b: l.inputs[0],
-        };
-        match l.op {
-            Op::Conv { .. } | Op::TransposeConv2x2 => {
-                let n = l.weights.len();
-                let have = staging.len();
-                let w = staging
-                    .get_mut(..n)
-                    .ok_or(len_err(BufferKind::Weights, n, have))?;
-                for (d, &s) in w.iter_mut().zip(l.weights) {
-                    *d = s as i8;
-                }
-                let w: &[i8] = w;
-                let (od, id) = split(act, o_fp, a_fp).ok_or(overlap)?;
-                let (x, y) = (a.view(id), o.view_mut(od));
-                let requant = ChannelRequant {
-                    bias: l.bias,
-                    multipliers: l.multipliers,
-                    shifts: l.shifts,
-                    act_min: l.act_min,
-                    act_max: l.act_max,
-                };
-                match l.op {
-                    Op::Conv { k } => conv2d(
-                        &Conv2d {
-                            kernel_size: k,
-                            weights: w,
-                            requant,
-                        },
-                        x,
-                        y,
-                    ),
-                    _ => transpose_conv_2x2(
-                        &TransposeConv2x2 {
-                            weights: w,
-                            requant,
-                        },
-                        x,
-                        y,
-                    ),
-                }
-                .map_err(run_err)?;
-            }
-            Op::MaxPool2x2 => {
-                let (od, id) = split(act, o_fp, a_fp).ok_or(overlap)?;
-                max_pool_2x2(a.view(id), o.view_mut(od)).map_err(run_err)?;
-            }
-            Op::Concat => {
-                let mut at = 0usize;
-                for &xi in &l.inputs {
-                    let x = view.tensor(xi).ok_or(bad)?;
-                    let c = x.shape().channels;
-                    if x.parent != Some(l.output) {
-                        // Not written in place: copy into the output's channel window.
-                        let x_fp = view.footprint(xi).ok_or(bad)?;
-                        let (od, id) = split(act, o_fp, x_fp)
-                            .ok_or(ModelError::Overlap { a: l.output, b: xi })?;
-                        let src = x.view(id);
-                        let dst = TensorMut {
-                            data: od,
-                            layout: Layout::window(
-                                x.shape(),
-                                o.layout.stride,
-                                o.layout.offset.saturating_add(at),
-                            ),
-                            zero_point: o.zero_point,
-                        };
-                        copy_channels(src, dst).map_err(run_err)?;
-                    }
-                    at = at.saturating_add(c);
-                }
-            }
-            Op::Head => {}
-        }
+        eval(&Step::resolve(view, i)?, &mut m)?;
     }
     Ok(())
 }

@@ -9,6 +9,7 @@
 pub mod blob;
 pub mod engine;
 pub mod layout;
+mod ops;
 
 pub use blob::{LayerFault, LayerInfo, ModelError, ModelView, Op, TensorFault, TensorInfo};
 pub use engine::{run, Input};

@@ -1,0 +1,328 @@
+//! Each op as a *prepare* and an *eval* (the TensorFlow Lite Micro split): prepare
+//! validates shapes and quantization parameters and states the op's scratch (weight
+//! staging bytes), once, at load ([`crate::model::ModelView::new_checked`]); eval only
+//! computes, on a layer whose operands were resolved by [`Step::resolve`].
+//!
+//! Eval still goes through the kernels, which re-check their shapes: a view whose bytes
+//! changed after validation (an upset) then gives an error, never a panic.
+
+use crate::error::{BufferKind, ConfigError, Error};
+use crate::model::blob::{LayerFault, LayerInfo, ModelError, ModelView, Op, TensorInfo};
+use crate::nn::concat::copy_channels;
+use crate::nn::conv::{conv2d, Conv2d, MAX_KERNEL_SIZE};
+use crate::nn::head::{argmax_confidence, check_exp_table, MAX_CLASSES};
+use crate::nn::pool::{max_pool_2x2, max_pool_2x2_output_shape};
+use crate::nn::requant::ChannelRequant;
+use crate::nn::tensor::{Layout, TensorMut};
+use crate::nn::upconv::{transpose_conv_2x2, TransposeConv2x2};
+use crate::quant::{check_activation, check_multiplier};
+
+/// A tensor operand: its entry and its buffer's arena byte range `(offset, len)`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Operand {
+    pub(crate) id: u16,
+    pub(crate) info: TensorInfo,
+    pub(crate) at: (usize, usize),
+}
+
+/// One layer with its operands resolved from the tables.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Step<'a> {
+    pub(crate) index: u16,
+    pub(crate) layer: LayerInfo<'a>,
+    pub(crate) input: Operand,
+    /// The second input (Concat only).
+    pub(crate) input2: Option<Operand>,
+    /// The output (every op but Head).
+    pub(crate) output: Option<Operand>,
+}
+
+impl<'a> Step<'a> {
+    /// Layer `i` of `view` with its tensors.
+    pub(crate) fn resolve(view: &ModelView<'a>, i: usize) -> Result<Self, ModelError> {
+        let layer = view.layer(i)?;
+        let index = i as u16;
+        let operand = |id: u16| -> Result<Operand, ModelError> {
+            let bad = ModelError::Layer {
+                layer: index,
+                fault: LayerFault::TensorId,
+            };
+            Ok(Operand {
+                id,
+                info: view.tensor(id).ok_or(bad)?,
+                at: view.footprint(id).ok_or(bad)?,
+            })
+        };
+        let input2 = match layer.op {
+            Op::Concat => Some(operand(layer.inputs[1])?),
+            _ => None,
+        };
+        let output = match layer.op {
+            Op::Head => None,
+            _ => Some(operand(layer.output)?),
+        };
+        Ok(Step {
+            index,
+            layer,
+            input: operand(layer.inputs[0])?,
+            input2,
+            output,
+        })
+    }
+
+    fn fault(&self, fault: LayerFault) -> ModelError {
+        ModelError::Layer {
+            layer: self.index,
+            fault,
+        }
+    }
+
+    /// The output operand (resolved for every op but Head).
+    fn out(&self) -> Result<Operand, ModelError> {
+        self.output.ok_or(self.fault(LayerFault::TensorId))
+    }
+}
+
+/// Validates `step`'s shapes and parameters and returns its scratch: the weight staging
+/// bytes it needs (0 for ops without weights).
+pub(crate) fn prepare(step: &Step<'_>) -> Result<usize, ModelError> {
+    match step.layer.op {
+        Op::Conv { k } => prepare_conv(step, k),
+        Op::TransposeConv2x2 => prepare_transpose_conv(step),
+        Op::MaxPool2x2 => prepare_max_pool(step),
+        Op::Concat => prepare_concat(step),
+        Op::Head => prepare_head(step),
+    }
+}
+
+fn quant(step: &Step<'_>, e: ConfigError) -> ModelError {
+    step.fault(LayerFault::Quant(e))
+}
+
+/// Weights of `kk * C_in * C_out` bytes, a valid activation range and valid per-channel
+/// multipliers and shifts, for an output `up` times the input's height and width.
+fn prepare_weighted(step: &Step<'_>, kk: usize, up: usize) -> Result<usize, ModelError> {
+    let l = &step.layer;
+    let (is, os) = (step.input.info.shape(), step.out()?.info.shape());
+    if is.height.checked_mul(up) != Some(os.height) || is.width.checked_mul(up) != Some(os.width)
+    {
+        return Err(step.fault(LayerFault::Shape));
+    }
+    let n = kk
+        .checked_mul(is.channels)
+        .and_then(|n| n.checked_mul(os.channels));
+    if n != Some(l.weights.len()) {
+        return Err(step.fault(LayerFault::Data));
+    }
+    check_activation(l.act_min, l.act_max).map_err(|e| quant(step, e))?;
+    for c in 0..os.channels {
+        check_multiplier(l.multipliers.get(c), l.shifts.get(c)).map_err(|e| quant(step, e))?;
+    }
+    Ok(l.weights.len())
+}
+
+fn prepare_conv(step: &Step<'_>, k: usize) -> Result<usize, ModelError> {
+    if k == 0 || k % 2 == 0 || k > MAX_KERNEL_SIZE {
+        return Err(quant(step, ConfigError::KernelSize));
+    }
+    prepare_weighted(step, k * k, 1)
+}
+
+fn prepare_transpose_conv(step: &Step<'_>) -> Result<usize, ModelError> {
+    prepare_weighted(step, 4, 2)
+}
+
+fn prepare_max_pool(step: &Step<'_>) -> Result<usize, ModelError> {
+    let (a, o) = (step.input.info, step.out()?.info);
+    if max_pool_2x2_output_shape(a.shape()) != Some(o.shape()) {
+        return Err(step.fault(LayerFault::Shape));
+    }
+    if o.zero_point != a.zero_point {
+        return Err(quant(step, ConfigError::QuantMismatch));
+    }
+    Ok(0)
+}
+
+fn prepare_concat(step: &Step<'_>) -> Result<usize, ModelError> {
+    let a = step.input;
+    let b = step.input2.ok_or(step.fault(LayerFault::TensorId))?;
+    let o = step.out()?;
+    let (is, bs, os) = (a.info.shape(), b.info.shape(), o.info.shape());
+    if is.height != os.height
+        || is.width != os.width
+        || bs.height != os.height
+        || bs.width != os.width
+        || is.channels.checked_add(bs.channels) != Some(os.channels)
+    {
+        return Err(step.fault(LayerFault::Shape));
+    }
+    if a.info.zero_point != o.info.zero_point || b.info.zero_point != o.info.zero_point {
+        return Err(quant(step, ConfigError::QuantMismatch));
+    }
+    // An input placed in the output's buffer must sit where the Concat puts it.
+    for (x, at) in [(a, 0), (b, is.channels)] {
+        if x.info.parent == Some(o.id) && x.info.layout.offset != at {
+            return Err(step.fault(LayerFault::SameBuffer));
+        }
+    }
+    Ok(0)
+}
+
+fn prepare_head(step: &Step<'_>) -> Result<usize, ModelError> {
+    if step.input.info.shape().channels > MAX_CLASSES
+        || check_exp_table(step.layer.exp_table).is_err()
+    {
+        return Err(quant(step, ConfigError::ExpTable));
+    }
+    Ok(0)
+}
+
+/// The caller memory a step computes in.
+pub(crate) struct Buffers<'m> {
+    /// The activation region of the arena.
+    pub(crate) act: &'m mut [i8],
+    /// The weight staging region of the arena.
+    pub(crate) staging: &'m mut [i8],
+    /// Per-pixel classes (Head).
+    pub(crate) classes: &'m mut [u8],
+    /// Per-pixel Q15 confidences (Head).
+    pub(crate) confidence: &'m mut [u16],
+}
+
+/// Runs a prepared step.
+pub(crate) fn eval(step: &Step<'_>, m: &mut Buffers<'_>) -> Result<(), ModelError> {
+    match step.layer.op {
+        Op::Conv { k } => eval_conv(step, k, m),
+        Op::TransposeConv2x2 => eval_transpose_conv(step, m),
+        Op::MaxPool2x2 => eval_max_pool(step, m),
+        Op::Concat => eval_concat(step, m),
+        Op::Head => eval_head(step, m),
+    }
+}
+
+fn run_err(e: Error) -> ModelError {
+    ModelError::Run(e)
+}
+
+/// The output range `out` mutably and the input range `inp` immutably, if both lie in
+/// `act` and do not overlap.
+fn split<'b>(
+    act: &'b mut [i8],
+    out: (usize, usize),
+    inp: (usize, usize),
+) -> Option<(&'b mut [i8], &'b [i8])> {
+    let (oo, ol) = out;
+    let (io, il) = inp;
+    let oe = oo.checked_add(ol)?;
+    let ie = io.checked_add(il)?;
+    if oe > act.len() || ie > act.len() {
+        return None;
+    }
+    let (left, rest) = act.split_at_mut(oo);
+    let (o, right) = rest.split_at_mut(ol);
+    let (left, right): (&'b [i8], &'b [i8]) = (left, right);
+    if ie <= oo {
+        Some((o, left.get(io..ie)?))
+    } else if io >= oe {
+        Some((o, right.get(io - oe..ie - oe)?))
+    } else {
+        None
+    }
+}
+
+/// The output buffer mutably and input `x`'s immutably.
+fn split_operands<'b>(
+    act: &'b mut [i8],
+    o: &Operand,
+    x: &Operand,
+) -> Result<(&'b mut [i8], &'b [i8]), ModelError> {
+    split(act, o.at, x.at).ok_or(ModelError::Overlap { a: o.id, b: x.id })
+}
+
+/// Copies the layer's weights into the staging area (the kernels take `&[i8]`).
+fn stage<'b>(step: &Step<'_>, staging: &'b mut [i8]) -> Result<&'b [i8], ModelError> {
+    let w = step.layer.weights;
+    let have = staging.len();
+    let dst = staging.get_mut(..w.len()).ok_or(run_err(Error::BufferLength {
+        buffer: BufferKind::Weights,
+        expected: w.len(),
+        actual: have,
+    }))?;
+    for (d, &s) in dst.iter_mut().zip(w) {
+        *d = s as i8;
+    }
+    Ok(dst)
+}
+
+fn requant<'a>(l: &LayerInfo<'a>) -> ChannelRequant<'a> {
+    ChannelRequant {
+        bias: l.bias,
+        multipliers: l.multipliers,
+        shifts: l.shifts,
+        act_min: l.act_min,
+        act_max: l.act_max,
+    }
+}
+
+fn eval_conv(step: &Step<'_>, k: usize, m: &mut Buffers<'_>) -> Result<(), ModelError> {
+    let weights = stage(step, m.staging)?;
+    let o = step.out()?;
+    let (od, id) = split_operands(m.act, &o, &step.input)?;
+    let conv = Conv2d {
+        kernel_size: k,
+        weights,
+        requant: requant(&step.layer),
+    };
+    conv2d(&conv, step.input.info.view(id), o.info.view_mut(od)).map_err(run_err)
+}
+
+fn eval_transpose_conv(step: &Step<'_>, m: &mut Buffers<'_>) -> Result<(), ModelError> {
+    let weights = stage(step, m.staging)?;
+    let o = step.out()?;
+    let (od, id) = split_operands(m.act, &o, &step.input)?;
+    let up = TransposeConv2x2 {
+        weights,
+        requant: requant(&step.layer),
+    };
+    transpose_conv_2x2(&up, step.input.info.view(id), o.info.view_mut(od)).map_err(run_err)
+}
+
+fn eval_max_pool(step: &Step<'_>, m: &mut Buffers<'_>) -> Result<(), ModelError> {
+    let o = step.out()?;
+    let (od, id) = split_operands(m.act, &o, &step.input)?;
+    max_pool_2x2(step.input.info.view(id), o.info.view_mut(od)).map_err(run_err)
+}
+
+/// Copies each input not written in place into its channel window of the output.
+fn eval_concat(step: &Step<'_>, m: &mut Buffers<'_>) -> Result<(), ModelError> {
+    let o = step.out()?;
+    let b = step.input2.ok_or(step.fault(LayerFault::TensorId))?;
+    let at_b = step.input.info.shape().channels;
+    for (x, at) in [(step.input, 0), (b, at_b)] {
+        if x.info.parent == Some(o.id) {
+            continue;
+        }
+        let (od, id) = split_operands(m.act, &o, &x)?;
+        let dst = TensorMut {
+            data: od,
+            layout: Layout::window(
+                x.info.shape(),
+                o.info.layout.stride,
+                o.info.layout.offset.saturating_add(at),
+            ),
+            zero_point: o.info.zero_point,
+        };
+        copy_channels(x.info.view(id), dst).map_err(run_err)?;
+    }
+    Ok(())
+}
+
+fn eval_head(step: &Step<'_>, m: &mut Buffers<'_>) -> Result<(), ModelError> {
+    let (off, len) = step.input.at;
+    let data = m
+        .act
+        .get(off..off.saturating_add(len))
+        .ok_or(step.fault(LayerFault::TensorId))?;
+    let logits = step.input.info.view(data);
+    argmax_confidence(logits, step.layer.exp_table, m.classes, m.confidence).map_err(run_err)
+}
