@@ -46,14 +46,12 @@ impl Point {
     }
 }
 
-/// Scratch for [`backproject`]: one Q30 ray term (`[i64; 3]`) per image column.
+/// The element of [`backproject`]'s scratch: a column's Q30 ray terms.
+pub type RayTerm = [i64; 3];
+
+/// Scratch for [`backproject`], in [`RayTerm`]s: one per image column.
 pub fn backproject_scratch_len(camera: &Camera) -> usize {
     camera.intrinsics.width as usize
-}
-
-/// Bytes of scratch [`backproject`] needs.
-pub fn backproject_scratch_bytes(camera: &Camera) -> usize {
-    backproject_scratch_len(camera) * core::mem::size_of::<[i64; 3]>()
 }
 
 /// `R * e * (x_q16 - c_q16) / f_q16` in Q30 for axis column `col` of `R`.

@@ -8,7 +8,7 @@
 //! [`GeometryConfig::scratch_bytes`] give the sizes before the first frame.
 
 use crate::angle::Angle;
-use crate::backproject::{backproject, backproject_scratch_len, Point};
+use crate::backproject::{backproject, backproject_scratch_len, Point, RayTerm};
 use crate::camera::Camera;
 use crate::cost::Cost;
 use crate::error::{check_len, BufferKind, Error};
@@ -57,13 +57,23 @@ impl GeometryConfig {
             + self.grid.cells() * size_of::<Cost>()
     }
 
-    /// Bytes of working memory ([`Scratch`]).
+    /// Elements of each [`Scratch`] buffer, as each stage states its own.
+    pub fn scratch_lens(&self) -> ScratchLens {
+        ScratchLens {
+            rays: backproject_scratch_len(&self.camera),
+            moments: normals_scratch_len(self.camera.intrinsics.width as usize),
+            cells: grid_scratch_len(&self.grid),
+        }
+    }
+
+    /// Bytes of working memory ([`Scratch`]): the stages' lengths times their element
+    /// sizes (the one place scratch elements become bytes).
     pub fn scratch_bytes(&self) -> usize {
         use core::mem::size_of;
-        let w = self.camera.intrinsics.width as usize;
-        backproject_scratch_len(&self.camera) * size_of::<[i64; 3]>()
-            + normals_scratch_len(w) * size_of::<WindowMoments>()
-            + grid_scratch_len(&self.grid) * size_of::<CellAccumulator>()
+        let l = self.scratch_lens();
+        l.rays * size_of::<RayTerm>()
+            + l.moments * size_of::<WindowMoments>()
+            + l.cells * size_of::<CellAccumulator>()
     }
 }
 
@@ -83,10 +93,21 @@ pub struct FrameBuffers<'a> {
     pub grid: &'a mut [Cost],
 }
 
+/// Elements of each [`Scratch`] buffer ([`GeometryConfig::scratch_lens`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ScratchLens {
+    /// [`Scratch::rays`] ([`crate::backproject::backproject_scratch_len`]).
+    pub rays: usize,
+    /// [`Scratch::moments`] ([`crate::normals::normals_scratch_len`]).
+    pub moments: usize,
+    /// [`Scratch::cells`] ([`crate::grid::grid_scratch_len`]).
+    pub cells: usize,
+}
+
 /// Working memory: may be shared with other stages between frames.
 pub struct Scratch<'a> {
     /// Q30 ray terms, one per column.
-    pub rays: &'a mut [[i64; 3]],
+    pub rays: &'a mut [RayTerm],
     /// Column moments, one per column.
     pub moments: &'a mut [WindowMoments],
     /// Cell accumulators, one per cell.

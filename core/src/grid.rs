@@ -110,11 +110,6 @@ pub fn grid_scratch_len(config: &GridConfig) -> usize {
     config.cells()
 }
 
-/// Bytes of scratch [`aggregate`] needs.
-pub fn grid_scratch_bytes(config: &GridConfig) -> usize {
-    grid_scratch_len(config) * core::mem::size_of::<CellAccumulator>()
-}
-
 /// Fills the pixel-to-cell table; returns how many points landed in the grid.
 pub fn assign_cells(
     config: &GridConfig,

@@ -1,7 +1,9 @@
 //! Regolith core: depth frame in, robot-centric traversability cost grid out.
 //!
 //! `#![no_std]`, no `alloc`, no `unsafe`. Every buffer is provided by the caller, and every
-//! stage states how much scratch it needs (`*_scratch_len`). The per-frame path uses integer
+//! stage states how much scratch it needs as `*_scratch_len(..)`, in elements of its documented
+//! scratch type (bytes: [`geometry::GeometryConfig::scratch_bytes`]; a model's arena:
+//! [`model::ModelView::arena_len`]). The per-frame path uses integer
 //! arithmetic only, so the same input gives the same bits on every CPU (big-endian included).
 //! Floating point appears only where configuration in degrees or metres is turned into fixed
 //! point, once, before the first frame.
@@ -21,6 +23,7 @@
 #![no_std]
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
+#![deny(unused, dead_code)]
 
 pub mod angle;
 pub mod backproject;

@@ -176,11 +176,6 @@ pub fn normals_scratch_len(width: usize) -> usize {
     width
 }
 
-/// Bytes of scratch [`estimate_normals`] needs.
-pub fn normals_scratch_bytes(width: usize) -> usize {
-    normals_scratch_len(width) * core::mem::size_of::<WindowMoments>()
-}
-
 /// Estimates one oriented normal per pixel of a `width` x `height` organised cloud.
 ///
 /// Returns the number of known normals.

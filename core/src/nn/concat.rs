@@ -10,8 +10,6 @@
 use crate::error::{BufferKind, ConfigError, Error};
 use crate::nn::tensor::{Layout, Shape, TensorMut, TensorRef};
 
-/// Scratch needed by [`concat_channels`] and [`copy_channels`]: none.
-pub const CONCAT_SCRATCH_LEN: usize = 0;
 
 /// Copies `src` into `dst`'s window. Shapes and zero points must be equal.
 ///

@@ -35,9 +35,6 @@ pub const IM2COL_LEN: usize = 512;
 /// Largest supported kernel side.
 pub const MAX_KERNEL_SIZE: usize = 7;
 
-/// Scratch needed by [`conv2d`] from the caller: none. (It gathers each pixel's taps into
-/// a fixed stack buffer of [`IM2COL_LEN`] `i16`, 1 KiB, whatever the layer size.)
-pub const CONV2D_SCRATCH_LEN: usize = 0;
 
 /// A convolution layer's constants.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -25,8 +25,6 @@ pub const EXP_ONE: i32 = 1 << 30;
 pub const CONFIDENCE_ONE: u16 = 1 << 15;
 /// Most classes a head can have (class indices are `u8`).
 pub const MAX_CLASSES: usize = 256;
-/// Scratch needed by [`argmax_confidence`]: none.
-pub const HEAD_SCRATCH_LEN: usize = 0;
 
 /// Checks a head's exp table: 256 entries, `table[0]` in `[1, 2^30]`, every entry in
 /// `[0, 2^30]`. (Models are checked at load; each call re-checks, 256 reads.)

@@ -14,8 +14,9 @@
 //! int32 at scale `s_in * s_w[c]`; requantization is [`crate::quant`]'s. Every kernel
 //! borrows its input and output (one may be a channel window of a wider buffer, so an
 //! engine carves all of them from one arena with `split_at_mut`), validates every shape,
-//! length and parameter before writing anything, and needs no scratch (each module's
-//! `*_SCRATCH_LEN` is 0). Arithmetic is integer and exact, so loop order and vector width do
+//! length and parameter before writing anything, and needs no caller scratch ([`conv`]
+//! gathers each pixel's taps into a fixed stack buffer of [`conv::IM2COL_LEN`] `i16`, 1 KiB,
+//! whatever the layer size). Arithmetic is integer and exact, so loop order and vector width do
 //! not change the bits; inner loops run over contiguous channels for the vectoriser.
 
 pub mod concat;

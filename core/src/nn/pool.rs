@@ -6,8 +6,6 @@
 use crate::error::{BufferKind, ConfigError, Error};
 use crate::nn::tensor::{Shape, TensorMut, TensorRef};
 
-/// Scratch needed by [`max_pool_2x2`]: none.
-pub const MAX_POOL_2X2_SCRATCH_LEN: usize = 0;
 
 /// The output shape of pooling `input`: `(H / 2, W / 2, C)`, or `None` when `H` or `W` is
 /// below 2.

@@ -11,8 +11,6 @@ use crate::error::{check_len, BufferKind, ConfigError, Error};
 use crate::nn::requant::{dot_tile, BlockRequant, ChannelRequant, TILE_CHANNELS, TILE_PIXELS};
 use crate::nn::tensor::{Layout, Shape, TensorMut, TensorRef};
 
-/// Scratch needed by [`transpose_conv_2x2`]: none.
-pub const TRANSPOSE_CONV_2X2_SCRATCH_LEN: usize = 0;
 
 /// A transposed-convolution layer's constants.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
