@@ -23,7 +23,12 @@ impl Angle {
     /// Converts degrees in `[0, 360)` to the nearest binary angle. Configuration time only.
     pub fn from_degrees(deg: f64) -> Result<Angle, ConfigError> {
         if !deg.is_finite() || !(0.0..360.0).contains(&deg) {
-            return Err(ConfigError::NotFinite);
+            return Err(ConfigError::NotFinite(crate::error::Bound::new(
+                "angle (deg)",
+                deg,
+                0.0,
+                360.0,
+            )));
         }
         let units = deg / 360.0 * 4_294_967_296.0 + 0.5;
         // 359.99999999 deg rounds up to a full turn, which is 0.

@@ -12,7 +12,7 @@
 //! *are* the configuration: references and tests read them back as exact reals.
 
 use crate::backproject::MAX_COORD_MM;
-use crate::error::ConfigError;
+use crate::error::{Bound, ConfigError, RotationFault};
 
 /// Largest accepted image width or height, in pixels.
 pub const MAX_DIMENSION: u16 = 4096;
@@ -50,9 +50,11 @@ impl Intrinsics {
         cx: f64,
         cy: f64,
     ) -> Result<Intrinsics, ConfigError> {
-        let q = |x: f64| -> Result<i32, ConfigError> {
+        let q = |field: &'static str, x: f64| -> Result<i32, ConfigError> {
             if !x.is_finite() || x.abs() > 32_000.0 {
-                return Err(ConfigError::Intrinsics);
+                return Err(ConfigError::Intrinsics(Bound::new(
+                    field, x, -32_000.0, 32_000.0,
+                )));
             }
             let s = x * 65536.0;
             Ok(if s >= 0.0 { s + 0.5 } else { s - 0.5 } as i32)
@@ -60,10 +62,10 @@ impl Intrinsics {
         let i = Intrinsics {
             width,
             height,
-            fx_q16: q(fx)?,
-            fy_q16: q(fy)?,
-            cx_q16: q(cx)?,
-            cy_q16: q(cy)?,
+            fx_q16: q("fx (px)", fx)?,
+            fy_q16: q("fy (px)", fy)?,
+            cx_q16: q("cx (px)", cx)?,
+            cy_q16: q("cy (px)", cy)?,
         };
         i.validate()?;
         Ok(i)
@@ -72,23 +74,29 @@ impl Intrinsics {
     /// Checks sizes and ranges: `1 <= width, height <= MAX_DIMENSION`, focal lengths at
     /// least 1 pixel, principal point within one image size of the image.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        if self.width == 0
-            || self.height == 0
-            || self.width > MAX_DIMENSION
-            || self.height > MAX_DIMENSION
-        {
-            return Err(ConfigError::ImageSize);
+        let max = MAX_DIMENSION as f64;
+        for (field, v) in [("image width (px)", self.width), ("image height (px)", self.height)] {
+            if v == 0 || v > MAX_DIMENSION {
+                return Err(ConfigError::ImageSize(Bound::new(field, v as f64, 1.0, max)));
+            }
         }
+        let px = |q: i64| q as f64 / Q16 as f64;
         let (w, h) = (self.width as i64 * Q16, self.height as i64 * Q16);
-        let (cx, cy) = (self.cx_q16 as i64, self.cy_q16 as i64);
-        if (self.fx_q16 as i64) < Q16
-            || (self.fy_q16 as i64) < Q16
-            || cx < -w
-            || cx > 2 * w
-            || cy < -h
-            || cy > 2 * h
-        {
-            return Err(ConfigError::Intrinsics);
+        let checks = [
+            ("fx (px)", self.fx_q16 as i64, Q16, i32::MAX as i64),
+            ("fy (px)", self.fy_q16 as i64, Q16, i32::MAX as i64),
+            ("cx (px)", self.cx_q16 as i64, -w, 2 * w),
+            ("cy (px)", self.cy_q16 as i64, -h, 2 * h),
+        ];
+        for (field, v, lo, hi) in checks {
+            if v < lo || v > hi {
+                return Err(ConfigError::Intrinsics(Bound::new(
+                    field,
+                    px(v),
+                    px(lo),
+                    px(hi),
+                )));
+            }
         }
         Ok(())
     }
@@ -102,8 +110,20 @@ impl Intrinsics {
     /// `f' = f / k`, `c' = (c - (k - 1) / 2) / k` (a block's centre), each rounded to
     /// nearest in Q16. `k` must divide both dimensions.
     pub fn downscaled(&self, k: u16) -> Result<Intrinsics, ConfigError> {
-        if k == 0 || self.width % k != 0 || self.height % k != 0 {
-            return Err(ConfigError::Downscale);
+        if k == 0 {
+            return Err(ConfigError::Downscale(Bound::new(
+                "downscale factor",
+                0.0,
+                1.0,
+                self.width.min(self.height) as f64,
+            )));
+        }
+        if self.width % k != 0 || self.height % k != 0 {
+            return Err(ConfigError::DownscaleDivides {
+                k: k as u32,
+                width: self.width as u32,
+                height: self.height as u32,
+            });
         }
         let k64 = k as i64;
         let off = (k64 - 1) * (Q16 / 2);
@@ -140,7 +160,9 @@ impl Extrinsics {
         for (row_out, row_in) in r.iter_mut().zip(rotation.iter()) {
             for (o, &x) in row_out.iter_mut().zip(row_in.iter()) {
                 if !x.is_finite() || x.abs() > 1.000_001 {
-                    return Err(ConfigError::Rotation);
+                    return Err(ConfigError::Rotation {
+                        fault: RotationFault::Entry,
+                    });
                 }
                 let s = x * Q30 as f64;
                 *o = if s >= 0.0 { s + 0.5 } else { s - 0.5 } as i32;
@@ -148,8 +170,14 @@ impl Extrinsics {
         }
         let mut t = [0i32; 3];
         for (o, &x) in t.iter_mut().zip(translation_m.iter()) {
+            let max_m = MAX_COORD_MM as f64 / 1000.0;
             if !x.is_finite() || (x * 1000.0).abs() > MAX_COORD_MM as f64 {
-                return Err(ConfigError::Translation);
+                return Err(ConfigError::Translation(Bound::new(
+                    "translation (m)",
+                    x,
+                    -max_m,
+                    max_m,
+                )));
             }
             let s = x * 1000.0;
             *o = if s >= 0.0 { s + 0.5 } else { s - 0.5 } as i32;
@@ -166,7 +194,12 @@ impl Extrinsics {
     /// looking along +x and pitched down by `tilt_deg`. Uses `micromath` (f32) once.
     pub fn mast(height_m: f32, forward_m: f32, tilt_deg: f32) -> Result<Self, ConfigError> {
         if !tilt_deg.is_finite() || !(-90.0..=90.0).contains(&tilt_deg) {
-            return Err(ConfigError::NotFinite);
+            return Err(ConfigError::NotFinite(Bound::new(
+                "tilt (deg)",
+                tilt_deg as f64,
+                -90.0,
+                90.0,
+            )));
         }
         let t = tilt_deg * (core::f32::consts::PI / 180.0);
         let (s, c) = (
@@ -184,7 +217,9 @@ impl Extrinsics {
         let r = &self.rotation_q30;
         // Entries of a rotation are within [-1, 1]; this also keeps the sums below in i64.
         if r.iter().flatten().any(|&x| x.unsigned_abs() > 1 << 30) {
-            return Err(ConfigError::Rotation);
+            return Err(ConfigError::Rotation {
+                fault: RotationFault::Entry,
+            });
         }
         const TOL: i64 = 1 << 40; // 2^-20 in Q60
         for i in 0..3 {
@@ -195,7 +230,9 @@ impl Extrinsics {
                 }
                 let want = if i == j { 1i64 << 60 } else { 0 };
                 if (dot - want).abs() > TOL {
-                    return Err(ConfigError::Rotation);
+                    return Err(ConfigError::Rotation {
+                        fault: RotationFault::NotOrthonormal,
+                    });
                 }
             }
         }
@@ -205,14 +242,20 @@ impl Extrinsics {
             - m(0, 1) * (m(1, 0) * m(2, 2) - m(1, 2) * m(2, 0))
             + m(0, 2) * (m(1, 0) * m(2, 1) - m(1, 1) * m(2, 0));
         if det <= 0 {
-            return Err(ConfigError::Rotation);
+            return Err(ConfigError::Rotation {
+                fault: RotationFault::Reflection,
+            });
         }
-        if self
-            .translation_mm
-            .iter()
-            .any(|&t| t.unsigned_abs() > MAX_COORD_MM as u32)
-        {
-            return Err(ConfigError::Translation);
+        for &t in &self.translation_mm {
+            if t.unsigned_abs() > MAX_COORD_MM as u32 {
+                let max = MAX_COORD_MM as f64;
+                return Err(ConfigError::Translation(Bound::new(
+                    "translation (mm)",
+                    t as f64,
+                    -max,
+                    max,
+                )));
+            }
         }
         Ok(())
     }

@@ -8,7 +8,7 @@
 //! max_spread_permille * min`. Its value is then the rounded mean of the valid samples;
 //! otherwise it is 0 (invalid). Loops are bounded by the image size.
 
-use crate::error::{check_len, BufferKind, ConfigError, Error};
+use crate::error::{check_len, Bound, BufferKind, ConfigError, Error};
 
 /// Largest accepted factor.
 pub const MAX_FACTOR: usize = 16;
@@ -38,14 +38,29 @@ impl Default for DepthRule {
 }
 
 fn check_shape(width: usize, height: usize, k: usize) -> Result<(usize, usize), Error> {
-    if k == 0 || k > MAX_FACTOR || width == 0 || height == 0 || width % k != 0 || height % k != 0 {
-        return Err(ConfigError::Downscale.into());
+    if k == 0 || k > MAX_FACTOR {
+        let b = Bound::new("downscale factor", k as f64, 1.0, MAX_FACTOR as f64);
+        return Err(ConfigError::Downscale(b).into());
     }
     // Every size product below must fit in usize, also on 32-bit targets.
-    width
-        .checked_mul(height)
-        .and_then(|n| n.checked_mul(3))
-        .ok_or(Error::Config(ConfigError::Downscale))?;
+    let max = usize::MAX / 3 / width.max(1);
+    if width == 0 || height == 0 || height > max {
+        let field = if width == 0 {
+            "input width (px)"
+        } else {
+            "input height (px)"
+        };
+        let v = if width == 0 { 0 } else { height };
+        return Err(ConfigError::ImageSize(Bound::new(field, v as f64, 1.0, max as f64)).into());
+    }
+    if width % k != 0 || height % k != 0 {
+        return Err(ConfigError::DownscaleDivides {
+            k: k as u32,
+            width: width as u32,
+            height: height as u32,
+        }
+        .into());
+    }
     Ok((width / k, height / k))
 }
 

@@ -374,8 +374,32 @@ mod tests {
 
     #[test]
     fn extreme_entries_do_not_overflow() {
+        // The output contract: largest component in [2^29, 2^30).
+        let scaled = |v: [i32; 3]| {
+            let m = v.iter().map(|x| x.unsigned_abs()).max().unwrap_or(0);
+            (1 << 29..1 << 30).contains(&m)
+        };
+        // Rank one (eigenvalues 3b, 0, 0): the smallest is not separated.
         let big = i64::MAX / 4;
-        let _ = smallest_eigenvector(&[big, big, big, big, big, big]);
-        let _ = smallest_eigenvector(&[i64::MIN, 0, i64::MAX, -1, 7, i64::MIN]);
+        assert_eq!(smallest_eigenvector(&[big, big, big, big, big, big]), None);
+        // Diagonal at the top of the range: the normal is the z axis.
+        let v = smallest_eigenvector(&[i64::MAX, 0, 0, i64::MAX, 0, 1 << 40]).unwrap();
+        assert_eq!((v[0], v[1]), (0, 0));
+        assert!(scaled(v), "{v:?}");
+        // Scale invariance: a general covariance and the same one times 2^48 (entries
+        // near 2^60) give the same direction.
+        let c: Sym3 = [5000, 1000, 200, 4000, 300, 100];
+        let small = smallest_eigenvector(&c).unwrap();
+        let large = smallest_eigenvector(&c.map(|x| x << 48)).unwrap();
+        assert!(scaled(small) && scaled(large));
+        let dot: f64 = (0..3).map(|i| small[i] as f64 * large[i] as f64).sum();
+        let norm = |v: [i32; 3]| v.iter().map(|&x| (x as f64).powi(2)).sum::<f64>().sqrt();
+        let cos = dot.abs() / (norm(small) * norm(large));
+        assert!(cos > 0.999_999, "{small:?} vs {large:?}");
+        // Not a covariance at all, with i64::MIN entries: an answer, if any, keeps the
+        // contract.
+        if let Some(v) = smallest_eigenvector(&[i64::MIN, 0, i64::MAX, -1, 7, i64::MIN]) {
+            assert!(scaled(v), "{v:?}");
+        }
     }
 }

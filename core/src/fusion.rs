@@ -6,7 +6,7 @@
 //! an LSB from the real weighted sum of the same Q15 inputs.
 
 use crate::cost::Cost;
-use crate::error::{check_len, BufferKind, ConfigError, Error};
+use crate::error::{check_len, BufferKind, ConfigError, Error, Real};
 
 /// Two Q15 weights summing to 1.0.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -26,7 +26,10 @@ impl Weights {
     /// Validated Q15 weights: `first + second` must be 32768.
     pub fn new(first: u16, second: u16) -> Result<Self, ConfigError> {
         if first as u32 + second as u32 != 32768 {
-            return Err(ConfigError::Weights);
+            return Err(ConfigError::Weights {
+                first: Real::new(first as f64),
+                second: Real::new(second as f64),
+            });
         }
         Ok(Weights { first, second })
     }
@@ -34,7 +37,10 @@ impl Weights {
     /// The first weight as a real in `[0, 1]`, rounded to Q15; the second is the rest.
     pub fn from_first(w: f64) -> Result<Self, ConfigError> {
         if !w.is_finite() || !(0.0..=1.0).contains(&w) {
-            return Err(ConfigError::Weights);
+            return Err(ConfigError::Weights {
+                first: Real::new(w * 32768.0),
+                second: Real::new(32768.0 - w * 32768.0),
+            });
         }
         let first = (w * 32768.0 + 0.5) as u16;
         Self::new(first, 32768 - first)

@@ -57,12 +57,20 @@ impl GridConfig {
 
     /// Checks sizes: non-zero, at most [`MAX_CELLS`] cells.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        if self.cells_x == 0
-            || self.cells_y == 0
-            || self.resolution_mm == 0
-            || self.cells() > MAX_CELLS
-        {
-            return Err(ConfigError::Grid);
+        let bound = |field, v: usize, max: usize| {
+            ConfigError::Grid(crate::error::Bound::new(field, v as f64, 1.0, max as f64))
+        };
+        if self.cells_x == 0 {
+            return Err(bound("grid cells along x", 0, MAX_CELLS));
+        }
+        if self.cells_y == 0 {
+            return Err(bound("grid cells along y", 0, MAX_CELLS));
+        }
+        if self.resolution_mm == 0 {
+            return Err(bound("grid resolution (mm)", 0, u32::MAX as usize));
+        }
+        if self.cells() > MAX_CELLS {
+            return Err(bound("grid cells", self.cells(), MAX_CELLS));
         }
         Ok(())
     }

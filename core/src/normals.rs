@@ -29,7 +29,7 @@
 
 use crate::backproject::Point;
 use crate::eigen::smallest_eigenvector;
-use crate::error::{check_len, check_scratch, BufferKind, ConfigError, Error};
+use crate::error::{check_len, check_scratch, Bound, BufferKind, ConfigError, Error};
 
 /// Largest accepted window radius (15x15 window).
 pub const MAX_RADIUS: u8 = 7;
@@ -74,13 +74,22 @@ impl NormalConfig {
 
     /// Checks the ranges.
     pub fn validate(&self) -> Result<(), ConfigError> {
+        if self.radius_px == 0 || self.radius_px > MAX_RADIUS {
+            return Err(ConfigError::NormalWindow(Bound::new(
+                "normal window radius (px)",
+                self.radius_px as f64,
+                1.0,
+                MAX_RADIUS as f64,
+            )));
+        }
         let side = 2 * self.radius_px as u16 + 1;
-        if self.radius_px == 0
-            || self.radius_px > MAX_RADIUS
-            || self.min_neighbours < 3
-            || self.min_neighbours > side * side
-        {
-            return Err(ConfigError::NormalWindow);
+        if self.min_neighbours < 3 || self.min_neighbours > side * side {
+            return Err(ConfigError::NormalWindow(Bound::new(
+                "min neighbours",
+                self.min_neighbours as f64,
+                3.0,
+                (side * side) as f64,
+            )));
         }
         Ok(())
     }
@@ -188,12 +197,11 @@ pub fn estimate_normals(
     normals: &mut [Normal],
 ) -> Result<usize, Error> {
     config.validate()?;
-    if width == 0
-        || height == 0
-        || width > crate::camera::MAX_DIMENSION as usize
-        || height > crate::camera::MAX_DIMENSION as usize
-    {
-        return Err(ConfigError::ImageSize.into());
+    let max = crate::camera::MAX_DIMENSION as usize;
+    for (field, v) in [("image width (px)", width), ("image height (px)", height)] {
+        if v == 0 || v > max {
+            return Err(ConfigError::ImageSize(Bound::new(field, v as f64, 1.0, max as f64)).into());
+        }
     }
     check_len(BufferKind::Points, width * height, points.len())?;
     check_len(BufferKind::Normals, width * height, normals.len())?;

@@ -136,7 +136,7 @@ pub const fn check_multiplier(multiplier: i32, shift: i32) -> Result<(), ConfigE
     if m_ok && shift >= SHIFT_MIN && shift <= SHIFT_MAX {
         Ok(())
     } else {
-        Err(ConfigError::Requant)
+        Err(ConfigError::Requant { multiplier, shift })
     }
 }
 
@@ -146,7 +146,7 @@ pub const fn check_zero_point(zero_point: i32) -> Result<(), ConfigError> {
     if zero_point >= -128 && zero_point <= 127 {
         Ok(())
     } else {
-        Err(ConfigError::ZeroPoint)
+        Err(ConfigError::ZeroPoint(zero_point))
     }
 }
 
@@ -157,7 +157,10 @@ pub const fn check_activation(act_min: i32, act_max: i32) -> Result<(), ConfigEr
     if act_min >= -128 && act_min <= act_max && act_max <= 127 {
         Ok(())
     } else {
-        Err(ConfigError::Activation)
+        Err(ConfigError::Activation {
+            min: act_min,
+            max: act_max,
+        })
     }
 }
 

@@ -44,7 +44,11 @@ impl SlopeCostParams {
     /// Thresholds as binary angles; requires `0 < t_soft < t <= 90 deg`.
     pub fn new(t_soft: Angle, t: Angle) -> Result<Self, ConfigError> {
         if t_soft.0 == 0 || t_soft.0 >= t.0 || t.0 > Angle::QUARTER.0 {
-            return Err(ConfigError::SlopeThresholds);
+            let deg = |a: Angle| crate::error::Real::new(a.0 as f64 * (360.0 / 4_294_967_296.0));
+            return Err(ConfigError::SlopeThresholds {
+                t_soft_deg: deg(t_soft),
+                t_deg: deg(t),
+            });
         }
         Ok(SlopeCostParams { t_soft, t })
     }

@@ -15,7 +15,7 @@ mod common;
 use common::run;
 use regolith_core::cost::Cost;
 use regolith_core::downscale::{downscale_depth, downscale_rgb, DepthRule};
-use regolith_core::error::ConfigError;
+use regolith_core::error::{ConfigError, Real};
 use regolith_core::fusion::{fuse, fuse_maps, UnknownPolicy, Weights};
 use regolith_core::grid::{
     aggregate, assign_cells, Aggregation, CellAccumulator, GridConfig, NO_CELL,
@@ -225,7 +225,16 @@ fn weights_reject_other_sums() {
             if a as u32 + b as u32 == 32768 {
                 prop_assert!(r.is_ok());
             } else {
-                prop_assert_eq!(r, Err(ConfigError::Weights), "{} + {}", a, b);
+                prop_assert_eq!(
+                    r,
+                    Err(ConfigError::Weights {
+                        first: Real::new(a as f64),
+                        second: Real::new(b as f64)
+                    }),
+                    "{} + {}",
+                    a,
+                    b
+                );
             }
             Ok(())
         },

@@ -301,7 +301,16 @@ fn slope_cost_thresholds_validated() {
                 }
                 Err(e) => {
                     prop_assert!(!valid, "rejected t_soft {} t {}", ts, t);
-                    prop_assert_eq!(e, ConfigError::SlopeThresholds);
+                    let deg = |a: u32| a as f64 * 360.0 / 4_294_967_296.0;
+                    match e {
+                        ConfigError::SlopeThresholds { t_soft_deg, t_deg } => {
+                            prop_assert_eq!((t_soft_deg.get(), t_deg.get()), (deg(ts), deg(t)));
+                        }
+                        other => prop_assert!(false, "wrong error {:?}", other),
+                    }
+                    // The message names both values and the rule.
+                    let msg = e.to_string();
+                    prop_assert!(msg.contains("0 < t_soft < t <= 90 deg"), "{}", msg);
                 }
             }
             Ok(())

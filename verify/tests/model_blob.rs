@@ -194,11 +194,18 @@ fn table_and_graph_faults_are_named() {
     let data_start = layer_field(&g, g.layers.len(), 0);
     let mult_off =
         u32::from_le_bytes(b[layer_field(&g, 0, 24)..][..4].try_into().unwrap()) as usize;
+    let shift_off =
+        u32::from_le_bytes(b[layer_field(&g, 0, 28)..][..4].try_into().unwrap()) as usize;
     assert_eq!(
         e(patched(&b, data_start + mult_off, &5i32.to_le_bytes())),
         ModelError::Layer {
             layer: 0,
-            fault: LayerFault::Quant(regolith_core::ConfigError::Requant)
+            fault: LayerFault::Quant(regolith_core::ConfigError::Requant {
+                multiplier: 5,
+                shift: i32::from_le_bytes(
+                    b[data_start + shift_off..][..4].try_into().unwrap()
+                )
+            })
         }
     );
     // Layer 1 reads layer 2's output: order.

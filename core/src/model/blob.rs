@@ -253,6 +253,113 @@ pub enum LayerFault {
     Head,
 }
 
+impl core::fmt::Display for ModelError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            ModelError::TooShort => write!(f, "model blob shorter than its {HEADER_LEN}-byte header"),
+            ModelError::Magic => write!(f, "model blob magic is not RGM1"),
+            ModelError::Version(v) => write!(
+                f,
+                "model blob format version {v}; this core reads version {FORMAT_VERSION}"
+            ),
+            ModelError::Flags(x) => write!(f, "model blob flags {x:#06x}; none are defined (0)"),
+            ModelError::Length { declared, actual } => write!(
+                f,
+                "model blob declares {declared} bytes but has {actual}"
+            ),
+            ModelError::Crc { stored, computed } => write!(
+                f,
+                "model blob CRC {stored:#010x} stored, {computed:#010x} computed (corrupted)"
+            ),
+            ModelError::Counts { tensors, layers } => write!(
+                f,
+                "model blob counts {tensors} tensors, {layers} layers: each must be in \
+                 1..={MAX_TENSORS} and the tables must fit the blob"
+            ),
+            ModelError::Header {
+                input_mode,
+                reserved,
+            } => write!(
+                f,
+                "model blob header: input mode {input_mode} (0 or 1 allowed), reserved {reserved} (0 required)"
+            ),
+            ModelError::InputOutput => write!(
+                f,
+                "model input or output tensor id out of range, the input is a window, its zero \
+                 point is not -128 for RGB input, or the input kind does not match the model"
+            ),
+            ModelError::Tensor { tensor, fault } => write!(f, "model tensor {tensor}: {fault}"),
+            ModelError::Layer { layer, fault } => write!(f, "model layer {layer}: {fault}"),
+            ModelError::Unused { tensor } => write!(
+                f,
+                "model tensor {tensor} is never written (and is not the input) or never read"
+            ),
+            ModelError::Window { tensor } => write!(
+                f,
+                "model tensor {tensor} is a window but not an input of the Concat writing its parent"
+            ),
+            ModelError::ArenaLen { declared, furthest } => write!(
+                f,
+                "model arena length {declared} declared, but the furthest tensor ends at {furthest} (must be equal)"
+            ),
+            ModelError::ArenaTooLarge { activation, staging } => write!(
+                f,
+                "model arena {activation} + staging {staging} bytes overflow usize"
+            ),
+            ModelError::Overlap { a, b } => write!(
+                f,
+                "model buffers of tensors {a} and {b} are live at the same time and overlap in the arena"
+            ),
+            ModelError::Run(e) => write!(f, "model run: {e}"),
+        }
+    }
+}
+
+impl core::fmt::Display for TensorFault {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            TensorFault::Shape => write!(f, "a zero dimension or a size that overflows"),
+            TensorFault::ZeroPoint => write!(f, "zero point outside [-128, 127]"),
+            TensorFault::Layout => write!(
+                f,
+                "a root that is not dense, or a window that does not fit its stride"
+            ),
+            TensorFault::Parent => write!(
+                f,
+                "parent out of range, itself a window, or differing in height, width, stride, zero point or arena offset"
+            ),
+            TensorFault::Arena => write!(f, "bytes outside the activation arena"),
+            TensorFault::Reserved(v) => write!(f, "reserved field {v}, must be 0"),
+        }
+    }
+}
+
+impl core::fmt::Display for LayerFault {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            LayerFault::Op(code) => write!(f, "unknown op code {code} (1..=5 defined)"),
+            LayerFault::Unused => write!(
+                f,
+                "a field the op does not use is not 0 (0xFFFF for tensor ids)"
+            ),
+            LayerFault::TensorId => write!(f, "a tensor id is out of range"),
+            LayerFault::Data => write!(
+                f,
+                "a parameter range lies outside the data section or has the wrong length"
+            ),
+            LayerFault::Shape => write!(f, "the tensor shapes do not fit the op"),
+            LayerFault::Quant(e) => write!(f, "{e}"),
+            LayerFault::Order => write!(f, "reads a tensor not yet written"),
+            LayerFault::Rewrite => write!(f, "writes a tensor already written (or the input)"),
+            LayerFault::SameBuffer => write!(f, "reads and writes the same buffer"),
+            LayerFault::Head => write!(
+                f,
+                "the Head is missing, not last, repeated, or does not read the output tensor"
+            ),
+        }
+    }
+}
+
 /// A layer's operation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
@@ -485,7 +592,7 @@ impl<'a> ModelView<'a> {
             }
             let len = match t.layout.buffer_len() {
                 Ok(n) => n,
-                Err(crate::error::Error::Config(ConfigError::TensorLayout)) => {
+                Err(crate::error::Error::Config(ConfigError::TensorLayout { .. })) => {
                     return Err(fault(TensorFault::Layout))
                 }
                 Err(_) => return Err(fault(TensorFault::Shape)),

@@ -366,7 +366,7 @@ impl LayerRepr {
         use layer::field;
         let k = match self.op {
             Op::Conv { k } => u8::try_from(k)
-                .map_err(|_| LayerFault::Quant(ConfigError::KernelSize))?,
+                .map_err(|_| LayerFault::Quant(ConfigError::KernelSize(k)))?,
             _ => 0,
         };
         let p = &self.params;

@@ -6,7 +6,7 @@
 //! Eval still goes through the kernels, which re-check their shapes: a view whose bytes
 //! changed after validation (an upset) then gives an error, never a panic.
 
-use crate::error::{BufferKind, ConfigError, Error};
+use crate::error::{BufferKind, ConfigError, Error, ExpTableFault};
 use crate::model::blob::{LayerFault, LayerInfo, ModelError, ModelView, Op, TensorInfo};
 use crate::nn::concat::copy_channels;
 use crate::nn::conv::{conv2d, Conv2d, MAX_KERNEL_SIZE};
@@ -123,7 +123,7 @@ fn prepare_weighted(step: &Step<'_>, kk: usize, up: usize) -> Result<usize, Mode
 
 fn prepare_conv(step: &Step<'_>, k: usize) -> Result<usize, ModelError> {
     if k == 0 || k % 2 == 0 || k > MAX_KERNEL_SIZE {
-        return Err(quant(step, ConfigError::KernelSize));
+        return Err(quant(step, ConfigError::KernelSize(k)));
     }
     prepare_weighted(step, k * k, 1)
 }
@@ -138,7 +138,11 @@ fn prepare_max_pool(step: &Step<'_>) -> Result<usize, ModelError> {
         return Err(step.fault(LayerFault::Shape));
     }
     if o.zero_point != a.zero_point {
-        return Err(quant(step, ConfigError::QuantMismatch));
+        let e = ConfigError::QuantMismatch {
+            input: a.zero_point,
+            output: o.zero_point,
+        };
+        return Err(quant(step, e));
     }
     Ok(0)
 }
@@ -156,8 +160,14 @@ fn prepare_concat(step: &Step<'_>) -> Result<usize, ModelError> {
     {
         return Err(step.fault(LayerFault::Shape));
     }
-    if a.info.zero_point != o.info.zero_point || b.info.zero_point != o.info.zero_point {
-        return Err(quant(step, ConfigError::QuantMismatch));
+    for x in [a, b] {
+        if x.info.zero_point != o.info.zero_point {
+            let e = ConfigError::QuantMismatch {
+                input: x.info.zero_point,
+                output: o.info.zero_point,
+            };
+            return Err(quant(step, e));
+        }
     }
     // An input placed in the output's buffer must sit where the Concat puts it.
     for (x, at) in [(a, 0), (b, is.channels)] {
@@ -169,12 +179,19 @@ fn prepare_concat(step: &Step<'_>) -> Result<usize, ModelError> {
 }
 
 fn prepare_head(step: &Step<'_>) -> Result<usize, ModelError> {
-    if step.input.info.shape().channels > MAX_CLASSES
-        || check_exp_table(step.layer.exp_table).is_err()
-    {
-        return Err(quant(step, ConfigError::ExpTable));
+    let classes = step.input.info.shape().channels;
+    if classes > MAX_CLASSES {
+        let e = ConfigError::ExpTable {
+            index: classes,
+            fault: ExpTableFault::Classes,
+        };
+        return Err(quant(step, e));
     }
-    Ok(0)
+    match check_exp_table(step.layer.exp_table) {
+        Ok(()) => Ok(0),
+        Err(Error::Config(e)) => Err(quant(step, e)),
+        Err(Error::BufferLength { .. }) => Err(step.fault(LayerFault::Data)),
+    }
 }
 
 /// The caller memory a step computes in.

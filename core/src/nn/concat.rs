@@ -21,7 +21,11 @@ pub fn copy_channels(src: TensorRef<'_>, dst: TensorMut<'_>) -> Result<(), Error
         return Err(ConfigError::TensorShape.into());
     }
     if src.zero_point != dst.zero_point {
-        return Err(ConfigError::QuantMismatch.into());
+        return Err(ConfigError::QuantMismatch {
+            input: src.zero_point,
+            output: dst.zero_point,
+        }
+        .into());
     }
     copy_checked(src.data, src.layout, dst.data, dst.layout);
     Ok(())
@@ -48,8 +52,14 @@ pub fn concat_channels(
     {
         return Err(ConfigError::TensorShape.into());
     }
-    if a.zero_point != output.zero_point || b.zero_point != output.zero_point {
-        return Err(ConfigError::QuantMismatch.into());
+    for input in [a.zero_point, b.zero_point] {
+        if input != output.zero_point {
+            return Err(ConfigError::QuantMismatch {
+                input,
+                output: output.zero_point,
+            }
+            .into());
+        }
     }
     let ol = output.layout;
     // The two halves as windows of the output buffer (they fit: the output's layout was

@@ -70,7 +70,7 @@ pub fn conv2d_macs(input: Shape, out_channels: usize, kernel_size: usize) -> u64
 pub fn conv2d(conv: &Conv2d<'_>, input: TensorRef<'_>, output: TensorMut<'_>) -> Result<(), Error> {
     let k = conv.kernel_size;
     if k == 0 || k % 2 == 0 || k > MAX_KERNEL_SIZE {
-        return Err(ConfigError::KernelSize.into());
+        return Err(ConfigError::KernelSize(k).into());
     }
     input.check(BufferKind::NnInput)?;
     output.check(BufferKind::NnOutput)?;

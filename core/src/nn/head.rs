@@ -14,7 +14,7 @@
 //! is within `2^-31` of the real value and `table[0] = 2^30` exactly, so the confidence is
 //! within `0.5 + (C - 1) 2^-16` LSB of `32768 p` (C classes).
 
-use crate::error::{check_len, BufferKind, ConfigError, Error};
+use crate::error::{check_len, BufferKind, ConfigError, Error, ExpTableFault};
 use crate::nn::tensor::{I32s, TensorRef};
 
 /// Entries in the exp table: one per difference `0..=255`.
@@ -31,12 +31,20 @@ pub const MAX_CLASSES: usize = 256;
 pub fn check_exp_table(table: I32s<'_>) -> Result<(), Error> {
     table.check(BufferKind::ExpTable, EXP_TABLE_LEN)?;
     if table.get(0) < 1 {
-        return Err(ConfigError::ExpTable.into());
+        return Err(ConfigError::ExpTable {
+            index: 0,
+            fault: ExpTableFault::FirstNotPositive,
+        }
+        .into());
     }
     for d in 0..EXP_TABLE_LEN {
         let v = table.get(d);
         if !(0..=EXP_ONE).contains(&v) {
-            return Err(ConfigError::ExpTable.into());
+            return Err(ConfigError::ExpTable {
+                index: d,
+                fault: ExpTableFault::Entry,
+            }
+            .into());
         }
     }
     Ok(())
@@ -79,7 +87,11 @@ pub fn argmax_confidence(
     logits.check(BufferKind::NnInput)?;
     let s = logits.shape();
     if s.channels > MAX_CLASSES {
-        return Err(ConfigError::ExpTable.into());
+        return Err(ConfigError::ExpTable {
+            index: s.channels,
+            fault: ExpTableFault::Classes,
+        }
+        .into());
     }
     check_exp_table(exp_table)?;
     let pixels = s.height * s.width; // cannot overflow: the layout's length was checked

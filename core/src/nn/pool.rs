@@ -39,7 +39,11 @@ pub fn max_pool_2x2(input: TensorRef<'_>, output: TensorMut<'_>) -> Result<(), E
         return Err(ConfigError::TensorShape.into());
     }
     if input.zero_point != output.zero_point {
-        return Err(ConfigError::QuantMismatch.into());
+        return Err(ConfigError::QuantMismatch {
+            input: input.zero_point,
+            output: output.zero_point,
+        }
+        .into());
     }
     let (w, c) = (input.shape().width, input.shape().channels);
     let os = output.shape();

@@ -93,7 +93,14 @@ impl Layout {
         }
         match self.offset.checked_add(s.channels) {
             Some(end) if end <= self.stride => {}
-            _ => return Err(ConfigError::TensorLayout.into()),
+            _ => {
+                return Err(ConfigError::TensorLayout {
+                    offset: self.offset,
+                    channels: s.channels,
+                    stride: self.stride,
+                }
+                .into())
+            }
         }
         match s.pixels().and_then(|p| p.checked_mul(self.stride)) {
             Some(n) => Ok(n),
