@@ -12,6 +12,7 @@ pub mod blob_writer;
 pub mod calibrate;
 pub mod float_run;
 pub mod onnx_import;
+pub mod outputs;
 pub mod pipeline;
 pub mod quantize;
 pub mod trace;

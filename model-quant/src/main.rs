@@ -1,12 +1,14 @@
 //! `regolith-quant`: float ONNX UNet -> int8 Regolith flight model (blob) and report.
 //!
 //! `regolith-quant --onnx MODEL.onnx --calib DIR --out MODEL.rgm` writes `MODEL.rgm`,
-//! `MODEL.report.json` and `MODEL.report.txt` (the table is also printed).
+//! `MODEL.report.json` and `MODEL.report.txt` (the table is also printed). An `--out` whose
+//! files would overwrite an input or each other is refused before any work.
 
 use clap::Parser;
 use regolith_quant::calibrate::RangeMethod;
+use regolith_quant::outputs::check;
 use regolith_quant::pipeline::{run, table, Job};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Quantize a float ONNX UNet (Conv, BatchNormalization, Relu, MaxPool, ConvTranspose,
 /// Concat, Softmax) to a TFLite-int8 Regolith model blob, calibrated with tract over RGB
@@ -43,8 +45,18 @@ enum Method {
     Percentile,
 }
 
+fn fail(msg: &str) -> ! {
+    eprintln!("regolith-quant: {msg}");
+    std::process::exit(1);
+}
+
 fn main() {
     let a = Args::parse();
+    let mut dirs = vec![("--calib", a.calib.as_path())];
+    if let Some(e) = &a.eval {
+        dirs.push(("--eval", e.as_path()));
+    }
+    let outputs = check(&a.out, &a.onnx, &dirs).unwrap_or_else(|e| fail(&e));
     let job = Job {
         onnx: a.onnx,
         calib: a.calib,
@@ -55,25 +67,17 @@ fn main() {
         max_images: a.max_images,
         eval: a.eval,
     };
-    let out = match run(&job) {
-        Ok(o) => o,
-        Err(e) => {
-            eprintln!("regolith-quant: {e}");
-            std::process::exit(1);
-        }
-    };
+    let out = run(&job).unwrap_or_else(|e| fail(&e));
     let text = table(&out.report);
     let json = serde_json::to_string_pretty(&out.report).unwrap_or_default();
-    let stem = a.out.with_extension("");
-    let write = |p: PathBuf, bytes: &[u8]| {
-        if let Err(e) = std::fs::write(&p, bytes) {
-            eprintln!("regolith-quant: {}: {e}", p.display());
-            std::process::exit(1);
+    let write = |p: &Path, bytes: &[u8]| {
+        if let Err(e) = std::fs::write(p, bytes) {
+            fail(&format!("{}: {e}", p.display()));
         }
     };
-    write(a.out.clone(), &out.blob);
-    write(stem.with_extension("report.json"), json.as_bytes());
-    write(stem.with_extension("report.txt"), text.as_bytes());
+    write(&outputs.blob, &out.blob);
+    write(&outputs.report_json, json.as_bytes());
+    write(&outputs.report_txt, text.as_bytes());
     print!("{text}");
     println!("wrote {}", a.out.display());
 }

@@ -20,7 +20,7 @@
 //! BatchNorm folding, per output channel `c`, with `g = gamma / sqrt(var + eps)`:
 //! `w'[c] = g w[c]`, `b'[c] = g (b[c] - mean) + beta` (computed in f64, stored as f32).
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use tract_onnx::pb;
 
 /// What a fused float layer computes.
@@ -91,6 +91,12 @@ pub struct FloatNet {
     pub opset: i64,
 }
 
+/// Most channels of a tensor (the blob stores channel counts as u16).
+pub const MAX_CHANNELS: usize = u16::MAX as usize;
+/// Most values in one initializer (2^28 floats, 1 GiB): far above any flight model, and
+/// low enough that every size product below fits in `usize` with room to spare.
+pub const MAX_INIT_VALUES: usize = 1 << 28;
+
 /// A float tensor: dims and values (row-major).
 struct Init {
     dims: Vec<usize>,
@@ -117,6 +123,17 @@ fn attr_int(n: &pb::NodeProto, name: &str) -> Option<i64> {
     attr(n, name).map(|a| a.i)
 }
 
+/// The product of `dims`, refused above [`MAX_INIT_VALUES`] (checked, never wrapping).
+fn element_count(name: &str, dims: &[usize]) -> Result<usize, String> {
+    dims.iter()
+        .try_fold(1usize, |n, &d| {
+            n.checked_mul(d).filter(|&n| n <= MAX_INIT_VALUES)
+        })
+        .ok_or_else(|| {
+            format!("initializer '{name}': dims {dims:?} hold more than {MAX_INIT_VALUES} values")
+        })
+}
+
 fn load_init(t: &pb::TensorProto) -> Result<Init, String> {
     const FLOAT: i32 = 1;
     if t.data_type != FLOAT {
@@ -136,10 +153,15 @@ fn load_init(t: &pb::TensorProto) -> Result<Init, String> {
         .iter()
         .map(|&d| usize::try_from(d).map_err(|_| format!("initializer '{}': dim {d}", t.name)))
         .collect::<Result<_, _>>()?;
-    let n: usize = dims.iter().product();
+    let n = element_count(&t.name, &dims)?;
     let data: Vec<f32> = if !t.raw_data.is_empty() {
         if t.raw_data.len() != 4 * n {
-            return Err(format!("initializer '{}': raw data length", t.name));
+            return Err(format!(
+                "initializer '{}': {} bytes of raw data for dims {dims:?} ({} expected)",
+                t.name,
+                t.raw_data.len(),
+                4 * n
+            ));
         }
         t.raw_data
             .chunks_exact(4)
@@ -171,19 +193,27 @@ pub fn load(path: &std::path::Path) -> Result<FloatNet, String> {
     from_proto(&proto)
 }
 
-/// Converts a parsed ONNX model.
-pub fn from_proto(proto: &pb::ModelProto) -> Result<FloatNet, String> {
-    let opset = proto
+/// The default-domain opset (0 when none is declared).
+fn default_opset(proto: &pb::ModelProto) -> i64 {
+    proto
         .opset_import
         .iter()
         .find(|o| o.domain.is_empty() || o.domain == "ai.onnx")
         .map(|o| o.version)
-        .unwrap_or(0);
-    let g = proto.graph.as_ref().ok_or("the ONNX model has no graph")?;
-    let mut inits: HashMap<&str, Init> = HashMap::new();
+        .unwrap_or(0)
+}
+
+/// Every initializer, loaded and checked.
+fn load_inits(g: &pb::GraphProto) -> Result<HashMap<&str, Init>, String> {
+    let mut inits = HashMap::new();
     for t in &g.initializer {
         inits.insert(t.name.as_str(), load_init(t)?);
     }
+    Ok(inits)
+}
+
+/// The graph's one data input (with its channel count) and its one output.
+fn graph_io(g: &pb::GraphProto, inits: &HashMap<&str, Init>) -> Result<(String, usize, String), String> {
     let inputs: Vec<&pb::ValueInfoProto> = g
         .input
         .iter()
@@ -195,241 +225,328 @@ pub fn from_proto(proto: &pb::ModelProto) -> Result<FloatNet, String> {
             inputs.len()
         ));
     }
-    let input = inputs[0].name.clone();
-    let input_channels = input_channel_count(inputs[0])?;
     if g.output.len() != 1 {
         return Err(format!(
             "the graph has {} outputs; exactly one is supported",
             g.output.len()
         ));
     }
-    let output = g.output[0].name.clone();
+    Ok((
+        inputs[0].name.clone(),
+        input_channel_count(inputs[0])?,
+        g.output[0].name.clone(),
+    ))
+}
 
-    // Who reads each value (node indices; the graph output counts as a reader).
+/// The walk over the graph's nodes, turning them into fused float layers.
+struct Importer<'g> {
+    g: &'g pb::GraphProto,
+    inits: HashMap<&'g str, Init>,
+    /// Who reads each value (node indices; the graph output counts as a reader).
+    readers: HashMap<&'g str, Vec<usize>>,
+    /// Values computed so far (the input and every layer output).
+    known: HashSet<String>,
+    /// Nodes already fused into an earlier layer.
+    fused: Vec<bool>,
+    layers: Vec<FloatLayer>,
+    softmax: bool,
+    output: String,
+    opset: i64,
+}
+
+/// One node being imported: the node, its label and a context for messages.
+struct NodeCtx<'g> {
+    n: &'g pb::NodeProto,
+    label: String,
+}
+
+impl NodeCtx<'_> {
+    fn err(&self, msg: &str) -> String {
+        format!("node '{}' ({}): {msg}", self.label, self.n.op_type)
+    }
+}
+
+impl<'g> Importer<'g> {
+    fn only_reader(&self, v: &str) -> Option<usize> {
+        match self.readers.get(v).map(|r| r.as_slice()) {
+            Some([one]) if *one != usize::MAX => Some(*one),
+            _ => None,
+        }
+    }
+
+    /// Data input `k` of the node, which an earlier node must have computed.
+    fn data_in(&self, c: &NodeCtx<'_>, k: usize) -> Result<String, String> {
+        let x = c.n.input.get(k).ok_or_else(|| c.err("missing input"))?;
+        if !self.known.contains(x) {
+            return Err(c.err(&format!("input '{x}' is not computed by an earlier node")));
+        }
+        Ok(x.clone())
+    }
+
+    fn push(&mut self, op: FloatOp, inputs: Vec<String>, output: String, nodes: Vec<String>) {
+        self.known.insert(output.clone());
+        self.layers.push(FloatLayer {
+            op,
+            inputs,
+            output,
+            nodes,
+        });
+    }
+
+    fn node(&mut self, i: usize, n: &'g pb::NodeProto) -> Result<(), String> {
+        let c = NodeCtx {
+            n,
+            label: node_label(n, i),
+        };
+        if self.softmax {
+            return Err(c.err("only the graph output may follow the Softmax"));
+        }
+        match n.op_type.as_str() {
+            "Conv" | "ConvTranspose" => self.conv(&c),
+            "MaxPool" => self.max_pool(&c),
+            "Concat" => self.concat(&c),
+            "Softmax" => self.softmax(&c),
+            "BatchNormalization" | "Relu" => Err(c.err(
+                "only supported directly after a Conv or ConvTranspose whose only consumer it is",
+            )),
+            other => Err(format!("unsupported op '{other}' at node '{}'", c.label)),
+        }
+    }
+
+    fn conv(&mut self, c: &NodeCtx<'g>) -> Result<(), String> {
+        let n = c.n;
+        let transpose = n.op_type == "ConvTranspose";
+        let x = self.data_in(c, 0)?;
+        let w = n
+            .input
+            .get(1)
+            .and_then(|w| self.inits.get(w.as_str()))
+            .ok_or_else(|| c.err("weights must be an initializer"))?;
+        if w.dims.len() != 4 || w.dims[2] != w.dims[3] {
+            return Err(c.err(&format!(
+                "weights of shape {:?}: need a square 2-D kernel",
+                w.dims
+            )));
+        }
+        let k = w.dims[2];
+        check_conv_attrs(n, k, transpose).map_err(|m| c.err(&m))?;
+        let (cout, cin) = if transpose {
+            (w.dims[1], w.dims[0])
+        } else {
+            (w.dims[0], w.dims[1])
+        };
+        for (what, v) in [("output channels", cout), ("input channels", cin)] {
+            if v == 0 || v > MAX_CHANNELS {
+                return Err(c.err(&format!("{what} {v}: need 1..={MAX_CHANNELS}")));
+            }
+        }
+        // k <= 7 and the element count was checked at load, so these do not overflow.
+        let mut weights = ohwi_weights(&w.data, cout, cin, k, transpose);
+        let mut bias = self.conv_bias(c, cout)?;
+        let mut out = n.output.first().ok_or_else(|| c.err("no output"))?.clone();
+        let mut nodes = vec![c.label.clone()];
+        let bn = self
+            .only_reader(&out)
+            .filter(|&j| self.g.node[j].op_type == "BatchNormalization");
+        if let Some(j) = bn {
+            let bn = &self.g.node[j];
+            fold_batch_norm(bn, &self.inits, cout, k * k * cin, &mut weights, &mut bias)
+                .map_err(|m| format!("node '{}' (BatchNormalization): {m}", node_label(bn, j)))?;
+            self.fused[j] = true;
+            nodes.push(node_label(bn, j));
+            out = bn.output.first().cloned().unwrap_or_default();
+        }
+        let mut relu = false;
+        if let Some(j) = self
+            .only_reader(&out)
+            .filter(|&j| self.g.node[j].op_type == "Relu")
+        {
+            self.fused[j] = true;
+            relu = true;
+            nodes.push(node_label(&self.g.node[j], j));
+            out = self.g.node[j].output.first().cloned().unwrap_or_default();
+        }
+        let op = if transpose {
+            FloatOp::TransposeConv2x2 {
+                cout,
+                cin,
+                weights,
+                bias,
+                relu,
+            }
+        } else {
+            FloatOp::Conv {
+                k,
+                cout,
+                cin,
+                weights,
+                bias,
+                relu,
+            }
+        };
+        self.push(op, vec![x], out, nodes);
+        Ok(())
+    }
+
+    /// The convolution's bias (an initializer of `cout` values), or zeros.
+    fn conv_bias(&self, c: &NodeCtx<'_>, cout: usize) -> Result<Vec<f32>, String> {
+        match c.n.input.get(2).filter(|b| !b.is_empty()) {
+            Some(b) => {
+                let b = self
+                    .inits
+                    .get(b.as_str())
+                    .ok_or_else(|| c.err("bias must be an initializer"))?;
+                if b.data.len() != cout {
+                    return Err(c.err("bias length differs from the output channels"));
+                }
+                Ok(b.data.clone())
+            }
+            None => Ok(vec![0.0; cout]),
+        }
+    }
+
+    fn max_pool(&mut self, c: &NodeCtx<'_>) -> Result<(), String> {
+        let n = c.n;
+        let x = self.data_in(c, 0)?;
+        let ok = attr_ints(n, "kernel_shape") == Some(vec![2, 2])
+            && attr_ints(n, "strides") == Some(vec![2, 2])
+            && attr_ints(n, "pads").is_none_or(|p| p.iter().all(|&v| v == 0))
+            && attr_ints(n, "dilations").is_none_or(|d| d.iter().all(|&v| v == 1))
+            && attr_int(n, "ceil_mode").unwrap_or(0) == 0
+            && auto_pad_unset(n)
+            && n.output.len() == 1;
+        if !ok {
+            return Err(c.err(
+                "only kernel 2, stride 2, no padding, floor mode, one output is supported",
+            ));
+        }
+        self.push(FloatOp::MaxPool2x2, vec![x], n.output[0].clone(), vec![c.label.clone()]);
+        Ok(())
+    }
+
+    fn concat(&mut self, c: &NodeCtx<'_>) -> Result<(), String> {
+        let n = c.n;
+        let axis = attr_int(n, "axis").ok_or_else(|| c.err("no axis"))?;
+        if axis != 1 && axis != -3 {
+            return Err(c.err(&format!(
+                "axis {axis}: only channel concatenation (axis 1) is supported"
+            )));
+        }
+        if n.input.len() != 2 {
+            return Err(c.err(&format!(
+                "{} inputs: exactly two are supported",
+                n.input.len()
+            )));
+        }
+        let (a, b) = (self.data_in(c, 0)?, self.data_in(c, 1)?);
+        let out = n.output.first().ok_or_else(|| c.err("no output"))?.clone();
+        self.push(FloatOp::Concat, vec![a, b], out, vec![c.label.clone()]);
+        Ok(())
+    }
+
+    fn softmax(&mut self, c: &NodeCtx<'_>) -> Result<(), String> {
+        let n = c.n;
+        let x = self.data_in(c, 0)?;
+        let opset = self.opset;
+        let axis = attr_int(n, "axis").unwrap_or(if opset >= 13 { -1 } else { 1 });
+        if opset < 13 {
+            return Err(c.err(
+                "Softmax before opset 13 normalises over C*H*W; export with opset >= 13",
+            ));
+        }
+        if axis != 1 && axis != -3 {
+            return Err(c.err(&format!(
+                "axis {axis}: only softmax over channels (axis 1) is supported"
+            )));
+        }
+        let last = self
+            .layers
+            .last()
+            .ok_or_else(|| c.err("Softmax without logits"))?;
+        if last.output != x || n.output.first() != Some(&self.output) {
+            return Err(c.err(
+                "Softmax must read the last layer's logits and be the graph output",
+            ));
+        }
+        self.softmax = true;
+        Ok(())
+    }
+
+    /// The last layer must produce the graph output (or the Softmax's logits) from a Conv
+    /// without ReLU.
+    fn check_logits(&self) -> Result<(), String> {
+        let last = self.layers.last().ok_or("the graph has no layers")?;
+        if !self.softmax && last.output != self.output {
+            return Err(format!(
+                "the graph output '{}' is not the last layer's result",
+                self.output
+            ));
+        }
+        match last.op {
+            FloatOp::Conv { relu: false, .. } => Ok(()),
+            _ => Err("the logits must come from a Conv without ReLU (the 1x1 head)".into()),
+        }
+    }
+}
+
+/// Conv (OIHW) or ConvTranspose (IOHW) weights as OHWI.
+fn ohwi_weights(src: &[f32], cout: usize, cin: usize, k: usize, transpose: bool) -> Vec<f32> {
+    let mut weights = vec![0f32; cout * k * k * cin];
+    for o in 0..cout {
+        for ci in 0..cin {
+            for ky in 0..k {
+                for kx in 0..k {
+                    let from = if transpose {
+                        ((ci * cout + o) * k + ky) * k + kx
+                    } else {
+                        ((o * cin + ci) * k + ky) * k + kx
+                    };
+                    weights[((o * k + ky) * k + kx) * cin + ci] = src[from];
+                }
+            }
+        }
+    }
+    weights
+}
+
+/// Converts a parsed ONNX model.
+pub fn from_proto(proto: &pb::ModelProto) -> Result<FloatNet, String> {
+    let g = proto.graph.as_ref().ok_or("the ONNX model has no graph")?;
+    let inits = load_inits(g)?;
+    let (input, input_channels, output) = graph_io(g, &inits)?;
     let mut readers: HashMap<&str, Vec<usize>> = HashMap::new();
     for (i, n) in g.node.iter().enumerate() {
         for x in &n.input {
             readers.entry(x.as_str()).or_default().push(i);
         }
     }
-    readers.entry(output.as_str()).or_default().push(usize::MAX);
-    let only_reader = |v: &str| -> Option<usize> {
-        match readers.get(v).map(|r| r.as_slice()) {
-            Some([one]) if *one != usize::MAX => Some(*one),
-            _ => None,
-        }
+    // graph_io checked there is exactly one output.
+    let out_name = g.output.first().map(|o| o.name.as_str()).unwrap_or_default();
+    readers.entry(out_name).or_default().push(usize::MAX);
+    let mut im = Importer {
+        g,
+        inits,
+        readers,
+        known: [input.clone()].into_iter().collect(),
+        fused: vec![false; g.node.len()],
+        layers: Vec::new(),
+        softmax: false,
+        output,
+        opset: default_opset(proto),
     };
-
-    let mut known: std::collections::HashSet<String> = [input.clone()].into_iter().collect();
-    let mut fused = vec![false; g.node.len()];
-    let mut layers: Vec<FloatLayer> = Vec::new();
-    let mut softmax = false;
     for (i, n) in g.node.iter().enumerate() {
-        if fused[i] {
-            continue;
-        }
-        let label = node_label(n, i);
-        let ctx = |msg: &str| format!("node '{label}' ({}): {msg}", n.op_type);
-        if softmax {
-            return Err(ctx("only the graph output may follow the Softmax"));
-        }
-        let data_in = |k: usize| -> Result<String, String> {
-            let x = n.input.get(k).ok_or_else(|| ctx("missing input"))?;
-            if !known.contains(x) {
-                return Err(ctx(&format!(
-                    "input '{x}' is not computed by an earlier node"
-                )));
-            }
-            Ok(x.clone())
-        };
-        match n.op_type.as_str() {
-            "Conv" | "ConvTranspose" => {
-                let transpose = n.op_type == "ConvTranspose";
-                let x = data_in(0)?;
-                let w = n
-                    .input
-                    .get(1)
-                    .and_then(|w| inits.get(w.as_str()))
-                    .ok_or_else(|| ctx("weights must be an initializer"))?;
-                let bias = match n.input.get(2).filter(|b| !b.is_empty()) {
-                    Some(b) => Some(
-                        inits
-                            .get(b.as_str())
-                            .ok_or_else(|| ctx("bias must be an initializer"))?,
-                    ),
-                    None => None,
-                };
-                if w.dims.len() != 4 || w.dims[2] != w.dims[3] {
-                    return Err(ctx(&format!(
-                        "weights of shape {:?}: need a square 2-D kernel",
-                        w.dims
-                    )));
-                }
-                let k = w.dims[2];
-                check_conv_attrs(n, k, transpose).map_err(|m| ctx(&m))?;
-                let (cout, cin) = if transpose {
-                    (w.dims[1], w.dims[0])
-                } else {
-                    (w.dims[0], w.dims[1])
-                };
-                let mut weights = vec![0f32; cout * k * k * cin];
-                for o in 0..cout {
-                    for ci in 0..cin {
-                        for ky in 0..k {
-                            for kx in 0..k {
-                                let src = if transpose {
-                                    ((ci * cout + o) * k + ky) * k + kx
-                                } else {
-                                    ((o * cin + ci) * k + ky) * k + kx
-                                };
-                                weights[((o * k + ky) * k + kx) * cin + ci] = w.data[src];
-                            }
-                        }
-                    }
-                }
-                let mut b: Vec<f32> = match bias {
-                    Some(b) if b.data.len() == cout => b.data.clone(),
-                    Some(_) => return Err(ctx("bias length differs from the output channels")),
-                    None => vec![0.0; cout],
-                };
-                let mut out = n.output.first().ok_or_else(|| ctx("no output"))?.clone();
-                let mut nodes = vec![label.clone()];
-                if let Some(j) =
-                    only_reader(&out).filter(|&j| g.node[j].op_type == "BatchNormalization")
-                {
-                    let bn = &g.node[j];
-                    fold_batch_norm(bn, &inits, cout, k * k * cin, &mut weights, &mut b).map_err(
-                        |m| format!("node '{}' (BatchNormalization): {m}", node_label(bn, j)),
-                    )?;
-                    fused[j] = true;
-                    nodes.push(node_label(bn, j));
-                    out = bn.output.first().cloned().unwrap_or_default();
-                }
-                let mut relu = false;
-                if let Some(j) = only_reader(&out).filter(|&j| g.node[j].op_type == "Relu") {
-                    fused[j] = true;
-                    relu = true;
-                    nodes.push(node_label(&g.node[j], j));
-                    out = g.node[j].output.first().cloned().unwrap_or_default();
-                }
-                let op = if transpose {
-                    FloatOp::TransposeConv2x2 {
-                        cout,
-                        cin,
-                        weights,
-                        bias: b,
-                        relu,
-                    }
-                } else {
-                    FloatOp::Conv {
-                        k,
-                        cout,
-                        cin,
-                        weights,
-                        bias: b,
-                        relu,
-                    }
-                };
-                known.insert(out.clone());
-                layers.push(FloatLayer {
-                    op,
-                    inputs: vec![x],
-                    output: out,
-                    nodes,
-                });
-            }
-            "MaxPool" => {
-                let x = data_in(0)?;
-                let ok = attr_ints(n, "kernel_shape") == Some(vec![2, 2])
-                    && attr_ints(n, "strides") == Some(vec![2, 2])
-                    && attr_ints(n, "pads").is_none_or(|p| p.iter().all(|&v| v == 0))
-                    && attr_ints(n, "dilations").is_none_or(|d| d.iter().all(|&v| v == 1))
-                    && attr_int(n, "ceil_mode").unwrap_or(0) == 0
-                    && auto_pad_unset(n)
-                    && n.output.len() == 1;
-                if !ok {
-                    return Err(ctx(
-                        "only kernel 2, stride 2, no padding, floor mode, one output is supported",
-                    ));
-                }
-                let out = n.output[0].clone();
-                known.insert(out.clone());
-                layers.push(FloatLayer {
-                    op: FloatOp::MaxPool2x2,
-                    inputs: vec![x],
-                    output: out,
-                    nodes: vec![label],
-                });
-            }
-            "Concat" => {
-                let axis = attr_int(n, "axis").ok_or_else(|| ctx("no axis"))?;
-                if axis != 1 && axis != -3 {
-                    return Err(ctx(&format!(
-                        "axis {axis}: only channel concatenation (axis 1) is supported"
-                    )));
-                }
-                if n.input.len() != 2 {
-                    return Err(ctx(&format!(
-                        "{} inputs: exactly two are supported",
-                        n.input.len()
-                    )));
-                }
-                let (a, b) = (data_in(0)?, data_in(1)?);
-                let out = n.output.first().ok_or_else(|| ctx("no output"))?.clone();
-                known.insert(out.clone());
-                layers.push(FloatLayer {
-                    op: FloatOp::Concat,
-                    inputs: vec![a, b],
-                    output: out,
-                    nodes: vec![label],
-                });
-            }
-            "Softmax" => {
-                let x = data_in(0)?;
-                let axis = attr_int(n, "axis").unwrap_or(if opset >= 13 { -1 } else { 1 });
-                if opset < 13 {
-                    return Err(ctx(
-                        "Softmax before opset 13 normalises over C*H*W; export with opset >= 13",
-                    ));
-                }
-                if axis != 1 && axis != -3 {
-                    return Err(ctx(&format!(
-                        "axis {axis}: only softmax over channels (axis 1) is supported"
-                    )));
-                }
-                let last = layers.last().ok_or_else(|| ctx("Softmax without logits"))?;
-                if last.output != x || n.output.first() != Some(&output) {
-                    return Err(ctx(
-                        "Softmax must read the last layer's logits and be the graph output",
-                    ));
-                }
-                softmax = true;
-            }
-            "BatchNormalization" | "Relu" => {
-                return Err(ctx("only supported directly after a Conv or ConvTranspose whose only consumer it is"));
-            }
-            other => {
-                return Err(format!("unsupported op '{other}' at node '{label}'"));
-            }
+        if !im.fused[i] {
+            im.node(i, n)?;
         }
     }
-    let last = layers.last().ok_or("the graph has no layers")?;
-    if !softmax && last.output != output {
-        return Err(format!(
-            "the graph output '{output}' is not the last layer's result"
-        ));
-    }
-    match last.op {
-        FloatOp::Conv { relu: false, .. } => {}
-        _ => return Err("the logits must come from a Conv without ReLU (the 1x1 head)".into()),
-    }
+    im.check_logits()?;
     Ok(FloatNet {
         input,
         input_channels,
-        layers,
-        softmax,
-        output,
-        opset,
+        layers: im.layers,
+        softmax: im.softmax,
+        output: im.output,
+        opset: im.opset,
     })
 }
 
@@ -545,7 +662,7 @@ fn input_channel_count(v: &pb::ValueInfoProto) -> Result<usize, String> {
     }
     match (&dims[0].value, &dims[1].value) {
         (Some(Value::DimValue(1)) | Some(Value::DimParam(_)) | None, Some(Value::DimValue(c)))
-            if *c >= 1 =>
+            if (1..=MAX_CHANNELS as i64).contains(c) =>
         {
             Ok(*c as usize)
         }

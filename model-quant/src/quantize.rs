@@ -23,7 +23,7 @@
 
 use crate::blob_writer::{ConvParams, GraphDesc, LayerDesc, TensorDesc};
 use crate::calibrate::Ranges;
-use crate::onnx_import::{FloatNet, FloatOp};
+use crate::onnx_import::{FloatLayer, FloatNet, FloatOp};
 
 /// Quantization parameters and provenance of one tensor.
 #[derive(Debug, Clone, PartialEq)]
@@ -131,68 +131,110 @@ fn find(parent: &mut [usize], mut x: usize) -> usize {
     x
 }
 
-/// Quantizes `net` for an `h x w` input with the calibrated `ranges`.
-pub fn quantize(net: &FloatNet, h: usize, w: usize, ranges: &Ranges) -> Result<Quantized, String> {
-    // Tensor ids and shapes.
-    let mut names = vec![net.input.clone()];
-    let mut shapes = vec![[h, w, net.input_channels]];
-    let id_of = |names: &[String], n: &str| names.iter().position(|x| x == n);
-    let mut layer_io: Vec<(Vec<usize>, usize)> = Vec::new();
+/// Most height, width or channels of a tensor (the blob stores them as u16).
+pub const MAX_DIMENSION: usize = u16::MAX as usize;
+
+/// Tensor names and shapes (id 0 = the input, then one per layer output) and each
+/// layer's `(input ids, output id)`.
+struct Tensors {
+    names: Vec<String>,
+    shapes: Vec<[usize; 3]>,
+    layer_io: Vec<(Vec<usize>, usize)>,
+}
+
+/// The output shape of layer `l` on input shapes `s` (and `t` for Concat), every
+/// dimension in `1..=MAX_DIMENSION`.
+fn layer_shape(l: &FloatLayer, s: [usize; 3], t: Option<[usize; 3]>) -> Result<[usize; 3], String> {
+    let channels_match = |cin: usize| {
+        if s[2] == cin {
+            Ok(())
+        } else {
+            Err(format!(
+                "{}: {} input channels, weights for {cin}",
+                l.output, s[2]
+            ))
+        }
+    };
+    let shape = match &l.op {
+        FloatOp::Conv { cout, cin, .. } => {
+            channels_match(*cin)?;
+            [s[0], s[1], *cout]
+        }
+        FloatOp::TransposeConv2x2 { cout, cin, .. } => {
+            channels_match(*cin)?;
+            // Refused below when above MAX_DIMENSION; s is at most MAX_DIMENSION.
+            [2 * s[0], 2 * s[1], *cout]
+        }
+        FloatOp::MaxPool2x2 => {
+            if s[0] % 2 != 0 || s[1] % 2 != 0 {
+                return Err(format!(
+                    "{}: max-pool of an odd size {}x{}",
+                    l.output, s[0], s[1]
+                ));
+            }
+            [s[0] / 2, s[1] / 2, s[2]]
+        }
+        FloatOp::Concat => {
+            let t = t.ok_or_else(|| format!("{}: concatenation needs two inputs", l.output))?;
+            if t[0] != s[0] || t[1] != s[1] {
+                return Err(format!(
+                    "{}: concatenation of {:?} and {:?}",
+                    l.output, s, t
+                ));
+            }
+            [s[0], s[1], s[2] + t[2]]
+        }
+    };
+    check_shape(&l.output, shape)?;
+    Ok(shape)
+}
+
+fn check_shape(name: &str, shape: [usize; 3]) -> Result<(), String> {
+    if shape.iter().all(|&d| (1..=MAX_DIMENSION).contains(&d)) {
+        Ok(())
+    } else {
+        Err(format!(
+            "'{name}': shape {shape:?} (height, width, channels): each must be in 1..={MAX_DIMENSION}"
+        ))
+    }
+}
+
+/// Names, shapes and layer wiring of `net` for an `h x w` input.
+fn tensors(net: &FloatNet, h: usize, w: usize) -> Result<Tensors, String> {
+    let mut t = Tensors {
+        names: vec![net.input.clone()],
+        shapes: vec![[h, w, net.input_channels]],
+        layer_io: Vec::new(),
+    };
+    check_shape(&net.input, t.shapes[0])?;
     for l in &net.layers {
         let ins: Vec<usize> = l
             .inputs
             .iter()
-            .map(|n| id_of(&names, n).ok_or_else(|| format!("value '{n}' is not known")))
+            .map(|n| {
+                t.names
+                    .iter()
+                    .position(|x| x == n)
+                    .ok_or_else(|| format!("value '{n}' is not known"))
+            })
             .collect::<Result<_, _>>()?;
-        let s = shapes[ins[0]];
-        let shape = match &l.op {
-            FloatOp::Conv { cout, cin, .. } => {
-                if s[2] != *cin {
-                    return Err(format!(
-                        "{}: {} input channels, weights for {cin}",
-                        l.output, s[2]
-                    ));
-                }
-                [s[0], s[1], *cout]
-            }
-            FloatOp::TransposeConv2x2 { cout, cin, .. } => {
-                if s[2] != *cin {
-                    return Err(format!(
-                        "{}: {} input channels, weights for {cin}",
-                        l.output, s[2]
-                    ));
-                }
-                [2 * s[0], 2 * s[1], *cout]
-            }
-            FloatOp::MaxPool2x2 => {
-                if s[0] % 2 != 0 || s[1] % 2 != 0 {
-                    return Err(format!(
-                        "{}: max-pool of an odd size {}x{}",
-                        l.output, s[0], s[1]
-                    ));
-                }
-                [s[0] / 2, s[1] / 2, s[2]]
-            }
-            FloatOp::Concat => {
-                let t = shapes[ins[1]];
-                if t[0] != s[0] || t[1] != s[1] {
-                    return Err(format!(
-                        "{}: concatenation of {:?} and {:?}",
-                        l.output, s, t
-                    ));
-                }
-                [s[0], s[1], s[2] + t[2]]
-            }
-        };
-        names.push(l.output.clone());
-        shapes.push(shape);
-        layer_io.push((ins, names.len() - 1));
+        let want = if matches!(l.op, FloatOp::Concat) { 2 } else { 1 };
+        if ins.len() != want {
+            return Err(format!("{}: {} inputs, {want} expected", l.output, ins.len()));
+        }
+        let shape = layer_shape(l, t.shapes[ins[0]], ins.get(1).map(|&i| t.shapes[i]))?;
+        t.names.push(l.output.clone());
+        t.shapes.push(shape);
+        t.layer_io.push((ins, t.names.len() - 1));
     }
-    let n = names.len();
+    Ok(t)
+}
 
-    // Groups that must share quantization parameters.
-    let mut parent: Vec<usize> = (0..n).collect();
-    for (l, (ins, out)) in net.layers.iter().zip(&layer_io) {
+/// For each tensor, the representative of its group: tensors a max-pool or concatenation
+/// links share quantization parameters (union-find).
+fn share_groups(net: &FloatNet, t: &Tensors) -> Vec<usize> {
+    let mut parent: Vec<usize> = (0..t.names.len()).collect();
+    for (l, (ins, out)) in net.layers.iter().zip(&t.layer_io) {
         if matches!(l.op, FloatOp::MaxPool2x2 | FloatOp::Concat) {
             for &i in ins {
                 let (a, b) = (find(&mut parent, i), find(&mut parent, *out));
@@ -200,126 +242,152 @@ pub fn quantize(net: &FloatNet, h: usize, w: usize, ranges: &Ranges) -> Result<Q
             }
         }
     }
-    let root_input = find(&mut parent, 0);
+    (0..t.names.len()).map(|x| find(&mut parent, x)).collect()
+}
+
+/// Scale and zero point of every tensor: the input's fixed ones, and for the others the
+/// union of their group's calibrated ranges.
+fn tensor_quants(t: &Tensors, group: &[usize], ranges: &Ranges) -> Result<Vec<TensorQuant>, String> {
+    let n = t.names.len();
     let mut group_range = vec![(0f32, 0f32); n];
     let mut own = vec![(0f32, 0f32); n];
-    for t in 1..n {
+    for i in 1..n {
         let r = *ranges
-            .get(&names[t])
-            .ok_or_else(|| format!("no calibrated range for '{}'", names[t]))?;
-        own[t] = r;
-        let g = find(&mut parent, t);
-        if g == root_input {
+            .get(&t.names[i])
+            .ok_or_else(|| format!("no calibrated range for '{}'", t.names[i]))?;
+        own[i] = r;
+        let g = group[i];
+        if g == group[0] {
             return Err(format!(
                 "'{}' would have to share the fixed input quantization",
-                names[t]
+                t.names[i]
             ));
         }
         group_range[g] = (group_range[g].0.min(r.0), group_range[g].1.max(r.1));
     }
     let mut tensors = Vec::with_capacity(n);
     tensors.push(TensorQuant {
-        name: names[0].clone(),
+        name: t.names[0].clone(),
         scale: 1.0 / 255.0,
         zero_point: -128,
-        shape: shapes[0],
+        shape: t.shapes[0],
         range: (0.0, 1.0),
     });
-    for t in 1..n {
-        let g = find(&mut parent, t);
-        let (scale, zero_point) = activation_params(group_range[g].0, group_range[g].1);
+    for i in 1..n {
+        let (scale, zero_point) = activation_params(group_range[group[i]].0, group_range[group[i]].1);
         tensors.push(TensorQuant {
-            name: names[t].clone(),
+            name: t.names[i].clone(),
             scale,
             zero_point,
-            shape: shapes[t],
-            range: own[t],
+            shape: t.shapes[i],
+            range: own[i],
         });
     }
+    Ok(tensors)
+}
 
-    let mut layers = Vec::new();
-    let mut report = Vec::new();
-    for (l, (ins, out)) in net.layers.iter().zip(&layer_io) {
-        let (inp, o) = (&tensors[ins[0]], &tensors[*out]);
-        // Bias, multiplier and shift: 3 x 4 bytes per output channel.
-        let conv_row = |op: String, macs: usize, p: &ConvParams, ws| LayerQuant {
-            op,
-            nodes: l.nodes.clone(),
-            inputs: ins.clone(),
-            output: *out,
-            macs: macs as u64,
-            weight_bytes: p.weights.len(),
-            param_bytes: 12 * p.bias.len(),
-            weight_scale: Some(ws),
-        };
-        match &l.op {
-            FloatOp::Conv {
-                k,
-                cout,
-                cin,
-                weights,
-                bias,
-                relu,
-            } => {
-                let (params, ws) =
-                    conv_params(weights, bias, *cout, k * k * cin, inp.scale, o, *relu)
-                        .map_err(|e| format!("{}: {e}", l.nodes[0]))?;
-                let macs = o.shape[0] * o.shape[1] * cout * k * k * cin;
-                report.push(conv_row(format!("conv{k}x{k}"), macs, &params, ws));
-                layers.push(LayerDesc::Conv {
-                    k: *k,
-                    input: ins[0],
-                    output: *out,
-                    params,
-                });
-            }
-            FloatOp::TransposeConv2x2 {
-                cout,
-                cin,
-                weights,
-                bias,
-                relu,
-            } => {
-                let (params, ws) = conv_params(weights, bias, *cout, 4 * cin, inp.scale, o, *relu)
-                    .map_err(|e| format!("{}: {e}", l.nodes[0]))?;
-                let macs = inp.shape[0] * inp.shape[1] * 4 * cout * cin;
-                report.push(conv_row("upconv2x2".into(), macs, &params, ws));
-                layers.push(LayerDesc::TransposeConv2x2 {
-                    input: ins[0],
-                    output: *out,
-                    params,
-                });
-            }
-            FloatOp::MaxPool2x2 | FloatOp::Concat => {
-                let concat = matches!(l.op, FloatOp::Concat);
-                report.push(LayerQuant {
-                    op: if concat { "concat" } else { "maxpool2x2" }.into(),
-                    nodes: l.nodes.clone(),
-                    inputs: ins.clone(),
-                    output: *out,
-                    macs: 0,
-                    weight_bytes: 0,
-                    param_bytes: 0,
-                    weight_scale: None,
-                });
-                layers.push(if concat {
-                    LayerDesc::Concat {
-                        inputs: [ins[0], ins[1]],
-                        output: *out,
-                    }
-                } else {
-                    LayerDesc::MaxPool2x2 {
-                        input: ins[0],
-                        output: *out,
-                    }
-                });
+/// Multiply-accumulates of a layer with `positions` output (or input) pixels, `taps`
+/// weights per output channel and `cout` channels (checked).
+fn macs(positions: usize, taps: usize, cout: usize) -> Result<u64, String> {
+    (positions as u64)
+        .checked_mul(taps as u64)
+        .and_then(|m| m.checked_mul(cout as u64))
+        .ok_or_else(|| "multiply-accumulate count overflows u64".into())
+}
+
+/// The int8 layer and its report row for float layer `l`.
+fn quantize_layer(
+    l: &FloatLayer,
+    ins: &[usize],
+    out: usize,
+    tensors: &[TensorQuant],
+) -> Result<(LayerDesc, LayerQuant), String> {
+    let (inp, o) = (&tensors[ins[0]], &tensors[out]);
+    let mut row = LayerQuant {
+        op: String::new(),
+        nodes: l.nodes.clone(),
+        inputs: ins.to_vec(),
+        output: out,
+        macs: 0,
+        weight_bytes: 0,
+        param_bytes: 0,
+        weight_scale: None,
+    };
+    let node = l.nodes.first().map(String::as_str).unwrap_or("?");
+    let desc = match &l.op {
+        FloatOp::Conv {
+            k,
+            cout,
+            cin,
+            weights,
+            bias,
+            relu,
+        } => {
+            let taps = k.checked_mul(*k).and_then(|kk| kk.checked_mul(*cin));
+            let taps = taps.ok_or_else(|| format!("{node}: weight count overflows"))?;
+            let (params, ws) = conv_params(weights, bias, *cout, taps, inp.scale, o, *relu)
+                .map_err(|e| format!("{node}: {e}"))?;
+            row.op = format!("conv{k}x{k}");
+            row.macs = macs(o.shape[0] * o.shape[1], taps, *cout)?;
+            conv_report(&mut row, &params, ws);
+            LayerDesc::Conv {
+                k: *k,
+                input: ins[0],
+                output: out,
+                params,
             }
         }
-    }
-    let logits = n - 1;
-    let s = tensors[logits].scale;
+        FloatOp::TransposeConv2x2 {
+            cout,
+            cin,
+            weights,
+            bias,
+            relu,
+        } => {
+            let taps = cin
+                .checked_mul(4)
+                .ok_or_else(|| format!("{node}: weight count overflows"))?;
+            let (params, ws) = conv_params(weights, bias, *cout, taps, inp.scale, o, *relu)
+                .map_err(|e| format!("{node}: {e}"))?;
+            row.op = "upconv2x2".into();
+            row.macs = macs(inp.shape[0] * inp.shape[1], taps, *cout)?;
+            conv_report(&mut row, &params, ws);
+            LayerDesc::TransposeConv2x2 {
+                input: ins[0],
+                output: out,
+                params,
+            }
+        }
+        FloatOp::MaxPool2x2 => {
+            row.op = "maxpool2x2".into();
+            LayerDesc::MaxPool2x2 {
+                input: ins[0],
+                output: out,
+            }
+        }
+        FloatOp::Concat => {
+            row.op = "concat".into();
+            LayerDesc::Concat {
+                inputs: [ins[0], ins[1]],
+                output: out,
+            }
+        }
+    };
+    Ok((desc, row))
+}
+
+/// A convolution's report figures: weight bytes, 3 x 4 parameter bytes per output
+/// channel (bias, multiplier, shift) and its weight-scale range.
+fn conv_report(row: &mut LayerQuant, p: &ConvParams, ws: (f64, f64)) {
+    row.weight_bytes = p.weights.len();
+    row.param_bytes = 12 * p.bias.len();
+    row.weight_scale = Some(ws);
+}
+
+/// The head on the logits tensor, and its report row.
+fn head(net: &FloatNet, logits: usize, s: f64) -> (LayerDesc, LayerQuant) {
     let exp_table = exp_table(s);
-    report.push(LayerQuant {
+    let row = LayerQuant {
         op: "head".into(),
         nodes: if net.softmax {
             vec!["Softmax".into()]
@@ -332,11 +400,32 @@ pub fn quantize(net: &FloatNet, h: usize, w: usize, ranges: &Ranges) -> Result<Q
         weight_bytes: 0,
         param_bytes: 4 * exp_table.len(),
         weight_scale: None,
-    });
-    layers.push(LayerDesc::Head {
-        input: logits,
-        exp_table,
-    });
+    };
+    (
+        LayerDesc::Head {
+            input: logits,
+            exp_table,
+        },
+        row,
+    )
+}
+
+/// Quantizes `net` for an `h x w` input with the calibrated `ranges`.
+pub fn quantize(net: &FloatNet, h: usize, w: usize, ranges: &Ranges) -> Result<Quantized, String> {
+    let t = tensors(net, h, w)?;
+    let group = share_groups(net, &t);
+    let tensors = tensor_quants(&t, &group, ranges)?;
+    let mut layers = Vec::new();
+    let mut report = Vec::new();
+    for (l, (ins, out)) in net.layers.iter().zip(&t.layer_io) {
+        let (desc, row) = quantize_layer(l, ins, *out, &tensors)?;
+        layers.push(desc);
+        report.push(row);
+    }
+    let logits = t.names.len() - 1;
+    let (desc, row) = head(net, logits, tensors[logits].scale);
+    layers.push(desc);
+    report.push(row);
     let graph = GraphDesc {
         tensors: tensors
             .iter()
@@ -375,9 +464,15 @@ fn conv_params(
         act_min: if relu { out.zero_point.max(-128) } else { -128 },
         act_max: 127,
     };
+    if cout.checked_mul(per_out) != Some(weights.len()) || bias.len() != cout {
+        return Err(format!(
+            "{} weights and {} biases for {cout} output channels of {per_out} weights",
+            weights.len(),
+            bias.len()
+        ));
+    }
     let (mut ws_lo, mut ws_hi) = (f64::INFINITY, 0f64);
-    for c in 0..cout {
-        let wc = &weights[c * per_out..(c + 1) * per_out];
+    for (c, wc) in weights.chunks_exact(per_out.max(1)).enumerate().take(cout) {
         let amax = wc.iter().fold(0f64, |m, &x| m.max((x as f64).abs()));
         let s_w = if amax > 0.0 { amax / 127.0 } else { 1.0 };
         ws_lo = ws_lo.min(s_w);

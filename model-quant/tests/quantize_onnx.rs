@@ -349,3 +349,118 @@ fn activation_parameters_represent_zero_and_cover_the_range() {
     // A ReLU output range [0, x] has zp -128 (0 is the lowest value).
     assert_eq!(activation_params(0.0, 4.0).1, -128);
 }
+
+/// A weight initializer with `dims` and no values (crafted: the dims are all that count).
+fn crafted_weights(name: &str, dims: &[i64]) -> pb::TensorProto {
+    pb::TensorProto {
+        name: name.into(),
+        dims: dims.to_vec(),
+        data_type: 1,
+        ..Default::default()
+    }
+}
+
+#[test]
+fn crafted_dims_give_an_error_not_a_panic() {
+    let conv1 = |w: &str| {
+        node(
+            "Conv",
+            "c_big",
+            &["x", w],
+            &["y"],
+            vec![ints("kernel_shape", &[1, 1]), ints("pads", &[0, 0, 0, 0])],
+        )
+    };
+    let big = 1i64 << 32;
+    let cases: Vec<(Vec<i64>, &[&str])> = vec![
+        // 2^32 * 2^32 wraps to 0 in u64: zero values would "match" without checked_mul.
+        (vec![big, big, 1, 1], &["w", "more than"]),
+        (vec![big, big, big, big], &["w", "more than"]),
+        (vec![i64::MAX, 2, 1, 1], &["w", "more than"]),
+        (vec![-1, 3, 1, 1], &["w", "dim -1"]),
+        // Zero output channels: no values, and a layer the blob could not hold.
+        (vec![0, 3, 1, 1], &["c_big", "output channels 0"]),
+        (vec![0, big, 1, 1], &["c_big", "output channels 0"]),
+    ];
+    for (dims, words) in cases {
+        let m = model(vec![conv1("w")], vec![crafted_weights("w", &dims)], "y");
+        let r = std::panic::catch_unwind(|| onnx_import::from_proto(&m));
+        let e = r
+            .unwrap_or_else(|_| panic!("dims {dims:?} panicked"))
+            .expect_err("crafted dims accepted");
+        for w in words {
+            assert!(e.contains(w), "dims {dims:?}: error {e:?} should name {w:?}");
+        }
+    }
+    // More channels than the blob's u16 fields hold, with every value present.
+    let m = model(
+        vec![conv1("w")],
+        vec![weights("w", &[70_000, 3, 1, 1])],
+        "y",
+    );
+    let e = onnx_import::from_proto(&m).unwrap_err();
+    assert!(e.contains("output channels 70000"), "{e}");
+}
+
+/// Runs the `regolith-quant` binary; returns the exit code and stderr.
+fn quant_cli(args: &[&std::ffi::OsStr]) -> (i32, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_regolith-quant"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn cli_refuses_an_out_that_overwrites_an_input_or_another_output() {
+    let dir = std::env::temp_dir().join(format!("rq-cli-out-{}", std::process::id()));
+    let (calib, eval) = (dir.join("calib"), dir.join("eval"));
+    std::fs::create_dir_all(&calib).unwrap();
+    std::fs::create_dir_all(&eval).unwrap();
+    let onnx = dir.join("model.onnx");
+    std::fs::write(&onnx, b"not checked before the outputs").unwrap();
+    std::fs::write(calib.join("a.png"), b"png").unwrap();
+    std::fs::write(eval.join("b.png"), b"png").unwrap();
+    let cases: Vec<(PathBuf, &str)> = vec![
+        (onnx.clone(), "--onnx"),
+        (calib.join("a.png"), "--calib"),
+        (calib.join("new.rgm"), "--calib"),
+        (eval.join("b.png"), "--eval"),
+        (dir.join("m.report.json"), "JSON report"),
+        (dir.join("m.report.txt"), "text report"),
+    ];
+    for (out, word) in cases {
+        let (code, err) = quant_cli(&[
+            "--onnx".as_ref(),
+            onnx.as_os_str(),
+            "--calib".as_ref(),
+            calib.as_os_str(),
+            "--eval".as_ref(),
+            eval.as_os_str(),
+            "--out".as_ref(),
+            out.as_os_str(),
+        ]);
+        assert_eq!(code, 1, "--out {}: {err}", out.display());
+        assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+        assert!(err.contains(word), "--out {}: {err}", out.display());
+    }
+    // Nothing was touched.
+    assert_eq!(std::fs::read(&onnx).unwrap(), b"not checked before the outputs");
+    assert_eq!(std::fs::read(calib.join("a.png")).unwrap(), b"png");
+    assert!(!dir.join("m.report.json").exists());
+    // A fine --out gets past the check and fails on the model itself, also in one line.
+    let (code, err) = quant_cli(&[
+        "--onnx".as_ref(),
+        onnx.as_os_str(),
+        "--calib".as_ref(),
+        calib.as_os_str(),
+        "--out".as_ref(),
+        dir.join("m.rgm").as_os_str(),
+    ]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("model.onnx"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
