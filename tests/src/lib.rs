@@ -184,7 +184,7 @@ pub struct GoldenDigest {
     pub pixel_cells: u64,
     /// Geometry cost grid (u16 LE per cell).
     pub grid: u64,
-    /// `fuse_maps(grid, grid)` at [`FUSION_WEIGHTS`], `UseKnown` (u16 LE per cell).
+    /// `fuse_maps(grid, appearance)` at [`FUSION_WEIGHTS`], `UseKnown` (u16 LE per cell).
     pub fused: u64,
     /// `downscale_depth` of the high-resolution depth (u16 LE).
     pub depth_down: u64,
@@ -237,7 +237,9 @@ pub struct GoldenRun {
     pub pixel_cells: Vec<u32>,
     /// Geometry grid.
     pub grid: Vec<Cost>,
-    /// Grid fused with itself.
+    /// A second cost map over the grid's cells ([`appearance_map`]).
+    pub appearance: Vec<Cost>,
+    /// The grid fused with the appearance map.
     pub fused: Vec<Cost>,
     /// Downscaled high-resolution depth.
     pub depth_down: Vec<u16>,
@@ -557,6 +559,26 @@ fn hash_u16(x: impl Iterator<Item = u16>) -> u64 {
     h.finish()
 }
 
+/// A cost map over `cells` cells, independent of the geometry: splitmix64 costs in
+/// `[0, 32768]`, one cell in eight unknown (integer arithmetic only, the same everywhere).
+pub fn appearance_map(cells: usize) -> Vec<Cost> {
+    let mut s = 0x0DDB_1A5E_5BAD_5EEDu64;
+    (0..cells)
+        .map(|_| {
+            s = s.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = s;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            z ^= z >> 31;
+            if z & 7 == 0 {
+                Cost::UNKNOWN
+            } else {
+                Cost(((z >> 8) % 32769) as u16)
+            }
+        })
+        .collect()
+}
+
 /// Runs one case and keeps every buffer.
 pub fn run_case_full(case: &GoldenCase) -> GoldenRun {
     let cfg = &case.config;
@@ -592,8 +614,9 @@ pub fn run_case_full(case: &GoldenCase) -> GoldenRun {
     .unwrap_or_else(|e| panic!("{}: process_depth failed: {e:?}", case.name));
 
     let weights = Weights::new(FUSION_WEIGHTS.0, FUSION_WEIGHTS.1).expect("weights sum to 1");
+    let appearance = appearance_map(cells);
     let mut fused = vec![Cost::UNKNOWN; cells];
-    fuse_maps(&grid, &grid, &weights, UnknownPolicy::UseKnown, &mut fused)
+    fuse_maps(&grid, &appearance, &weights, UnknownPolicy::UseKnown, &mut fused)
         .unwrap_or_else(|e| panic!("{}: fuse_maps failed: {e:?}", case.name));
 
     let (hw, hh) = (case.hires.width as usize, case.hires.height as usize);
@@ -644,6 +667,7 @@ pub fn run_case_full(case: &GoldenCase) -> GoldenRun {
         pixel_costs,
         pixel_cells,
         grid,
+        appearance,
         fused,
         depth_down,
         rgb_down,

@@ -18,7 +18,7 @@ use regolith_core::slope_cost::slope_cost;
 use regolith_core::{Angle, Cost, Normal};
 use regolith_tests::{
     golden_inputs, run_case, run_case_full, target_description, GoldenCase, GoldenDigest,
-    GoldenRun, DOWNSCALE, HEIGHT, WIDTH,
+    GoldenRun, DOWNSCALE, FUSION_WEIGHTS, HEIGHT, WIDTH,
 };
 
 // Checked-in digests, one `GOLDEN` line per case exactly as the test prints them (first
@@ -28,10 +28,10 @@ use regolith_tests::{
 // rerun `scripts/cross_check.sh`.
 // BEGIN GOLDEN
 const EXPECTED: &str = "\
-GOLDEN plane_exact input=d1f1187b01a9c389 points=b9f90a57e795897d normals=2cf384bfc1a2f055 slopes=d0669eef087a9c35 pixel_costs=8e3ef8d16fb1136d pixel_cells=f4c3eb595572c985 grid=350ea6f91aa5bb5d fused=350ea6f91aa5bb5d depth_down=249cfa5933e54325 rgb_down=50a8019d18949ecf valid_points=3072 known_normals=3060 points_in_grid=3072 known_cells=508\n\
-GOLDEN ramp input=484fa5ac1caeafa7 points=df5ca96f9aad8992 normals=51135c299b1865b4 slopes=f505ae8b673cf088 pixel_costs=cfcaed0d6d9c6fe5 pixel_cells=2a6cf6353c885f0d grid=67eed763d2ed43e1 fused=67eed763d2ed43e1 depth_down=7bd9fc7d17f612bb rgb_down=44a084f6752d7db7 valid_points=3072 known_normals=3060 points_in_grid=3072 known_cells=777\n\
-GOLDEN step input=fed057f0657a0ec8 points=1b5821bbf6fb0c1d normals=75b75c2da839ea57 slopes=c0d99ab98d8707ab pixel_costs=8125cd2262cf1982 pixel_cells=c51311781573bea0 grid=eb69e092dad245c3 fused=eb69e092dad245c3 depth_down=4c8bf7711550bd2e rgb_down=5b00f10e750953f7 valid_points=2351 known_normals=2344 points_in_grid=1667 known_cells=905\n\
-GOLDEN noise input=c9a9c05a53aaa08f points=079958423d99c90c normals=4447503f4529d646 slopes=cff114def54c3e14 pixel_costs=776146aad4095bb0 pixel_cells=6fd3d30de7eba575 grid=ea13754cd298a470 fused=ea13754cd298a470 depth_down=ae269abce33e833d rgb_down=7ecd4fde1fc7b7e3 valid_points=2959 known_normals=2939 points_in_grid=2959 known_cells=272\n\
+GOLDEN plane_exact input=d1f1187b01a9c389 points=b9f90a57e795897d normals=2cf384bfc1a2f055 slopes=d0669eef087a9c35 pixel_costs=8e3ef8d16fb1136d pixel_cells=f4c3eb595572c985 grid=350ea6f91aa5bb5d fused=6f4d6bdcf159fa15 depth_down=249cfa5933e54325 rgb_down=50a8019d18949ecf valid_points=3072 known_normals=3060 points_in_grid=3072 known_cells=508\n\
+GOLDEN ramp input=484fa5ac1caeafa7 points=df5ca96f9aad8992 normals=51135c299b1865b4 slopes=f505ae8b673cf088 pixel_costs=cfcaed0d6d9c6fe5 pixel_cells=2a6cf6353c885f0d grid=67eed763d2ed43e1 fused=1641b52626f49180 depth_down=7bd9fc7d17f612bb rgb_down=44a084f6752d7db7 valid_points=3072 known_normals=3060 points_in_grid=3072 known_cells=777\n\
+GOLDEN step input=fed057f0657a0ec8 points=1b5821bbf6fb0c1d normals=75b75c2da839ea57 slopes=c0d99ab98d8707ab pixel_costs=8125cd2262cf1982 pixel_cells=c51311781573bea0 grid=eb69e092dad245c3 fused=7a330608ab155180 depth_down=4c8bf7711550bd2e rgb_down=5b00f10e750953f7 valid_points=2351 known_normals=2344 points_in_grid=1667 known_cells=905\n\
+GOLDEN noise input=c9a9c05a53aaa08f points=079958423d99c90c normals=4447503f4529d646 slopes=cff114def54c3e14 pixel_costs=776146aad4095bb0 pixel_cells=6fd3d30de7eba575 grid=ea13754cd298a470 fused=34f478578e831755 depth_down=ae269abce33e833d rgb_down=7ecd4fde1fc7b7e3 valid_points=2959 known_normals=2939 points_in_grid=2959 known_cells=272\n\
 ";
 // END GOLDEN
 
@@ -132,7 +132,8 @@ fn golden_runs_are_repeatable() {
 }
 
 /// Properties every case must have: counts agree with the layers, layers agree with each
-/// other, the grid matches an independent re-aggregation, fusion with itself is the identity.
+/// other, the grid matches an independent re-aggregation, fusion with a second map matches
+/// the weighted mean (and the known input where one is unknown).
 fn check_common(case: &GoldenCase, run: &GoldenRun) {
     let name = case.name;
     let cfg = &case.config;
@@ -250,8 +251,23 @@ fn check_common(case: &GoldenCase, run: &GoldenRun) {
     );
     assert!(s.known_cells <= s.points_in_grid);
 
-    // Weights summing to 1 applied to a map and itself give the map back exactly.
-    assert_eq!(run.fused, run.grid, "{name}: fuse(grid, grid) != grid");
+    // Fusion with a different map: the weighted mean within rounding where both are known,
+    // the known one where one is, unknown where neither is (UseKnown).
+    let (w1, w2) = (FUSION_WEIGHTS.0 as f64, FUSION_WEIGHTS.1 as f64);
+    let mut mixed = 0;
+    for ((&g, &a), &f) in run.grid.iter().zip(&run.appearance).zip(&run.fused) {
+        match (g.is_known(), a.is_known()) {
+            (true, true) => {
+                let want = (w1 * g.0 as f64 + w2 * a.0 as f64) / 32768.0;
+                assert!((f.0 as f64 - want).abs() <= 0.5, "{name}: fuse({g:?}, {a:?}) = {f:?}");
+                mixed += (f != g) as usize;
+            }
+            (true, false) => assert_eq!(f, g, "{name}: appearance unknown"),
+            (false, true) => assert_eq!(f, a, "{name}: geometry unknown"),
+            (false, false) => assert!(!f.is_known(), "{name}: both unknown"),
+        }
+    }
+    assert!(mixed > 0, "{name}: the fused map never differs from the grid");
 
     // Downscaled layers have the working size; RGB is not constant.
     assert_eq!(run.depth_down.len(), n);
