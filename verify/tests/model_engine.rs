@@ -113,9 +113,50 @@ fn seed_topology_plan_figures() {
                 q.lower_bound,
                 weights
             );
-            assert!(p.arena_len >= p.lower_bound);
+            // The README's claim: at 256x256 the activation plan equals its lower bound,
+            // here recomputed from the written blob, not taken from the planner.
+            let (b, _) = write(&g, PlanOptions::default()).unwrap();
+            let v = ModelView::new_checked(&b).unwrap();
+            let lb = live_lower_bound(&v);
+            assert_eq!(p.lower_bound, lb, "f={f}: planner's lower bound");
+            assert_eq!(p.arena_len, lb, "f={f}: plan above its lower bound");
+            assert_eq!(v.activation_len(), lb, "f={f}: blob arena");
+            assert_eq!(p.copies, 0, "f={f}: every concat input in place");
+            // Without windows every concat input is copied and the bound only grows.
+            assert!(q.lower_bound > lb && q.arena_len >= q.lower_bound);
         }
     }
+}
+
+/// The largest sum of buffer bytes live at one time in `v`'s graph (time 0 = input, layer
+/// `i` = time `i + 1`; a buffer is a root tensor with its windows, live from its first
+/// write to its last read), from the blob's tables alone.
+fn live_lower_bound(v: &ModelView<'_>) -> usize {
+    let n = v.tensor_count();
+    let root = |t: usize| v.tensor(t as u16).unwrap().parent.map_or(t, |p| p as usize);
+    let (mut first, mut last) = (vec![usize::MAX; n], vec![0usize; n]);
+    first[root(v.input() as usize)] = 0;
+    for i in 0..v.layer_count() {
+        let l = v.layer(i).unwrap();
+        let time = i + 1;
+        for &x in l.inputs.iter().filter(|&&x| x != u16::MAX) {
+            let r = root(x as usize);
+            last[r] = last[r].max(time);
+        }
+        if l.output != u16::MAX {
+            let r = root(l.output as usize);
+            first[r] = first[r].min(time);
+        }
+    }
+    (0..=v.layer_count())
+        .map(|time| {
+            (0..n)
+                .filter(|&t| root(t) == t && first[t] <= time && time <= last[t])
+                .map(|t| v.footprint(t as u16).unwrap().1)
+                .sum::<usize>()
+        })
+        .max()
+        .unwrap()
 }
 
 #[test]
