@@ -224,10 +224,11 @@ impl Extrinsics {
         const TOL: i64 = 1 << 40; // 2^-20 in Q60
         for i in 0..3 {
             for j in 0..3 {
-                let mut dot = 0i64;
-                for k in 0..3 {
-                    dot += r[i][k] as i64 * r[j][k] as i64;
-                }
+                let dot: i64 = r[i]
+                    .iter()
+                    .zip(&r[j])
+                    .map(|(&a, &b)| a as i64 * b as i64)
+                    .sum();
                 let want = if i == j { 1i64 << 60 } else { 0 };
                 if (dot - want).abs() > TOL {
                     return Err(ConfigError::Rotation {

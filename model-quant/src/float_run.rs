@@ -9,6 +9,9 @@ use std::path::Path;
 use std::sync::Arc;
 use tract_onnx::prelude::*;
 
+/// An HWC f32 tensor with its `[height, width, channels]`.
+pub type HwcTensor = (Vec<f32>, [usize; 3]);
+
 /// A float model specialised to one input size, returning the named ONNX values.
 pub struct FloatRunner {
     plan: Arc<TypedRunnableModel>,
@@ -50,7 +53,7 @@ impl FloatRunner {
 
     /// Runs on one image, HWC u8 (scaled by 1/255 as the network expects). Each output is
     /// returned as HWC f32 (from tract's NCHW), with its `[h, w, c]`.
-    pub fn run(&self, hwc: &[u8]) -> Result<Vec<(Vec<f32>, [usize; 3])>, String> {
+    pub fn run(&self, hwc: &[u8]) -> Result<Vec<HwcTensor>, String> {
         let (h, w, c) = (self.height, self.width, self.channels);
         if hwc.len() != h * w * c {
             return Err(format!(

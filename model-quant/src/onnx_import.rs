@@ -584,7 +584,7 @@ fn check_conv_attrs(n: &pb::NodeProto, k: usize, transpose: bool) -> Result<(), 
     } else {
         let p = ((k - 1) / 2) as i64;
         let pads_ok = attr_ints(n, "pads").unwrap_or_else(|| vec![0; 4]) == vec![p; 4];
-        if k % 2 == 0
+        if k.is_multiple_of(2)
             || k > regolith_core::nn::conv::MAX_KERNEL_SIZE
             || !ones("strides")
             || !pads_ok

@@ -301,7 +301,7 @@ pub fn run(job: &Job) -> Result<Outcome, String> {
                 ));
             }
             let probs =
-                FloatRunner::new(&job.onnx, h, w, net.input_channels, &[net.output.clone()])?;
+                FloatRunner::new(&job.onnx, h, w, net.input_channels, std::slice::from_ref(&net.output))?;
             let mut a = Agreement::default();
             for img in &imgs {
                 let t = run_all(&q.graph, img).map_err(|e| format!("int8 trace: {e:?}"))?;

@@ -166,7 +166,7 @@ fn layer_shape(l: &FloatLayer, s: [usize; 3], t: Option<[usize; 3]>) -> Result<[
             [2 * s[0], 2 * s[1], *cout]
         }
         FloatOp::MaxPool2x2 => {
-            if s[0] % 2 != 0 || s[1] % 2 != 0 {
+            if !s[0].is_multiple_of(2) || !s[1].is_multiple_of(2) {
                 return Err(format!(
                     "{}: max-pool of an odd size {}x{}",
                     l.output, s[0], s[1]

@@ -212,9 +212,11 @@ fn a_well_formed_tiny_graph_imports() {
         } => {
             assert_eq!((*k, *cout, *cin, *relu), (3, 4, 3, false));
             // OIHW (o=1, i=2, ky=0, kx=1) -> OHWI (o=1, ky=0, kx=1, i=2).
-            let src = ((1 * 3 + 2) * 3 + 0) * 3 + 1;
+            let oihw = |o: usize, i: usize, ky: usize, kx: usize| ((o * 3 + i) * 3 + ky) * 3 + kx;
+            let ohwi = |o: usize, ky: usize, kx: usize, i: usize| ((o * 3 + ky) * 3 + kx) * 3 + i;
+            let src = oihw(1, 2, 0, 1);
             assert_eq!(
-                weights[((1 * 3 + 0) * 3 + 1) * 3 + 2],
+                weights[ohwi(1, 0, 1, 2)],
                 (src % 7) as f32 * 0.1 - 0.3
             );
         }

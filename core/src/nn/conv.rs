@@ -14,15 +14,12 @@
 //! x86_64): one horizontal reduction per (pixel, channel) instead of one per kernel row.
 //! Pixels with more than `IM2COL_LEN` taps are gathered in segments of at most
 //! `IM2COL_LEN` (one reduction per segment). Measured (callgrind, SSE2,
-//! `bench/unet_callgrind.sh`) against the previous 8 KiB input-strip kernel: UNet-8 2.191
-//! -> 2.044 instructions/MAC, UNet-16 1.520 -> 1.468.
+//! `bench/unet_callgrind.sh`): UNet-8 2.044 instructions/MAC, UNet-16 1.468.
 //!
 //! Stack: [`conv2d`]'s frame is 2,168 bytes on Cortex-M7 (thumbv7em-none-eabihf, release),
 //! set by `IM2COL_LEN = 512` (`i16`, 1 KiB) plus the 32-channel block's accumulators and
-//! requantization constants; it was 9,000 bytes with the strip buffer. `bench/stack_sizes.sh`
-//! (sum of every function's frame, no recursion) gives an upper bound of 11,144 bytes on the
-//! whole core's stack (18,928 before); the largest frame is now `ModelView::new_checked`
-//! (2,768 bytes).
+//! requantization constants. `bench/stack_sizes.sh` (sum of every function's frame, no
+//! recursion) bounds the whole core's stack; the README's Memory section gives the figures.
 
 use crate::error::{check_len, BufferKind, ConfigError, Error};
 use crate::nn::requant::{dot_i16, widen, BlockRequant, ChannelRequant, TILE_CHANNELS};
@@ -159,13 +156,13 @@ fn im2col_channels<const Q: usize>(
                 let n16 = n.next_multiple_of(16);
                 buf[n..n16].fill(0);
                 let (b, b16) = (&buf[..n], &buf[..n16]);
-                for q in 0..Q {
+                for (q, a) in acc.iter_mut().enumerate() {
                     let w0 = (oc0 + q) * per_out + s0;
                     let d = match c.w.get(w0..w0 + n16) {
                         Some(wp) => dot_i16(b16, wp),
                         None => dot_i16(b, &c.w[w0..w0 + n]),
                     };
-                    acc[q] = acc[q].wrapping_add(d);
+                    *a = a.wrapping_add(d);
                 }
             }
             let ob = (oy * c.wd + ox) * ol.stride + ol.offset + oc0;
