@@ -33,12 +33,14 @@ print(f"largest frame: {max(frames.values())} bytes")
 print(f"upper bound (sum of all frames, no recursion): {total} bytes")
 deep = sum(find(p) for _, p in chain)
 print("deepest geometry chain: " + " -> ".join(f"{n} {find(p)} B" for n, p in chain) + f" = {deep} bytes")
-# Inference: engine::run calls one kernel at a time (kernels call only small leaf helpers,
-# counted by the total above); the deepest is the kernel with the largest frame.
+# Inference: engine::run calls Step::resolve, then ops::eval, which calls one kernel at a
+# time (kernels call only small leaf helpers, counted by the total above); the deepest is
+# run -> the larger of resolve and eval's chain, eval's through the largest kernel frame.
 kernels = ["conv2d", "transpose_conv_2x2", "max_pool_2x2", "copy_channels", "argmax_confidence"]
-run = find("engine3run")
+run, resolve, ev = find("engine3run"), find("4Step7resolve"), find("ops4eval")
 worst = max(kernels, key=find)
-print(f"inference: engine::run {run} B -> {worst} {find(worst)} B = {run + find(worst)} bytes "
-      f"(kernels: " + ", ".join(f"{k} {find(k)}" for k in kernels) + ")")
+deep = run + max(resolve, ev + find(worst))
+print(f"inference: engine::run {run} B -> ops::eval {ev} B -> {worst} {find(worst)} B = {deep} bytes "
+      f"(Step::resolve {resolve} B; kernels: " + ", ".join(f"{k} {find(k)}" for k in kernels) + ")")
 PY
 rm -rf "$work"
