@@ -75,9 +75,14 @@ impl Intrinsics {
     /// least 1 pixel, principal point within one image size of the image.
     pub fn validate(&self) -> Result<(), ConfigError> {
         let max = MAX_DIMENSION as f64;
-        for (field, v) in [("image width (px)", self.width), ("image height (px)", self.height)] {
+        for (field, v) in [
+            ("image width (px)", self.width),
+            ("image height (px)", self.height),
+        ] {
             if v == 0 || v > MAX_DIMENSION {
-                return Err(ConfigError::ImageSize(Bound::new(field, v as f64, 1.0, max)));
+                return Err(ConfigError::ImageSize(Bound::new(
+                    field, v as f64, 1.0, max,
+                )));
             }
         }
         let px = |q: i64| q as f64 / Q16 as f64;

@@ -438,7 +438,10 @@ mod tests {
     impl Write for Buf {
         fn write_str(&mut self, s: &str) -> core::fmt::Result {
             let end = self.n + s.len();
-            self.b.get_mut(self.n..end).ok_or(core::fmt::Error)?.copy_from_slice(s.as_bytes());
+            self.b
+                .get_mut(self.n..end)
+                .ok_or(core::fmt::Error)?
+                .copy_from_slice(s.as_bytes());
             self.n = end;
             Ok(())
         }

@@ -200,7 +200,9 @@ pub fn estimate_normals(
     let max = crate::camera::MAX_DIMENSION as usize;
     for (field, v) in [("image width (px)", width), ("image height (px)", height)] {
         if v == 0 || v > max {
-            return Err(ConfigError::ImageSize(Bound::new(field, v as f64, 1.0, max as f64)).into());
+            return Err(
+                ConfigError::ImageSize(Bound::new(field, v as f64, 1.0, max as f64)).into(),
+            );
         }
     }
     check_len(BufferKind::Points, width * height, points.len())?;

@@ -94,7 +94,11 @@ mod tests {
         assert_eq!(u32_at(&b, 4..8), Some(0x7FFF_FFFF));
         assert_eq!(u32_at(&b, 6..10), None);
         assert_eq!(u8_at(&b, 8..9), Some(9));
-        assert_eq!(u16_at(&b, 0..3), None, "a field of the wrong width is refused");
+        assert_eq!(
+            u16_at(&b, 0..3),
+            None,
+            "a field of the wrong width is refused"
+        );
         assert_eq!(range(&b, usize::MAX, 2), None);
         assert_eq!(range(&b, 7, 2), Some(&b[7..9]));
         assert_eq!(i32_at(&b, 1), Some(i32::MAX));
@@ -105,7 +109,11 @@ mod tests {
         assert_eq!(put_i16(&mut b, 2..4, -2), Some(()));
         assert_eq!(b[2..4], [0xFE, 0xFF]);
         assert_eq!(put_u32(&mut b, 6..10, 1), None);
-        assert_eq!(b[6..9], [0xFF, 0x7F, 0x09], "a refused write changes nothing");
+        assert_eq!(
+            b[6..9],
+            [0xFF, 0x7F, 0x09],
+            "a refused write changes nothing"
+        );
         assert_eq!(put_u8(&mut b, 8..9, 3), Some(()));
         assert_eq!(b[8], 3);
     }

@@ -213,7 +213,10 @@ fn load_inits(g: &pb::GraphProto) -> Result<HashMap<&str, Init>, String> {
 }
 
 /// The graph's one data input (with its channel count) and its one output.
-fn graph_io(g: &pb::GraphProto, inits: &HashMap<&str, Init>) -> Result<(String, usize, String), String> {
+fn graph_io(
+    g: &pb::GraphProto,
+    inits: &HashMap<&str, Init>,
+) -> Result<(String, usize, String), String> {
     let inputs: Vec<&pb::ValueInfoProto> = g
         .input
         .iter()
@@ -416,11 +419,16 @@ impl<'g> Importer<'g> {
             && auto_pad_unset(n)
             && n.output.len() == 1;
         if !ok {
-            return Err(c.err(
-                "only kernel 2, stride 2, no padding, floor mode, one output is supported",
-            ));
+            return Err(
+                c.err("only kernel 2, stride 2, no padding, floor mode, one output is supported")
+            );
         }
-        self.push(FloatOp::MaxPool2x2, vec![x], n.output[0].clone(), vec![c.label.clone()]);
+        self.push(
+            FloatOp::MaxPool2x2,
+            vec![x],
+            n.output[0].clone(),
+            vec![c.label.clone()],
+        );
         Ok(())
     }
 
@@ -450,9 +458,9 @@ impl<'g> Importer<'g> {
         let opset = self.opset;
         let axis = attr_int(n, "axis").unwrap_or(if opset >= 13 { -1 } else { 1 });
         if opset < 13 {
-            return Err(c.err(
-                "Softmax before opset 13 normalises over C*H*W; export with opset >= 13",
-            ));
+            return Err(
+                c.err("Softmax before opset 13 normalises over C*H*W; export with opset >= 13")
+            );
         }
         if axis != 1 && axis != -3 {
             return Err(c.err(&format!(
@@ -464,9 +472,7 @@ impl<'g> Importer<'g> {
             .last()
             .ok_or_else(|| c.err("Softmax without logits"))?;
         if last.output != x || n.output.first() != Some(&self.output) {
-            return Err(c.err(
-                "Softmax must read the last layer's logits and be the graph output",
-            ));
+            return Err(c.err("Softmax must read the last layer's logits and be the graph output"));
         }
         self.softmax = true;
         Ok(())
@@ -521,7 +527,11 @@ pub fn from_proto(proto: &pb::ModelProto) -> Result<FloatNet, String> {
         }
     }
     // graph_io checked there is exactly one output.
-    let out_name = g.output.first().map(|o| o.name.as_str()).unwrap_or_default();
+    let out_name = g
+        .output
+        .first()
+        .map(|o| o.name.as_str())
+        .unwrap_or_default();
     readers.entry(out_name).or_default().push(usize::MAX);
     let mut im = Importer {
         g,

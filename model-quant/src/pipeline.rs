@@ -300,8 +300,13 @@ pub fn run(job: &Job) -> Result<Outcome, String> {
                     dir.display()
                 ));
             }
-            let probs =
-                FloatRunner::new(&job.onnx, h, w, net.input_channels, std::slice::from_ref(&net.output))?;
+            let probs = FloatRunner::new(
+                &job.onnx,
+                h,
+                w,
+                net.input_channels,
+                std::slice::from_ref(&net.output),
+            )?;
             let mut a = Agreement::default();
             for img in &imgs {
                 let t = run_all(&q.graph, img).map_err(|e| format!("int8 trace: {e:?}"))?;

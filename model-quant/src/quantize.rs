@@ -218,9 +218,17 @@ fn tensors(net: &FloatNet, h: usize, w: usize) -> Result<Tensors, String> {
                     .ok_or_else(|| format!("value '{n}' is not known"))
             })
             .collect::<Result<_, _>>()?;
-        let want = if matches!(l.op, FloatOp::Concat) { 2 } else { 1 };
+        let want = if matches!(l.op, FloatOp::Concat) {
+            2
+        } else {
+            1
+        };
         if ins.len() != want {
-            return Err(format!("{}: {} inputs, {want} expected", l.output, ins.len()));
+            return Err(format!(
+                "{}: {} inputs, {want} expected",
+                l.output,
+                ins.len()
+            ));
         }
         let shape = layer_shape(l, t.shapes[ins[0]], ins.get(1).map(|&i| t.shapes[i]))?;
         t.names.push(l.output.clone());
@@ -247,7 +255,11 @@ fn share_groups(net: &FloatNet, t: &Tensors) -> Vec<usize> {
 
 /// Scale and zero point of every tensor: the input's fixed ones, and for the others the
 /// union of their group's calibrated ranges.
-fn tensor_quants(t: &Tensors, group: &[usize], ranges: &Ranges) -> Result<Vec<TensorQuant>, String> {
+fn tensor_quants(
+    t: &Tensors,
+    group: &[usize],
+    ranges: &Ranges,
+) -> Result<Vec<TensorQuant>, String> {
     let n = t.names.len();
     let mut group_range = vec![(0f32, 0f32); n];
     let mut own = vec![(0f32, 0f32); n];
@@ -274,7 +286,8 @@ fn tensor_quants(t: &Tensors, group: &[usize], ranges: &Ranges) -> Result<Vec<Te
         range: (0.0, 1.0),
     });
     for i in 1..n {
-        let (scale, zero_point) = activation_params(group_range[group[i]].0, group_range[group[i]].1);
+        let (scale, zero_point) =
+            activation_params(group_range[group[i]].0, group_range[group[i]].1);
         tensors.push(TensorQuant {
             name: t.names[i].clone(),
             scale,

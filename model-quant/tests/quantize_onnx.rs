@@ -215,10 +215,7 @@ fn a_well_formed_tiny_graph_imports() {
             let oihw = |o: usize, i: usize, ky: usize, kx: usize| ((o * 3 + i) * 3 + ky) * 3 + kx;
             let ohwi = |o: usize, ky: usize, kx: usize, i: usize| ((o * 3 + ky) * 3 + kx) * 3 + i;
             let src = oihw(1, 2, 0, 1);
-            assert_eq!(
-                weights[ohwi(1, 0, 1, 2)],
-                (src % 7) as f32 * 0.1 - 0.3
-            );
+            assert_eq!(weights[ohwi(1, 0, 1, 2)], (src % 7) as f32 * 0.1 - 0.3);
         }
         other => panic!("{other:?}"),
     }
@@ -391,7 +388,10 @@ fn crafted_dims_give_an_error_not_a_panic() {
             .unwrap_or_else(|_| panic!("dims {dims:?} panicked"))
             .expect_err("crafted dims accepted");
         for w in words {
-            assert!(e.contains(w), "dims {dims:?}: error {e:?} should name {w:?}");
+            assert!(
+                e.contains(w),
+                "dims {dims:?}: error {e:?} should name {w:?}"
+            );
         }
     }
     // More channels than the blob's u16 fields hold, with every value present.
@@ -450,7 +450,10 @@ fn cli_refuses_an_out_that_overwrites_an_input_or_another_output() {
         assert!(err.contains(word), "--out {}: {err}", out.display());
     }
     // Nothing was touched.
-    assert_eq!(std::fs::read(&onnx).unwrap(), b"not checked before the outputs");
+    assert_eq!(
+        std::fs::read(&onnx).unwrap(),
+        b"not checked before the outputs"
+    );
     assert_eq!(std::fs::read(calib.join("a.png")).unwrap(), b"png");
     assert!(!dir.join("m.report.json").exists());
     // A fine --out gets past the check and fails on the model itself, also in one line.

@@ -616,8 +616,14 @@ pub fn run_case_full(case: &GoldenCase) -> GoldenRun {
     let weights = Weights::new(FUSION_WEIGHTS.0, FUSION_WEIGHTS.1).expect("weights sum to 1");
     let appearance = appearance_map(cells);
     let mut fused = vec![Cost::UNKNOWN; cells];
-    fuse_maps(&grid, &appearance, &weights, UnknownPolicy::UseKnown, &mut fused)
-        .unwrap_or_else(|e| panic!("{}: fuse_maps failed: {e:?}", case.name));
+    fuse_maps(
+        &grid,
+        &appearance,
+        &weights,
+        UnknownPolicy::UseKnown,
+        &mut fused,
+    )
+    .unwrap_or_else(|e| panic!("{}: fuse_maps failed: {e:?}", case.name));
 
     let (hw, hh) = (case.hires.width as usize, case.hires.height as usize);
     let k = DOWNSCALE as usize;

@@ -259,7 +259,10 @@ fn check_common(case: &GoldenCase, run: &GoldenRun) {
         match (g.is_known(), a.is_known()) {
             (true, true) => {
                 let want = (w1 * g.0 as f64 + w2 * a.0 as f64) / 32768.0;
-                assert!((f.0 as f64 - want).abs() <= 0.5, "{name}: fuse({g:?}, {a:?}) = {f:?}");
+                assert!(
+                    (f.0 as f64 - want).abs() <= 0.5,
+                    "{name}: fuse({g:?}, {a:?}) = {f:?}"
+                );
                 mixed += (f != g) as usize;
             }
             (true, false) => assert_eq!(f, g, "{name}: appearance unknown"),
@@ -267,7 +270,10 @@ fn check_common(case: &GoldenCase, run: &GoldenRun) {
             (false, false) => assert!(!f.is_known(), "{name}: both unknown"),
         }
     }
-    assert!(mixed > 0, "{name}: the fused map never differs from the grid");
+    assert!(
+        mixed > 0,
+        "{name}: the fused map never differs from the grid"
+    );
 
     // Downscaled layers have the working size; RGB is not constant.
     assert_eq!(run.depth_down.len(), n);

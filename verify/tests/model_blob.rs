@@ -202,9 +202,7 @@ fn table_and_graph_faults_are_named() {
             layer: 0,
             fault: LayerFault::Quant(regolith_core::ConfigError::Requant {
                 multiplier: 5,
-                shift: i32::from_le_bytes(
-                    b[data_start + shift_off..][..4].try_into().unwrap()
-                )
+                shift: i32::from_le_bytes(b[data_start + shift_off..][..4].try_into().unwrap())
             })
         }
     );
@@ -612,6 +610,9 @@ mod layout_round_trip {
         for code in (0..=255u8).filter(|c| !(1..=5).contains(c)) {
             assert!(Op::from_code(code, 0).is_err(), "code {code}");
         }
-        assert!(Op::from_code(2, 1).is_err(), "a kernel side on a non-Conv op");
+        assert!(
+            Op::from_code(2, 1).is_err(),
+            "a kernel side on a non-Conv op"
+        );
     }
 }

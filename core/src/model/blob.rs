@@ -87,11 +87,11 @@
 
 use crate::crc32::crc32;
 use crate::error::ConfigError;
-use crate::model::ops::{prepare, Step};
 use crate::model::layout::{
     self, data_start, entry, layer_entry_start, tensor_entry_start, HeaderRepr, LayerRepr,
     TensorRepr,
 };
+use crate::model::ops::{prepare, Step};
 use crate::nn::head::EXP_TABLE_LEN;
 use crate::nn::tensor::{I32s, Layout, Shape};
 use crate::quant::check_zero_point;
@@ -582,7 +582,10 @@ impl<'a> ModelView<'a> {
         for i in 0..self.tensors {
             let id = i as u16;
             let fault = |fault| ModelError::Tensor { tensor: id, fault };
-            let t = self.raw_tensor(i).ok_or(self.counts_err())?.map_err(fault)?;
+            let t = self
+                .raw_tensor(i)
+                .ok_or(self.counts_err())?
+                .map_err(fault)?;
             let s = t.shape();
             if s.height == 0 || s.width == 0 || s.channels == 0 {
                 return Err(fault(TensorFault::Shape));

@@ -42,7 +42,9 @@ fn run_err(e: Error) -> ModelError {
 
 /// Writes `input` into the input tensor's place in the activation region `act`.
 fn write_input(view: &ModelView<'_>, input: Input<'_>, act: &mut [i8]) -> Result<(), ModelError> {
-    let (off, len) = view.footprint(view.input()).ok_or(ModelError::InputOutput)?;
+    let (off, len) = view
+        .footprint(view.input())
+        .ok_or(ModelError::InputOutput)?;
     let dst = act
         .get_mut(off..off.saturating_add(len))
         .ok_or(ModelError::InputOutput)?;

@@ -365,8 +365,9 @@ impl LayerRepr {
     pub fn emit(&self, e: &mut [u8; layer::LEN]) -> Result<(), LayerFault> {
         use layer::field;
         let k = match self.op {
-            Op::Conv { k } => u8::try_from(k)
-                .map_err(|_| LayerFault::Quant(ConfigError::KernelSize(k)))?,
+            Op::Conv { k } => {
+                u8::try_from(k).map_err(|_| LayerFault::Quant(ConfigError::KernelSize(k)))?
+            }
             _ => 0,
         };
         let p = &self.params;

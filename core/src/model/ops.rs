@@ -104,8 +104,7 @@ fn quant(step: &Step<'_>, e: ConfigError) -> ModelError {
 fn prepare_weighted(step: &Step<'_>, kk: usize, up: usize) -> Result<usize, ModelError> {
     let l = &step.layer;
     let (is, os) = (step.input.info.shape(), step.out()?.info.shape());
-    if is.height.checked_mul(up) != Some(os.height) || is.width.checked_mul(up) != Some(os.width)
-    {
+    if is.height.checked_mul(up) != Some(os.height) || is.width.checked_mul(up) != Some(os.width) {
         return Err(step.fault(LayerFault::Shape));
     }
     let n = kk
@@ -260,11 +259,13 @@ fn split_operands<'b>(
 fn stage<'b>(step: &Step<'_>, staging: &'b mut [i8]) -> Result<&'b [i8], ModelError> {
     let w = step.layer.weights;
     let have = staging.len();
-    let dst = staging.get_mut(..w.len()).ok_or(run_err(Error::BufferLength {
-        buffer: BufferKind::Weights,
-        expected: w.len(),
-        actual: have,
-    }))?;
+    let dst = staging
+        .get_mut(..w.len())
+        .ok_or(run_err(Error::BufferLength {
+            buffer: BufferKind::Weights,
+            expected: w.len(),
+            actual: have,
+        }))?;
     for (d, &s) in dst.iter_mut().zip(w) {
         *d = s as i8;
     }

@@ -10,7 +10,6 @@
 use crate::error::{BufferKind, ConfigError, Error};
 use crate::nn::tensor::{Layout, Shape, TensorMut, TensorRef};
 
-
 /// Copies `src` into `dst`'s window. Shapes and zero points must be equal.
 ///
 /// Either may be a channel window; `dst`'s other channels are left untouched.

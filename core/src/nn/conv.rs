@@ -32,7 +32,6 @@ pub const IM2COL_LEN: usize = 512;
 /// Largest supported kernel side.
 pub const MAX_KERNEL_SIZE: usize = 7;
 
-
 /// A convolution layer's constants.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]

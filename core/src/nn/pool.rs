@@ -6,7 +6,6 @@
 use crate::error::{BufferKind, ConfigError, Error};
 use crate::nn::tensor::{Shape, TensorMut, TensorRef};
 
-
 /// The output shape of pooling `input`: `(H / 2, W / 2, C)`, or `None` when `H` or `W` is
 /// below 2.
 pub const fn max_pool_2x2_output_shape(input: Shape) -> Option<Shape> {

@@ -11,7 +11,6 @@ use crate::error::{check_len, BufferKind, ConfigError, Error};
 use crate::nn::requant::{dot_tile, BlockRequant, ChannelRequant, TILE_CHANNELS, TILE_PIXELS};
 use crate::nn::tensor::{Layout, Shape, TensorMut, TensorRef};
 
-
 /// A transposed-convolution layer's constants.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
