@@ -51,7 +51,7 @@ pub fn sample_frame(
     let truth_frame = render(&cam.downscaled(k), &SceneOptions::default());
     let camera = Camera {
         intrinsics: Intrinsics::from_f64(full as u16, full as u16, cam.fx, cam.fy, cam.cx, cam.cy)
-            .map_err(|e| format!("sample intrinsics: {e:?}"))?,
+            .map_err(|e| format!("sample intrinsics: {e}"))?,
         extrinsics: Extrinsics {
             rotation_q30: cam.rotation_q30,
             translation_mm: cam.translation_mm,
@@ -202,7 +202,7 @@ pub fn downscale(frame: Frame, k: usize, rule: &DepthRule) -> Result<Frame, Stri
         .camera
         .intrinsics
         .downscaled(k as u16)
-        .map_err(|e| format!("cannot downscale the intrinsics by {k}: {e:?}"))?;
+        .map_err(|e| format!("cannot downscale the intrinsics by {k}: {e}"))?;
     Ok(Frame {
         width: w,
         height: h,

@@ -84,7 +84,7 @@ pub fn normal_config(radius: u8, min_neighbours: Option<u16>) -> Result<NormalCo
     }
     c.validate().map_err(|e| {
         format!(
-            "--radius {radius} --min-neighbours {}: {e:?}",
+            "--radius {radius} --min-neighbours {}: {e}",
             c.min_neighbours
         )
     })?;
@@ -152,7 +152,7 @@ pub fn grid_config(
         aggregation,
     };
     g.validate().map_err(|e| {
-        format!("--grid-m {grid_m:?} --resolution-m {resolution_m:?}: rejected by the core: {e:?}")
+        format!("--grid-m {grid_m:?} --resolution-m {resolution_m:?}: rejected by the core: {e}")
     })?;
     Ok(g)
 }

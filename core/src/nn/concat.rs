@@ -10,9 +10,6 @@
 use crate::error::{BufferKind, ConfigError, Error};
 use crate::nn::tensor::{Layout, Shape, TensorMut, TensorRef};
 
-/// Scratch needed by [`concat_channels`] and [`copy_channels`]: none.
-pub const CONCAT_SCRATCH_LEN: usize = 0;
-
 /// Copies `src` into `dst`'s window. Shapes and zero points must be equal.
 ///
 /// Either may be a channel window; `dst`'s other channels are left untouched.
@@ -23,7 +20,11 @@ pub fn copy_channels(src: TensorRef<'_>, dst: TensorMut<'_>) -> Result<(), Error
         return Err(ConfigError::TensorShape.into());
     }
     if src.zero_point != dst.zero_point {
-        return Err(ConfigError::QuantMismatch.into());
+        return Err(ConfigError::QuantMismatch {
+            input: src.zero_point,
+            output: dst.zero_point,
+        }
+        .into());
     }
     copy_checked(src.data, src.layout, dst.data, dst.layout);
     Ok(())
@@ -50,8 +51,14 @@ pub fn concat_channels(
     {
         return Err(ConfigError::TensorShape.into());
     }
-    if a.zero_point != output.zero_point || b.zero_point != output.zero_point {
-        return Err(ConfigError::QuantMismatch.into());
+    for input in [a.zero_point, b.zero_point] {
+        if input != output.zero_point {
+            return Err(ConfigError::QuantMismatch {
+                input,
+                output: output.zero_point,
+            }
+            .into());
+        }
     }
     let ol = output.layout;
     // The two halves as windows of the output buffer (they fit: the output's layout was

@@ -93,7 +93,14 @@ impl Layout {
         }
         match self.offset.checked_add(s.channels) {
             Some(end) if end <= self.stride => {}
-            _ => return Err(ConfigError::TensorLayout.into()),
+            _ => {
+                return Err(ConfigError::TensorLayout {
+                    offset: self.offset,
+                    channels: s.channels,
+                    stride: self.stride,
+                }
+                .into())
+            }
         }
         match s.pixels().and_then(|p| p.checked_mul(self.stride)) {
             Some(n) => Ok(n),
@@ -216,16 +223,7 @@ impl<'a> I32s<'a> {
                 Some(&v) => v,
                 None => 0,
             },
-            I32s::Le(b) => {
-                let start = match i.checked_mul(4) {
-                    Some(s) => s,
-                    None => return 0,
-                };
-                match b.get(start..start.saturating_add(4)) {
-                    Some(&[b0, b1, b2, b3]) => i32::from_le_bytes([b0, b1, b2, b3]),
-                    _ => 0,
-                }
-            }
+            I32s::Le(b) => crate::wire::i32_at(b, i).unwrap_or(0),
         }
     }
 

@@ -62,9 +62,9 @@ impl fmt::Display for PoseError {
                 "image size {width}x{height} is too large: at most {} pixels a side",
                 u16::MAX
             ),
-            PoseError::Intrinsics(e) => write!(f, "intrinsics rejected by the core: {e:?}"),
+            PoseError::Intrinsics(e) => write!(f, "intrinsics rejected by the core: {e}"),
             PoseError::Extrinsics(e) => {
-                write!(f, "camera_to_base_link rejected by the core: {e:?}")
+                write!(f, "camera_to_base_link rejected by the core: {e}")
             }
         }
     }
