@@ -307,10 +307,12 @@ fn run(cmd: Command) -> Result<(), String> {
         let (stats, times) = run
             .process(&frame.depth)
             .map_err(|e| format!("frame rejected by the core: {e}"))?;
-        if best.as_ref().map_or(
-            true,
-            |(_, t): &(_, regolith_runner::geometry_run::StageTimes)| times.total_ms < t.total_ms,
-        ) {
+        if best
+            .as_ref()
+            .is_none_or(|(_, t): &(_, regolith_runner::geometry_run::StageTimes)| {
+                times.total_ms < t.total_ms
+            })
+        {
             best = Some((stats, times));
         }
     }

@@ -2,13 +2,13 @@
 //! the value and the real limit (the core's, or what the host code can hold), and happens
 //! before anything is read, rendered or created.
 
-use regolith_io::camera_file::CameraFile;
 use regolith_core::backproject::MAX_COORD_MM;
 use regolith_core::camera::MAX_DIMENSION;
 use regolith_core::downscale::MAX_FACTOR;
 use regolith_core::grid::{Aggregation, GridConfig, MAX_CELLS};
 use regolith_core::normals::{NormalConfig, MAX_RADIUS};
 use regolith_core::slope_cost::SlopeCostParams;
+use regolith_io::camera_file::CameraFile;
 use std::path::{Component, Path, PathBuf};
 
 /// Largest grid cells per side: the core holds at most [`MAX_CELLS`] cells and the grid is
@@ -205,7 +205,7 @@ pub fn check_camera_for_core(cam: &CameraFile) -> Result<(), String> {
     }
     let max_m = MAX_COORD_MM as f64 / 1000.0;
     for (axis, v) in ["x", "y", "z"].iter().zip(cam.translation_m()) {
-        if !(-max_m..=max_m).contains(&v) {
+        if !(-max_m..=max_m).contains(v) {
             return Err(format!(
                 "field \"camera_to_base_link.translation_m\" {axis} {v:?}: allowed -{max_m}..={max_m} m"
             ));

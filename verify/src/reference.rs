@@ -167,7 +167,9 @@ pub fn smallest_eigen_f64(m: &Matrix3<f64>) -> ([f64; 3], [f64; 3]) {
             v / v.norm()
         });
         let rq: [f64; 3] = core::array::from_fn(|i| cols[i].dot(&(m * cols[i])));
-        if (0..3).any(|i| !(residual(&cols[i], rq[i]) <= tol)) {
+        // A NaN residual fails too.
+        let fits = |i: usize| residual(&cols[i], rq[i]) <= tol;
+        if !(0..3).all(fits) {
             return None;
         }
         let mut idx = [0usize, 1, 2];

@@ -307,7 +307,7 @@ fn downscale_depth_matches_rule() {
                     let r = st.next_u64();
                     src[y * w + x] = if (r & 255) < p_invalid as u64 {
                         0
-                    } else if (r >> 8) % 50 == 0 {
+                    } else if (r >> 8).is_multiple_of(50) {
                         (r >> 16) as u16
                     } else {
                         let span = (base / spread_div).max(1);

@@ -326,7 +326,7 @@ fn downscale_never_panics() {
         |(w, h, k, l_src, l_dst, min_valid, spread)| {
             let shape_ok =
                 k != 0 && k <= MAX_FACTOR && w != 0 && h != 0 && w % k == 0 && h % k == 0;
-            let (ow, oh) = if k != 0 { (w / k, h / k) } else { (0, 0) };
+            let (ow, oh) = (w.checked_div(k).unwrap_or(0), h.checked_div(k).unwrap_or(0));
             let exact =
                 |a: usize, b: usize, c: usize| a.checked_mul(b).and_then(|x| x.checked_mul(c));
             let wrapped = |a: usize, b: usize, c: usize| a.wrapping_mul(b).wrapping_mul(c);
@@ -363,8 +363,8 @@ fn downscale_never_panics() {
     );
 }
 
-/// Minimal reproduction found by `downscale_never_panics` (release build): `width * height
-/// * 3` wraps to 0 in `usize`, so empty buffers pass the length checks and the block loop
+/// Minimal reproduction found by `downscale_never_panics` (release build):
+/// `width * height * 3` wraps to 0 in `usize`, so empty buffers pass the length checks and the block loop
 /// indexes out of bounds. In a debug build the multiplication itself panics.
 #[test]
 fn regression_downscale_size_overflow() {

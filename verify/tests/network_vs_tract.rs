@@ -55,7 +55,7 @@ fn compare(blob: &[u8], onnx: &Path) -> (Agreement, f64, f64) {
     let t = view.tensor(view.input()).unwrap();
     let (h, w) = (t.shape().height, t.shape().width);
     let net = onnx_import::load(onnx).unwrap();
-    let float = FloatRunner::new(onnx, h, w, 3, &[net.output.clone()]).unwrap();
+    let float = FloatRunner::new(onnx, h, w, 3, std::slice::from_ref(&net.output)).unwrap();
     let set = eval_set();
     assert!(set.len() >= 2, "eval images missing");
     let mut arena = vec![0i8; view.arena_len()];

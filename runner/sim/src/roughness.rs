@@ -400,7 +400,7 @@ pub fn sym3_eigen(m: [[f64; 3]; 3]) -> ([f64; 3], [[f64; 3]; 3]) {
 /// Total-least-squares plane of `pts` restricted to `mask` (all when `None`); `None` when fewer
 /// than `min_points` points or degenerate.
 fn fit_plane(pts: &[[f64; 3]], mask: Option<&[bool]>, min_points: usize) -> Option<Plane> {
-    let use_pt = |i: usize| mask.map_or(true, |m| m[i]);
+    let use_pt = |i: usize| mask.is_none_or(|m| m[i]);
     let mut n = 0usize;
     let mut c = [0.0f64; 3];
     for (i, q) in pts.iter().enumerate() {
