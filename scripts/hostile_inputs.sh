@@ -4,8 +4,8 @@
 # whether --out was created, and the first line of stderr. Every case should exit 1 with a
 # one-line `error: ` message and leave no --out behind; the script exits 1 if any does not.
 #
-# Usage: scripts/hostile_inputs.sh [path/to/regolith]   (default: target/release/regolith,
-# built with `cargo build --release -p regolith-runner` if missing)
+# Usage: scripts/hostile_inputs.sh [path/to/regolith [path/to/regolith-quant]]   (default:
+# target/release/{regolith,regolith-quant}, built with cargo if missing)
 set -u
 cd "$(dirname "$0")/.."
 BIN=${1:-target/release/regolith}
@@ -13,6 +13,11 @@ if [ ! -x "$BIN" ]; then
     cargo build --release -p regolith-runner >&2 || exit 2
 fi
 BIN=$(realpath "$BIN")
+QUANT=${2:-target/release/regolith-quant}
+if [ ! -x "$QUANT" ]; then
+    cargo build --release -p regolith-quant >&2 || exit 2
+fi
+QUANT=$(realpath "$QUANT")
 W=$(mktemp -d "${TMPDIR:-/tmp}/regolith-hostile.XXXXXX")
 trap 'rm -rf "$W"' EXIT
 
@@ -46,6 +51,44 @@ parts = [c.compress(row * 100) for _ in range(height // 100)]
 parts.append(c.flush())
 open(f"{w}/bomb_depth.png", "wb").write(png(width, height, 16, 0, b"".join(parts)))
 
+# A crafted ONNX: one 1x1 Conv whose weight initializer claims dims [2^32, 2^32, 1, 1] (the
+# product wraps to 0 in 64 bits) with no data. Protobuf written by hand (no onnx package).
+def varint(n):
+    n &= (1 << 64) - 1
+    out = b""
+    while True:
+        b = n & 0x7F
+        n >>= 7
+        if n:
+            out += bytes([b | 0x80])
+        else:
+            return out + bytes([b])
+
+def field(num, wire, payload):
+    key = varint(num << 3 | wire)
+    if wire == 0:
+        return key + varint(payload)
+    return key + varint(len(payload)) + payload
+
+def s_(num, text):
+    return field(num, 2, text.encode() if isinstance(text, str) else text)
+
+def value_info(name, dims):
+    shape = b"".join(s_(1, field(1, 0, d)) for d in dims)
+    tensor_type = field(1, 0, 1) + s_(2, shape)
+    return s_(1, name) + s_(2, s_(1, tensor_type))
+
+def attr_ints(name, ints):
+    return s_(1, name) + b"".join(field(8, 0, v) for v in ints) + field(20, 0, 7)
+
+node = (s_(1, "x") + s_(1, "w") + s_(2, "y") + s_(3, "c_big") + s_(4, "Conv")
+        + s_(5, attr_ints("kernel_shape", [1, 1])) + s_(5, attr_ints("pads", [0, 0, 0, 0])))
+init = b"".join(field(1, 0, d) for d in [1 << 32, 1 << 32, 1, 1]) + field(2, 0, 1) + s_(8, "w")
+graph = (s_(1, node) + s_(2, "crafted") + s_(5, init)
+         + s_(11, value_info("x", [1, 3, 8, 8])) + s_(12, value_info("y", [1, 4, 8, 8])))
+model = field(1, 0, 7) + s_(8, s_(1, "") + field(2, 0, 13)) + s_(7, graph)
+open(f"{w}/crafted_dims.onnx", "wb").write(model)
+
 cam = json.load(open(sys.argv[2]))
 for name, v in [("scale_big", 1e300), ("scale_small", 1e-300)]:
     c2 = dict(cam, depth_scale_mm=v)
@@ -54,19 +97,33 @@ EOF
 printf 'generated: huge_header.png %s bytes, bomb_depth.png %s bytes\n' \
     "$(stat -c %s "$W/huge_header.png")" "$(stat -c %s "$W/bomb_depth.png")"
 
+ONNX=$W/model.onnx
+cp verify/data/unet8_semantic.onnx "$ONNX"
+mkdir -p "$W/calib_bomb"
+cp "$W/huge_header.png" "$W/calib_bomb/"
+QUANT_IN=(--onnx "$ONNX" --calib verify/data/calib)
+
 USER_FRAME=(--rgb "$S/rgb.png" --depth "$S/depth.png" --camera "$S/camera.json")
 BAD=0
 N=0
 printf '%-50s %-3s %4s %-4s %s\n' "case" "ok" "exit" "out" "first line of stderr"
-# case NAME OUT ARGS...: runs `regolith ARGS...` with --out OUT under the memory limit.
+# case NAME OUT ARGS...: runs `regolith ARGS...` with --out OUT under the memory limit
+# (`quant_case` the same for regolith-quant).
 case_() {
-    local name=$1 out=$2
-    shift 2
+    run_case "$BIN" "$@"
+}
+quant_case() {
+    run_case "$QUANT" "$@"
+}
+run_case() {
+    local bin=$1 name=$2 out=$3
+    shift 3
     local err rc created
-    err=$( (ulimit -v 4000000; timeout 120 "$BIN" "$@" --out "$out") 2>&1 >/dev/null)
+    err=$( (ulimit -v 4000000; timeout 120 "$bin" "$@" --out "$out") 2>&1 >/dev/null)
     rc=$?
     created=no
-    if [ -e "$out" ] && [ "$out" != "$S" ] && [ "$out" != "$S/rgb.png" ]; then created=yes; fi
+    if [ -e "$out" ] && [ "$out" != "$S" ] && [ "$out" != "$S/rgb.png" ] &&
+        [ "$out" != "$ONNX" ]; then created=yes; fi
     local lines
     lines=$(printf '%s\n' "$err" | grep -c .)
     N=$((N + 1))
@@ -102,6 +159,16 @@ case_ "run --out = the --rgb file" "$S/rgb.png" run "${USER_FRAME[@]}"
 case_ "run --rgb: 100-byte PNG claiming 100000x100000" "$W/o20" run --rgb "$W/huge_header.png" --depth "$S/depth.png" --camera "$S/camera.json"
 case_ "run --depth: zlib-bomb 16-bit PNG (30000x30000)" "$W/o21" run --rgb "$S/rgb.png" --depth "$W/bomb_depth.png" --camera "$S/camera.json"
 case_ "run --rgb /dev/zero" "$W/o22" run --rgb /dev/zero --depth "$S/depth.png" --camera "$S/camera.json"
+
+quant_case "quant --onnx: crafted dims [2^32, 2^32, 1, 1]" "$W/q1.rgm" --onnx "$W/crafted_dims.onnx" --calib verify/data/calib
+quant_case "quant --onnx /dev/zero" "$W/q2.rgm" --onnx /dev/zero --calib verify/data/calib
+quant_case "quant --out = --onnx" "$ONNX" "${QUANT_IN[@]}"
+quant_case "quant --out foo.report.json" "$W/foo.report.json" "${QUANT_IN[@]}"
+quant_case "quant --calib: 100-byte PNG claiming 100000^2" "$W/q3.rgm" --onnx "$ONNX" --calib "$W/calib_bomb"
+if ! cmp -s "$ONNX" verify/data/unet8_semantic.onnx; then
+    echo "the --out = --onnx case changed the model"
+    BAD=$((BAD + 1))
+fi
 
 echo "$((N - BAD)) of $N cases exit 1 with one 'error: ' line and no --out"
 [ "$BAD" = 0 ]

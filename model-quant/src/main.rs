@@ -46,7 +46,7 @@ enum Method {
 }
 
 fn fail(msg: &str) -> ! {
-    eprintln!("regolith-quant: {msg}");
+    eprintln!("error: {msg}");
     std::process::exit(1);
 }
 

@@ -187,11 +187,18 @@ fn load_init(t: &pb::TensorProto) -> Result<Init, String> {
 /// Reads and checks the ONNX file at `path`.
 pub fn load(path: &std::path::Path) -> Result<FloatNet, String> {
     use tract_onnx::prelude::Framework;
+    // Read through a cap first: tract would read any file (`/dev/zero`) to the end.
+    let bytes = regolith_io::bounded::read_capped(path, MAX_ONNX_BYTES, "ONNX model")
+        .map_err(|e| e.to_string())?;
     let proto = tract_onnx::onnx()
-        .proto_model_for_path(path)
+        .proto_model_for_read(&mut bytes.as_slice())
         .map_err(|e| format!("{}: not a readable ONNX model: {e}", path.display()))?;
     from_proto(&proto)
 }
+
+/// Largest ONNX file read: protobuf itself stops at 2 GiB, and a model the core can hold
+/// (u16 channels, a u32 blob length) is far smaller.
+pub const MAX_ONNX_BYTES: u64 = 1 << 30;
 
 /// The default-domain opset (0 when none is declared).
 fn default_opset(proto: &pb::ModelProto) -> i64 {

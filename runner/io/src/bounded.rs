@@ -20,18 +20,15 @@ pub fn bytes_in_words(n: u64) -> String {
 
 /// The error for a file longer than `limit` bytes.
 pub fn too_long(path: &Path, what: &str, len: Option<u64>, limit: u64) -> FileError {
-    let size = match len {
-        Some(n) => format!("is {}", bytes_in_words(n)),
-        None => "has no end within the limit".to_string(),
-    };
-    FileError::with_kind(
-        FileErrorKind::TooLarge,
-        path,
-        format!(
-            "the {what} {size}, more than the limit of {}",
-            bytes_in_words(limit)
+    let limit = bytes_in_words(limit);
+    let message = match len {
+        Some(n) => format!(
+            "the {what} is {}, more than the limit of {limit}",
+            bytes_in_words(n)
         ),
-    )
+        None => format!("the {what} does not end within the limit of {limit}"),
+    };
+    FileError::with_kind(FileErrorKind::TooLarge, path, message)
 }
 
 /// Opens `path` for reading, refusing folders and regular files longer than `limit` bytes.

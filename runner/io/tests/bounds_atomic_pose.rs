@@ -33,7 +33,7 @@ fn dev_zero_is_refused_as_an_endless_file_not_read_to_the_end() {
     assert_eq!(e.kind, FileErrorKind::TooLarge);
     assert_eq!(
         e.to_string(),
-        "/dev/zero: the camera JSON has no end within the limit, more than the limit of 4096 bytes"
+        "/dev/zero: the camera JSON does not end within the limit of 4096 bytes"
     );
     // As --rgb and --camera: one-line errors, quickly (the PNG signature or the cap stops them).
     let e = read_rgb_png(zero).unwrap_err();
