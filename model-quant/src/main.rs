@@ -1,10 +1,13 @@
 //! `regolith-quant`: float ONNX UNet -> int8 Regolith flight model (blob) and report.
 //!
 //! `regolith-quant --onnx MODEL.onnx --calib DIR --out MODEL.rgm` writes `MODEL.rgm`,
-//! `MODEL.report.json` and `MODEL.report.txt` (the table is also printed).
+//! `MODEL.report.txt` (the table is also printed) and, last, `MODEL.report.json`, which lists
+//! the other two with length and CRC-32; each atomically. An `--out` whose
+//! files would overwrite an input or each other is refused before any work.
 
 use clap::Parser;
 use regolith_quant::calibrate::RangeMethod;
+use regolith_quant::outputs::{check, Outputs};
 use regolith_quant::pipeline::{run, table, Job};
 use std::path::{Path, PathBuf};
 
@@ -43,8 +46,18 @@ enum Method {
     Percentile,
 }
 
+fn fail(msg: &str) -> ! {
+    eprintln!("error: {msg}");
+    std::process::exit(1);
+}
+
 fn main() {
     let a = Args::parse();
+    let mut dirs = vec![("--calib", a.calib.as_path())];
+    if let Some(e) = &a.eval {
+        dirs.push(("--eval", e.as_path()));
+    }
+    let outputs = check(&a.out, &a.onnx, &dirs).unwrap_or_else(|e| fail(&e));
     let job = Job {
         onnx: a.onnx,
         calib: a.calib,
@@ -55,34 +68,26 @@ fn main() {
         max_images: a.max_images,
         eval: a.eval,
     };
-    let out = match run(&job) {
-        Ok(o) => o,
-        Err(e) => {
-            eprintln!("regolith-quant: {e}");
-            std::process::exit(1);
-        }
-    };
+    let out = run(&job).unwrap_or_else(|e| fail(&e));
     let text = table(&out.report);
-    let stem = a.out.with_extension("");
-    let report_json = stem.with_extension("report.json");
-    let report_txt = stem.with_extension("report.txt");
-    if let Err(e) = write_outputs(&a.out, &report_txt, &report_json, &out, &text) {
-        eprintln!("regolith-quant: {e}");
-        std::process::exit(1);
-    }
+    write_outputs(&outputs, &out, &text).unwrap_or_else(|e| fail(&e));
     print!("{text}");
     println!("wrote {}", a.out.display());
 }
 
-/// Writes the blob, the text report, then the JSON report (the manifest: it lists the other two
-/// with length and CRC-32), each atomically; an earlier JSON report is removed first.
+/// Writes the blob, the text report, then the JSON report (the manifest: it lists the other two,
+/// which sit beside it, with length and CRC-32), each atomically; an earlier JSON report is
+/// removed first.
 fn write_outputs(
-    blob: &Path,
-    txt: &Path,
-    json: &Path,
+    outputs: &Outputs,
     out: &regolith_quant::pipeline::Outcome,
     text: &str,
 ) -> Result<(), String> {
+    let (blob, txt, json) = (
+        outputs.blob.as_path(),
+        outputs.report_txt.as_path(),
+        outputs.report_json.as_path(),
+    );
     use regolith_io::atomic::write_bytes_atomic;
     use regolith_io::out_dir::{file_entry, retire_manifest};
     retire_manifest(json)?;

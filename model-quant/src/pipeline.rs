@@ -226,7 +226,7 @@ pub fn run(job: &Job) -> Result<Outcome, String> {
     let q = quantize(&net, h, w, &ranges)?;
     let (blob, plan) = blob_writer::write(&q.graph, PlanOptions::default())?;
     let view = ModelView::new_checked(&blob)
-        .map_err(|e| format!("the written blob does not load: {e:?}"))?;
+        .map_err(|e| format!("the written blob does not load: {e}"))?;
 
     // int8 against float, layer by layer and at the head.
     let n_t = q.tensors.len();
@@ -235,7 +235,7 @@ pub fn run(job: &Job) -> Result<Outcome, String> {
     let classes = q.tensors[n_t - 1].shape[2];
     for (i, img) in images.iter().enumerate() {
         let f = runner.run(img)?;
-        let t: Trace = run_all(&q.graph, img).map_err(|e| format!("int8 trace: {e:?}"))?;
+        let t: Trace = run_all(&q.graph, img).map_err(|e| format!("int8 trace: {e}"))?;
         for (li, l) in net.layers.iter().enumerate() {
             let id = li + 1;
             debug_assert_eq!(q.tensors[id].name, l.output);
@@ -262,7 +262,7 @@ pub fn run(job: &Job) -> Result<Outcome, String> {
             let mut c = vec![0u8; t.classes.len()];
             let mut conf = vec![0u16; t.classes.len()];
             engine::run(&view, Input::Rgb(img), &mut arena, &mut c, &mut conf)
-                .map_err(|e| format!("engine: {e:?}"))?;
+                .map_err(|e| format!("engine: {e}"))?;
             if c != t.classes || conf != t.confidence {
                 return Err("internal error: the engine and the layer trace disagree".into());
             }
@@ -279,11 +279,16 @@ pub fn run(job: &Job) -> Result<Outcome, String> {
                     dir.display()
                 ));
             }
-            let probs =
-                FloatRunner::new(&job.onnx, h, w, net.input_channels, &[net.output.clone()])?;
+            let probs = FloatRunner::new(
+                &job.onnx,
+                h,
+                w,
+                net.input_channels,
+                std::slice::from_ref(&net.output),
+            )?;
             let mut a = Agreement::default();
             for img in &imgs {
-                let t = run_all(&q.graph, img).map_err(|e| format!("int8 trace: {e:?}"))?;
+                let t = run_all(&q.graph, img).map_err(|e| format!("int8 trace: {e}"))?;
                 let f = probs.run(img)?;
                 a.add(
                     &t.classes,

@@ -2,13 +2,13 @@
 //! the value and the real limit (the core's, or what the host code can hold), and happens
 //! before anything is read, rendered or created.
 
-use regolith_io::camera_file::CameraFile;
 use regolith_core::backproject::MAX_COORD_MM;
 use regolith_core::camera::MAX_DIMENSION;
 use regolith_core::downscale::MAX_FACTOR;
 use regolith_core::grid::{Aggregation, GridConfig, MAX_CELLS};
 use regolith_core::normals::{NormalConfig, MAX_RADIUS};
 use regolith_core::slope_cost::SlopeCostParams;
+use regolith_io::camera_file::CameraFile;
 use std::path::{Component, Path, PathBuf};
 
 /// Largest grid cells per side: the core holds at most [`MAX_CELLS`] cells and the grid is
@@ -84,7 +84,7 @@ pub fn normal_config(radius: u8, min_neighbours: Option<u16>) -> Result<NormalCo
     }
     c.validate().map_err(|e| {
         format!(
-            "--radius {radius} --min-neighbours {}: {e:?}",
+            "--radius {radius} --min-neighbours {}: {e}",
             c.min_neighbours
         )
     })?;
@@ -152,7 +152,7 @@ pub fn grid_config(
         aggregation,
     };
     g.validate().map_err(|e| {
-        format!("--grid-m {grid_m:?} --resolution-m {resolution_m:?}: rejected by the core: {e:?}")
+        format!("--grid-m {grid_m:?} --resolution-m {resolution_m:?}: rejected by the core: {e}")
     })?;
     Ok(g)
 }

@@ -6,9 +6,6 @@
 use crate::error::{BufferKind, ConfigError, Error};
 use crate::nn::tensor::{Shape, TensorMut, TensorRef};
 
-/// Scratch needed by [`max_pool_2x2`]: none.
-pub const MAX_POOL_2X2_SCRATCH_LEN: usize = 0;
-
 /// The output shape of pooling `input`: `(H / 2, W / 2, C)`, or `None` when `H` or `W` is
 /// below 2.
 pub const fn max_pool_2x2_output_shape(input: Shape) -> Option<Shape> {
@@ -41,7 +38,11 @@ pub fn max_pool_2x2(input: TensorRef<'_>, output: TensorMut<'_>) -> Result<(), E
         return Err(ConfigError::TensorShape.into());
     }
     if input.zero_point != output.zero_point {
-        return Err(ConfigError::QuantMismatch.into());
+        return Err(ConfigError::QuantMismatch {
+            input: input.zero_point,
+            output: output.zero_point,
+        }
+        .into());
     }
     let (w, c) = (input.shape().width, input.shape().channels);
     let os = output.shape();
