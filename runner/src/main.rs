@@ -173,16 +173,6 @@ fn dataset(args: DatasetArgs) -> Result<(), String> {
     opts.validate()?;
     options::check_out_dir(&args.out, &[])?;
     let go = || generate_dataset_into(&args.out, &opts, !args.quiet, args.force);
-    eprintln!(
-        "regolith: rendering {} frames ({} scenes) at {}x{} -> {}x{} into {}",
-        opts.count,
-        opts.scenes(),
-        opts.render_size,
-        opts.render_size,
-        opts.working_size,
-        opts.working_size,
-        args.out.display()
-    );
     let report = match args.workers {
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n)

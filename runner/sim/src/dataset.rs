@@ -1116,6 +1116,19 @@ pub fn generate_dataset_into(
     opts.validate()?;
     let start = Instant::now();
     let resume = prepare_out(out, opts, force)?;
+    if progress {
+        // After the folder check, so a refusal is the only line printed.
+        eprintln!(
+            "regolith: rendering {} frames ({} scenes) at {}x{} -> {}x{} into {}",
+            opts.count,
+            opts.scenes(),
+            opts.render_size,
+            opts.render_size,
+            opts.working_size,
+            opts.working_size,
+            out.display()
+        );
+    }
     for sub in ["rgb", "depth", "semantic", "roughness", "slope", "meta"] {
         let d = out.join(sub);
         std::fs::create_dir_all(&d).map_err(|e| format!("{}: cannot create: {e}", d.display()))?;
