@@ -469,3 +469,45 @@ fn cli_refuses_an_out_that_overwrites_an_input_or_another_output() {
     assert!(err.contains("model.onnx"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn cli_writes_the_blob_and_text_report_before_the_json_report_that_lists_them() {
+    let dir = std::env::temp_dir().join(format!("rq-cli-write-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let calib = dir.join("calib");
+    synthetic_images(&calib, 3);
+    // A stale report from an earlier run: it must not survive beside the new blob.
+    std::fs::write(dir.join("m.report.json"), b"stale").unwrap();
+    let onnx = data("unet2_bn.onnx");
+    let (code, err) = quant_cli(&[
+        "--onnx".as_ref(),
+        onnx.as_os_str(),
+        "--calib".as_ref(),
+        calib.as_os_str(),
+        "--out".as_ref(),
+        dir.join("m.rgm").as_os_str(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let blob = std::fs::read(dir.join("m.rgm")).unwrap();
+    regolith_core::model::blob::ModelView::new_checked(&blob).expect("the written blob loads");
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("m.report.json")).unwrap()).unwrap();
+    let files = report["files"]
+        .as_array()
+        .expect("the JSON report lists its files");
+    let listed: Vec<&str> = files.iter().map(|f| f["path"].as_str().unwrap()).collect();
+    assert_eq!(listed, ["m.rgm", "m.report.txt"]);
+    for f in files {
+        let bytes = std::fs::read(dir.join(f["path"].as_str().unwrap())).unwrap();
+        assert_eq!(f["bytes"].as_u64(), Some(bytes.len() as u64));
+        let crc = format!("0x{:08x}", regolith_core::crc32::crc32(&bytes));
+        assert_eq!(f["crc32"].as_str(), Some(crc.as_str()));
+    }
+    let leftovers: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with(regolith_io::atomic::TEMP_PREFIX))
+        .collect();
+    assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
