@@ -557,14 +557,10 @@ fn hash_u16(x: impl Iterator<Item = u16>) -> u64 {
 /// A cost map over `cells` cells, independent of the geometry: splitmix64 costs in
 /// `[0, 32768]`, one cell in eight unknown (integer arithmetic only, the same everywhere).
 pub fn appearance_map(cells: usize) -> Vec<Cost> {
-    let mut s = 0x0DDB_1A5E_5BAD_5EEDu64;
+    let mut rng = regolith_sim::rng::SplitMix64::new(0x0DDB_1A5E_5BAD_5EED);
     (0..cells)
         .map(|_| {
-            s = s.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = s;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            z ^= z >> 31;
+            let z = rng.next_u64();
             if z & 7 == 0 {
                 Cost::UNKNOWN
             } else {

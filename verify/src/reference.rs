@@ -52,29 +52,6 @@ pub fn rotation_f64(e: &Extrinsics) -> [[f64; 3]; 3] {
     r
 }
 
-/// Rotation matrix of the unit quaternion `(w, x, y, z)` (normalised here first).
-pub fn rotation_from_quaternion(q: [f64; 4]) -> [[f64; 3]; 3] {
-    let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
-    let (w, x, y, z) = (q[0] / n, q[1] / n, q[2] / n, q[3] / n);
-    [
-        [
-            1.0 - 2.0 * (y * y + z * z),
-            2.0 * (x * y - w * z),
-            2.0 * (x * z + w * y),
-        ],
-        [
-            2.0 * (x * y + w * z),
-            1.0 - 2.0 * (x * x + z * z),
-            2.0 * (y * z - w * x),
-        ],
-        [
-            2.0 * (x * z - w * y),
-            2.0 * (y * z + w * x),
-            1.0 - 2.0 * (x * x + y * y),
-        ],
-    ]
-}
-
 /// `d * R * [(u - cx)/fx, (v - cy)/fy, 1] + t`, millimetres, in `base_link`
 /// (`d` planar depth in mm, `(u, v)` the pixel centre).
 pub fn backproject_f64(camera: &Camera, u: f64, v: f64, d: f64) -> [f64; 3] {

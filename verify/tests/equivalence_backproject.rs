@@ -18,16 +18,15 @@ use proptest::test_runner::TestCaseResult;
 use regolith_core::backproject::{backproject, backproject_pixel, MAX_COORD_MM};
 use regolith_core::camera::{Camera, Extrinsics, Intrinsics};
 use regolith_core::Point;
-use regolith_verify::reference::{
-    backproject_f64, distance_to_tie, rotation_from_quaternion, round_half_away,
-};
+use regolith_io::pose::quaternion_to_matrix;
+use regolith_verify::reference::{backproject_f64, distance_to_tie, round_half_away};
 
 const TIE_MARGIN: f64 = 1e-4;
 
 /// Rotation source.
 #[derive(Debug, Clone)]
 enum Rot {
-    /// A random unit quaternion (w, x, y, z), normalised by the reference.
+    /// A random quaternion (x, y, z, w), normalised by `quaternion_to_matrix`.
     Quat([f64; 4]),
     /// A signed permutation matrix (axis-aligned camera): permutation index, sign bits.
     Axis(usize, u8),
@@ -47,7 +46,7 @@ fn rot_strategy() -> impl Strategy<Value = Rot> {
 
 fn rotation_matrix(r: &Rot) -> [[f64; 3]; 3] {
     match r {
-        Rot::Quat(q) => rotation_from_quaternion(*q),
+        Rot::Quat(q) => quaternion_to_matrix(*q).expect("non-degenerate quaternion"),
         Rot::Axis(p, s) => {
             const PERMS: [[usize; 3]; 6] = [
                 [0, 1, 2],

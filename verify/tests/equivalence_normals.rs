@@ -28,10 +28,10 @@ use regolith_core::normals::{
     estimate_normals, normal_from_moments, Normal, NormalConfig, WindowMoments,
 };
 use regolith_core::Point;
+use regolith_io::pose::quaternion_to_matrix;
 use regolith_sim::rng::SplitMix64;
 use regolith_verify::reference::{
-    angle_between_deg, normal_f64, rotation_from_quaternion, smallest_eigen_f64, sym3_to_matrix,
-    window_points,
+    angle_between_deg, normal_f64, smallest_eigen_f64, sym3_to_matrix, window_points,
 };
 
 /// Tolerance of the issue: 0.5 deg.
@@ -557,7 +557,7 @@ fn eigen_spec(max_k: f64) -> impl Strategy<Value = EigenSpec> {
 }
 
 fn eigen_matrix(s: &EigenSpec) -> [i64; 6] {
-    let q = rotation_from_quaternion(s.quat);
+    let q = quaternion_to_matrix(s.quat).expect("non-degenerate quaternion");
     let l3 = s.e3.exp2();
     let l2 = l3 / s.k.exp2();
     let l = [l2 * s.ratio, l2, l3];
