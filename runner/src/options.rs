@@ -272,7 +272,9 @@ pub fn check_out_dir(out: &Path, inputs: &[(&str, &Path)]) -> Result<(), String>
                 out.display()
             ));
         }
-        if i.parent() == Some(o.as_path()) {
+        // Anywhere below --out, not only directly in it: a rerun clears the files an earlier
+        // run wrote there (`sample_input/rgb.png`, say), which may be this run's inputs.
+        if i.starts_with(&o) {
             return Err(format!(
                 "--out {}: holds the input {option} {}; choose another directory",
                 out.display(),
@@ -342,7 +344,10 @@ mod tests {
         }
         assert!(check_out_dir(&d.join("in/rgb.png"), &inputs).is_err());
         assert!(check_out_dir(&d.join("out"), &inputs).is_ok());
-        assert!(check_out_dir(&d, &inputs).is_ok());
+        // A name that only starts like the input's folder is another folder.
+        assert!(check_out_dir(&d.join("i"), &inputs).is_ok());
+        // An input deeper below --out is refused too (a rerun would clear it).
+        assert!(check_out_dir(&d, &inputs).is_err());
         std::fs::remove_dir_all(&d).unwrap();
     }
 

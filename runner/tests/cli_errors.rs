@@ -306,6 +306,8 @@ fn out_that_would_overwrite_an_input_is_refused() {
         i.to_path_buf(),
         i.join("."),
         i.join("..").join("sample_input"),
+        // The earlier sample run's folder: a rerun there would clear its sample_input/.
+        i.join(".."),
         i.join("rgb.png"),
         i.join("camera.json"),
     ] {
