@@ -155,11 +155,24 @@ struct DatasetArgs {
     /// the dataset's own files are cleared first, other files are left alone.
     #[arg(long)]
     force: bool,
+    /// Render only shard K of N (1 <= K <= N <= scenes): the frames of scenes
+    /// [(K-1) S / N, K S / N), byte-identical to the same frames of a whole run, and
+    /// shard_K_of_N.json; shards may share one --out folder. Join them with --merge.
+    #[arg(long, value_name = "K/N", conflicts_with = "merge")]
+    shard: Option<String>,
+    /// Join the shards rendered with the same options into SHARD_DIR... (none: into --out
+    /// itself) into --out: checks and copies their frames, then writes splits.json, stats.json
+    /// and the contact sheets as a whole run does.
+    #[arg(long, value_name = "SHARD_DIR", num_args = 0..)]
+    merge: Option<Vec<PathBuf>>,
 }
 
 /// `regolith dataset`: see `regolith_sim::dataset`.
 fn dataset(args: DatasetArgs) -> Result<(), String> {
-    use regolith_sim::dataset::{generate_dataset_into, DatasetOptions};
+    use regolith_sim::dataset::{
+        generate_dataset_part, merge_dataset, parse_shard, shard_manifest_name, DatasetOptions,
+        Part,
+    };
     let opts = DatasetOptions {
         count: args.count,
         seed: args.seed,
@@ -171,8 +184,15 @@ fn dataset(args: DatasetArgs) -> Result<(), String> {
         ..DatasetOptions::default()
     };
     opts.validate()?;
+    let part = match &args.shard {
+        Some(text) => parse_shard(text, &opts)?,
+        None => Part::Whole,
+    };
     options::check_out_dir(&args.out, &[])?;
-    let go = || generate_dataset_into(&args.out, &opts, !args.quiet, args.force);
+    let go = || match &args.merge {
+        Some(dirs) => merge_dataset(&args.out, dirs, &opts, !args.quiet, args.force),
+        None => generate_dataset_part(&args.out, &opts, !args.quiet, args.force, part),
+    };
     let report = match args.workers {
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n)
@@ -181,14 +201,20 @@ fn dataset(args: DatasetArgs) -> Result<(), String> {
             .install(go)?,
         None => go()?,
     };
-    if report.kept > 0 {
+    if report.kept > 0 && args.merge.is_none() {
         eprintln!(
             "regolith: kept {} complete frames of an earlier run with the same options",
             report.kept
         );
     }
+    let wrote = match part {
+        Part::Shard { k, n } => shard_manifest_name(k, n),
+        Part::Whole | Part::Finalise => {
+            "splits.json, stats.json, contact_sheet.png, timing.json".into()
+        }
+    };
     eprintln!(
-        "regolith: {} frames in {:.1} s ({:.3} frames/s, {} workers); wrote splits.json, stats.json, contact_sheet.png, timing.json",
+        "regolith: {} frames in {:.1} s ({:.3} frames/s, {} workers); wrote {wrote}",
         report.frames, report.wall_s, report.frames_per_s, report.workers
     );
     Ok(())

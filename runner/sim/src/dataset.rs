@@ -855,7 +855,15 @@ fn is_frame_meta(rel: &str) -> bool {
 }
 
 fn dataset_owns(rel: &str) -> bool {
-    DATASET_TOP_FILES.contains(&rel) || frame_file_index(rel).is_some()
+    DATASET_TOP_FILES.contains(&rel)
+        || frame_file_index(rel).is_some()
+        || shard_manifest_shard(rel).is_some()
+}
+
+fn is_temp(rel: &str) -> bool {
+    rel.rsplit('/')
+        .next()
+        .is_some_and(|n| n.starts_with(regolith_io::atomic::TEMP_PREFIX))
 }
 
 /// The output set of `regolith dataset` for `regolith_io::out_dir`.
@@ -887,9 +895,22 @@ pub fn options_json(opts: &DatasetOptions) -> Value {
     })
 }
 
+/// The first differing option between an options record `prev` and `want`, for messages.
+fn options_difference(prev: &Value, want: &Value) -> String {
+    want.as_object()
+        .and_then(|w| w.iter().find(|(k, v)| prev.get(k.as_str()) != Some(v)))
+        .map(|(k, v)| {
+            format!(
+                "{k} {} there, {v} asked",
+                prev.get(k.as_str()).unwrap_or(&Value::Null)
+            )
+        })
+        .unwrap_or_else(|| "unreadable options".into())
+}
+
 /// Readies `out` for the dataset `opts`; returns whether complete frames there may be kept
-/// (see the module docs, Resume).
-fn prepare_out(out: &Path, opts: &DatasetOptions, force: bool) -> Result<bool, String> {
+/// (see the module docs, Resume and Shards).
+fn prepare_out(out: &Path, opts: &DatasetOptions, force: bool, part: Part) -> Result<bool, String> {
     let set = DATASET_OUTPUT_SET;
     let scan = out_dir::check(out, &set, force)?;
     let want = options_json(opts);
@@ -899,24 +920,24 @@ fn prepare_out(out: &Path, opts: &DatasetOptions, force: bool) -> Result<bool, S
         .then(|| regolith_io::json::read_json(&record, 1 << 20).ok())
         .flatten();
     let resume = prev.as_ref() == Some(&want);
+    // A shard sharing the folder with others leaves their temporary files (frames being
+    // written) and shard manifests alone; its own manifest goes, as its frames are checked again.
+    let shared = |r: &str| match part {
+        Part::Shard { k, n } => {
+            is_temp(r) || shard_manifest_shard(r).is_some_and(|s| s != (k, n))
+        }
+        Part::Finalise => shard_manifest_shard(r).is_some(),
+        Part::Whole => false,
+    };
     if !resume && !force {
         if let Some(p) = &prev {
-            let key = want
-                .as_object()
-                .and_then(|w| w.iter().find(|(k, v)| p.get(k.as_str()) != Some(v)))
-                .map(|(k, v)| {
-                    format!(
-                        "{k} {} there, {v} asked",
-                        p.get(k.as_str()).unwrap_or(&Value::Null)
-                    )
-                })
-                .unwrap_or_else(|| "unreadable options".into());
             return Err(format!(
-                "--out {}: holds a dataset made with other options ({key}); pass --force to clear it first, or choose another folder",
-                out.display()
+                "--out {}: holds a dataset made with other options ({}); pass --force to clear it first, or choose another folder",
+                out.display(),
+                options_difference(p, &want)
             ));
         }
-        if let Some(f) = scan.owned.first() {
+        if let Some(f) = scan.owned.iter().find(|f| !shared(f)) {
             return Err(format!(
                 "--out {}: holds dataset files ({f}) but no {DATASET_RECORD}, so their options are unknown; pass --force to clear them first, or choose another folder",
                 out.display()
@@ -927,10 +948,12 @@ fn prepare_out(out: &Path, opts: &DatasetOptions, force: bool) -> Result<bool, S
     if resume {
         let count = opts.count;
         out_dir::clear(out, &set, &scan, &|r| {
-            r == DATASET_RECORD || frame_file_index(r).is_some_and(|i| i < count)
+            r == DATASET_RECORD || frame_file_index(r).is_some_and(|i| i < count) || shared(r)
         })?;
     } else {
-        out_dir::clear(out, &set, &scan, &|_| false)?;
+        let keep_shared = !force;
+        out_dir::clear(out, &set, &scan, &|r| keep_shared && shared(r))?;
+        // Shards starting together on one folder all write these same bytes, atomically.
         regolith_io::json::write_json(&record, &want).map_err(|e| e.to_string())?;
     }
     Ok(resume)
@@ -1113,15 +1136,112 @@ pub fn generate_dataset_into(
     progress: bool,
     force: bool,
 ) -> Result<DatasetReport, String> {
+    generate_dataset_part(out, opts, progress, force, Part::Whole)
+}
+
+/// Which frames a run renders and what it writes after them (see the module docs, Shards).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Part {
+    /// Every frame, then the contact sheets, `timing.json`, `splits.json` and `stats.json`.
+    Whole,
+    /// Shard `k` of `n` (`1 <= k <= n`): the frames of [`shard_scenes`], then
+    /// [`shard_manifest_name`]`(k, n)`.
+    Shard { k: usize, n: usize },
+    /// No rendering: every frame must already be complete; then what [`Part::Whole`] writes
+    /// after its frames, and the shard manifests are removed.
+    Finalise,
+}
+
+/// Parses `--shard K/N`: two decimal numbers and a slash, nothing else; checks
+/// `1 <= K <= N <= scenes` (a shard renders whole scenes).
+pub fn parse_shard(text: &str, opts: &DatasetOptions) -> Result<Part, String> {
+    let (k, n) = text
+        .split_once('/')
+        .and_then(|(k, n)| Some((number(k)?, number(n)?)))
+        .ok_or_else(|| {
+            format!("--shard {text:?}: expected K/N, two whole numbers with 1 <= K <= N (such as 2/8)")
+        })?;
+    let scenes = opts.scenes();
+    if n == 0 || n > scenes {
+        return Err(format!(
+            "--shard {text}: N must be 1..={scenes}, the number of scenes (--count {} with --frames-per-scene {}): a shard renders whole scenes",
+            opts.count, opts.frames_per_scene
+        ));
+    }
+    if k == 0 || k > n {
+        return Err(format!("--shard {text}: K must be 1..={n}"));
+    }
+    Ok(Part::Shard { k, n })
+}
+
+/// The scenes of shard `k` of `n`: the contiguous range `[(k-1) S / n, k S / n)` of the `S`
+/// scenes (non-empty when `n <= S`).
+pub fn shard_scenes(opts: &DatasetOptions, k: usize, n: usize) -> std::ops::Range<usize> {
+    let s = opts.scenes();
+    let n = n.max(1);
+    (k.saturating_sub(1) * s / n)..(k.min(n) * s / n)
+}
+
+/// The frames of shard `k` of `n` (the frames of its scenes).
+pub fn shard_frames(opts: &DatasetOptions, k: usize, n: usize) -> std::ops::Range<usize> {
+    let sc = shard_scenes(opts, k, n);
+    let fps = opts.frames_per_scene.max(1);
+    (sc.start * fps).min(opts.count)..(sc.end * fps).min(opts.count)
+}
+
+/// `shard_K_of_N.json`.
+pub fn shard_manifest_name(k: usize, n: usize) -> String {
+    format!("shard_{k}_of_{n}.json")
+}
+
+/// `(k, n)` if `rel` is a shard manifest's name.
+pub fn shard_manifest_shard(rel: &str) -> Option<(usize, usize)> {
+    let (k, n) = rel
+        .strip_prefix("shard_")?
+        .strip_suffix(".json")?
+        .split_once("_of_")?;
+    Some((number(k)?, number(n)?))
+}
+
+/// A decimal number of at most 6 digits without a leading zero ("0" itself is one).
+fn number(t: &str) -> Option<usize> {
+    let digits = !t.is_empty() && t.len() <= 6 && t.bytes().all(|b| b.is_ascii_digit());
+    (digits && (t == "0" || !t.starts_with('0')))
+        .then(|| t.parse().ok())
+        .flatten()
+}
+
+/// [`generate_dataset_into`] for one [`Part`] of the set.
+pub fn generate_dataset_part(
+    out: &Path,
+    opts: &DatasetOptions,
+    progress: bool,
+    force: bool,
+    part: Part,
+) -> Result<DatasetReport, String> {
     opts.validate()?;
+    if let Part::Shard { k, n } = part {
+        if !(1..=n).contains(&k) || n > opts.scenes() {
+            return Err(format!(
+                "shard {k}/{n}: allowed 1 <= K <= N <= {} scenes",
+                opts.scenes()
+            ));
+        }
+    }
     let start = Instant::now();
-    let resume = prepare_out(out, opts, force)?;
-    if progress {
+    let resume = prepare_out(out, opts, force, part)?;
+    let scene_range = match part {
+        Part::Shard { k, n } => shard_scenes(opts, k, n),
+        Part::Whole | Part::Finalise => 0..opts.scenes(),
+    };
+    let frame_count = (scene_range.end * opts.frames_per_scene).min(opts.count)
+        - scene_range.start * opts.frames_per_scene;
+    if progress && part != Part::Finalise {
         // After the folder check, so a refusal is the only line printed.
         eprintln!(
             "regolith: rendering {} frames ({} scenes) at {}x{} -> {}x{} into {}",
-            opts.count,
-            opts.scenes(),
+            frame_count,
+            scene_range.len(),
             opts.render_size,
             opts.render_size,
             opts.working_size,
@@ -1135,10 +1255,14 @@ pub fn generate_dataset_into(
     }
     let n_scenes = opts.scenes();
     let splits = split_scenes(n_scenes, opts.seed, opts.split_fractions);
-    let sheet = contact_sheet_indices(opts);
+    // A shard keeps no thumbnails: the merge reads the sheet's frames back.
+    let sheet = match part {
+        Part::Shard { .. } => Vec::new(),
+        Part::Whole | Part::Finalise => contact_sheet_indices(opts),
+    };
     let bar = if progress {
         indicatif::ProgressBar::with_draw_target(
-            Some(opts.count as u64),
+            Some(frame_count as u64),
             indicatif::ProgressDrawTarget::stderr(),
         )
     } else {
@@ -1152,8 +1276,8 @@ pub fn generate_dataset_into(
         .progress_chars("=> "),
     );
     let workers = rayon::current_num_threads();
-    let scenes: Vec<usize> = (0..n_scenes).collect();
-    let mut results: Vec<FrameResult> = Vec::with_capacity(opts.count);
+    let scenes: Vec<usize> = scene_range.clone().collect();
+    let mut results: Vec<FrameResult> = Vec::with_capacity(frame_count);
     let mut kept = 0;
     let mut world_gen_s = 0.0;
     // Scenes in batches of `workers` so that at most that many worlds are alive at once.
@@ -1167,6 +1291,15 @@ pub fn generate_dataset_into(
                 let kept: Vec<Option<Value>> = (first..last)
                     .map(|i| resume.then(|| complete_frame_meta(out, i)).flatten())
                     .collect();
+                if part == Part::Finalise {
+                    if let Some(i) = (first..last).find(|i| kept[i - first].is_none()) {
+                        return Err(format!(
+                            "{}: frame {} is missing or incomplete (its meta does not verify); render its shard again",
+                            out.display(),
+                            frame_name(i)
+                        ));
+                    }
+                }
                 let t = Instant::now();
                 // A scene whose frames are all kept needs no world.
                 let world = kept.iter().any(Option::is_none).then(|| {
@@ -1207,6 +1340,41 @@ pub fn generate_dataset_into(
     }
     bar.finish_and_clear();
     results.sort_by_key(|r| r.index);
+    let sums = |results: &[FrameResult], wall_s: f64| DatasetReport {
+        frames: results.len(),
+        kept,
+        scenes: scene_range.len(),
+        workers,
+        wall_s,
+        frames_per_s: results.len() as f64 / wall_s,
+        world_gen_s,
+        render_s: results.iter().map(|r| r.times.render_s).sum(),
+        roughness_s: results.iter().map(|r| r.times.roughness_s).sum(),
+        primary_rays: results.iter().map(|r| r.stats.primary_rays).sum(),
+        shadow_rays: results.iter().map(|r| r.stats.shadow_rays).sum(),
+    };
+    if let Part::Shard { k, n } = part {
+        let frames = results
+            .iter()
+            .map(|r| {
+                Ok(json!({
+                    "frame": r.index,
+                    "meta": out_dir::file_entry(out, &frame_meta_path(r.index))?,
+                }))
+            })
+            .collect::<Result<Vec<_>, String>>()?;
+        let manifest = json!({
+            "shard": k,
+            "shards": n,
+            "scenes": [scene_range.start, scene_range.end],
+            "frames": frames,
+            "dataset": options_json(opts),
+            "_note": "frames of scenes [start, end) of this shard; `regolith dataset --merge` checks and joins the shards",
+        });
+        regolith_io::json::write_json(&out.join(shard_manifest_name(k, n)), &manifest)
+            .map_err(|e| e.to_string())?;
+        return Ok(sums(&results, start.elapsed().as_secs_f64()));
+    }
 
     let write_json = |name: &str, v: &Value| -> Result<(), String> {
         regolith_io::json::write_json(&out.join(name), v).map_err(|e| e.to_string())
@@ -1236,20 +1404,7 @@ pub fn generate_dataset_into(
         .save_png(&out.join("contact_sheet_roughness.png"))
         .map_err(|e| e.to_string())?;
 
-    let wall_s = start.elapsed().as_secs_f64();
-    let report = DatasetReport {
-        frames: results.len(),
-        kept,
-        scenes: n_scenes,
-        workers,
-        wall_s,
-        frames_per_s: results.len() as f64 / wall_s,
-        world_gen_s,
-        render_s: results.iter().map(|r| r.times.render_s).sum(),
-        roughness_s: results.iter().map(|r| r.times.roughness_s).sum(),
-        primary_rays: results.iter().map(|r| r.stats.primary_rays).sum(),
-        shadow_rays: results.iter().map(|r| r.stats.shadow_rays).sum(),
-    };
+    let report = sums(&results, start.elapsed().as_secs_f64());
     write_json(
         "timing.json",
         &json!({
@@ -1286,7 +1441,180 @@ pub fn generate_dataset_into(
             .collect::<Result<Vec<_>, _>>()?,
     );
     write_json("stats.json", &stats)?;
+    if part == Part::Finalise {
+        // The merged folder holds what a whole run writes; the shard manifests have done their part.
+        for (k, n) in shard_manifests_in(out)? {
+            out_dir::retire_manifest(&out.join(shard_manifest_name(k, n)))?;
+        }
+    }
     Ok(report)
+}
+
+/// The shard manifests at the top of `dir`, as `(k, n)`, sorted.
+fn shard_manifests_in(dir: &Path) -> Result<Vec<(usize, usize)>, String> {
+    let entries =
+        std::fs::read_dir(dir).map_err(|e| format!("{}: cannot list: {e}", dir.display()))?;
+    let mut found = Vec::new();
+    for e in entries {
+        let e = e.map_err(|e| format!("{}: cannot list: {e}", dir.display()))?;
+        if let Some(kn) = shard_manifest_shard(&e.file_name().to_string_lossy()) {
+            found.push(kn);
+        }
+        if found.len() > MAX_FRAMES {
+            return Err(format!("{}: holds more than {MAX_FRAMES} shard manifests", dir.display()));
+        }
+    }
+    found.sort_unstable();
+    Ok(found)
+}
+
+/// Joins the shards of the set `opts` rendered into the folders `shard_dirs` (or, when it is
+/// empty, into `out` itself) into `out`, as a whole run writes it (see the module docs, Shards):
+/// checks that every folder was made with `opts` (`dataset.json`), that the shard manifests
+/// there are shards 1..=N of one N, each listing the frames of its scenes, and that each frame's
+/// meta is the one its manifest lists and verifies; copies the frames into `out` where they are
+/// elsewhere; then writes the contact sheets, `timing.json`, `splits.json` and `stats.json`.
+pub fn merge_dataset(
+    out: &Path,
+    shard_dirs: &[std::path::PathBuf],
+    opts: &DatasetOptions,
+    progress: bool,
+    force: bool,
+) -> Result<DatasetReport, String> {
+    opts.validate()?;
+    let want = options_json(opts);
+    let dirs: Vec<&Path> = if shard_dirs.is_empty() {
+        vec![out]
+    } else {
+        shard_dirs.iter().map(|d| d.as_path()).collect()
+    };
+    // shards[k - 1] = the folder holding shard k and its manifest.
+    let mut shards: Vec<Option<(&Path, Value)>> = Vec::new();
+    let mut total = None;
+    for &dir in &dirs {
+        let record = dir.join(DATASET_RECORD);
+        let prev = regolith_io::json::read_json(&record, 1 << 20)
+            .map_err(|e| format!("shard folder {}: {e}", dir.display()))?;
+        if prev != want {
+            return Err(format!(
+                "shard folder {}: made with other options ({})",
+                dir.display(),
+                options_difference(&prev, &want)
+            ));
+        }
+        let found = shard_manifests_in(dir)?;
+        if found.is_empty() {
+            return Err(format!(
+                "shard folder {}: holds no shard_K_of_N.json (a shard writes it when all its frames are done)",
+                dir.display()
+            ));
+        }
+        for (k, n) in found {
+            if *total.get_or_insert(n) != n {
+                return Err(format!(
+                    "shard folder {}: holds {}, but other shards are of {}",
+                    dir.display(),
+                    shard_manifest_name(k, n),
+                    total.unwrap_or(0)
+                ));
+            }
+            if n > opts.scenes() || k > n {
+                return Err(format!(
+                    "shard folder {}: {} does not fit {} scenes",
+                    dir.display(),
+                    shard_manifest_name(k, n),
+                    opts.scenes()
+                ));
+            }
+            shards.resize_with(n, || None);
+            if let Some((other, _)) = &shards[k - 1] {
+                return Err(format!(
+                    "shard {k}/{n} is in two folders: {} and {}",
+                    other.display(),
+                    dir.display()
+                ));
+            }
+            let path = dir.join(shard_manifest_name(k, n));
+            let manifest = regolith_io::json::read_json(&path, out_dir::MAX_MANIFEST_BYTES)
+                .map_err(|e| e.to_string())?;
+            shards[k - 1] = Some((dir, manifest));
+        }
+    }
+    let n = total.unwrap_or(0);
+    // Which shard holds each frame: disjoint and covering, each frame's meta as listed.
+    let mut holder: Vec<Option<&Path>> = vec![None; opts.count];
+    for (k0, s) in shards.iter().enumerate() {
+        let k = k0 + 1;
+        let (dir, manifest) = s.as_ref().ok_or_else(|| {
+            format!(
+                "shard {k}/{n} is missing: no {} in the folders given",
+                shard_manifest_name(k, n)
+            )
+        })?;
+        let bad = |why: &str| format!("{}: {why}", dir.join(shard_manifest_name(k, n)).display());
+        if manifest.get("dataset") != Some(&want) {
+            return Err(bad("made with other options"));
+        }
+        let frames = manifest["frames"].as_array().ok_or_else(|| bad("no frames list"))?;
+        let listed: Vec<Option<usize>> = frames
+            .iter()
+            .map(|f| f["frame"].as_u64().map(|i| i as usize))
+            .collect();
+        let expected: Vec<Option<usize>> = shard_frames(opts, k, n).map(Some).collect();
+        if listed != expected {
+            return Err(bad("does not list the frames of its scenes"));
+        }
+        for (f, i) in frames.iter().zip(shard_frames(opts, k, n)) {
+            if holder[i].is_some() {
+                return Err(bad(&format!("frame {} is in two shards", frame_name(i))));
+            }
+            let entry = &f["meta"];
+            if entry["path"].as_str() != Some(frame_meta_path(i).as_str())
+                || out_dir::verify_entry(dir, entry).is_err()
+                || complete_frame_meta(dir, i).is_none()
+            {
+                return Err(bad(&format!(
+                    "frame {} is incomplete or changed since the shard finished; render the shard again",
+                    frame_name(i)
+                )));
+            }
+            holder[i] = Some(*dir);
+        }
+    }
+    if let Some(i) = holder.iter().position(Option::is_none) {
+        return Err(format!("frame {} is in no shard", frame_name(i)));
+    }
+    let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    };
+    let copies: Vec<(usize, &Path)> = holder
+        .iter()
+        .enumerate()
+        .filter_map(|(i, d)| d.filter(|d| !same(d, out)).map(|d| (i, d)))
+        .collect();
+    if !copies.is_empty() {
+        prepare_out(out, opts, force, Part::Finalise)?;
+        for sub in ["rgb", "depth", "semantic", "roughness", "slope", "meta"] {
+            let d = out.join(sub);
+            std::fs::create_dir_all(&d)
+                .map_err(|e| format!("{}: cannot create: {e}", d.display()))?;
+        }
+        // The meta last, as a render writes it, so a kill leaves no meta beside missing files.
+        copies.par_iter().try_for_each(|&(i, dir)| {
+            frame_files(i)
+                .iter()
+                .chain([frame_meta_path(i)].iter())
+                .try_for_each(|rel| {
+                    let from = dir.join(rel);
+                    let bytes = std::fs::read(&from)
+                        .map_err(|e| format!("{}: cannot read: {e}", from.display()))?;
+                    regolith_io::atomic::write_bytes_atomic(&out.join(rel), &bytes)
+                        .map_err(|e| e.to_string())
+                })
+        })?;
+    }
+    generate_dataset_part(out, opts, progress, false, Part::Finalise)
 }
 
 #[cfg(test)]
