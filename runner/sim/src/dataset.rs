@@ -50,6 +50,7 @@
 //! | `contact_sheet.png` | up to 12 frames: RGB and semantic overlay |
 //! | `contact_sheet_roughness.png` | the same frames with the roughness levels as overlay (LV0 yellow, LV1 blue, LV2 green, LV3 red) |
 //! | `timing.json` | wall time, frames/s, render and roughness time, rays |
+//! | `shard_K_of_N.json` | only while shards are being joined: shard `K`'s scenes and frames, each with its meta's length and CRC-32 |
 //!
 //! `NNNN` is the frame index, zero-padded to 4 digits. Every file except `timing.json` is
 //! byte-identical for the same options (seed, count, sizes, frames per scene...) whatever the
@@ -64,6 +65,31 @@
 //! `splits.json` and `stats.json` again; the result is byte-identical to an uninterrupted run's.
 //! Other options (or dataset files without `dataset.json`) are refused unless `force`, which
 //! clears the dataset's own files first (`stats.json` and `splits.json` before anything else).
+//!
+//! # Shards
+//!
+//! [`Part::Shard`] (`--shard K/N`, `1 <= K <= N <= scenes`) renders the scenes
+//! `[(K-1) S / N, K S / N)` of the `S` scenes: contiguous ranges, so each shard generates each
+//! of its worlds once, holds one run of frame indices, and the shards' sizes differ by at most
+//! one scene (round-robin would balance no better, as scenes cost about the same). A frame's
+//! bytes depend only on its scene's world and its own seeds (and the split, computed from the
+//! whole `--count`), so they equal the whole run's. A shard writes `dataset.json`, its frames
+//! and, last, `shard_K_of_N.json`; no contact sheet, `timing.json`, `splits.json` or
+//! `stats.json`, which need the whole set. Shards may share one folder (a batch engine's shared
+//! file system): each writes only its own frames, atomically, and leaves the other shards'
+//! manifests and temporary files alone; shards starting together each find either no
+//! `dataset.json` (and write the same bytes, by atomic rename) or an equal one (and resume).
+//! `--force` clears the whole folder, so it is not for a folder other shards are writing.
+//!
+//! [`merge_dataset`] (`--merge [SHARD_DIR...]`, with the options of the shards) checks that
+//! every folder's `dataset.json` equals the options, that the shard manifests found are shards
+//! `1..=N` of one `N`, each exactly once and listing the frames of its scenes (so they are
+//! disjoint and cover the set), and that each frame's meta has the length and CRC-32 its
+//! manifest lists and verifies (as on resume); copies the frames of other folders into `--out`
+//! (meta last), then runs [`Part::Finalise`]: the contact sheets, `timing.json`, `splits.json`
+//! and `stats.json` from the frames read back, as a resumed whole run writes them, and removes
+//! the shard manifests. The merged folder is byte-identical to a whole run's but for
+//! `timing.json`.
 //!
 //! # Splits
 //!
