@@ -44,7 +44,10 @@ fn refused(o: Output, needle: &str) -> String {
     let err = String::from_utf8_lossy(&o.stderr).into_owned();
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert_eq!(err.lines().count(), 1, "not one line: {err}");
-    assert!(err.starts_with("error: ") && err.contains(needle), "{err:?} lacks {needle:?}");
+    assert!(
+        err.starts_with("error: ") && err.contains(needle),
+        "{err:?} lacks {needle:?}"
+    );
     err
 }
 
@@ -64,7 +67,11 @@ fn tree(dir: &Path) -> BTreeMap<String, Vec<u8>> {
             if p.is_dir() {
                 stack.push(p);
             } else {
-                let rel = p.strip_prefix(dir).unwrap().to_string_lossy().replace('\\', "/");
+                let rel = p
+                    .strip_prefix(dir)
+                    .unwrap()
+                    .to_string_lossy()
+                    .replace('\\', "/");
                 m.insert(rel, std::fs::read(&p).unwrap());
             }
         }
@@ -101,8 +108,7 @@ fn three_shard_folders_merge_into_the_whole_run() {
     let dirs: Vec<PathBuf> = (1..=3).map(|k| scratch(&format!("own-{k}"))).collect();
     let mut seen = BTreeSet::new();
     // Shard k's frames are those of its contiguous scene range (2 frames per scene).
-    let expected: [BTreeSet<usize>; 3] =
-        [(0..2).collect(), (2..4).collect(), (4..7).collect()];
+    let expected: [BTreeSet<usize>; 3] = [(0..2).collect(), (2..4).collect(), (4..7).collect()];
     for (k, d) in dirs.iter().enumerate() {
         ok(regolith(&["--shard", &format!("{}/3", k + 1)], d));
         let t = tree(d);
@@ -121,7 +127,12 @@ fn three_shard_folders_merge_into_the_whole_run() {
                 ),
             }
         }
-        for f in ["splits.json", "stats.json", "contact_sheet.png", "timing.json"] {
+        for f in [
+            "splits.json",
+            "stats.json",
+            "contact_sheet.png",
+            "timing.json",
+        ] {
             assert!(!t.contains_key(f), "shard {} wrote {f}", k + 1);
         }
     }
@@ -132,7 +143,10 @@ fn three_shard_folders_merge_into_the_whole_run() {
     let names: Vec<String> = dirs.iter().map(|d| d.display().to_string()).collect();
     args.extend(names.iter().map(String::as_str));
     ok(regolith(&args, &merged));
-    assert!(without_timing(tree(&merged)) == *whole, "merged folder differs");
+    assert!(
+        without_timing(tree(&merged)) == *whole,
+        "merged folder differs"
+    );
     // The shard folders are left as they were.
     for (k, d) in dirs.iter().enumerate() {
         assert!(d.join(format!("shard_{}_of_3.json", k + 1)).is_file());
@@ -147,7 +161,15 @@ fn shards_started_together_on_one_folder_finalise_into_the_whole_run() {
             Command::new(env!("CARGO_BIN_EXE_regolith"))
                 .arg("dataset")
                 .args(SET)
-                .args(["--seed", "9", "--workers", "1", "--shard", &format!("{k}/3"), "--out"])
+                .args([
+                    "--seed",
+                    "9",
+                    "--workers",
+                    "1",
+                    "--shard",
+                    &format!("{k}/3"),
+                    "--out",
+                ])
                 .arg(&d)
                 .stderr(std::process::Stdio::null())
                 .spawn()
@@ -185,7 +207,10 @@ fn merge_refuses_sets_that_are_not_whole() {
     let out = scratch("bad-out");
 
     refused(regolith(&["--merge", &a, &c], &out), "shard 2/3 is missing");
-    refused(regolith(&["--merge", &a, &a, &b, &c], &out), "in two folders");
+    refused(
+        regolith(&["--merge", &a, &a, &b, &c], &out),
+        "in two folders",
+    );
     // Other options than the shards'.
     let other = Command::new(env!("CARGO_BIN_EXE_regolith"))
         .arg("dataset")
@@ -227,7 +252,16 @@ fn bad_shard_values_are_refused_in_one_line() {
     // N above the frame count (2 frames, one per scene).
     let out = scratch("refused-count");
     let o = Command::new(env!("CARGO_BIN_EXE_regolith"))
-        .args(["dataset", "--count", "2", "--frames-per-scene", "1", "--shard", "3/3", "--out"])
+        .args([
+            "dataset",
+            "--count",
+            "2",
+            "--frames-per-scene",
+            "1",
+            "--shard",
+            "3/3",
+            "--out",
+        ])
         .arg(&out)
         .output()
         .unwrap();

@@ -949,9 +949,7 @@ fn prepare_out(out: &Path, opts: &DatasetOptions, force: bool, part: Part) -> Re
     // A shard sharing the folder with others leaves their temporary files (frames being
     // written) and shard manifests alone; its own manifest goes, as its frames are checked again.
     let shared = |r: &str| match part {
-        Part::Shard { k, n } => {
-            is_temp(r) || shard_manifest_shard(r).is_some_and(|s| s != (k, n))
-        }
+        Part::Shard { k, n } => is_temp(r) || shard_manifest_shard(r).is_some_and(|s| s != (k, n)),
         Part::Finalise => shard_manifest_shard(r).is_some(),
         Part::Whole => false,
     };
@@ -1185,7 +1183,9 @@ pub fn parse_shard(text: &str, opts: &DatasetOptions) -> Result<Part, String> {
         .split_once('/')
         .and_then(|(k, n)| Some((number(k)?, number(n)?)))
         .ok_or_else(|| {
-            format!("--shard {text:?}: expected K/N, two whole numbers with 1 <= K <= N (such as 2/8)")
+            format!(
+                "--shard {text:?}: expected K/N, two whole numbers with 1 <= K <= N (such as 2/8)"
+            )
         })?;
     let scenes = opts.scenes();
     if n == 0 || n > scenes {
@@ -1487,7 +1487,10 @@ fn shard_manifests_in(dir: &Path) -> Result<Vec<(usize, usize)>, String> {
             found.push(kn);
         }
         if found.len() > MAX_FRAMES {
-            return Err(format!("{}: holds more than {MAX_FRAMES} shard manifests", dir.display()));
+            return Err(format!(
+                "{}: holds more than {MAX_FRAMES} shard manifests",
+                dir.display()
+            ));
         }
     }
     found.sort_unstable();
@@ -1581,7 +1584,9 @@ pub fn merge_dataset(
         if manifest.get("dataset") != Some(&want) {
             return Err(bad("made with other options"));
         }
-        let frames = manifest["frames"].as_array().ok_or_else(|| bad("no frames list"))?;
+        let frames = manifest["frames"]
+            .as_array()
+            .ok_or_else(|| bad("no frames list"))?;
         let listed: Vec<Option<usize>> = frames
             .iter()
             .map(|f| f["frame"].as_u64().map(|i| i as usize))
