@@ -1684,6 +1684,64 @@ mod tests {
     }
 
     #[test]
+    fn shards_partition_the_scenes_into_near_equal_runs() {
+        for count in [1, 2, 5, 7, 12, 670] {
+            for fps in [1, 2, 5] {
+                let opts = DatasetOptions {
+                    count,
+                    frames_per_scene: fps,
+                    ..DatasetOptions::default()
+                };
+                let s = opts.scenes();
+                for n in [1, 2, 3, 7, 16].into_iter().filter(|&n| n <= s) {
+                    let mut next = 0;
+                    let mut next_frame = 0;
+                    for k in 1..=n {
+                        let r = shard_scenes(&opts, k, n);
+                        assert_eq!(r.start, next, "{count} {fps} {k}/{n}");
+                        assert!(r.len() == s / n || r.len() == s / n + 1);
+                        next = r.end;
+                        let f = shard_frames(&opts, k, n);
+                        assert_eq!(f.start, next_frame);
+                        assert!(!f.is_empty());
+                        next_frame = f.end;
+                    }
+                    assert_eq!((next, next_frame), (s, count));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn shard_values_parse_strictly() {
+        let opts = DatasetOptions::default(); // 134 scenes
+        assert_eq!(parse_shard("3/16", &opts), Ok(Part::Shard { k: 3, n: 16 }));
+        assert_eq!(
+            parse_shard("134/134", &opts),
+            Ok(Part::Shard { k: 134, n: 134 })
+        );
+        for bad in [
+            "0/3", "4/3", "1/0", "1/135", "a/b", "+1/3", "1/ 3", "01/3", "1/3/", "/", "",
+        ] {
+            assert!(parse_shard(bad, &opts).is_err(), "{bad:?}");
+        }
+        for (k, n) in [(1, 1), (3, 16), (10, 10)] {
+            assert_eq!(
+                shard_manifest_shard(&shard_manifest_name(k, n)),
+                Some((k, n))
+            );
+            assert!(dataset_owns(&shard_manifest_name(k, n)));
+        }
+        for f in [
+            "shard_01_of_3.json",
+            "shard_1_of_3.json.bak",
+            "rgb/shard_1_of_3.json",
+        ] {
+            assert_eq!(shard_manifest_shard(f), None, "{f}");
+        }
+    }
+
+    #[test]
     fn options_record_changes_with_every_content_option() {
         let base = DatasetOptions::default();
         let changed = [
