@@ -21,6 +21,7 @@ pub mod noise;
 pub mod render;
 pub mod rng;
 pub mod roughness;
+pub mod roughness_footprint;
 pub mod scene;
 pub mod terrain;
 pub mod traverse;

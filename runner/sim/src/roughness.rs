@@ -98,34 +98,89 @@ pub struct Intrinsics {
     pub cy: f64,
 }
 
+/// How the per-point roughness is derived (see the module docs).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// A total-least-squares plane over a metric footprint centred on each point; the point is
+    /// labelled by the RMS distance of the footprint's points to that plane (the default).
+    Footprint,
+    /// The paper's method: one plane per image patch, each point labelled by its own distance.
+    Patch,
+}
+
+impl Method {
+    /// The name used on the command line and in the dataset records.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Footprint => "footprint",
+            Method::Patch => "patch",
+        }
+    }
+
+    /// The method of a name given by [`Method::name`].
+    pub fn from_name(s: &str) -> Option<Method> {
+        match s {
+            "footprint" => Some(Method::Footprint),
+            "patch" => Some(Method::Patch),
+            _ => None,
+        }
+    }
+}
+
 /// Parameters of the roughness ground truth.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RoughnessParams {
-    /// Metric footprint of a patch at its depth, metres (default 1.0 m, two wheel diameters; see
-    /// the module docs for why not 0.5 m).
+    /// Which method labels the points (default [`Method::Footprint`]).
+    pub method: Method,
+    /// Footprint method: side of the square footprint on the surface, metres (default 0.4 m,
+    /// about a wheel; 0.3-0.5 m are sensible).
+    pub footprint_m: f64,
+    /// Footprint method: the label is this multiple of the RMS distance to the footprint's plane
+    /// (default 2: the 95th percentile of normally distributed distances; see
+    /// `roughness_footprint` for why).
+    pub rms_scale: f64,
+    /// Footprint method: largest window half-side in pixels (default 192, at most 255).
+    pub max_radius_px: usize,
+    /// Patch method: metric footprint of a patch at its depth, metres (default 1.0 m, two wheel
+    /// diameters; see the module docs for why not 0.5 m).
     pub patch_m: f64,
-    /// Smallest patch side in pixels (default 8).
+    /// Patch method: smallest patch side in pixels (default 8).
     pub min_patch_px: usize,
-    /// Largest patch side in pixels (default 256).
+    /// Patch method: largest patch side in pixels (default 256).
     pub max_patch_px: usize,
-    /// Fewest valid points for a plane (default 16); below, the patch is `LEVEL_NONE`.
+    /// Fewest valid points for a plane (default 16); below, the patch or window is `LEVEL_NONE`.
     pub min_points: usize,
     /// LV1/LV2 bound in mm (default 20 mm).
     pub lv1_lv2_mm: f64,
-    /// Optional one-step robust refit: refit the plane on the points closer than this (mm) to the
-    /// first plane, if at least `min_points` remain (default `None`: the paper's plain fit).
+    /// Patch method: optional one-step robust refit: refit the plane on the points closer than
+    /// this (mm) to the first plane, if at least `min_points` remain (default `None`: the
+    /// paper's plain fit).
     pub inlier_refit_mm: Option<f64>,
 }
 
 impl Default for RoughnessParams {
     fn default() -> Self {
         RoughnessParams {
+            method: Method::Footprint,
+            footprint_m: 0.4,
+            rms_scale: 2.0,
+            max_radius_px: 192,
             patch_m: 1.0,
             min_patch_px: 8,
             max_patch_px: 256,
             min_points: 16,
             lv1_lv2_mm: 20.0,
             inlier_refit_mm: None,
+        }
+    }
+}
+
+impl RoughnessParams {
+    /// The paper's patch method with its defaults.
+    pub fn patch() -> Self {
+        RoughnessParams {
+            method: Method::Patch,
+            ..RoughnessParams::default()
         }
     }
 }
@@ -533,12 +588,40 @@ fn patch_roughness(
 }
 
 /// The roughness ground truth of a planar depth map (u16 mm, 0 = no return), row-major
-/// `width x height`. Panics if `depth_mm.len() != width * height`.
+/// `width x height`, by the method `p.method`. Panics if `depth_mm.len() != width * height`.
 ///
-/// Patches are processed in parallel (rayon) but each patch is computed sequentially and
-/// independently, and results are assembled in tiling order, so the output does not depend on
-/// the thread count.
+/// The output does not depend on the thread count (see each method).
 pub fn roughness_from_depth(
+    depth_mm: &[u16],
+    width: usize,
+    height: usize,
+    k: &Intrinsics,
+    p: &RoughnessParams,
+) -> RoughnessMap {
+    match p.method {
+        Method::Patch => patch_roughness_from_depth(depth_mm, width, height, k, p),
+        Method::Footprint => {
+            let roughness_mm =
+                super::roughness_footprint::footprint_roughness_mm(depth_mm, width, height, k, p);
+            let level = roughness_mm
+                .iter()
+                .map(|&r| level_of(r as f64, p))
+                .collect();
+            RoughnessMap {
+                width,
+                height,
+                roughness_mm,
+                level,
+                patches: Vec::new(),
+            }
+        }
+    }
+}
+
+/// The patch method: patches are processed in parallel (rayon) but each patch is computed
+/// sequentially and independently, and results are assembled in tiling order, so the output
+/// does not depend on the thread count.
+fn patch_roughness_from_depth(
     depth_mm: &[u16],
     width: usize,
     height: usize,

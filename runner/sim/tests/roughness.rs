@@ -18,6 +18,8 @@ enum Surface {
     Caps { h: f64, r: f64, pitch: f64 },
     /// z = amp sin(2 pi x / wl) sin(2 pi y / wl).
     Sine { amp: f64, wl: f64 },
+    /// Ripples across the view: z = amp sin(2 pi x / wl).
+    Ripple { amp: f64, wl: f64 },
 }
 
 impl Surface {
@@ -41,13 +43,14 @@ impl Surface {
                 let k = 2.0 * std::f64::consts::PI / wl;
                 amp * (k * x).sin() * (k * y).sin()
             }
+            Surface::Ripple { amp, wl } => amp * (2.0 * std::f64::consts::PI * x / wl).sin(),
         }
     }
     fn bounds(&self) -> (f64, f64) {
         match *self {
             Surface::Plane { .. } => unreachable!(),
             Surface::Caps { h, .. } => (0.0, h.max(0.0)),
-            Surface::Sine { amp, .. } => (-amp.abs(), amp.abs()),
+            Surface::Sine { amp, .. } | Surface::Ripple { amp, .. } => (-amp.abs(), amp.abs()),
         }
     }
     /// Horizontal march step, metres.
@@ -55,7 +58,7 @@ impl Surface {
         match *self {
             Surface::Plane { .. } => unreachable!(),
             Surface::Caps { r, .. } => (r / 16.0).min(0.01),
-            Surface::Sine { wl, .. } => wl / 32.0,
+            Surface::Sine { wl, .. } | Surface::Ripple { wl, .. } => wl / 32.0,
         }
     }
 }
@@ -223,6 +226,10 @@ fn check_consistency(depth: &[u16], map: &RoughnessMap, p: &RoughnessParams) {
             assert_eq!(l, level_of(r as f64, p));
         }
     }
+    if p.method == Method::Footprint {
+        assert!(map.patches.is_empty());
+        return;
+    }
     // The patches tile the image exactly once.
     let mut seen = vec![0u8; depth.len()];
     for fit in &map.patches {
@@ -245,6 +252,7 @@ fn check_consistency(depth: &[u16], map: &RoughnessMap, p: &RoughnessParams) {
 #[test]
 fn level_of_boundaries() {
     let p = RoughnessParams::default();
+    assert_eq!(p.method, Method::Footprint);
     assert_eq!(p.lv1_lv2_mm, 20.0);
     assert_eq!(level_of(0.0, &p), 0);
     assert_eq!(level_of(0.5, &p), 0);
@@ -259,7 +267,7 @@ fn level_of_boundaries() {
     assert_eq!(level_of(f64::NAN, &p), LEVEL_NONE);
     let q = RoughnessParams {
         lv1_lv2_mm: 10.0,
-        ..RoughnessParams::default()
+        ..RoughnessParams::patch()
     };
     assert_eq!(level_of(9.999, &q), 1);
     assert_eq!(level_of(10.0, &q), 2);
@@ -332,7 +340,7 @@ fn jacobi_eigen_solver() {
 #[test]
 fn planes_are_lv0_everywhere() {
     let cam = cam512();
-    let p = RoughnessParams::default();
+    let p = RoughnessParams::patch();
     let t = |deg: f64| deg.to_radians().tan();
     let planes = [
         (0.0, 0.0),
@@ -372,7 +380,7 @@ fn planes_are_lv0_everywhere() {
 #[test]
 fn no_return_is_255_and_sky_rows_stay_none() {
     let cam = cam512();
-    let p = RoughnessParams::default();
+    let p = RoughnessParams::patch();
     // Flat ground: the top of the image (above the horizon and beyond 25 m) has no return.
     let mut frame = render(
         &cam,
@@ -435,7 +443,7 @@ fn no_return_is_255_and_sky_rows_stay_none() {
 #[test]
 fn patch_size_grows_for_closer_areas() {
     let cam = cam512();
-    let p = RoughnessParams::default();
+    let p = RoughnessParams::patch();
     let frame = render(
         &cam,
         &Surface::Plane {
@@ -510,7 +518,7 @@ fn caps_frame(h_mm: f64, r: f64, pitch: f64) -> (Cam, Frame) {
 
 #[test]
 fn bumps_of_known_height_give_the_expected_level() {
-    let p = RoughnessParams::default();
+    let p = RoughnessParams::patch();
     // 10 mm bumps: the bump tops are LV1 (the plane sits near the mean height, ~2-3 mm above the
     // ground between bumps, which stays LV0).
     let (cam, frame) = caps_frame(10.0, 0.1, 0.3);
@@ -568,7 +576,7 @@ fn patch_footprint_controls_what_a_big_rock_is() {
     let (cam, frame) = caps_frame(300.0, 0.3, 1.2);
     let small = RoughnessParams {
         patch_m: 0.5,
-        ..RoughnessParams::default()
+        ..RoughnessParams::patch()
     };
     let a = roughness_from_depth(&frame.depth, cam.w, cam.h, &cam.k, &small);
     let b = roughness_from_depth(
@@ -576,7 +584,7 @@ fn patch_footprint_controls_what_a_big_rock_is() {
         cam.w,
         cam.h,
         &cam.k,
-        &RoughnessParams::default(),
+        &RoughnessParams::patch(),
     );
     let ta = hist_where(&frame, &a, 0.2);
     let tb = hist_where(&frame, &b, 0.2);
@@ -587,7 +595,7 @@ fn patch_footprint_controls_what_a_big_rock_is() {
 
 #[test]
 fn sine_relief_levels() {
-    let p = RoughnessParams::default();
+    let p = RoughnessParams::patch();
     let cam = cam512();
     for &(amp_mm, lv) in &[(1.5, 0usize), (10.0, 1), (60.0, 2)] {
         let frame = render(
@@ -613,7 +621,7 @@ fn sine_relief_levels() {
 
 #[test]
 fn level_histogram_shifts_monotonically_with_height() {
-    let p = RoughnessParams::default();
+    let p = RoughnessParams::patch();
     let heights = [0.0, 3.0, 10.0, 25.0, 50.0, 100.0, 150.0];
     let mut prev: Option<([f64; 3], f64)> = None;
     for &h in &heights {
@@ -650,10 +658,10 @@ fn level_histogram_shifts_monotonically_with_height() {
 #[test]
 fn inlier_refit_keeps_rocks_lv3_and_cleans_the_ground_around_them() {
     let (cam, frame) = caps_frame(300.0, 0.3, 1.2);
-    let plain = RoughnessParams::default();
+    let plain = RoughnessParams::patch();
     let robust = RoughnessParams {
         inlier_refit_mm: Some(100.0),
-        ..RoughnessParams::default()
+        ..RoughnessParams::patch()
     };
     let a = roughness_from_depth(&frame.depth, cam.w, cam.h, &cam.k, &plain);
     let b = roughness_from_depth(&frame.depth, cam.w, cam.h, &cam.k, &robust);
@@ -679,7 +687,7 @@ fn hist_where_ground(frame: &Frame, map: &RoughnessMap) -> [usize; 5] {
 #[test]
 fn deterministic_and_thread_count_independent() {
     let (cam, frame) = caps_frame(50.0, 0.1, 0.3);
-    let p = RoughnessParams::default();
+    let p = RoughnessParams::patch();
     let a = roughness_from_depth(&frame.depth, cam.w, cam.h, &cam.k, &p);
     let b = roughness_from_depth(&frame.depth, cam.w, cam.h, &cam.k, &p);
     let pool = rayon::ThreadPoolBuilder::new()
@@ -711,23 +719,25 @@ fn timing_1024() {
             pitch: 0.3,
         },
     );
-    let p = RoughnessParams::default();
-    let _ = roughness_from_depth(&frame.depth, cam.w, cam.h, &cam.k, &p); // warm-up
-    let mut best = f64::INFINITY;
-    for _ in 0..3 {
-        let t0 = std::time::Instant::now();
+    for p in [RoughnessParams::patch(), RoughnessParams::default()] {
+        let _ = roughness_from_depth(&frame.depth, cam.w, cam.h, &cam.k, &p); // warm-up
+        let mut best = f64::INFINITY;
+        for _ in 0..3 {
+            let t0 = std::time::Instant::now();
+            let map = roughness_from_depth(&frame.depth, cam.w, cam.h, &cam.k, &p);
+            best = best.min(t0.elapsed().as_secs_f64());
+            std::hint::black_box(map);
+        }
         let map = roughness_from_depth(&frame.depth, cam.w, cam.h, &cam.k, &p);
-        best = best.min(t0.elapsed().as_secs_f64());
-        std::hint::black_box(map);
+        check_consistency(&frame.depth, &map, &p);
+        eprintln!(
+            "roughness_from_depth 1024x1024 {:?}: best of 3 = {:.1} ms ({} patches, {} threads)",
+            p.method,
+            best * 1e3,
+            map.patches.len(),
+            rayon::current_num_threads()
+        );
     }
-    let map = roughness_from_depth(&frame.depth, cam.w, cam.h, &cam.k, &p);
-    check_consistency(&frame.depth, &map, &p);
-    eprintln!(
-        "roughness_from_depth 1024x1024: best of 3 = {:.1} ms ({} patches, {} threads)",
-        best * 1e3,
-        map.patches.len(),
-        rayon::current_num_threads()
-    );
 }
 
 #[test]
@@ -766,4 +776,261 @@ fn back_projection_and_equation_3() {
         assert_eq!(a, point_plane_distance_mm(&scaled, q));
         assert_eq!(a, (q[2] - 2000.0).abs());
     }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Footprint method (the default), and the properties it has and the patch method lacks.
+
+fn footprint() -> RoughnessParams {
+    RoughnessParams::default()
+}
+
+fn run(cam: &Cam, frame: &Frame, p: &RoughnessParams) -> RoughnessMap {
+    let map = roughness_from_depth(&frame.depth, cam.w, cam.h, &cam.k, p);
+    check_consistency(&frame.depth, &map, p);
+    map
+}
+
+/// Share of adjacent labelled pixel pairs (right and down neighbours) whose labels differ.
+/// Only pixels `i` with `keep(i)` count.
+fn label_change_rate(map: &RoughnessMap, keep: impl Fn(usize) -> bool) -> f64 {
+    let (w, h) = (map.width, map.height);
+    let (mut pairs, mut changes) = (0usize, 0usize);
+    for v in 0..h {
+        for u in 0..w {
+            let a = map.level[v * w + u];
+            if a == LEVEL_NONE || !keep(v * w + u) {
+                continue;
+            }
+            for (du, dv) in [(1, 0), (0, 1)] {
+                if u + du < w && v + dv < h {
+                    let b = map.level[(v + dv) * w + u + du];
+                    if b != LEVEL_NONE && keep((v + dv) * w + u + du) {
+                        pairs += 1;
+                        changes += usize::from(a != b);
+                    }
+                }
+            }
+        }
+    }
+    changes as f64 / pairs.max(1) as f64
+}
+
+/// Largest share of one level among the labelled pixels.
+fn dominant_share(h: &[usize; 5]) -> f64 {
+    (0..4).map(|l| share(h, l)).fold(0.0, f64::max)
+}
+
+#[test]
+fn footprint_planes_are_lv0() {
+    let cam = cam512();
+    let p = footprint();
+    let t = |deg: f64| deg.to_radians().tan();
+    for &(gx, gy) in &[
+        (0.0, 0.0),
+        (t(15.0), 0.0),
+        (t(-20.0), t(10.0)),
+        (t(40.0), 0.0),
+    ] {
+        let frame = render(&cam, &Surface::Plane { gx, gy, z0: 0.0 });
+        let map = run(&cam, &frame, &p);
+        let h = map.histogram();
+        eprintln!("footprint plane ({gx:.3}, {gy:.3}): {h:?}");
+        assert!(valid_count(&h) > cam.w * cam.h / 4, "{h:?}");
+        assert!(share(&h, 0) >= 0.99, "plane ({gx}, {gy}): {h:?}");
+        assert_eq!(h[3], 0);
+    }
+}
+
+#[test]
+fn footprint_bumps_and_rocks_give_the_expected_level() {
+    let p = footprint();
+    // Bumps label the whole field (the footprint holds bumps and the ground between them).
+    for &(h_mm, lv) in &[(10.0, 1usize), (50.0, 2)] {
+        let (cam, frame) = caps_frame(h_mm, 0.1, 0.3);
+        let map = run(&cam, &frame, &p);
+        let all = map.histogram();
+        let tops = hist_where(&frame, &map, 0.9 * h_mm / 1000.0);
+        eprintln!("footprint H={h_mm} mm: all {all:?}, tops {tops:?}");
+        assert!(share(&all, lv) >= 0.9, "{h_mm} mm bumps: {all:?}");
+        assert!(share(&tops, lv) >= 0.95, "{h_mm} mm tops: {tops:?}");
+        assert_eq!(all[3], 0);
+    }
+    // 300 mm rocks 0.3 m wide: every rock point at least LV2, a large part LV3 (a footprint
+    // wholly on the rock's top sees its curvature, not the step to the ground).
+    let (cam, frame) = caps_frame(300.0, 0.15, 1.2);
+    let map = run(&cam, &frame, &p);
+    let tops = hist_where(&frame, &map, 0.2);
+    let ground = hist_where_ground(&frame, &map);
+    eprintln!("footprint rocks 300 mm r=0.15 m: tops {tops:?}, ground {ground:?}");
+    assert!(share_at_least(&tops, 2) >= 0.95, "{tops:?}");
+    assert!(share(&tops, 3) >= 0.3, "{tops:?}");
+    // The halo: ground within half a footprint of a rock is rough too, the rest is not.
+    assert!(share_at_least(&ground, 2) < 0.35, "{ground:?}");
+    assert!(share(&ground, 0) + share(&ground, 1) > 0.6, "{ground:?}");
+}
+
+#[test]
+fn footprint_has_no_seams_where_the_patch_method_has() {
+    let (cam, frame) = caps_frame(50.0, 0.1, 0.3);
+    let a = run(&cam, &frame, &footprint());
+    let b = run(&cam, &frame, &RoughnessParams::patch());
+    let (ra, rb) = (label_change_rate(&a, |_| true), label_change_rate(&b, |_| true));
+    eprintln!("label changes between neighbours, 50 mm bumps: footprint {ra:.4}, patch {rb:.4}");
+    assert!(ra < 0.005, "footprint: {ra}");
+    assert!(rb > 4.0 * ra.max(0.001), "patch {rb} vs footprint {ra}");
+}
+
+#[test]
+fn ripple_field_gets_one_level() {
+    let cam = cam512();
+    // 8 mm amplitude, 0.3 m wavelength: RMS 5.7 mm, twice that LV1; a point's own distance to a
+    // plane runs from 0 to 8 mm (LV0 and LV1 bands).
+    let frame = render(
+        &cam,
+        &Surface::Ripple {
+            amp: 0.008,
+            wl: 0.3,
+        },
+    );
+    let a = run(&cam, &frame, &footprint());
+    let b = run(&cam, &frame, &RoughnessParams::patch());
+    // Up to 5 m, where the 512-pixel camera resolves the ripples (beyond, a pixel spans a
+    // large part of a wavelength along the track).
+    let near = |map: &RoughnessMap| {
+        let mut h = [0usize; 5];
+        for (i, &l) in map.level.iter().enumerate() {
+            let z = frame.depth[i];
+            if z > 0 && z <= 5000 {
+                h[if l <= 3 { l as usize } else { 4 }] += 1;
+            }
+        }
+        h
+    };
+    let (ha, hb) = (near(&a), near(&b));
+    eprintln!("ripples within 5 m: footprint {ha:?}, patch {hb:?}");
+    assert!(share(&ha, 1) >= 0.99, "footprint: {ha:?}");
+    assert!(dominant_share(&hb) < 0.9, "patch: {hb:?}");
+    let within = |i: usize| frame.depth[i] > 0 && frame.depth[i] <= 5000;
+    let (ra, rb) = (label_change_rate(&a, within), label_change_rate(&b, within));
+    eprintln!("ripples within 5 m: label changes footprint {ra:.4}, patch {rb:.4}");
+    assert!(ra < 0.002 && rb > 0.02, "{ra} {rb}");
+}
+
+#[test]
+fn gentle_dune_stays_lv0_lv1_within_5_m() {
+    // 5 m wavelength, 0.3 m amplitude (curvature at most 0.47 /m). Beyond about 5 m the camera
+    // sees the dune at grazing angles and its lee flanks are hidden, so windows straddle depth
+    // jumps; the check is on the ground up to 5 m.
+    let cam = cam512();
+    let frame = render(&cam, &Surface::Sine { amp: 0.3, wl: 5.0 });
+    let near = |map: &RoughnessMap| {
+        let mut h = [0usize; 5];
+        for (i, &l) in map.level.iter().enumerate() {
+            let z = frame.depth[i];
+            if z > 0 && z <= 5000 {
+                h[if l <= 3 { l as usize } else { 4 }] += 1;
+            }
+        }
+        h
+    };
+    let ha = near(&run(&cam, &frame, &footprint()));
+    let hb = near(&run(&cam, &frame, &RoughnessParams::patch()));
+    eprintln!("dune within 5 m: footprint {ha:?}, patch {hb:?}");
+    assert!(valid_count(&ha) > cam.w * cam.h / 3);
+    assert!(share_at_least(&ha, 2) < 0.005, "footprint: {ha:?}");
+    assert!(share_at_least(&hb, 2) > 0.1, "patch: {hb:?}");
+}
+
+#[test]
+fn footprint_no_return_and_too_few_points_are_none() {
+    let cam = cam512();
+    let p = footprint();
+    let mut frame = render(
+        &cam,
+        &Surface::Plane {
+            gx: 0.0,
+            gy: 0.0,
+            z0: 0.0,
+        },
+    );
+    for y in 380..420 {
+        for x in 100..180 {
+            frame.depth[y * cam.w + x] = 0;
+        }
+    }
+    let map = run(&cam, &frame, &p);
+    assert!(map.level[400 * cam.w + 140] == LEVEL_NONE);
+    let zeros = vec![0u16; cam.w * cam.h];
+    let map = roughness_from_depth(&zeros, cam.w, cam.h, &cam.k, &p);
+    assert!(map.level.iter().all(|&l| l == LEVEL_NONE));
+    // Fewer valid points than min_points in every window: none.
+    let (w, h) = (16, 16);
+    let mut d = vec![0u16; w * h];
+    for i in 0..(p.min_points - 1) {
+        d[i * 7 % (w * h)] = 2000;
+    }
+    let k = Intrinsics {
+        fx: 20.0,
+        fy: 20.0,
+        cx: 7.5,
+        cy: 7.5,
+    };
+    let map = roughness_from_depth(&d, w, h, &k, &p);
+    assert!(map.level.iter().all(|&l| l == LEVEL_NONE));
+    // A single valid row is collinear: none.
+    let mut d = vec![0u16; w * h];
+    for x in 0..w {
+        d[5 * w + x] = 2000;
+    }
+    let q = RoughnessParams {
+        min_points: 4,
+        ..p.clone()
+    };
+    let map = roughness_from_depth(&d, w, h, &k, &q);
+    assert!(map.level.iter().all(|&l| l == LEVEL_NONE));
+    // Empty and one-pixel images.
+    assert!(roughness_from_depth(&[], 0, 0, &k, &p).level.is_empty());
+    assert_eq!(
+        roughness_from_depth(&[1000], 1, 1, &k, &p).level,
+        vec![LEVEL_NONE]
+    );
+}
+
+#[test]
+fn footprint_deterministic_and_thread_count_independent() {
+    let (cam, frame) = caps_frame(50.0, 0.1, 0.3);
+    let p = footprint();
+    let a = roughness_from_depth(&frame.depth, cam.w, cam.h, &cam.k, &p);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let c = pool.install(|| roughness_from_depth(&frame.depth, cam.w, cam.h, &cam.k, &p));
+    let bits = |m: &RoughnessMap| {
+        m.roughness_mm
+            .iter()
+            .map(|r| r.to_bits())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(a.level, c.level);
+    assert_eq!(bits(&a), bits(&c));
+}
+
+#[test]
+fn footprint_size_sets_the_scale() {
+    // A larger footprint reaches farther from a rock: more ground around it is LV2 or more.
+    let (cam, frame) = caps_frame(300.0, 0.15, 1.2);
+    let small = RoughnessParams {
+        footprint_m: 0.3,
+        ..footprint()
+    };
+    let large = RoughnessParams {
+        footprint_m: 0.5,
+        ..footprint()
+    };
+    let gs = hist_where_ground(&frame, &run(&cam, &frame, &small));
+    let gl = hist_where_ground(&frame, &run(&cam, &frame, &large));
+    eprintln!("ground near rocks: footprint 0.3 m {gs:?}, 0.5 m {gl:?}");
+    assert!(share_at_least(&gl, 2) > share_at_least(&gs, 2) + 0.05);
 }
