@@ -148,6 +148,14 @@ struct DatasetArgs {
     /// Side of each world, metres, 4..=100.
     #[arg(long, default_value_t = 40.0, hide = true)]
     world_size_m: f64,
+    /// Roughness ground truth: `footprint` (a plane over a wheel-sized footprint around each
+    /// point, labelled by the spread of the footprint's points) or `patch` (the paper's: one
+    /// plane per image patch, each point labelled by its own distance).
+    #[arg(long, default_value = "footprint", value_parser = ["footprint", "patch"])]
+    roughness_method: String,
+    /// Side of the footprint of the footprint method on the surface, metres, 0.05..=2.
+    #[arg(long, default_value_t = 0.4)]
+    roughness_footprint_m: f64,
     /// Do not draw the progress bar.
     #[arg(long)]
     quiet: bool,
@@ -160,6 +168,13 @@ struct DatasetArgs {
 /// `regolith dataset`: see `regolith_sim::dataset`.
 fn dataset(args: DatasetArgs) -> Result<(), String> {
     use regolith_sim::dataset::{generate_dataset_into, DatasetOptions};
+    use regolith_sim::roughness::{Method, RoughnessParams};
+    let method = Method::from_name(&args.roughness_method).ok_or_else(|| {
+        format!(
+            "--roughness-method {}: footprint or patch",
+            args.roughness_method
+        )
+    })?;
     let opts = DatasetOptions {
         count: args.count,
         seed: args.seed,
@@ -168,6 +183,11 @@ fn dataset(args: DatasetArgs) -> Result<(), String> {
         frames_per_scene: args.frames_per_scene,
         depth_noise_per_m2: args.depth_noise_per_m2,
         world_size_m: args.world_size_m,
+        roughness: RoughnessParams {
+            method,
+            footprint_m: args.roughness_footprint_m,
+            ..RoughnessParams::default()
+        },
         ..DatasetOptions::default()
     };
     opts.validate()?;

@@ -18,8 +18,9 @@
 //! `k = size / working` (default 4 -> 256 x 256): RGB with `regolith_core::downscale::downscale_rgb`,
 //! depth with `downscale_depth` and [`DepthRule::DEFAULT`], semantic labels with
 //! [`downscale_labels_majority`]. The roughness ground truth is computed at render resolution
-//! (`sim::roughness::roughness_from_depth` on the full-resolution depth and intrinsics) and then
-//! majority-downscaled, as the issue asks. Label consistency at working resolution:
+//! (`sim::roughness::roughness_from_depth` on the full-resolution depth and intrinsics, by the
+//! method of [`DatasetOptions::roughness`]: the footprint method by default, the paper's patch
+//! method on request) and then majority-downscaled, as the issue asks. Label consistency at working resolution:
 //!
 //! * where the working depth is 0 (no return, or a block whose depths disagree, see `DepthRule`),
 //!   semantic and roughness are 255;
@@ -118,6 +119,8 @@ pub const MAX_RENDER_SIZE: usize = 8192;
 /// Allowed world side, metres: the terrain grid is `(side / 0.02 + 1)^2` nodes of about 19 bytes
 /// each, one world alive per worker.
 pub const WORLD_SIZE_RANGE_M: [f64; 2] = [4.0, 100.0];
+/// Allowed footprint of the roughness footprint method, metres.
+pub const FOOTPRINT_RANGE_M: [f64; 2] = [0.05, 2.0];
 /// Largest depth noise: 1 m of standard deviation at 1 m already hides every surface.
 pub const MAX_DEPTH_NOISE_PER_M2: f64 = 1.0;
 
@@ -239,6 +242,13 @@ impl DatasetOptions {
             || (fr.iter().sum::<f64>() - 1.0).abs() > 1e-9
         {
             return Err("split fractions must be >= 0 and sum to 1".into());
+        }
+        let [lo, hi] = FOOTPRINT_RANGE_M;
+        let f = self.roughness.footprint_m;
+        if !(f.is_finite() && (lo..=hi).contains(&f)) {
+            return Err(format!(
+                "--roughness-footprint-m {f:?}: allowed {lo}..={hi} m (about a wheel: 0.3-0.5 m)"
+            ));
         }
         if !(self.hfov_deg > 1.0 && self.hfov_deg < 170.0) {
             return Err("hfov must be between 1 and 170 deg".into());
@@ -612,6 +622,8 @@ fn world_params_json(p: &WorldParams) -> Value {
 
 fn roughness_params_json(p: &RoughnessParams) -> Value {
     json!({
+        "method": p.method.name(), "footprint_m": p.footprint_m, "rms_scale": p.rms_scale,
+        "max_radius_px": p.max_radius_px,
         "patch_m": p.patch_m, "min_patch_px": p.min_patch_px, "max_patch_px": p.max_patch_px,
         "min_points": p.min_points, "lv1_lv2_mm": p.lv1_lv2_mm,
         "inlier_refit_mm": p.inlier_refit_mm,
@@ -1354,6 +1366,17 @@ mod tests {
             },
             DatasetOptions {
                 contact_sheet_frames: 4,
+                ..base.clone()
+            },
+            DatasetOptions {
+                roughness: RoughnessParams::patch(),
+                ..base.clone()
+            },
+            DatasetOptions {
+                roughness: RoughnessParams {
+                    footprint_m: 0.3,
+                    ..RoughnessParams::default()
+                },
                 ..base.clone()
             },
         ];

@@ -242,8 +242,17 @@ pub fn footprint_roughness_mm(
                     }
                 }
             }
-            // Windows are shifted inside the image, so reach twice the half-side.
-            let (r0, r1) = (v0.saturating_sub(2 * reach), (v1 + 2 * reach).min(height));
+            // Rows the windows reach; a window shifted inside the image at the top (bottom)
+            // border spans the first (last) `2 reach + 1` rows.
+            let mut r0 = v0.saturating_sub(reach);
+            let mut r1 = (v1 + reach).min(height);
+            let side = (2 * reach + 1).min(height);
+            if r0 == 0 {
+                r1 = r1.max(side);
+            }
+            if r1 == height {
+                r0 = r0.min(height - side);
+            }
             let table = Table::build(&points, width, r0, r1);
             let window = |u: usize, v: usize, rx: usize, ry: usize| {
                 let (u0, u1) = shifted_inside(u, rx, width);

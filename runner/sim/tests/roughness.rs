@@ -875,7 +875,10 @@ fn footprint_has_no_seams_where_the_patch_method_has() {
     let (cam, frame) = caps_frame(50.0, 0.1, 0.3);
     let a = run(&cam, &frame, &footprint());
     let b = run(&cam, &frame, &RoughnessParams::patch());
-    let (ra, rb) = (label_change_rate(&a, |_| true), label_change_rate(&b, |_| true));
+    let (ra, rb) = (
+        label_change_rate(&a, |_| true),
+        label_change_rate(&b, |_| true),
+    );
     eprintln!("label changes between neighbours, 50 mm bumps: footprint {ra:.4}, patch {rb:.4}");
     assert!(ra < 0.005, "footprint: {ra}");
     assert!(rb > 4.0 * ra.max(0.001), "patch {rb} vs footprint {ra}");
