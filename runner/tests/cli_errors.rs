@@ -263,6 +263,18 @@ fn dataset_limits_are_checked_before_any_folder_is_made() {
         &["--size", "1024", "--working", "3"],
         &["--working", "1..=16"],
     );
+    for v in ["0", "-0.4", "5", "nan"] {
+        refused(
+            "dataset",
+            &[&format!("--roughness-footprint-m={v}")],
+            &["--roughness-footprint-m", "0.05..=2"],
+        );
+    }
+    refused(
+        "dataset",
+        &["--roughness-method", "plane"],
+        &["--roughness-method", "footprint", "patch"],
+    );
 }
 
 #[test]
