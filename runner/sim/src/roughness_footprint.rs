@@ -47,15 +47,15 @@
 //! intended hazard) and on the far ground just above a rock's silhouette (not a hazard of that
 //! ground, but at its depth the halo is a few pixels). The tests measure it.
 //!
-//! *Cost and determinism.* The image is cut into bands of [`BAND_ROWS`] rows processed in
-//! parallel; each band builds the tables of the rows its windows reach, so memory is bounded by
-//! `(BAND_ROWS + 2 max_radius) x (width + 1) x 80` bytes per band in flight. Every pixel is
+//! *Cost and determinism.* One table of `(width + 1) x (height + 1) x 80` bytes (84 MB at
+//! 1024x1024) is built once; rows are then labelled in parallel bands of [`BAND_ROWS`] rows,
+//! two window queries and two 3x3 eigen-solves per pixel ([`sym3_smallest`]). Every pixel is
 //! computed from integer sums and one fixed sequence of `f64` operations, so the result does not
 //! depend on the thread count.
 
 use rayon::prelude::*;
 
-use super::roughness::{sym3_eigen, Intrinsics, RoughnessParams, MIN_ROUGHNESS_MM};
+use super::roughness::{Intrinsics, RoughnessParams, MIN_ROUGHNESS_MM};
 
 /// Rows per parallel band.
 pub const BAND_ROWS: usize = 64;
@@ -90,40 +90,100 @@ fn sub(a: &Moments, b: &Moments) -> Moments {
     o
 }
 
-/// Summed-area table over rows `[r0, r1)`: entry `(i, j)` sums rows `[r0, r0 + i)`, columns
-/// `[0, j)`.
+/// Summed-area table: entry `(i, j)` sums rows `[0, i)`, columns `[0, j)`.
 struct Table {
-    r0: usize,
     stride: usize,
     sums: Vec<Moments>,
 }
 
 impl Table {
-    fn build(points: &[Option<[i64; 3]>], width: usize, r0: usize, r1: usize) -> Table {
+    fn build(points: &[Option<[i64; 3]>], width: usize, height: usize) -> Table {
         let stride = width + 1;
-        let mut sums = vec![[0i64; 10]; (r1 - r0 + 1) * stride];
-        for (i, v) in (r0..r1).enumerate() {
+        let mut sums = vec![[0i64; 10]; (height + 1) * stride];
+        for v in 0..height {
             let mut run = [0i64; 10];
             for u in 0..width {
                 if let Some(q) = points[v * width + u] {
                     run = add(&run, &point_moments(q));
                 }
-                let above = sums[i * stride + u + 1];
-                sums[(i + 1) * stride + u + 1] = add(&above, &run);
+                let above = sums[v * stride + u + 1];
+                sums[(v + 1) * stride + u + 1] = add(&above, &run);
             }
         }
-        Table { r0, stride, sums }
+        Table { stride, sums }
     }
 
-    /// Sums over columns `[u0, u1]` and rows `[v0, v1]` (inclusive, absolute rows).
+    /// Sums over columns `[u0, u1]` and rows `[v0, v1]` (inclusive).
     fn window(&self, u0: usize, u1: usize, v0: usize, v1: usize) -> Moments {
-        let (i0, i1) = (v0 - self.r0, v1 + 1 - self.r0);
+        let (i0, i1) = (v0, v1 + 1);
         let s = |i: usize, j: usize| &self.sums[i * self.stride + j];
         sub(
             &add(s(i1, u1 + 1), s(i0, u0)),
             &add(s(i0, u1 + 1), s(i1, u0)),
         )
     }
+}
+
+/// Smallest eigenpair of a symmetric positive semi-definite 3x3 matrix (upper triangle read):
+/// `(unit eigenvector of the smallest eigenvalue, [l1, l2, l3] ascending)`.
+///
+/// The smallest root of the characteristic polynomial by Newton's method from 0: the monic
+/// cubic is increasing and concave below its smallest root (which is at most trace / 3), so the
+/// iterates rise monotonically to it. The other two roots follow from the trace and the sum of
+/// the principal minors; the eigenvector is the largest cross product of two rows of
+/// `A - l1 I`. Only `+ - * / sqrt`, so the bits are the same on every IEEE machine. The cyclic
+/// Jacobi solver gives the same labels but took two thirds of the frame's time (1.15 s against
+/// 0.34 s for a 1024x1024 frame on 2 threads).
+pub fn sym3_smallest(m: [[f64; 3]; 3]) -> ([f64; 3], [f64; 3]) {
+    let (a, b, c) = (m[0][0], m[1][1], m[2][2]);
+    let (d, e, f) = (m[0][1], m[1][2], m[0][2]);
+    let tr = a + b + c;
+    let c1 = a * b + b * c + a * c - d * d - e * e - f * f;
+    let det = a * (b * c - e * e) - d * (d * c - e * f) + f * (d * e - b * f);
+    // f(l) = l^3 - tr l^2 + c1 l - det.
+    let mut l = 0.0f64;
+    if -det < 0.0 {
+        for _ in 0..100 {
+            let fl = ((l - tr) * l + c1) * l - det;
+            let dfl = (3.0 * l - 2.0 * tr) * l + c1;
+            if fl >= 0.0 || dfl <= 0.0 {
+                break;
+            }
+            let next = l - fl / dfl;
+            if next <= l || next.is_nan() {
+                break;
+            }
+            l = next;
+        }
+    }
+    let s = tr - l;
+    let q = c1 - l * s;
+    let disc = (s * s - 4.0 * q).max(0.0);
+    let l3 = 0.5 * (s + disc.sqrt());
+    let l2 = if l3 > 0.0 { (q / l3).max(l) } else { l };
+    let r = [[a - l, d, f], [d, b - l, e], [f, e, c - l]];
+    let cross = |p: [f64; 3], q: [f64; 3]| {
+        [
+            p[1] * q[2] - p[2] * q[1],
+            p[2] * q[0] - p[0] * q[2],
+            p[0] * q[1] - p[1] * q[0],
+        ]
+    };
+    let norm2 = |v: [f64; 3]| v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+    let mut best = [0.0, 0.0, 1.0];
+    let mut best_n = 0.0;
+    for v in [cross(r[0], r[1]), cross(r[0], r[2]), cross(r[1], r[2])] {
+        let n = norm2(v);
+        if n > best_n {
+            best_n = n;
+            best = v;
+        }
+    }
+    if best_n > 0.0 {
+        let n = best_n.sqrt();
+        best = [best[0] / n, best[1] / n, best[2] / n];
+    }
+    (best, [l, l2, l3])
 }
 
 /// The TLS plane of a window's moments: `(unit normal, RMS distance in mm)`, `None` when fewer
@@ -142,11 +202,11 @@ fn plane_of(m: &Moments, min_points: usize) -> Option<([f64; 3], f64)> {
         [0.0, c(7, 2, 2), c(8, 2, 3)],
         [0.0, 0.0, c(9, 3, 3)],
     ];
-    let (vals, vecs) = sym3_eigen(cov);
+    let (normal, vals) = sym3_smallest(cov);
     if vals[2].is_nan() || vals[2] <= 0.0 || vals[1] <= 1e-6 * vals[2] {
         return None;
     }
-    Some((vecs[0], vals[0].max(0.0).sqrt() / UNITS_PER_MM))
+    Some((normal, vals[0].max(0.0).sqrt() / UNITS_PER_MM))
 }
 
 /// Half-side in pixels of `half_mm` at depth `z_mm` for focal length `f`, clamped to `1..=max`.
@@ -220,6 +280,7 @@ pub fn footprint_roughness_mm(
             })
         })
         .collect();
+    let table = Table::build(&points, width, height);
     let bands: Vec<Vec<f32>> = (0..height.div_ceil(BAND_ROWS))
         .into_par_iter()
         .map(|b| {
@@ -234,30 +295,10 @@ pub fn footprint_roughness_mm(
                     )
                 })
             };
-            let mut reach = 0;
-            for v in v0..v1 {
-                for u in 0..width {
-                    if let Some((_, ry)) = radius(u, v) {
-                        reach = reach.max(ry);
-                    }
-                }
-            }
-            // Rows the windows reach; a window shifted inside the image at the top (bottom)
-            // border spans the first (last) `2 reach + 1` rows.
-            let mut r0 = v0.saturating_sub(reach);
-            let mut r1 = (v1 + reach).min(height);
-            let side = (2 * reach + 1).min(height);
-            if r0 == 0 {
-                r1 = r1.max(side);
-            }
-            if r1 == height {
-                r0 = r0.min(height - side);
-            }
-            let table = Table::build(&points, width, r0, r1);
             let window = |u: usize, v: usize, rx: usize, ry: usize| {
                 let (u0, u1) = shifted_inside(u, rx, width);
                 let (w0, w1) = shifted_inside(v, ry, height);
-                table.window(u0, u1, w0.max(r0), w1.min(r1 - 1))
+                table.window(u0, u1, w0, w1)
             };
             let mut out = vec![f32::NAN; (v1 - v0) * width];
             for v in v0..v1 {

@@ -710,7 +710,7 @@ fn deterministic_and_thread_count_independent() {
 
 #[test]
 fn timing_1024() {
-    let cam = mast_cam(1024, 1024, 1.8, 30.0, 90.0);
+    let cam = mast_cam(1024, 1024, 1.8, 30.0, 45.0);
     let frame = render(
         &cam,
         &Surface::Caps {
@@ -1036,4 +1036,70 @@ fn footprint_size_sets_the_scale() {
     let gl = hist_where_ground(&frame, &run(&cam, &frame, &large));
     eprintln!("ground near rocks: footprint 0.3 m {gs:?}, 0.5 m {gl:?}");
     assert!(share_at_least(&gl, 2) > share_at_least(&gs, 2) + 0.05);
+}
+
+#[test]
+fn smallest_eigenpair_matches_jacobi() {
+    use regolith_sim::roughness_footprint::sym3_smallest;
+    let mut rng = regolith_sim::rng::SplitMix64::new(9);
+    for case in 0..20000 {
+        // A random rotation times diag(l1, l2, l3) with spreads like a window's covariance:
+        // l1 down to 1e-9 of l3, and near-double smallest roots.
+        let (a, b, c) = (
+            rng.range(0.0, 6.3),
+            rng.range(0.0, 3.1),
+            rng.range(0.0, 6.3),
+        );
+        let (sa, ca) = a.sin_cos();
+        let (sb, cb) = b.sin_cos();
+        let (sc, cc) = c.sin_cos();
+        let rz1 = [[ca, -sa, 0.0], [sa, ca, 0.0], [0.0, 0.0, 1.0]];
+        let rx = [[1.0, 0.0, 0.0], [0.0, cb, -sb], [0.0, sb, cb]];
+        let rz2 = [[cc, -sc, 0.0], [sc, cc, 0.0], [0.0, 0.0, 1.0]];
+        let mul = |p: [[f64; 3]; 3], q: [[f64; 3]; 3]| {
+            let mut o = [[0.0; 3]; 3];
+            for i in 0..3 {
+                for j in 0..3 {
+                    o[i][j] = (0..3).map(|k| p[i][k] * q[k][j]).sum();
+                }
+            }
+            o
+        };
+        let r = mul(mul(rz1, rx), rz2);
+        let l3 = 10f64.powf(rng.range(2.0, 8.0));
+        let l2 = l3 * rng.range(1e-3, 1.0);
+        let l1 = if case % 5 == 0 {
+            l2 * rng.range(0.99, 1.0)
+        } else {
+            l3 * 10f64.powf(rng.range(-9.0, -1.0)).min(l2 / l3)
+        };
+        let d = [l1, l2, l3];
+        let mut m = [[0.0; 3]; 3];
+        for i in 0..3 {
+            for j in 0..3 {
+                m[i][j] = (0..3).map(|k| r[i][k] * d[k] * r[j][k]).sum();
+            }
+        }
+        let (vals, vecs) = sym3_eigen(m);
+        let (n, got) = sym3_smallest(m);
+        // Compared with the truth, as Jacobi's. Near a double smallest root Newton's method
+        // and the polynomial are good to about sqrt(eps) of l3 (there the RMS it gives moves by
+        // less than 1e-7 of itself).
+        let separated = l2 > 1.01 * l1;
+        let tol = if separated {
+            1e-12 * l3 + 1e-9 * l1
+        } else {
+            1e-7 * l3
+        };
+        assert!((got[0] - l1).abs() <= tol, "{case}: {got:?} vs {d:?}");
+        assert!((vals[0] - l1).abs() <= 1e-12 * l3 + 1e-9 * l1);
+        // l2 and l3 only serve the degeneracy test; near l2 = l3 they are good to sqrt(eps).
+        assert!((got[2] - l3).abs() <= 1e-6 * l3, "{case}: {got:?} vs {d:?}");
+        assert!((got[1] - l2).abs() <= 1e-6 * l3, "{case}: {got:?} vs {d:?}");
+        // The eigenvector where the smallest root is well separated.
+        if separated {
+            let dot: f64 = (0..3).map(|i| n[i] * vecs[0][i]).sum();
+            assert!(dot.abs() > 1.0 - 1e-6, "{case}: {n:?} vs {:?}", vecs[0]);
+        }
+    }
 }
