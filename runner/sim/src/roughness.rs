@@ -1,5 +1,10 @@
 //! Roughness ground truth from a planar depth map (paper Section 3.2.1, Equation 3).
 //!
+//! Two methods share the point cloud, Equation 3 and the classes ([`level_of`]):
+//! [`Method::Footprint`] (the default, in [`super::roughness_footprint`]) labels each point by
+//! the spread of a wheel-sized footprint around it about its plane; [`Method::Patch`], below,
+//! is the paper's, which labels each point by its own distance to its image patch's plane.
+//!
 //! The paper derives per-pixel roughness labels for its synthetic set from the rendered depth in
 //! four steps; this module implements each of them, std only (plus `rayon` for the per-patch
 //! loop), deterministic and independent of the thread count:
