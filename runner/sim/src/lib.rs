@@ -12,6 +12,8 @@
 //! * [`light`] holds [`light::Lighting`];
 //! * [`render`] holds [`render::render`] (RGB, planar depth, semantic, true slope), the label majority
 //!   downscale and the contact sheet;
+//! * [`roughness`] holds the roughness ground truth (the paper's patch method) and
+//!   [`roughness_footprint`] its default footprint method;
 //! * [`noise`] holds procedural noise used by all of the above.
 
 pub mod camera;

@@ -3,7 +3,7 @@
 //!
 //! For every point with depth, the total-least-squares plane of the points in a window centred on
 //! it is fitted, and the point is labelled by the RMS of the Equation 3 distances of the window's
-//! points to that plane, clamped to 1 mm (classes as the patch method, [`level_of`]). For the TLS
+//! points to that plane, clamped to 1 mm (classes as the patch method, [`level_of`](super::roughness::level_of)). For the TLS
 //! plane that RMS is `sqrt` of the smallest eigenvalue of the window's covariance, so the label
 //! needs only the window's moments: no second pass over the points.
 //!
