@@ -2,17 +2,21 @@
 //! scale, not of a patch grid or of where a point sits on a ripple.
 //!
 //! For every point with depth, the total-least-squares plane of the points in a window centred on
-//! it is fitted, and the point is labelled by the RMS of the Equation 3 distances of the window's
-//! points to that plane, clamped to 1 mm (classes as the patch method, [`level_of`](super::roughness::level_of)). For the TLS
-//! plane that RMS is `sqrt` of the smallest eigenvalue of the window's covariance, so the label
-//! needs only the window's moments: no second pass over the points.
+//! it is fitted, and the point is labelled by [`RoughnessParams::rms_scale`] (default 2) times
+//! the RMS of the Equation 3 distances of the window's points to that plane, clamped to 1 mm
+//! (classes as the patch method, [`level_of`](super::roughness::level_of)). For the TLS plane
+//! that RMS is `sqrt` of the smallest eigenvalue of the window's covariance, so the label needs
+//! only the window's moments: no second pass over the points.
 //!
-//! *Why RMS and not a high percentile.* The moments of a rectangle come from summed-area tables
-//! in O(1); a percentile needs every distance of the window (O(window area) per pixel, about
-//! 10^4 points near the rover). RMS is also the statistic that is smooth under a one-pixel shift
-//! of the window, which is what keeps the labels of a uniform texture uniform. RMS is lower than
-//! a point's peak distance (a sinusoid of amplitude `A` has RMS `A / sqrt 2`), so a relief is one
-//! level lower than its peak-distance class near the class bounds.
+//! *Why twice the RMS and not a percentile.* The moments of a rectangle come from summed-area
+//! tables in O(1); a percentile needs every distance of the window (O(window area) per pixel,
+//! about 10^4 points near the rover). The RMS is also smooth under a one-pixel shift of the
+//! window, which keeps the labels of a uniform texture uniform. But the classes are bounds on a
+//! point's distance, and the RMS sits well below the distances a wheel meets (a sinusoid of
+//! amplitude `A` has RMS `A / sqrt 2`; 10 mm bumps on a 0.3 m grid have an RMS of 2.9 mm, LV0).
+//! Twice the RMS is the 95th percentile of normally distributed distances: with it 10 mm bumps
+//! are LV1 and 50 mm bumps LV2, as the patch method labels their tops, and a plane stays LV0
+//! (its RMS is the depth's quantisation, about 0.3 mm).
 //!
 //! *Window.* The footprint is a square of side [`RoughnessParams::footprint_m`] on the surface.
 //! A first window is the footprint perpendicular to the line of sight: half-sides
