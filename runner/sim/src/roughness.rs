@@ -107,7 +107,7 @@ pub struct Intrinsics {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Method {
     /// A total-least-squares plane over a metric footprint centred on each point; the point is
-    /// labelled by the RMS distance of the footprint's points to that plane (the default).
+    /// labelled by twice the RMS distance of the footprint's points to that plane (the default).
     Footprint,
     /// The paper's method: one plane per image patch, each point labelled by its own distance.
     Patch,
