@@ -708,7 +708,10 @@ fn deterministic_and_thread_count_independent() {
     }
 }
 
+/// A measurement, not a check (speed is never asserted): run it by hand with
+/// `cargo test --release -p regolith-sim --test roughness timing_1024 -- --ignored --nocapture`.
 #[test]
+#[ignore = "a measurement; run with --ignored --nocapture"]
 fn timing_1024() {
     let cam = mast_cam(1024, 1024, 1.8, 30.0, 45.0);
     let frame = render(
