@@ -3,6 +3,8 @@
 //! whether the shards are rendered into folders of their own or started together on one folder;
 //! bad shard values and shards that do not make a whole set are refused in one line.
 
+mod common;
+use common::tree;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -55,28 +57,6 @@ fn scratch(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("regolith-shards-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     d
-}
-
-/// Every file under `dir`, relative path -> bytes.
-fn tree(dir: &Path) -> BTreeMap<String, Vec<u8>> {
-    let mut m = BTreeMap::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                let rel = p
-                    .strip_prefix(dir)
-                    .unwrap()
-                    .to_string_lossy()
-                    .replace('\\', "/");
-                m.insert(rel, std::fs::read(&p).unwrap());
-            }
-        }
-    }
-    m
 }
 
 fn without_timing(mut t: BTreeMap<String, Vec<u8>>) -> BTreeMap<String, Vec<u8>> {

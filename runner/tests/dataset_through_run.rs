@@ -4,6 +4,8 @@
 //! frames against the simulator's true slope. They stay with the runner because they read the
 //! dataset back through its frame input and geometry run (and its CLI), sharing one generated set.
 
+mod common;
+use common::tree;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -64,24 +66,6 @@ fn small_set() -> &'static PathBuf {
         eprintln!("small set: {} frames in {:.2} s", r.frames, r.wall_s);
         d
     })
-}
-
-/// Every file under `dir`, relative path -> bytes.
-fn tree(dir: &Path) -> BTreeMap<String, Vec<u8>> {
-    fn walk(base: &Path, d: &Path, out: &mut BTreeMap<String, Vec<u8>>) {
-        for e in std::fs::read_dir(d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                walk(base, &p, out);
-            } else {
-                let rel = p.strip_prefix(base).unwrap().to_string_lossy().into_owned();
-                out.insert(rel, std::fs::read(&p).unwrap());
-            }
-        }
-    }
-    let mut m = BTreeMap::new();
-    walk(dir, dir, &mut m);
-    m
 }
 
 fn read_gray8(path: &Path) -> (usize, usize, Vec<u8>) {

@@ -4,11 +4,12 @@
 //! CRC-32 and parse; every file under its final name parses. A last run without kill must then
 //! give what a clean run gives.
 
+mod common;
+use common::tree;
 use regolith_io::out_dir::verify_manifest;
 use regolith_sim::dataset::{complete_frame_meta, frame_file_index, frame_meta_path};
 use regolith_sim::rng::SplitMix64;
 use serde_json::Value;
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -61,31 +62,6 @@ fn run_killed(args: &[&str], out: &Path, delay: Duration) -> bool {
     let _ = child.kill(); // SIGKILL on Unix
     let _ = child.wait();
     !finished
-}
-
-/// Every file under `dir`, relative `/`-separated path -> bytes.
-fn tree(dir: &Path) -> BTreeMap<String, Vec<u8>> {
-    let mut out = BTreeMap::new();
-    if !dir.exists() {
-        return out;
-    }
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                let rel = p
-                    .strip_prefix(dir)
-                    .unwrap()
-                    .to_string_lossy()
-                    .replace('\\', "/");
-                out.insert(rel, std::fs::read(&p).unwrap());
-            }
-        }
-    }
-    out
 }
 
 fn is_temp(rel: &str) -> bool {

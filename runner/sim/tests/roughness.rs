@@ -408,12 +408,16 @@ fn no_return_is_255_and_sky_rows_stay_none() {
             assert!(fit.plane.is_none());
         }
     }
-    // All zero: everything none.
+    sparse_inputs_are_none(&cam, &p);
+}
+
+/// Inputs with no plane to fit are none under `p`: all depth invalid, fewer valid points than
+/// `min_points` (16 x 16 image), and a single valid row (collinear points).
+fn sparse_inputs_are_none(cam: &Cam, p: &RoughnessParams) -> Intrinsics {
     let zeros = vec![0u16; cam.w * cam.h];
-    let map = roughness_from_depth(&zeros, cam.w, cam.h, &cam.k, &p);
+    let map = roughness_from_depth(&zeros, cam.w, cam.h, &cam.k, p);
     assert!(map.level.iter().all(|&l| l == LEVEL_NONE));
     assert!(map.roughness_mm.iter().all(|r| r.is_nan()));
-    // A patch of a handful of points (fewer than min_points) is none, even on a plane.
     let (w, h) = (16, 16);
     let mut d = vec![0u16; w * h];
     for i in 0..(p.min_points - 1) {
@@ -425,9 +429,8 @@ fn no_return_is_255_and_sky_rows_stay_none() {
         cx: 7.5,
         cy: 7.5,
     };
-    let map = roughness_from_depth(&d, w, h, &k, &p);
+    let map = roughness_from_depth(&d, w, h, &k, p);
     assert!(map.level.iter().all(|&l| l == LEVEL_NONE));
-    // A single valid row (collinear points) is degenerate: none.
     let mut d = vec![0u16; w * h];
     for x in 0..w {
         d[5 * w + x] = 2000;
@@ -438,6 +441,7 @@ fn no_return_is_255_and_sky_rows_stay_none() {
     };
     let map = roughness_from_depth(&d, w, h, &k, &q);
     assert!(map.level.iter().all(|&l| l == LEVEL_NONE));
+    k
 }
 
 #[test]
@@ -967,34 +971,7 @@ fn footprint_no_return_and_too_few_points_are_none() {
     }
     let map = run(&cam, &frame, &p);
     assert!(map.level[400 * cam.w + 140] == LEVEL_NONE);
-    let zeros = vec![0u16; cam.w * cam.h];
-    let map = roughness_from_depth(&zeros, cam.w, cam.h, &cam.k, &p);
-    assert!(map.level.iter().all(|&l| l == LEVEL_NONE));
-    // Fewer valid points than min_points in every window: none.
-    let (w, h) = (16, 16);
-    let mut d = vec![0u16; w * h];
-    for i in 0..(p.min_points - 1) {
-        d[i * 7 % (w * h)] = 2000;
-    }
-    let k = Intrinsics {
-        fx: 20.0,
-        fy: 20.0,
-        cx: 7.5,
-        cy: 7.5,
-    };
-    let map = roughness_from_depth(&d, w, h, &k, &p);
-    assert!(map.level.iter().all(|&l| l == LEVEL_NONE));
-    // A single valid row is collinear: none.
-    let mut d = vec![0u16; w * h];
-    for x in 0..w {
-        d[5 * w + x] = 2000;
-    }
-    let q = RoughnessParams {
-        min_points: 4,
-        ..p.clone()
-    };
-    let map = roughness_from_depth(&d, w, h, &k, &q);
-    assert!(map.level.iter().all(|&l| l == LEVEL_NONE));
+    let k = sparse_inputs_are_none(&cam, &p);
     // Empty and one-pixel images.
     assert!(roughness_from_depth(&[], 0, 0, &k, &p).level.is_empty());
     assert_eq!(
