@@ -416,6 +416,18 @@ fn quant_cli(args: &[&std::ffi::OsStr]) -> (i32, String) {
     )
 }
 
+/// `regolith-quant --onnx ONNX --calib CALIB --out OUT`; returns the exit code and stderr.
+fn quant_cli_onnx_calib_out(onnx: &Path, calib: &Path, out: &Path) -> (i32, String) {
+    quant_cli(&[
+        "--onnx".as_ref(),
+        onnx.as_os_str(),
+        "--calib".as_ref(),
+        calib.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ])
+}
+
 #[test]
 fn cli_refuses_an_out_that_overwrites_an_input_or_another_output() {
     let dir = std::env::temp_dir().join(format!("rq-cli-out-{}", std::process::id()));
@@ -457,14 +469,7 @@ fn cli_refuses_an_out_that_overwrites_an_input_or_another_output() {
     assert_eq!(std::fs::read(calib.join("a.png")).unwrap(), b"png");
     assert!(!dir.join("m.report.json").exists());
     // A fine --out gets past the check and fails on the model itself, also in one line.
-    let (code, err) = quant_cli(&[
-        "--onnx".as_ref(),
-        onnx.as_os_str(),
-        "--calib".as_ref(),
-        calib.as_os_str(),
-        "--out".as_ref(),
-        dir.join("m.rgm").as_os_str(),
-    ]);
+    let (code, err) = quant_cli_onnx_calib_out(&onnx, &calib, &dir.join("m.rgm"));
     assert_eq!(code, 1, "{err}");
     assert!(err.contains("model.onnx"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
@@ -479,14 +484,7 @@ fn cli_writes_the_blob_and_text_report_before_the_json_report_that_lists_them() 
     // A stale report from an earlier run: it must not survive beside the new blob.
     std::fs::write(dir.join("m.report.json"), b"stale").unwrap();
     let onnx = data("unet2_bn.onnx");
-    let (code, err) = quant_cli(&[
-        "--onnx".as_ref(),
-        onnx.as_os_str(),
-        "--calib".as_ref(),
-        calib.as_os_str(),
-        "--out".as_ref(),
-        dir.join("m.rgm").as_os_str(),
-    ]);
+    let (code, err) = quant_cli_onnx_calib_out(&onnx, &calib, &dir.join("m.rgm"));
     assert_eq!(code, 0, "{err}");
     let blob = std::fs::read(dir.join("m.rgm")).unwrap();
     regolith_core::model::blob::ModelView::new_checked(&blob).expect("the written blob loads");
