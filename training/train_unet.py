@@ -1,9 +1,16 @@
-"""Train the seed-topology UNet on the Regolith simulator dataset and export it to ONNX.
+"""Train the seed-topology UNet (one task, or the multitask net with two heads) on one or more
+dataset roots (Regolith or AI4Mars layout, see datasets.py) and export it to ONNX.
 
-Example (the committed verify/data/unet8_semantic.onnx):
-  python3 training/train_unet.py --data /tmp/regolith_ds --task semantic --features 8 \
-      --steps 2000 --batch 16 --crop 128 --lr 3e-3 --seed 7 \
-      --out-onnx verify/data/unet8_semantic.onnx --metrics-json /tmp/unet8_metrics.json
+Recipes (every field can be overridden by its own flag):
+  paper     the paper's Section 2.1: Adam, 15 epochs, LR 1e-3 times 0.7 every two epochs, Weighted
+            Cross Entropy with inverse-frequency weights, full 256x256 frames scaled by 1/255, no
+            augmentation (the paper names none), batch 8 (the paper does not give one).
+  improved  AdamW (weight decay 1e-4), cosine LR from 3e-3 with a 50-step warm-up, 30 epochs,
+            augmentations: horizontal flips, exposure and gamma, dust haze.
+
+Example (the shipped multitask model; see models/README.md for the exact commands):
+  python3 training/train_unet.py --data /work/data/sim670 --task multitask --features 8 \
+      --recipe improved --seed 7 --out-onnx /tmp/mt8.onnx --log-json /tmp/mt8_log.json
 """
 import argparse
 import json
@@ -15,194 +22,239 @@ import time
 import numpy as np
 import torch
 import torch.nn as nn
-import torch.nn.functional as F
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from pngio import read_png  # noqa: E402
-from unet import UNet, export_onnx, ort_vs_torch  # noqa: E402
+import datasets  # noqa: E402
+from unet import UNet, export_onnx, macs, ort_vs_torch  # noqa: E402
 
 CLASS_NAMES = {
     "semantic": ["soil", "bedrock", "sand", "big_rock"],
     "roughness": ["LV0", "LV1", "LV2", "LV3"],
 }
-
-
-def load_split(data, task, ids):
-    rgb = np.stack([read_png(os.path.join(data, "rgb", f"{i:04d}.png"))[..., :3] for i in ids])
-    lab = np.stack([read_png(os.path.join(data, task, f"{i:04d}.png")) for i in ids])
-    return torch.from_numpy(rgb).permute(0, 3, 1, 2).contiguous(), torch.from_numpy(lab.astype(np.int64))
+TASK_HEADS = {
+    "semantic": (("semantic", 4),),
+    "roughness": (("roughness", 4),),
+    "multitask": (("semantic", 4), ("roughness", 4)),
+}
+RECIPES = {
+    "paper": dict(optimizer="adam", lr=1e-3, schedule="step", epochs=15, augment="none", batch=8, weight_decay=0.0),
+    "improved": dict(optimizer="adamw", lr=3e-3, schedule="cosine", epochs=30, augment="full", batch=8,
+                     weight_decay=1e-4),
+}
+# Dusty Martian sky colour (linear RGB in [0, 1]) that haze blends toward, before jitter.
+HAZE_SKY = (0.78, 0.62, 0.50)
 
 
 def to_input(rgb_u8):
-    return rgb_u8.float() / 255.0
+    """(N, H, W, 3) u8 numpy -> (N, 3, H, W) float in [0, 1]: the paper's 1/255 scaling."""
+    return torch.from_numpy(rgb_u8).permute(0, 3, 1, 2).float() / 255.0
+
+
+def augment(x, labels, rng, mode):
+    """Augments a batch in place of copies. `labels`: {task: (N, H, W) int64 tensor}."""
+    if mode == "none":
+        return x, labels
+    n = x.shape[0]
+    flip = rng.random(n) < 0.5
+    if flip.any():
+        idx = torch.from_numpy(np.nonzero(flip)[0])
+        x[idx] = x[idx].flip(-1)
+        for t in labels:
+            labels[t][idx] = labels[t][idx].flip(-1)
+    if mode == "flip":
+        return x, labels
+    gain = torch.from_numpy(rng.uniform(0.75, 1.3, n)).float().view(n, 1, 1, 1)
+    gamma = torch.from_numpy(np.exp(rng.uniform(np.log(0.8), np.log(1.25), n))).float().view(n, 1, 1, 1)
+    x = (x * gain).clamp(0, 1) ** gamma
+    # Haze: more toward the top of the frame (farther ground), amount up to 0.4, in 40 % of frames.
+    h = x.shape[2]
+    ramp = torch.linspace(1.0, 0.2, h).view(1, 1, h, 1)
+    amount = torch.from_numpy(np.where(rng.random(n) < 0.4, rng.uniform(0.05, 0.4, n), 0.0)).float().view(n, 1, 1, 1)
+    sky = torch.tensor(HAZE_SKY).view(1, 3, 1, 1) * torch.from_numpy(rng.uniform(0.85, 1.15, (n, 1, 1, 1))).float()
+    a = amount * ramp
+    x = x * (1 - a) + sky.clamp(0, 1) * a
+    # The core sees u8 pixels: train on the same 1/255 grid.
+    return (x * 255).round().clamp(0, 255) / 255, labels
 
 
 @torch.no_grad()
-def evaluate(net, rgb, lab, classes=4, batch=4):
+def confusion(net, rgb, labels, tasks, batch=8):
     net.eval()
-    conf = torch.zeros(classes, classes, dtype=torch.int64)
-    top1 = []
-    margins = []
+    conf = {t: torch.zeros(4, 4, dtype=torch.int64) for t in tasks}
     for s in range(0, rgb.shape[0], batch):
-        x = to_input(rgb[s:s + batch])
-        y = lab[s:s + batch]
-        p = torch.softmax(net(x), dim=1)
-        pred = p.argmax(1)
-        m = y != 255
-        conf += torch.bincount(y[m] * classes + pred[m], minlength=classes * classes).reshape(classes, classes)
-        t2 = p.topk(2, dim=1).values
-        top1.append(t2[:, 0].reshape(-1))
-        margins.append((t2[:, 0] - t2[:, 1]).reshape(-1))
-    top1 = torch.cat(top1)
-    margins = torch.cat(margins)
+        out = net.split(net(to_input(rgb[s:s + batch])))
+        for t in tasks:
+            y = torch.from_numpy(labels[t][s:s + batch].astype(np.int64))
+            pred = out[t].argmax(1)
+            m = y != datasets.IGNORE
+            conf[t] += torch.bincount(y[m] * 4 + pred[m], minlength=16).reshape(4, 4)
+    return conf
+
+
+def metrics_of(conf, task):
+    """Pixel accuracy, per-class IoU (None for a class absent from truth and prediction) and
+    their mean over the classes that are present, from an accumulated confusion matrix."""
     tp = conf.diag().double()
-    iou = tp / (conf.sum(0) + conf.sum(1) - conf.diag()).double().clamp(min=1)
-    present = conf.sum(1) > 0
+    union = (conf.sum(0) + conf.sum(1) - conf.diag()).double()
+    iou = {n: (float(tp[c] / union[c]) if union[c] > 0 else None) for c, n in enumerate(CLASS_NAMES[task])}
+    present = [v for v in iou.values() if v is not None]
+    total = conf.sum()
     return {
-        "pixel_accuracy": float(tp.sum() / conf.sum()),
-        "iou": [float(v) if present[c] else None for c, v in enumerate(iou)],
-        "mean_iou_present": float(iou[present].mean()),
+        "pixel_accuracy": float(tp.sum() / total) if total > 0 else None,
+        "miou": float(np.mean(present)) if present else None,
+        "iou": iou,
         "confusion_rows_true_cols_pred": conf.tolist(),
-        "mean_top1_prob": float(top1.mean()),
-        "share_margin_lt_0.05": float((margins < 0.05).double().mean()),
-        "share_margin_lt_0.01": float((margins < 0.01).double().mean()),
     }
+
+
+def evaluate(net, rgb, labels, tasks):
+    conf = confusion(net, rgb, labels, tasks)
+    return {t: metrics_of(conf[t], t) for t in tasks}
+
+
+def fmt(m):
+    return " ".join(f"{t}: acc {v['pixel_accuracy']:.4f} mIoU {v['miou']:.4f}" for t, v in m.items()
+                    if v["pixel_accuracy"] is not None)
+
+
+def lr_lambda(schedule, steps, steps_per_epoch):
+    if schedule == "step":
+        # The paper: decreased by 30 % every two epochs.
+        return lambda s: 0.7 ** ((s // steps_per_epoch) // 2)
+    warm = min(50, steps // 10 + 1)
+    return lambda s: (s + 1) / warm if s < warm else 0.5 * (1 + math.cos(math.pi * (s - warm) / max(1, steps - warm)))
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--data", required=True, help="dataset dir written by `regolith dataset`")
-    ap.add_argument("--task", choices=["semantic", "roughness"], default="semantic")
+    ap.add_argument("--data", action="append", required=True,
+                    help="dataset root (Regolith or AI4Mars layout); repeat to train on several")
+    ap.add_argument("--task", choices=sorted(TASK_HEADS), default="semantic")
     ap.add_argument("--features", type=int, default=8)
-    ap.add_argument("--steps", type=int, default=2000, help="optimizer steps (ignored if --epochs given)")
-    ap.add_argument("--epochs", type=int, default=None, help="passes over the train split (overrides --steps)")
-    ap.add_argument("--batch", type=int, default=16)
-    ap.add_argument("--crop", type=int, default=128, help="random square crop for training (multiple of 16; 256 = full frame)")
-    ap.add_argument("--lr", type=float, default=3e-3, help="Adam peak learning rate (cosine decay, 50-step warm-up)")
-    ap.add_argument("--weight-decay", type=float, default=1e-4)
-    ap.add_argument("--class-weights", choices=["stats", "sqrt", "none"], default="stats",
-                    help="stats: the Weighted Cross Entropy weights of stats.json; sqrt: their square roots (renormalised); none: plain CE")
+    ap.add_argument("--recipe", choices=sorted(RECIPES), default="paper")
+    ap.add_argument("--epochs", type=float, default=None)
+    ap.add_argument("--batch", type=int, default=None)
+    ap.add_argument("--lr", type=float, default=None, help="starting (step) or peak (cosine) learning rate")
+    ap.add_argument("--schedule", choices=["step", "cosine"], default=None)
+    ap.add_argument("--optimizer", choices=["adam", "adamw"], default=None)
+    ap.add_argument("--weight-decay", type=float, default=None)
+    ap.add_argument("--augment", choices=["none", "flip", "full"], default=None)
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--out-onnx", required=True)
-    ap.add_argument("--init", default=None, help="start from this --out-pt checkpoint (continued training)")
-    ap.add_argument("--out-pt", default=None, help="optional state_dict checkpoint")
-    ap.add_argument("--metrics-json", default=None)
-    ap.add_argument("--log-every", type=int, default=100)
+    ap.add_argument("--out-pt", default=None, help="state_dict checkpoint, written after every epoch")
+    ap.add_argument("--log-json", default=None, help="recipe, per-epoch loss and validation metrics, final metrics")
     ap.add_argument("--stop-after-s", type=float, default=None,
-                    help="wall-clock safety: stop training early after this many seconds (the LR schedule still assumes --steps; "
-                         "the steps actually done are reported; reproduce such a run with --stop-step)")
-    ap.add_argument("--stop-step", type=int, default=None, help="stop after this many steps (schedule still assumes --steps)")
+                    help="wall-clock safety: stop after the epoch that passes this many seconds (the schedule still "
+                         "assumes --epochs; the epochs done are reported)")
     a = ap.parse_args()
+    r = dict(RECIPES[a.recipe])
+    for k in r:
+        v = getattr(a, k)
+        if v is not None:
+            r[k] = v
 
     torch.set_num_threads(a.threads)
     torch.manual_seed(a.seed)
-    np.random.seed(a.seed)
     torch.use_deterministic_algorithms(True, warn_only=True)
     rng = np.random.default_rng(a.seed)
 
-    splits = json.load(open(os.path.join(a.data, "splits.json")))
-    stats = json.load(open(os.path.join(a.data, "stats.json")))
-    w = torch.tensor(stats[a.task]["weights_list"], dtype=torch.float32)
-    if a.class_weights == "sqrt":
-        w = w.sqrt()
-        w = w / w[w > 0].mean()
-    elif a.class_weights == "none":
-        w = torch.ones(4)
-    print(f"class weights ({a.class_weights}): {[round(float(v), 5) for v in w]}", flush=True)
-
+    heads = TASK_HEADS[a.task]
+    tasks = [t for t, _ in heads]
     t0 = time.time()
-    tr_rgb, tr_lab = load_split(a.data, a.task, splits["train"])
-    te_rgb, te_lab = load_split(a.data, a.task, splits["test"])
-    va_rgb, va_lab = load_split(a.data, a.task, splits["val"]) if splits["val"] else (None, None)
-    print(f"loaded train {len(splits['train'])} / val {len(splits['val'])} / test {len(splits['test'])} frames "
+    tr_rgb, tr_lab = datasets.load(a.data, "train")
+    va_rgb, va_lab = datasets.load(a.data, "val")
+    te_rgb, te_lab = datasets.load(a.data, "test")
+    print(f"loaded train {len(tr_rgb)} / val {len(va_rgb)} / test {len(te_rgb)} frames from {a.data} "
           f"in {time.time() - t0:.1f} s", flush=True)
+    weights = {t: torch.tensor(datasets.class_weights(tr_lab[t]), dtype=torch.float32) for t in tasks}
+    for t in tasks:
+        print(f"{t} class weights (inverse frequency, train split): {[round(float(v), 5) for v in weights[t]]}",
+              flush=True)
+    crit = {t: nn.CrossEntropyLoss(weight=weights[t], ignore_index=datasets.IGNORE) for t in tasks}
 
-    n = tr_rgb.shape[0]
-    H, W = tr_rgb.shape[2:]
-    steps = a.steps if a.epochs is None else math.ceil(a.epochs * n * (H * W) / (a.batch * a.crop * a.crop))
-    net = UNet(a.features)
-    print(f"UNet-{a.features}: {sum(p.numel() for p in net.parameters())} parameters; {steps} steps of batch {a.batch} "
-          f"crop {a.crop}", flush=True)
-    if a.init:
-        ck = torch.load(a.init)
-        net.load_state_dict(ck["state_dict"])
-        print(f"initialised from {a.init} (step {ck.get('step')})", flush=True)
-    opt = torch.optim.AdamW(net.parameters(), lr=a.lr, weight_decay=a.weight_decay)
-    warm = min(50, steps // 10 + 1)
-    sched = torch.optim.lr_scheduler.LambdaLR(
-        opt, lambda s: (s + 1) / warm if s < warm else 0.5 * (1 + math.cos(math.pi * (s - warm) / max(1, steps - warm))))
-    crit = nn.CrossEntropyLoss(weight=w, ignore_index=255)
+    net = UNet(a.features, heads=heads)
+    n = len(tr_rgb)
+    steps_per_epoch = math.ceil(n / r["batch"])
+    steps = math.ceil(r["epochs"] * steps_per_epoch)
+    params = sum(p.numel() for p in net.parameters())
+    mac = macs(net)
+    print(f"UNet-{a.features} {a.task}: {params} parameters, {mac / 1e6:.1f} M MACs at 256x256; recipe {a.recipe} {r}; "
+          f"{steps} steps ({steps_per_epoch} per epoch)", flush=True)
+    if r["optimizer"] == "adam":
+        opt = torch.optim.Adam(net.parameters(), lr=r["lr"], weight_decay=r["weight_decay"])
+    else:
+        opt = torch.optim.AdamW(net.parameters(), lr=r["lr"], weight_decay=r["weight_decay"])
+    sched = torch.optim.lr_scheduler.LambdaLR(opt, lr_lambda(r["schedule"], steps, steps_per_epoch))
 
+    log = {"task": a.task, "heads": [list(h) for h in heads], "features": a.features, "parameters": params,
+           "macs_256": mac, "recipe": a.recipe, "settings": r, "seed": a.seed, "threads": a.threads,
+           "data": a.data, "frames": {"train": n, "val": len(va_rgb), "test": len(te_rgb)},
+           "class_weights": {t: [float(v) for v in weights[t]] for t in tasks},
+           "torch": torch.__version__, "epochs": []}
     t_train = time.time()
-    run_loss = 0.0
-    steps_done = 0
-    for step in range(steps):
-        if a.stop_step is not None and step >= a.stop_step:
-            break
-        if a.stop_after_s is not None and time.time() - t_train > a.stop_after_s:
-            print(f"wall-clock limit reached: stopping after {step} of {steps} steps", flush=True)
-            break
+    step = 0
+    epoch = 0
+    while step < steps:
         net.train()
-        idx = rng.integers(0, n, a.batch)
-        ys = rng.integers(0, H - a.crop + 1, a.batch)
-        xs = rng.integers(0, W - a.crop + 1, a.batch)
-        flip = rng.random(a.batch) < 0.5
-        xb, yb = [], []
-        for i, y0, x0, fl in zip(idx, ys, xs, flip):
-            r = tr_rgb[i, :, y0:y0 + a.crop, x0:x0 + a.crop]
-            l = tr_lab[i, y0:y0 + a.crop, x0:x0 + a.crop]
-            if fl:
-                r, l = r.flip(-1), l.flip(-1)
-            xb.append(r)
-            yb.append(l)
-        x = to_input(torch.stack(xb))
-        y = torch.stack(yb)
-        loss = crit(net(x), y)
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
-        sched.step()
-        run_loss += loss.item()
-        steps_done = step + 1
-        if (step + 1) % a.log_every == 0 or step + 1 == steps:
-            k = (step % a.log_every) + 1
-            el = time.time() - t_train
-            print(f"step {step + 1}/{steps} loss {run_loss / k:.4f} lr {sched.get_last_lr()[0]:.2e} "
-                  f"{el:.0f} s ({el / (step + 1):.3f} s/step)", flush=True)
-            run_loss = 0.0
-            if a.out_pt:
-                torch.save({"state_dict": net.state_dict(), "step": step + 1}, a.out_pt)
-    train_s = time.time() - t_train
+        order = rng.permutation(n)
+        run_loss, k = 0.0, 0
+        for s in range(0, n, r["batch"]):
+            if step >= steps:
+                break
+            idx = np.sort(order[s:s + r["batch"]])
+            x = to_input(tr_rgb[idx])
+            y = {t: torch.from_numpy(tr_lab[t][idx].astype(np.int64)) for t in tasks}
+            x, y = augment(x, y, rng, r["augment"])
+            out = net.split(net(x))
+            loss = sum(crit[t](out[t], y[t]) for t in tasks)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+            sched.step()
+            run_loss += loss.item()
+            k += 1
+            step += 1
+        epoch += 1
+        el = time.time() - t_train
+        val = evaluate(net, va_rgb, va_lab, tasks) if len(va_rgb) else {}
+        rec = {"epoch": epoch, "steps": step, "train_loss": run_loss / max(k, 1), "lr": sched.get_last_lr()[0],
+               "wall_s": round(el, 1), "val": {t: {kk: v[kk] for kk in ("pixel_accuracy", "miou", "iou")}
+                                               for t, v in val.items()}}
+        log["epochs"].append(rec)
+        print(f"epoch {epoch} step {step}/{steps} loss {rec['train_loss']:.4f} lr {rec['lr']:.2e} {el:.0f} s "
+              f"val {fmt(val)}", flush=True)
+        if a.out_pt:
+            torch.save({"state_dict": net.state_dict(), "step": step, "heads": heads}, a.out_pt)
+        if a.log_json:
+            json.dump(log, open(a.log_json, "w"), indent=1)
+        if a.stop_after_s is not None and el > a.stop_after_s and step < steps:
+            print(f"wall-clock limit reached: stopping after epoch {epoch} ({step} of {steps} steps)", flush=True)
+            break
+    log["train_wall_s"] = round(time.time() - t_train, 1)
+    log["steps_done"] = step
+    log["steps_scheduled"] = steps
 
-    net.eval()
-    metrics = {"task": a.task, "features": a.features, "steps_scheduled": steps, "steps_done": steps_done, "batch": a.batch, "crop": a.crop,
-               "lr": a.lr, "seed": a.seed, "init": a.init, "class_weights_mode": a.class_weights,
-               "class_weights": [float(v) for v in w], "train_wall_s": round(train_s, 1),
-               "threads": a.threads, "class_names": CLASS_NAMES[a.task]}
-    metrics["test"] = evaluate(net, te_rgb, te_lab)
-    if va_rgb is not None:
-        metrics["val"] = evaluate(net, va_rgb, va_lab)
-    metrics["train_first32"] = evaluate(net, tr_rgb[:32], tr_lab[:32])
-    for k in ("test", "val", "train_first32"):
-        if k in metrics:
-            m = metrics[k]
-            print(f"{k}: pixel acc {m['pixel_accuracy']:.4f}  IoU "
-                  + " ".join(f"{nm}={'-' if v is None else f'{v:.3f}'}" for nm, v in zip(CLASS_NAMES[a.task], m["iou"]))
-                  + f"  mean top1 prob {m['mean_top1_prob']:.4f}  margin<0.05 {m['share_margin_lt_0.05']:.4f}", flush=True)
+    log["test"] = evaluate(net, te_rgb, te_lab, tasks)
+    if len(va_rgb):
+        log["val"] = evaluate(net, va_rgb, va_lab, tasks)
+    log["train_first32"] = evaluate(net, tr_rgb[:32], {t: tr_lab[t][:32] for t in tasks}, tasks)
+    for split in ("test", "val", "train_first32"):
+        if split in log:
+            print(f"{split}: {fmt(log[split])}", flush=True)
+            for t, v in log[split].items():
+                print(f"  {t} IoU " + " ".join(f"{c}={'-' if x is None else f'{x:.3f}'}" for c, x in v["iou"].items()),
+                      flush=True)
 
-    if a.out_pt:
-        torch.save({"state_dict": net.state_dict(), "step": steps_done}, a.out_pt)
     os.makedirs(os.path.dirname(os.path.abspath(a.out_onnx)), exist_ok=True)
     hist = export_onnx(net, a.out_onnx)
-    diff, _, _ = ort_vs_torch(net, a.out_onnx, to_input(te_rgb[:1]))
-    metrics["onnx_op_histogram"] = hist
-    metrics["ort_vs_torch_max_abs_diff_256"] = diff
-    metrics["onnx_bytes"] = os.path.getsize(a.out_onnx)
-    print(f"exported {a.out_onnx} ({metrics['onnx_bytes']} bytes); ops {hist}; onnxruntime vs PyTorch max abs diff "
-          f"(test frame {splits['test'][0]}, 256x256): {diff:.3e}", flush=True)
-    if a.metrics_json:
-        json.dump(metrics, open(a.metrics_json, "w"), indent=1)
+    diff, _, _ = ort_vs_torch(net, a.out_onnx, to_input(te_rgb[:1] if len(te_rgb) else tr_rgb[:1]))
+    log["onnx"] = {"path": a.out_onnx, "bytes": os.path.getsize(a.out_onnx), "op_histogram": hist,
+                   "ort_vs_torch_max_abs_diff_256": diff}
+    print(f"exported {a.out_onnx} ({log['onnx']['bytes']} bytes); ops {hist}; onnxruntime vs PyTorch max abs diff "
+          f"{diff:.3e}", flush=True)
+    if a.log_json:
+        json.dump(log, open(a.log_json, "w"), indent=1)
 
 
 if __name__ == "__main__":

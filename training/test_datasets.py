@@ -1,0 +1,100 @@
+"""Tests of datasets.py (numpy + Pillow only): python3 -m unittest discover -s training -p 'test_*.py'"""
+import json
+import os
+import sys
+import tempfile
+import unittest
+import zlib
+import struct
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import datasets  # noqa: E402
+
+
+def write_png(path, a):
+    """Minimal 8-bit grey/RGB PNG writer (filter 0), independent of pngio's reader."""
+    a = np.ascontiguousarray(a, np.uint8)
+    h, w = a.shape[:2]
+    ct = 0 if a.ndim == 2 else 2
+    raw = b"".join(b"\x00" + a[y].tobytes() for y in range(h))
+
+    def chunk(t, d):
+        return struct.pack(">I", len(d)) + t + d + struct.pack(">I", zlib.crc32(t + d) & 0xFFFFFFFF)
+
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    with open(path, "wb") as f:
+        f.write(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, ct, 0, 0, 0))
+                + chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b""))
+
+
+class Ai4MarsLayout(unittest.TestCase):
+    def make(self, root):
+        rng = np.random.default_rng(3)
+        # Two train frames and one test frame, 64x64 grey, working size 32.
+        self.img = {n: rng.integers(0, 256, (64, 64), dtype=np.uint8) for n in ("A", "B", "C")}
+        self.lab = {n: rng.integers(0, 4, (64, 64), dtype=np.uint8) for n in ("A", "B", "C")}
+        self.lab["A"][0:8, :] = 255
+        for n in ("A", "B", "C"):
+            write_png(os.path.join(root, "images", "edr", n + ".png"), self.img[n])
+        write_png(os.path.join(root, "labels", "train", "A.png"), self.lab["A"])
+        write_png(os.path.join(root, "labels", "train", "B.png"), self.lab["B"])
+        write_png(os.path.join(root, "labels", "test", "masked-gold-min3-100agree", "C_merged.png"), self.lab["C"])
+        # A label with no image is skipped.
+        write_png(os.path.join(root, "labels", "train", "Z.png"), self.lab["B"])
+        mxy = np.zeros((64, 64), np.uint8)
+        mxy[48:, :] = 1  # rover deck in the bottom quarter of frame B
+        write_png(os.path.join(root, "images", "mxy", "B_mxy.png"), mxy)
+
+    def test_splits_ids_masks_and_resize(self):
+        with tempfile.TemporaryDirectory() as root:
+            self.make(root)
+            self.assertEqual(datasets.layout_of(root), "ai4mars")
+            rgb, lab = datasets.load([root], "train", size=32)
+            self.assertEqual(rgb.shape, (2, 32, 32, 3))
+            # Grey repeated to three channels, 2x2 area mean rounded half up.
+            blk = self.img["A"][:2, :2].astype(int)
+            self.assertEqual(int(rgb[0, 0, 0, 0]), (blk.sum() + 2) // 4)
+            self.assertTrue((rgb[..., 0] == rgb[..., 2]).all())
+            # Labels: nearest (the centre sample of each 2x2 block), ids kept, 255 kept.
+            self.assertTrue((lab["semantic"][0, 4:] == self.lab["A"][9::2, 1::2]).all())
+            self.assertTrue((lab["semantic"][0, :4] == 255).all())
+            # Rover mask -> 255 in frame B; the rest untouched.
+            self.assertTrue((lab["semantic"][1, 24:] == 255).all())
+            self.assertTrue((lab["semantic"][1, :24] == self.lab["B"][1:48:2, 1::2]).all())
+            # No roughness in AI4Mars.
+            self.assertTrue((lab["roughness"] == 255).all())
+            rgb_t, lab_t = datasets.load([root], "test", size=32)
+            self.assertEqual(rgb_t.shape[0], 1)
+            self.assertTrue((lab_t["semantic"][0] == self.lab["C"][1::2, 1::2]).all())
+            self.assertEqual(datasets.load([root], "val", size=32)[0].shape[0], 0)
+
+    def test_two_roots_concatenate(self):
+        with tempfile.TemporaryDirectory() as a, tempfile.TemporaryDirectory() as b:
+            self.make(a)
+            # A Regolith-layout root with one train frame.
+            write_png(os.path.join(b, "rgb", "0000.png"), np.full((32, 32, 3), 7, np.uint8))
+            write_png(os.path.join(b, "semantic", "0000.png"), np.full((32, 32), 2, np.uint8))
+            write_png(os.path.join(b, "roughness", "0000.png"), np.full((32, 32), 1, np.uint8))
+            json.dump({"train": [0], "val": [], "test": []}, open(os.path.join(b, "splits.json"), "w"))
+            rgb, lab = datasets.load([a, b], "train", size=32)
+            self.assertEqual(rgb.shape[0], 3)
+            self.assertTrue((rgb[2] == 7).all())
+            self.assertTrue((lab["semantic"][2] == 2).all() and (lab["roughness"][2] == 1).all())
+
+    def test_bad_root_is_named(self):
+        with tempfile.TemporaryDirectory() as root:
+            with self.assertRaises(ValueError) as e:
+                datasets.load([root], "train")
+            self.assertIn(root, str(e.exception))
+
+    def test_class_weights_inverse_frequency(self):
+        lab = np.array([0, 0, 0, 1, 255, 255], np.uint8)
+        w = datasets.class_weights(lab)
+        # shares 3/4 and 1/4 -> inverse 4/3 and 4, normalised: 0.25, 0.75; absent classes 0.
+        np.testing.assert_allclose(w, [0.25, 0.75, 0.0, 0.0])
+
+
+if __name__ == "__main__":
+    unittest.main()
