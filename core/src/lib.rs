@@ -26,6 +26,7 @@
 #![deny(unused, dead_code)]
 
 pub mod angle;
+pub mod appearance_cost;
 pub mod backproject;
 pub mod camera;
 pub mod checksum;

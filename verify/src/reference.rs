@@ -453,3 +453,13 @@ pub fn downscale_depth_f64(
     }
     out
 }
+
+// ---------------------------------------------------------------------------------------
+// Appearance cost
+// ---------------------------------------------------------------------------------------
+
+/// The paper's appearance cost of one pixel, `1 - r c`, with the reduction `r` and the
+/// confidence `c` as reals in `[0, 1]`.
+pub fn appearance_cost_f64(r: f64, c: f64) -> f64 {
+    1.0 - r * c
+}
