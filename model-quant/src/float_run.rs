@@ -32,7 +32,32 @@ impl FloatRunner {
         outputs: &[String],
     ) -> Result<FloatRunner, String> {
         let err = |e: TractError| format!("tract: {e:?}");
-        let mut model = tract_onnx::onnx().model_for_path(onnx).map_err(err)?;
+        let model = tract_onnx::onnx().model_for_path(onnx).map_err(err)?;
+        Self::specialise(model, height, width, channels, outputs)
+    }
+
+    /// [`FloatRunner::new`] for an ONNX model held in memory (an embedded default model).
+    pub fn from_bytes(
+        onnx: &[u8],
+        height: usize,
+        width: usize,
+        channels: usize,
+        outputs: &[String],
+    ) -> Result<FloatRunner, String> {
+        let model = tract_onnx::onnx()
+            .model_for_read(&mut &onnx[..])
+            .map_err(|e| format!("tract: {e:?}"))?;
+        Self::specialise(model, height, width, channels, outputs)
+    }
+
+    fn specialise(
+        mut model: InferenceModel,
+        height: usize,
+        width: usize,
+        channels: usize,
+        outputs: &[String],
+    ) -> Result<FloatRunner, String> {
+        let err = |e: TractError| format!("tract: {e:?}");
         model
             .set_input_fact(0, f32::fact([1, channels, height, width]).into())
             .map_err(err)?;

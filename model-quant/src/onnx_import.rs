@@ -196,6 +196,15 @@ pub fn load(path: &std::path::Path) -> Result<FloatNet, String> {
     from_proto(&proto)
 }
 
+/// Checks an ONNX model held in memory (`what` names it in messages).
+pub fn load_bytes(bytes: &[u8], what: &str) -> Result<FloatNet, String> {
+    use tract_onnx::prelude::Framework;
+    let proto = tract_onnx::onnx()
+        .proto_model_for_read(&mut &bytes[..])
+        .map_err(|e| format!("{what}: not a readable ONNX model: {e}"))?;
+    from_proto(&proto)
+}
+
 /// Largest ONNX file read: protobuf itself stops at 2 GiB, and a model the core can hold
 /// (u16 channels, a u32 blob length) is far smaller.
 pub const MAX_ONNX_BYTES: u64 = 1 << 30;

@@ -106,6 +106,10 @@ enum Command {
     /// labels, true slope and metadata per frame at working resolution, plus splits.json,
     /// stats.json (class shares, Weighted Cross Entropy weights), contact sheets and timing.json.
     Dataset(DatasetArgs),
+    /// Evaluate appearance networks over a dataset split: the int8 core and the float ONNX
+    /// (tract) against the labels; writes metrics.json, confusion matrices, overlays and
+    /// the appearance-cost error against the ground-truth cost.
+    Eval(EvalArgs),
     /// Runs the geometry path of the sample frame on a thread with a stack of --bytes and
     /// exits 0 if it completes (a stack overflow aborts the process). Used by
     /// bench/geometry_vs_open3d.sh to bound the core's peak stack.
@@ -173,6 +177,140 @@ struct DatasetArgs {
     /// and the contact sheets as a whole run does.
     #[arg(long, value_name = "SHARD_DIR", num_args = 0..)]
     merge: Option<Vec<PathBuf>>,
+}
+
+#[derive(clap::Args)]
+struct EvalArgs {
+    /// Dataset folder in the layout `regolith dataset` writes (rgb/, semantic/, roughness/,
+    /// splits.json).
+    #[arg(long)]
+    data: PathBuf,
+    /// Output directory (created if missing).
+    #[arg(long)]
+    out: PathBuf,
+    /// Int8 model blob (.rgm, from regolith-quant); repeat for two single-task models.
+    #[arg(long = "model", value_name = "FILE.rgm")]
+    models: Vec<PathBuf>,
+    /// Float ONNX of each --model, in the same order (run by tract).
+    #[arg(long = "onnx", value_name = "FILE.onnx")]
+    onnx: Vec<PathBuf>,
+    /// Task of each --model's head, in the same order.
+    #[arg(long = "task", value_name = "TASK", value_parser = ["semantic", "roughness"])]
+    tasks: Vec<String>,
+    /// Frames to evaluate: a split of splits.json, or every rgb/*.png (default: test when
+    /// splits.json exists, else all).
+    #[arg(long, value_parser = ["test", "val", "train", "all"])]
+    split: Option<String>,
+    /// Also write the int8 classes of every frame as predictions/TASK_NNNN.png (8-bit grey).
+    #[arg(long)]
+    save_predictions: bool,
+    /// Overlay pictures for this many first frames, 0..=100.
+    #[arg(long, default_value_t = 3,
+          value_parser = RangedU64ValueParser::<usize>::new().range(0..=MAX_OVERLAYS))]
+    overlays: usize,
+    /// w_S of c_A = w_S c_sem + (1 - w_S) c_rough, 0..=1 (rounded to Q15).
+    #[arg(long, default_value_t = 0.5, value_parser = options::parse_weight)]
+    w_semantic: f64,
+    /// Do not draw the progress bar.
+    #[arg(long)]
+    quiet: bool,
+    /// Write into an --out folder that also holds files regolith eval did not write (they
+    /// are left alone; regolith eval's own files are cleared first).
+    #[arg(long)]
+    force: bool,
+}
+
+/// Largest model file read (a blob or an ONNX).
+const MAX_MODEL_BYTES: u64 = 1 << 30;
+/// Largest `--overlays`.
+const MAX_OVERLAYS: u64 = 100;
+
+/// `regolith eval`: see `regolith_eval`.
+fn eval(args: EvalArgs) -> Result<(), String> {
+    use regolith_eval::dataset::Split;
+    use regolith_eval::models::ModelPair;
+    use regolith_eval::{evaluate, EvalOptions, Task};
+    let split = args
+        .split
+        .as_deref()
+        .map(|s| Split::from_name(s).ok_or_else(|| format!("--split {s}: test, val, train or all")))
+        .transpose()?;
+    if args.models.is_empty() {
+        return Err(
+            "no embedded default models in this build: give --model FILE.rgm --onnx FILE.onnx --task TASK"
+                .into(),
+        );
+    }
+    if args.onnx.len() != args.models.len() {
+        return Err(format!(
+            "{} --model and {} --onnx: give one --onnx (the float model) per --model, in the same order",
+            args.models.len(),
+            args.onnx.len()
+        ));
+    }
+    if args.tasks.len() != args.models.len() {
+        return Err(format!(
+            "{} --model and {} --task: give the task (semantic or roughness) of each --model, in the same order",
+            args.models.len(),
+            args.tasks.len()
+        ));
+    }
+    let weights = regolith_core::fusion::Weights::from_first(args.w_semantic)
+        .map_err(|e| format!("--w-semantic: {e}"))?;
+    let mut inputs: Vec<(&str, &std::path::Path)> = vec![("--data", &args.data)];
+    inputs.extend(args.models.iter().map(|p| ("--model", p.as_path())));
+    inputs.extend(args.onnx.iter().map(|p| ("--onnx", p.as_path())));
+    options::check_out_dir(&args.out, &inputs)?;
+    let read = |p: &PathBuf, what: &str| {
+        regolith_io::bounded::read_capped(p, MAX_MODEL_BYTES, what).map_err(|e| e.to_string())
+    };
+    let mut models = Vec::new();
+    for ((m, o), t) in args.models.iter().zip(&args.onnx).zip(&args.tasks) {
+        models.push(ModelPair {
+            name: m.display().to_string(),
+            blob: read(m, "model blob")?.into(),
+            onnx_name: o.display().to_string(),
+            onnx: read(o, "ONNX model")?.into(),
+            task: Task::from_name(t).ok_or_else(|| format!("--task {t}: semantic or roughness"))?,
+        });
+    }
+    let opts = EvalOptions {
+        data: args.data,
+        out: args.out,
+        split,
+        models,
+        save_predictions: args.save_predictions,
+        overlays: args.overlays,
+        progress: !args.quiet,
+        force: args.force,
+        weights,
+    };
+    let outcome = evaluate(&opts)?;
+    let m = &outcome.metrics;
+    for kind in ["int8", "float"] {
+        for task in Task::ALL {
+            let t = &m[kind][task.name()];
+            if t.is_object() {
+                eprintln!(
+                    "regolith: {kind} {}: mIoU {}, pixel accuracy {}",
+                    task.name(),
+                    fmt_metric(&t["miou"]),
+                    fmt_metric(&t["pixel_accuracy"])
+                );
+            }
+        }
+    }
+    eprintln!(
+        "regolith: {} frames of the {} split; wrote {}",
+        outcome.frames,
+        outcome.split.name(),
+        opts.out.join(regolith_eval::EVAL_MANIFEST).display()
+    );
+    Ok(())
+}
+
+fn fmt_metric(v: &serde_json::Value) -> String {
+    v.as_f64().map_or("n/a".into(), |x| format!("{x:.4}"))
 }
 
 /// `regolith dataset`: see `regolith_sim::dataset`.
@@ -456,6 +594,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::ProbeStack { bytes } => probe_stack(bytes),
         Command::Dataset(args) => dataset(args),
+        Command::Eval(args) => eval(args),
         cmd => run(cmd),
     };
     match result {

@@ -41,6 +41,11 @@ pub fn f64_in(s: &str, lo: f64, hi: f64) -> Result<f64, String> {
     Ok(v)
 }
 
+/// `--w-semantic`: `w_S` of `c_A = w_S c_sem + (1 - w_S) c_rough`, `0..=1`.
+pub fn parse_weight(s: &str) -> Result<f64, String> {
+    f64_in(s, 0.0, 1.0)
+}
+
 /// `--t-soft-deg`, `--t-deg`: `0..=90` here; the order is checked by [`slope_cost`].
 pub fn parse_threshold_deg(s: &str) -> Result<f64, String> {
     f64_in(s, 0.0, 90.0)
