@@ -201,7 +201,8 @@ struct EvalArgs {
     /// splits.json exists, else all).
     #[arg(long, value_parser = ["test", "val", "train", "all"])]
     split: Option<String>,
-    /// Also write the int8 classes of every frame as predictions/TASK_NNNN.png (8-bit grey).
+    /// Also write the int8 classes of every frame as predictions/TASK_NNNN.png (8-bit grey)
+    /// and their Q15 confidences as predictions/TASK_NNNN_confidence.png (16-bit grey).
     #[arg(long)]
     save_predictions: bool,
     /// Overlay pictures for this many first frames, 0..=100.

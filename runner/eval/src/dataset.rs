@@ -142,6 +142,54 @@ pub fn read_rgb(data: &Path, name: &str, width: usize, height: usize) -> Result<
     read_rgb_png_limited(&p, &ReadLimits::expecting(width, height)).map_err(|e| e.to_string())
 }
 
+/// Checks the headers of every frame's RGB and label images (without decoding pixels): each
+/// must exist (labels may be missing) and be `width x height`, so a bad frame is reported
+/// before anything is evaluated or written.
+pub fn check_frames(
+    data: &Path,
+    names: &[String],
+    tasks: &[Task],
+    width: usize,
+    height: usize,
+) -> Result<(), String> {
+    for name in names {
+        let p = rgb_path(data, name);
+        let (w, h) = png_size(&p)?.ok_or_else(|| format!("{}: does not exist", p.display()))?;
+        if (w, h) != (width, height) {
+            return Err(format!(
+                "{}: RGB image is {w}x{h}, the first frame is {width}x{height}",
+                p.display()
+            ));
+        }
+        for &t in tasks {
+            let p = label_path(data, t, name);
+            if let Some((w, h)) = png_size(&p)? {
+                if (w, h) != (width, height) {
+                    return Err(format!(
+                        "{}: label image is {w}x{h}, the frame is {width}x{height}",
+                        p.display()
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A PNG's width and height from its header; `None` if the file does not exist.
+fn png_size(path: &Path) -> Result<Option<(usize, usize)>, String> {
+    if !path.exists() {
+        return Ok(None);
+    }
+    let file = regolith_io::bounded::open_capped(path, regolith_io::png_io::DEFAULT_MAX_FILE_BYTES, "PNG image")
+        .map_err(|e| e.to_string())?;
+    let r = png::Decoder::new(std::io::BufReader::new(file))
+        .read_info()
+        .map_err(|e| format!("{}: not a readable PNG: {e}", path.display()))?;
+    let info = r.info();
+    Ok(Some((info.width as usize, info.height as usize)))
+}
+
 /// Reads an 8-bit grey label PNG of exactly `width x height`; `Ok(None)` if the file does
 /// not exist. The header is checked before the pixels are decoded.
 pub fn read_labels(path: &Path, width: usize, height: usize) -> Result<Option<Vec<u8>>, String> {

@@ -8,6 +8,7 @@
 //! | `overlays/NNNN_TASK.png` | RGB, ground truth, int8 prediction, with a legend (first `--overlays` frames) |
 //! | `overlays/NNNN_cost.png` | appearance cost from the int8 network beside the cost from the ground-truth labels |
 //! | `predictions/TASK_NNNN.png` | with `--save-predictions`: int8 classes per pixel, 8-bit grey |
+//! | `predictions/TASK_NNNN_confidence.png` | with `--save-predictions`: int8 Q15 confidence per pixel, 16-bit grey |
 //!
 //! Metrics come from confusion matrices accumulated over all labelled pixels of all frames
 //! ([`confusion`]). The appearance cost is the core's [`regolith_core::appearance_cost`]; the
@@ -218,6 +219,7 @@ pub fn evaluate(opts: &EvalOptions) -> Result<Outcome, String> {
     if tasks.len() != n_heads {
         return Err("two heads of the given models have the same task".into());
     }
+    dataset::check_frames(&opts.data, &names, &tasks, width, height)?;
     let mut stats: Vec<(Task, TaskStats)> = tasks
         .iter()
         .map(|&t| (t, TaskStats::new(t.class_names().len())))
@@ -310,6 +312,15 @@ pub fn evaluate(opts: &EvalOptions) -> Result<Outcome, String> {
                     width,
                     height,
                     &o.int8_classes,
+                )
+                .map_err(|e| e.to_string())?;
+                files.push(rel);
+                let rel = format!("predictions/{}_{name}_confidence.png", ft.task.name());
+                regolith_io::png_io::write_gray16_png(
+                    &opts.out.join(&rel),
+                    width,
+                    height,
+                    &o.int8_confidence,
                 )
                 .map_err(|e| e.to_string())?;
                 files.push(rel);
