@@ -123,7 +123,7 @@ run_case() {
     rc=$?
     created=no
     if [ -e "$out" ] && [ "$out" != "$S" ] && [ "$out" != "$S/rgb.png" ] &&
-        [ "$out" != "$ONNX" ]; then created=yes; fi
+        [ "$out" != "$ONNX" ] && [ "$out" != "$W/ds_label" ]; then created=yes; fi
     local lines
     lines=$(printf '%s\n' "$err" | grep -c .)
     N=$((N + 1))
@@ -159,6 +159,21 @@ case_ "run --out = the --rgb file" "$S/rgb.png" run "${USER_FRAME[@]}"
 case_ "run --rgb: 100-byte PNG claiming 100000x100000" "$W/o20" run --rgb "$W/huge_header.png" --depth "$S/depth.png" --camera "$S/camera.json"
 case_ "run --depth: zlib-bomb 16-bit PNG (30000x30000)" "$W/o21" run --rgb "$S/rgb.png" --depth "$W/bomb_depth.png" --camera "$S/camera.json"
 case_ "run --rgb /dev/zero" "$W/o22" run --rgb /dev/zero --depth "$S/depth.png" --camera "$S/camera.json"
+
+# regolith eval: a dataset whose RGB frame is the 100-byte huge header, one whose label is,
+# and hostile options around a valid 256x256 frame and the committed model.
+mkdir -p "$W/ds_rgb/rgb" "$W/ds_label/rgb" "$W/ds_label/semantic"
+cp "$W/huge_header.png" "$W/ds_rgb/rgb/0000.png"
+cp verify/data/eval/0035.png "$W/ds_label/rgb/0000.png"
+cp "$W/huge_header.png" "$W/ds_label/semantic/0000.png"
+EVAL_MODEL=(--model tests/golden/unet8_semantic.rgm --onnx "$ONNX" --task semantic --quiet)
+case_ "eval --data: RGB frame claiming 100000x100000" "$W/e1" eval --data "$W/ds_rgb" "${EVAL_MODEL[@]}"
+case_ "eval --data: label claiming 100000x100000" "$W/e2" eval --data "$W/ds_label" "${EVAL_MODEL[@]}"
+case_ "eval --model /dev/zero" "$W/e3" eval --data "$W/ds_label" --model /dev/zero --onnx "$ONNX" --task semantic
+case_ "eval --onnx: crafted dims [2^32, 2^32, 1, 1]" "$W/e4" eval --data "$W/ds_label" --model tests/golden/unet8_semantic.rgm --onnx "$W/crafted_dims.onnx" --task semantic
+case_ "eval --overlays 1000" "$W/e5" eval --data "$W/ds_label" "${EVAL_MODEL[@]}" --overlays 1000
+case_ "eval --w-semantic nan" "$W/e6" eval --data "$W/ds_label" "${EVAL_MODEL[@]}" --w-semantic nan
+case_ "eval --out = --data" "$W/ds_label" eval --data "$W/ds_label" "${EVAL_MODEL[@]}"
 
 quant_case "quant --onnx: crafted dims [2^32, 2^32, 1, 1]" "$W/q1.rgm" --onnx "$W/crafted_dims.onnx" --calib verify/data/calib
 quant_case "quant --onnx /dev/zero" "$W/q2.rgm" --onnx /dev/zero --calib verify/data/calib

@@ -202,7 +202,7 @@ pub fn load_bytes(bytes: &[u8], what: &str) -> Result<FloatNet, String> {
     let proto = tract_onnx::onnx()
         .proto_model_for_read(&mut &bytes[..])
         .map_err(|e| format!("{what}: not a readable ONNX model: {e}"))?;
-    from_proto(&proto)
+    from_proto(&proto).map_err(|e| format!("{what}: {e}"))
 }
 
 /// Largest ONNX file read: protobuf itself stops at 2 GiB, and a model the core can hold
