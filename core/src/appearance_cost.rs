@@ -169,10 +169,11 @@ impl From<Error> for AppearanceError {
     }
 }
 
-/// `1 - r c` in Q15, rounded to nearest, ties up (see the module docs); `r, c <= 32768`.
+/// `1 - r c` in Q15, rounded to nearest, ties up (see the module docs). `r` and `c` above
+/// 32768 are taken as 1.0 (the map functions refuse them first).
 #[inline]
 pub fn cost_of(r: u16, confidence: u16) -> Cost {
-    let p = r as u32 * confidence as u32;
+    let p = r.min(ONE) as u32 * confidence.min(ONE) as u32;
     Cost(ONE - ((p + (1 << 14) - 1) >> 15) as u16)
 }
 
@@ -279,6 +280,9 @@ mod tests {
         assert_eq!(cost_of(1, 1), Cost(32768));
         // p = 16385 = 2^14 + 1: real 32767.49997, nearest 32767.
         assert_eq!(cost_of(16385, 1), Cost(32767));
+        // Out of range inputs saturate at 1.0 instead of wrapping.
+        assert_eq!(cost_of(u16::MAX, u16::MAX), Cost::ZERO);
+        assert_eq!(cost_of(u16::MAX, 16384), Cost(16384));
     }
 
     #[test]
