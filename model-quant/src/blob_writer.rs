@@ -20,7 +20,8 @@
 use regolith_core::crc32::crc32;
 use regolith_core::model::blob::Op;
 use regolith_core::model::layout::{
-    self, data_start, entry_mut, layer_entry_start, tensor_entry_start, HeaderRepr, LayerRepr,
+    self, data_start, entry_mut, layer_entry_start, tensor_entry_start, HeadRepr, HeaderRepr,
+    LayerRepr,
     ParamOffsets, TensorRepr, NO_TENSOR,
 };
 
@@ -87,12 +88,14 @@ pub enum LayerDesc {
         /// Output tensor.
         output: usize,
     },
-    /// Argmax + confidence.
+    /// Argmax + confidence over a channel window of the logits.
     Head {
         /// Logits tensor.
         input: usize,
         /// Q30 exp table, 256 entries.
         exp_table: Vec<i32>,
+        /// Task and channel window, as stored (the default: all channels, unspecified).
+        head: HeadRepr,
     },
 }
 
@@ -419,6 +422,7 @@ fn layer_repr(l: &LayerDesc, data: &mut Vec<u8>) -> Result<LayerRepr, String> {
         act_min: 0,
         act_max: 0,
         params: ParamOffsets::default(),
+        head: HeadRepr::default(),
     };
     match l {
         LayerDesc::Conv { params, .. } | LayerDesc::TransposeConv2x2 { params, .. } => {
@@ -431,8 +435,11 @@ fn layer_repr(l: &LayerDesc, data: &mut Vec<u8>) -> Result<LayerRepr, String> {
             r.params.multipliers = push_i32s(data, &params.multipliers)?;
             r.params.shifts = push_i32s(data, &params.shifts)?;
         }
-        LayerDesc::Head { exp_table, .. } => {
+        LayerDesc::Head {
+            exp_table, head, ..
+        } => {
             r.params.exp_table = push_i32s(data, exp_table)?;
+            r.head = *head;
         }
         LayerDesc::MaxPool2x2 { .. } | LayerDesc::Concat { .. } => {}
     }

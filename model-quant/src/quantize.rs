@@ -418,6 +418,7 @@ fn head(net: &FloatNet, logits: usize, s: f64) -> (LayerDesc, LayerQuant) {
         LayerDesc::Head {
             input: logits,
             exp_table,
+            head: Default::default(),
         },
         row,
     )

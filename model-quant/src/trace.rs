@@ -5,6 +5,7 @@
 
 use crate::blob_writer::{ConvParams, GraphDesc, LayerDesc};
 use regolith_core::error::{ConfigError, Error};
+use regolith_core::model::HeadInfo;
 use regolith_core::nn::{
     argmax_confidence, concat_channels, conv2d, max_pool_2x2, transpose_conv_2x2, ChannelRequant,
     Conv2d, I32s, Shape, TensorMut, TensorRef, TransposeConv2x2,
@@ -13,9 +14,9 @@ use regolith_core::nn::{
 /// Everything one run computes.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Trace {
-    /// Class per pixel of the logits.
+    /// Class per pixel of the logits, per head (head-major, as the engine writes them).
     pub classes: Vec<u8>,
-    /// Q15 confidence per pixel.
+    /// Q15 confidence per pixel, per head.
     pub confidence: Vec<u16>,
     /// Every tensor, by id, dense HWC.
     pub tensors: Vec<Vec<i8>>,
@@ -49,8 +50,8 @@ pub fn run_all(g: &GraphDesc, rgb: &[u8]) -> Result<Trace, Error> {
     }
     bufs[g.input] = rgb.iter().map(|&x| (x as i32 - 128) as i8).collect();
     let (h, w) = (g.tensors[g.output].shape[0], g.tensors[g.output].shape[1]);
-    let mut classes = vec![0u8; h * w];
-    let mut conf = vec![0u16; h * w];
+    let mut classes = Vec::new();
+    let mut conf = Vec::new();
     for l in &g.layers {
         match l {
             LayerDesc::Conv {
@@ -106,13 +107,33 @@ pub fn run_all(g: &GraphDesc, rgb: &[u8]) -> Result<Trace, Error> {
                 )?;
                 bufs[*output] = out;
             }
-            LayerDesc::Head { input, exp_table } => {
+            LayerDesc::Head {
+                input,
+                exp_table,
+                head,
+            } => {
+                // The head's window copied out dense, so this does not rely on the
+                // kernels' window layouts.
+                let c = shape(*input).channels;
+                let win =
+                    HeadInfo::resolve(head.task, head.first_channel, head.classes, c);
+                if win.classes == 0 || win.end() > c {
+                    return Err(ConfigError::TensorShape.into());
+                }
+                let logits: Vec<i8> = bufs[*input]
+                    .chunks(c)
+                    .flat_map(|px| px[win.first_channel..win.end()].iter().copied())
+                    .collect();
+                let mut cl = vec![0u8; h * w];
+                let mut cf = vec![0u16; h * w];
                 argmax_confidence(
-                    TensorRef::dense(&bufs[*input], shape(*input), zp(*input)),
+                    TensorRef::dense(&logits, Shape::new(h, w, win.classes), zp(*input)),
                     I32s::Native(exp_table),
-                    &mut classes,
-                    &mut conf,
+                    &mut cl,
+                    &mut cf,
                 )?;
+                classes.extend(cl);
+                conf.extend(cf);
             }
         }
     }

@@ -426,9 +426,10 @@ mod layout_round_trip {
     use proptest::prelude::*;
     use regolith_core::model::blob::Op;
     use regolith_core::model::layout::{
-        header, layer, tensor, HeaderRepr, LayerRepr, ParamOffsets, TensorRepr, FORMAT_VERSION,
-        MAGIC, NO_TENSOR,
+        header, layer, tensor, HeadRepr, HeaderRepr, LayerRepr, ParamOffsets, TensorRepr,
+        FORMAT_VERSION, MAGIC, NO_TENSOR,
     };
+    use regolith_core::model::HeadTask;
 
     fn op() -> impl Strategy<Value = Op> {
         prop_oneof![
@@ -447,8 +448,9 @@ mod layout_round_trip {
             any::<[u16; 3]>(),
             any::<[i16; 2]>(),
             any::<[u32; 6]>(),
+            (0u8..=2, any::<[u16; 2]>()),
         )
-            .prop_map(|(op, ids, act, p)| {
+            .prop_map(|(op, ids, act, p, (task, win))| {
                 let params = op.has_params();
                 let head = matches!(op, Op::Head);
                 LayerRepr {
@@ -478,6 +480,15 @@ mod layout_round_trip {
                             exp_table: if head { p[5] } else { 0 },
                             ..ParamOffsets::default()
                         }
+                    },
+                    head: if head {
+                        HeadRepr {
+                            task: HeadTask::from_code(task as u32).unwrap(),
+                            first_channel: win[0],
+                            classes: win[1],
+                        }
+                    } else {
+                        HeadRepr::default()
                     },
                 }
             })

@@ -41,10 +41,13 @@
 //!   +2          2           input 0 tensor id
 //!   +4          2           input 1 tensor id (Concat), else 0xFFFF
 //!   +6          2           output tensor id (0xFFFF for Head)
-//!   +8          2           activation min, i16 (Conv, TransposeConv2x2), else 0
-//!   +10         2           activation max, i16 (Conv, TransposeConv2x2), else 0
-//!   +12         4           weights offset  (int8 OHWI)   \
-//!   +16         4           weights length in bytes        |  offsets relative to the data
+//!   +8          2           activation min, i16 (Conv, TransposeConv2x2); Head: first
+//!                           channel of its window of the output, u16; else 0
+//!   +10         2           activation max, i16 (Conv, TransposeConv2x2); Head: channels
+//!                           of its window (classes), u16, 0 with first 0 = all; else 0
+//!   +12         4           weights offset  (int8 OHWI); Head: task code, u32 (0
+//!                           unspecified, 1 semantic, 2 roughness)
+//!   +16         4           weights length in bytes       \  offsets relative to the data
 //!   +20         4           bias offset     (LE i32 x Cout) |  section; all 0 where the op
 //!   +24         4           multiplier offset (LE i32 x Cout) | has no such parameter
 //!   +28         4           shift offset    (LE i32 x Cout) |
@@ -60,8 +63,10 @@
 //! every parameter range inside the data section (checked arithmetic), lengths, shapes by
 //! the kernels' own rules, multipliers and shifts ([`crate::quant::check_multiplier`]),
 //! activation ranges, shared zero points (max-pool, concatenation), the exp table
-//! ([`crate::nn::head::check_exp_table`]); exactly one Head, and it is the last layer and
-//! reads the output tensor.
+//! ([`crate::nn::head::check_exp_table`]); 1..=[`MAX_HEADS`] Heads, all last, each reading
+//! the output tensor through a non-empty channel window inside it, with a known task; for
+//! more than one, windows in channel order, not overlapping, covering every channel, and no
+//! task other than unspecified twice ([`crate::model::heads`]).
 //!
 //! Graph order: time 0 is the input, layer `i` runs at time `i + 1`. A layer may read only
 //! the input or a tensor written at an earlier time; every tensor other than the input is
@@ -91,6 +96,7 @@ use crate::model::layout::{
     self, data_start, entry, layer_entry_start, tensor_entry_start, HeaderRepr, LayerRepr,
     TensorRepr,
 };
+use crate::model::heads::{HeadFault, HeadInfo, HeadTask, MAX_HEADS};
 use crate::model::ops::{prepare, Step};
 use crate::nn::head::EXP_TABLE_LEN;
 use crate::nn::tensor::{I32s, Layout, Shape};
@@ -249,8 +255,11 @@ pub enum LayerFault {
     Rewrite,
     /// Reads and writes the same buffer.
     SameBuffer,
-    /// The Head is missing, not last, repeated, or does not read the output tensor.
+    /// No Head last, a layer other than a Head after one, or a Head that does not read the
+    /// output tensor.
     Head,
+    /// A Head's task or channel window is invalid, alone or next to the other heads.
+    Heads(HeadFault),
 }
 
 impl core::fmt::Display for ModelError {
@@ -354,8 +363,10 @@ impl core::fmt::Display for LayerFault {
             LayerFault::SameBuffer => write!(f, "reads and writes the same buffer"),
             LayerFault::Head => write!(
                 f,
-                "the Head is missing, not last, repeated, or does not read the output tensor"
+                "no Head is last, another layer follows a Head, or a Head does not read the \
+                 output tensor"
             ),
+            LayerFault::Heads(e) => write!(f, "{e}"),
         }
     }
 }
@@ -484,6 +495,8 @@ pub struct LayerInfo<'a> {
     pub shifts: I32s<'a>,
     /// Exp table (Head), LE i32 x 256.
     pub exp_table: I32s<'a>,
+    /// The Head's task and channel window of its input (`None` for other ops).
+    pub head: Option<HeadInfo>,
 }
 
 /// A validated model blob.
@@ -497,6 +510,8 @@ pub struct ModelView<'a> {
     activation_len: usize,
     staging_len: usize,
     input_mode: u16,
+    /// Layer index of the first Head (the heads are the last layers).
+    first_head: usize,
 }
 
 impl<'a> ModelView<'a> {
@@ -544,6 +559,7 @@ impl<'a> ModelView<'a> {
             activation_len: h.arena_len as usize,
             staging_len: 0,
             input_mode: h.input_mode,
+            first_head: layers,
         })
     }
 
@@ -688,6 +704,7 @@ impl<'a> ModelView<'a> {
             multipliers: empty,
             shifts: empty,
             exp_table: empty,
+            head: None,
         };
         let uses_in1 = matches!(r.op, Op::Concat);
         let uses_out = !matches!(r.op, Op::Head);
@@ -714,6 +731,13 @@ impl<'a> ModelView<'a> {
                 self.data_range(p.exp_table, EXP_TABLE_LEN * 4)
                     .ok_or(fault(LayerFault::Data))?,
             );
+            let h = r.head;
+            info.head = Some(HeadInfo::resolve(
+                h.task,
+                h.first_channel,
+                h.classes,
+                channels(r.inputs[0]),
+            ));
         }
         Ok(info)
     }
@@ -747,12 +771,13 @@ impl<'a> ModelView<'a> {
                 last[x as usize] = time;
             }
             if matches!(l.op, Op::Head) {
-                if i + 1 != self.layers || l.inputs[0] != self.output {
+                if l.inputs[0] != self.output {
                     return Err(fault(LayerFault::Head));
                 }
+                self.first_head = self.first_head.min(i);
                 continue;
             }
-            if i + 1 == self.layers {
+            if self.first_head < i || i + 1 == self.layers {
                 return Err(fault(LayerFault::Head));
             }
             let o = l.output;
@@ -770,6 +795,7 @@ impl<'a> ModelView<'a> {
                 }
             }
         }
+        self.check_heads()?;
         // Every tensor written (or the input) and read; windows are concat inputs.
         for t in 0..self.tensors {
             if def[t] == UNSET || last[t] == UNSET {
@@ -825,6 +851,63 @@ impl<'a> ModelView<'a> {
         }
         self.staging_len = staging;
         Ok(())
+    }
+
+    /// The heads side by side: at most [`MAX_HEADS`], and for more than one, windows in
+    /// channel order covering the output without overlap and no stated task twice (each
+    /// window alone was checked by its layer's prepare).
+    fn check_heads(&self) -> Result<(), ModelError> {
+        let fault = |i: usize, e| ModelError::Layer {
+            layer: i as u16,
+            fault: LayerFault::Heads(e),
+        };
+        let n = self.head_count();
+        if n > MAX_HEADS {
+            return Err(fault(self.first_head + MAX_HEADS, HeadFault::TooMany));
+        }
+        if n < 2 {
+            return Ok(());
+        }
+        let channels = self.tensor(self.output).map(|t| t.shape().channels);
+        let mut seen = [HeadTask::Unspecified; MAX_HEADS];
+        let mut prev: Option<HeadInfo> = None;
+        for i in 0..n {
+            let at = self.first_head + i;
+            let h = self.head(i).ok_or(self.counts_err())?;
+            match prev {
+                None if h.first_channel != 0 => return Err(fault(at, HeadFault::Gap)),
+                None => {}
+                Some(p) => p
+                    .check_follows(&h, &seen[..i])
+                    .map_err(|e| fault(at, e))?,
+            }
+            if i + 1 == n && Some(h.end()) != channels {
+                return Err(fault(at, HeadFault::Gap));
+            }
+            seen[i] = h.task;
+            prev = Some(h);
+        }
+        Ok(())
+    }
+
+    /// Number of heads (the last layers of the model, 1..=[`MAX_HEADS`]).
+    pub fn head_count(&self) -> usize {
+        self.layers.saturating_sub(self.first_head)
+    }
+
+    /// Head `i` (`0..head_count()`, in layer and channel order): its task and the channel
+    /// window of the output tensor it classifies. [`crate::model::engine::run`] writes its
+    /// classes and confidences at `[i * H * W, (i + 1) * H * W)`.
+    pub fn head(&self, i: usize) -> Option<HeadInfo> {
+        if i >= self.head_count() {
+            return None;
+        }
+        self.layer(self.first_head + i).ok()?.head
+    }
+
+    /// Layer index of the first head.
+    pub(crate) fn first_head(&self) -> usize {
+        self.first_head
     }
 
     /// Re-computes the CRC over the blob and compares it with the header's (radiation

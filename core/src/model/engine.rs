@@ -68,9 +68,10 @@ fn write_input(view: &ModelView<'_>, input: Input<'_>, act: &mut [i8]) -> Result
 }
 
 /// Runs every layer of `view` on `input`, writing per-pixel classes and Q15 confidences
-/// (`H * W` each, for the logits' `H x W`).
+/// for each head: `N * H * W` each for `N` heads ([`ModelView::head_count`]) and the
+/// logits' `H x W`, head-major (head `i` at `[i * H * W, (i + 1) * H * W)`).
 ///
-/// Errors: wrong buffer lengths ([`ModelError::Run`] with the buffer named), an input kind
+/// Errors: wrong buffer lengths (checked before any layer runs) ([`ModelError::Run`] with the buffer named), an input kind
 /// the model does not take, and, only for a view whose bytes changed after validation,
 /// whatever the re-checks find. Nothing panics.
 pub fn run(
@@ -81,6 +82,15 @@ pub fn run(
     confidence: &mut [u16],
 ) -> Result<(), ModelError> {
     check_len(BufferKind::Scratch, view.arena_len(), arena.len()).map_err(run_err)?;
+    let out = view.tensor(view.output()).ok_or(ModelError::InputOutput)?;
+    let s = out.shape();
+    let n = s
+        .height
+        .checked_mul(s.width)
+        .and_then(|p| p.checked_mul(view.head_count()))
+        .ok_or(ModelError::InputOutput)?;
+    check_len(BufferKind::Classes, n, classes.len()).map_err(run_err)?;
+    check_len(BufferKind::Confidence, n, confidence.len()).map_err(run_err)?;
     let (act, staging) = arena.split_at_mut(view.activation_len().min(arena.len()));
     write_input(view, input, act)?;
     let mut m = Buffers {

@@ -12,6 +12,7 @@
 
 use crate::error::ConfigError;
 use crate::model::blob::{LayerFault, ModelError, Op, TensorFault};
+use crate::model::heads::HeadTask;
 use crate::wire::{i16_at, put_i16, put_u16, put_u32, put_u8, u16_at, u32_at, u8_at};
 
 /// The magic number at offset 0.
@@ -120,11 +121,11 @@ pub mod layer {
         pub const INPUT1: Field = 4..6;
         /// Output tensor id, u16 (0xFFFF for Head).
         pub const OUTPUT: Field = 6..8;
-        /// Fused activation minimum, i16.
+        /// Fused activation minimum, i16 (Head: [`HEAD_FIRST_CHANNEL`]).
         pub const ACT_MIN: Field = 8..10;
-        /// Fused activation maximum, i16.
+        /// Fused activation maximum, i16 (Head: [`HEAD_CLASSES`]).
         pub const ACT_MAX: Field = 10..12;
-        /// Weights offset (int8 OHWI), u32.
+        /// Weights offset (int8 OHWI), u32 (Head: [`HEAD_TASK`]).
         pub const WEIGHTS: Field = 12..16;
         /// Weights length in bytes, u32.
         pub const WEIGHTS_LEN: Field = 16..20;
@@ -136,6 +137,16 @@ pub mod layer {
         pub const SHIFTS: Field = 28..32;
         /// Exp table offset (LE i32 x 256, Head only), u32.
         pub const EXP_TABLE: Field = 32..36;
+        /// Head only, in [`ACT_MIN`]'s bytes (a Head has no activation): the first channel
+        /// of the output tensor the head reads, u16.
+        pub const HEAD_FIRST_CHANNEL: Field = ACT_MIN;
+        /// Head only, in [`ACT_MAX`]'s bytes: the head's channel count (its classes), u16.
+        /// First channel 0 with 0 classes means all of the output's channels, which is how
+        /// a single head was stored before windows existed.
+        pub const HEAD_CLASSES: Field = ACT_MAX;
+        /// Head only, in [`WEIGHTS`]'s bytes (a Head has no weights): the task code, u32
+        /// ([`crate::model::HeadTask::code`]; 0 = unspecified).
+        pub const HEAD_TASK: Field = WEIGHTS;
     }
     /// Bytes per entry.
     pub const LEN: usize = field::EXP_TABLE.end;
@@ -295,6 +306,17 @@ pub struct ParamOffsets {
     pub exp_table: u32,
 }
 
+/// A Head entry's own fields, as stored (all zero for other ops).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct HeadRepr {
+    /// What the classes mean.
+    pub task: HeadTask,
+    /// First channel of the head's window in the output tensor.
+    pub first_channel: u16,
+    /// Channels of the window (0 with `first_channel` 0: all channels).
+    pub classes: u16,
+}
+
 /// A layer entry's fields.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct LayerRepr {
@@ -310,14 +332,21 @@ pub struct LayerRepr {
     pub act_max: i16,
     /// Parameter offsets in the data section.
     pub params: ParamOffsets,
+    /// The Head's task and window (default for other ops). They occupy the bytes of the
+    /// activation range and the weights offset, which a Head does not use.
+    pub head: HeadRepr,
 }
 
 impl LayerRepr {
-    /// Parses a layer entry: a known op code, and every field the op does not use zero
-    /// (0xFFFF for tensor ids). Ids, shapes and data ranges are checked by the loader.
+    /// Parses a layer entry: a known op code (and head task code), and every field the op
+    /// does not use zero (0xFFFF for tensor ids). Ids, shapes, windows and data ranges are
+    /// checked by the loader.
     pub fn parse(e: &[u8; layer::LEN]) -> Result<Self, LayerFault> {
         use layer::field;
         let op = Op::from_code(r8(e, field::OP), r8(e, field::KERNEL))?;
+        if matches!(op, Op::Head) {
+            return Self::parse_head(e);
+        }
         let r = LayerRepr {
             op,
             inputs: [r16(e, field::INPUT0), r16(e, field::INPUT1)],
@@ -332,16 +361,52 @@ impl LayerRepr {
                 shifts: r32(e, field::SHIFTS),
                 exp_table: r32(e, field::EXP_TABLE),
             },
+            head: HeadRepr::default(),
         };
         r.check_unused()?;
         Ok(r)
     }
 
-    /// Checks that the fields `op` does not use are zero (ids: [`NO_TENSOR`]).
+    /// A Head entry: its window and task where other ops keep the activation range and
+    /// the weights offset.
+    fn parse_head(e: &[u8; layer::LEN]) -> Result<Self, LayerFault> {
+        use layer::field;
+        let task = HeadTask::from_code(r32(e, field::HEAD_TASK)).map_err(LayerFault::Heads)?;
+        let r = LayerRepr {
+            op: Op::Head,
+            inputs: [r16(e, field::INPUT0), r16(e, field::INPUT1)],
+            output: r16(e, field::OUTPUT),
+            act_min: 0,
+            act_max: 0,
+            params: ParamOffsets {
+                weights: 0,
+                weights_len: r32(e, field::WEIGHTS_LEN),
+                bias: r32(e, field::BIAS),
+                multipliers: r32(e, field::MULTIPLIERS),
+                shifts: r32(e, field::SHIFTS),
+                exp_table: r32(e, field::EXP_TABLE),
+            },
+            head: HeadRepr {
+                task,
+                first_channel: r16(e, field::HEAD_FIRST_CHANNEL),
+                classes: r16(e, field::HEAD_CLASSES),
+            },
+        };
+        r.check_unused()?;
+        Ok(r)
+    }
+
+    /// Checks that the fields `op` does not use are zero (ids: [`NO_TENSOR`]); a Head's
+    /// window and task share bytes with the activation range and weights offset, so for a
+    /// Head those must be zero in the repr, and `head` must be the default for other ops.
     pub fn check_unused(&self) -> Result<(), LayerFault> {
         let p = &self.params;
+        let is_head = matches!(self.op, Op::Head);
+        if !is_head && self.head != HeadRepr::default() {
+            return Err(LayerFault::Unused);
+        }
         let uses_in1 = matches!(self.op, Op::Concat);
-        let uses_out = !matches!(self.op, Op::Head);
+        let uses_out = !is_head;
         let uses_params = self.op.has_params();
         let ok = uses_in1 == (self.inputs[1] != NO_TENSOR)
             && uses_out == (self.output != NO_TENSOR)
@@ -385,6 +450,12 @@ impl LayerRepr {
         let _ = put_u32(e, field::MULTIPLIERS, p.multipliers);
         let _ = put_u32(e, field::SHIFTS, p.shifts);
         let _ = put_u32(e, field::EXP_TABLE, p.exp_table);
+        if matches!(self.op, Op::Head) {
+            let h = &self.head;
+            let _ = put_u16(e, field::HEAD_FIRST_CHANNEL, h.first_channel);
+            let _ = put_u16(e, field::HEAD_CLASSES, h.classes);
+            let _ = put_u32(e, field::HEAD_TASK, h.task.code() as u32);
+        }
         Ok(())
     }
 }
@@ -485,6 +556,92 @@ mod tests {
             ],
             36,
         );
+    }
+
+    #[test]
+    fn head_fields_reuse_the_bytes_a_head_does_not_use() {
+        use layer::field as l;
+        assert_eq!(l::HEAD_FIRST_CHANNEL, l::ACT_MIN);
+        assert_eq!(l::HEAD_CLASSES, l::ACT_MAX);
+        assert_eq!(l::HEAD_TASK, l::WEIGHTS);
+        assert_eq!(l::HEAD_FIRST_CHANNEL.len(), 2);
+        assert_eq!(l::HEAD_CLASSES.len(), 2);
+        assert_eq!(l::HEAD_TASK.len(), 4);
+    }
+
+    fn head(task: HeadTask, first_channel: u16, classes: u16) -> LayerRepr {
+        LayerRepr {
+            op: Op::Head,
+            inputs: [7, NO_TENSOR],
+            output: NO_TENSOR,
+            act_min: 0,
+            act_max: 0,
+            params: ParamOffsets {
+                exp_table: 0x0102_0304,
+                ..ParamOffsets::default()
+            },
+            head: HeadRepr {
+                task,
+                first_channel,
+                classes,
+            },
+        }
+    }
+
+    #[test]
+    fn head_entries_round_trip_with_their_window_and_task() {
+        for r in [
+            head(HeadTask::Unspecified, 0, 0),
+            head(HeadTask::Semantic, 0, 4),
+            head(HeadTask::Roughness, 4, 4),
+            head(HeadTask::Roughness, 0xFFFF, 0xFFFF),
+        ] {
+            let mut b = [0xEEu8; layer::LEN];
+            assert_eq!(r.emit(&mut b), Ok(()));
+            assert_eq!(u16_at(&b, layer::field::HEAD_FIRST_CHANNEL), Some(r.head.first_channel));
+            assert_eq!(u16_at(&b, layer::field::HEAD_CLASSES), Some(r.head.classes));
+            assert_eq!(
+                u32_at(&b, layer::field::HEAD_TASK),
+                Some(r.head.task.code() as u32)
+            );
+            assert_eq!(LayerRepr::parse(&b), Ok(r));
+        }
+    }
+
+    #[test]
+    fn a_head_entry_with_zero_window_and_task_reads_as_before() {
+        // The single-Head entry as written before windows: those bytes all zero.
+        let mut b = [0u8; layer::LEN];
+        b[0] = Op::Head.code();
+        b[2..4].copy_from_slice(&7u16.to_le_bytes());
+        b[4..8].copy_from_slice(&[0xFF; 4]);
+        b[32..36].copy_from_slice(&0x0102_0304u32.to_le_bytes());
+        assert_eq!(LayerRepr::parse(&b), Ok(head(HeadTask::Unspecified, 0, 0)));
+    }
+
+    #[test]
+    fn unknown_head_task_codes_are_refused() {
+        use crate::model::heads::HeadFault;
+        let mut b = [0u8; layer::LEN];
+        assert_eq!(head(HeadTask::Semantic, 0, 4).emit(&mut b), Ok(()));
+        for code in [3u32, 255, 256, u32::MAX] {
+            b[12..16].copy_from_slice(&code.to_le_bytes());
+            assert_eq!(
+                LayerRepr::parse(&b),
+                Err(LayerFault::Heads(HeadFault::Task(code)))
+            );
+        }
+    }
+
+    #[test]
+    fn head_fields_on_other_ops_are_refused() {
+        let mut r = head(HeadTask::Semantic, 0, 4);
+        r.op = Op::MaxPool2x2;
+        r.output = 8;
+        r.params.exp_table = 0;
+        assert_eq!(r.check_unused(), Err(LayerFault::Unused));
+        r.head = HeadRepr::default();
+        assert_eq!(r.check_unused(), Ok(()));
     }
 
     #[test]

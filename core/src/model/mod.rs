@@ -8,8 +8,10 @@
 
 pub mod blob;
 pub mod engine;
+pub mod heads;
 pub mod layout;
 mod ops;
 
 pub use blob::{LayerFault, LayerInfo, ModelError, ModelView, Op, TensorFault, TensorInfo};
 pub use engine::{run, Input};
+pub use heads::{HeadFault, HeadInfo, HeadTask, MAX_HEADS};

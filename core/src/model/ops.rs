@@ -8,12 +8,13 @@
 
 use crate::error::{BufferKind, ConfigError, Error, ExpTableFault};
 use crate::model::blob::{LayerFault, LayerInfo, ModelError, ModelView, Op, TensorInfo};
+use crate::model::heads::HeadInfo;
 use crate::nn::concat::copy_channels;
 use crate::nn::conv::{conv2d, Conv2d, MAX_KERNEL_SIZE};
 use crate::nn::head::{argmax_confidence, check_exp_table, MAX_CLASSES};
 use crate::nn::pool::{max_pool_2x2, max_pool_2x2_output_shape};
 use crate::nn::requant::ChannelRequant;
-use crate::nn::tensor::{Layout, TensorMut};
+use crate::nn::tensor::{Layout, Shape, TensorMut, TensorRef};
 use crate::nn::upconv::{transpose_conv_2x2, TransposeConv2x2};
 use crate::quant::{check_activation, check_multiplier};
 
@@ -35,6 +36,8 @@ pub(crate) struct Step<'a> {
     pub(crate) input2: Option<Operand>,
     /// The output (every op but Head).
     pub(crate) output: Option<Operand>,
+    /// Which head this is (Head only: its layer index less the first head's).
+    pub(crate) head_index: usize,
 }
 
 impl<'a> Step<'a> {
@@ -67,6 +70,7 @@ impl<'a> Step<'a> {
             input: operand(layer.inputs[0])?,
             input2,
             output,
+            head_index: i.saturating_sub(view.first_head()),
         })
     }
 
@@ -177,8 +181,16 @@ fn prepare_concat(step: &Step<'_>) -> Result<usize, ModelError> {
     Ok(0)
 }
 
+/// The head's window of its input, checked to be non-empty and inside the tensor.
+fn head_window(step: &Step<'_>) -> Result<HeadInfo, ModelError> {
+    let h = step.layer.head.ok_or(step.fault(LayerFault::Head))?;
+    h.check_window(step.input.info.shape().channels)
+        .map_err(|e| step.fault(LayerFault::Heads(e)))?;
+    Ok(h)
+}
+
 fn prepare_head(step: &Step<'_>) -> Result<usize, ModelError> {
-    let classes = step.input.info.shape().channels;
+    let classes = head_window(step)?.classes;
     if classes > MAX_CLASSES {
         let e = ConfigError::ExpTable {
             index: classes,
@@ -335,12 +347,45 @@ fn eval_concat(step: &Step<'_>, m: &mut Buffers<'_>) -> Result<(), ModelError> {
     Ok(())
 }
 
+/// Head `i` classifies its window of the logits into `[i * H * W, (i + 1) * H * W)` of the
+/// class and confidence buffers (their total length was checked by the engine).
 fn eval_head(step: &Step<'_>, m: &mut Buffers<'_>) -> Result<(), ModelError> {
     let (off, len) = step.input.at;
     let data = m
         .act
         .get(off..off.saturating_add(len))
         .ok_or(step.fault(LayerFault::TensorId))?;
-    let logits = step.input.info.view(data);
-    argmax_confidence(logits, step.layer.exp_table, m.classes, m.confidence).map_err(run_err)
+    let h = head_window(step)?;
+    let t = step.input.info;
+    let s = t.shape();
+    let layout = Layout::window(
+        Shape::new(s.height, s.width, h.classes),
+        t.layout.stride,
+        t.layout.offset.saturating_add(h.first_channel),
+    );
+    let logits = TensorRef {
+        data,
+        layout,
+        zero_point: t.zero_point,
+    };
+    let pixels = s.height.saturating_mul(s.width);
+    let at = step.head_index.saturating_mul(pixels);
+    let end = at.saturating_add(pixels);
+    let short = |buffer, actual| {
+        run_err(Error::BufferLength {
+            buffer,
+            expected: end,
+            actual,
+        })
+    };
+    let (nc, nq) = (m.classes.len(), m.confidence.len());
+    let classes = m
+        .classes
+        .get_mut(at..end)
+        .ok_or(short(BufferKind::Classes, nc))?;
+    let confidence = m
+        .confidence
+        .get_mut(at..end)
+        .ok_or(short(BufferKind::Confidence, nq))?;
+    argmax_confidence(logits, step.layer.exp_table, classes, confidence).map_err(run_err)
 }

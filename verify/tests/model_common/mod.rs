@@ -146,6 +146,7 @@ pub fn unet(
     layers.push(LayerDesc::Head {
         input: logits,
         exp_table: exp_table(0.05),
+        head: Default::default(),
     });
     GraphDesc {
         tensors,
