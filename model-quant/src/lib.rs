@@ -2,6 +2,7 @@
 //!
 //! - [`onnx_import`]: float ONNX -> fused float layers (BatchNorm folded, ReLU fused);
 //! - [`float_run`]: the same ONNX run in float by tract;
+//! - [`heads`]: the heads a model declares (`regolith.heads`) and their channel windows;
 //! - [`calibrate`]: activation ranges over calibration images;
 //! - [`quantize`]: TFLite int8 quantization into a [`blob_writer::GraphDesc`];
 //! - [`blob_writer`]: greedy arena planner and blob serialiser;
@@ -11,6 +12,7 @@
 pub mod blob_writer;
 pub mod calibrate;
 pub mod float_run;
+pub mod heads;
 pub mod onnx_import;
 pub mod outputs;
 pub mod pipeline;

@@ -13,7 +13,8 @@ use std::path::{Path, PathBuf};
 
 /// Quantize a float ONNX UNet (Conv, BatchNormalization, Relu, MaxPool, ConvTranspose,
 /// Concat, Softmax) to a TFLite-int8 Regolith model blob, calibrated with tract over RGB
-/// PNG images.
+/// PNG images. A multitask network (one output split into per-task heads) is declared by
+/// the ONNX metadata key regolith.heads (e.g. semantic:4,roughness:4) or --heads.
 #[derive(Parser, Debug)]
 #[command(name = "regolith-quant", version)]
 struct Args {
@@ -38,6 +39,13 @@ struct Args {
     /// Held-out RGB PNGs on which int8 is also compared with float (report only).
     #[arg(long)]
     eval: Option<PathBuf>,
+    /// The model's heads, task:channels in output channel order (tasks: semantic,
+    /// roughness), e.g. semantic:4,roughness:4 for a multitask network with 8 output
+    /// logits; one Head is written per entry, each compared with float on its own.
+    /// Overrides the ONNX metadata_props key regolith.heads; without either, one head
+    /// reads all channels (task unspecified).
+    #[arg(long)]
+    heads: Option<String>,
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug)]
@@ -58,6 +66,10 @@ fn main() {
         dirs.push(("--eval", e.as_path()));
     }
     let outputs = check(&a.out, &a.onnx, &dirs).unwrap_or_else(|e| fail(&e));
+    let heads = a
+        .heads
+        .as_deref()
+        .map(|h| regolith_quant::heads::parse(h).unwrap_or_else(|e| fail(&format!("--heads: {e}"))));
     let job = Job {
         onnx: a.onnx,
         calib: a.calib,
@@ -67,6 +79,7 @@ fn main() {
         },
         max_images: a.max_images,
         eval: a.eval,
+        heads,
     };
     let out = run(&job).unwrap_or_else(|e| fail(&e));
     let text = table(&out.report);

@@ -21,6 +21,7 @@
 //! `w'[c] = g w[c]`, `b'[c] = g (b[c] - mean) + beta` (computed in f64, stored as f32).
 
 use std::collections::{HashMap, HashSet};
+use crate::heads::{self, HeadSpec, METADATA_KEY};
 use tract_onnx::pb;
 
 /// What a fused float layer computes.
@@ -89,6 +90,9 @@ pub struct FloatNet {
     pub output: String,
     /// Default-domain opset.
     pub opset: i64,
+    /// The heads the model declares in its `regolith.heads` metadata, in channel order
+    /// (empty: one head over all channels, task unspecified).
+    pub heads: Vec<HeadSpec>,
 }
 
 /// Most channels of a tensor (the blob stores channel counts as u16).
@@ -525,6 +529,11 @@ fn ohwi_weights(src: &[f32], cout: usize, cin: usize, k: usize, transpose: bool)
 /// Converts a parsed ONNX model.
 pub fn from_proto(proto: &pb::ModelProto) -> Result<FloatNet, String> {
     let g = proto.graph.as_ref().ok_or("the ONNX model has no graph")?;
+    let heads = match proto.metadata_props.iter().find(|p| p.key == METADATA_KEY) {
+        Some(p) => heads::parse(&p.value)
+            .map_err(|e| format!("ONNX metadata_props {METADATA_KEY}: {e}"))?,
+        None => Vec::new(),
+    };
     let inits = load_inits(g)?;
     let (input, input_channels, output) = graph_io(g, &inits)?;
     let mut readers: HashMap<&str, Vec<usize>> = HashMap::new();
@@ -564,6 +573,7 @@ pub fn from_proto(proto: &pb::ModelProto) -> Result<FloatNet, String> {
         softmax: im.softmax,
         output: im.output,
         opset: im.opset,
+        heads,
     })
 }
 

@@ -5,7 +5,9 @@
 use crate::blob_writer::{self, PlanOptions};
 use crate::calibrate::{calibrate, RangeMethod};
 use crate::float_run::FloatRunner;
+use crate::heads::{self, HeadSpec};
 use crate::onnx_import::{self, FloatNet};
+use regolith_core::model::HeadInfo;
 use crate::quantize::{quantize, Quantized};
 use crate::trace::{run_all, Trace};
 use regolith_core::model::blob::ModelView;
@@ -26,6 +28,8 @@ pub struct Job {
     pub max_images: Option<usize>,
     /// Optional held-out RGB PNGs (same size) on which int8 is also compared with float.
     pub eval: Option<PathBuf>,
+    /// The heads, overriding the model's `regolith.heads` metadata.
+    pub heads: Option<Vec<HeadSpec>>,
 }
 
 /// One layer of the report.
@@ -74,13 +78,16 @@ pub struct Report {
     pub activation_lower_bound: usize,
     /// Concatenation inputs that still need a copy.
     pub concat_copies: usize,
-    /// Per-pixel argmax agreement of int8 and float over the calibration images.
+    /// Per-pixel argmax agreement of int8 and float over the calibration images (over
+    /// every head's pixels; per head in `heads`).
     pub argmax_agreement: f64,
     /// Mean and largest |confidence_int8 - softmax_float_of_that_class|.
     pub mean_abs_confidence_diff: f64,
     pub max_abs_confidence_diff: f64,
     /// The engine (arena, windows, staging) gave exactly the layer-by-layer trace's result.
     pub engine_matches_trace: bool,
+    /// The comparison per head on the calibration images.
+    pub heads: Vec<HeadRow>,
     /// The same comparison on the held-out images, if given: images, agreement, mean and
     /// largest confidence difference.
     pub eval: Option<EvalRow>,
@@ -94,6 +101,34 @@ pub struct EvalRow {
     pub argmax_agreement: f64,
     pub mean_abs_confidence_diff: f64,
     pub max_abs_confidence_diff: f64,
+    /// Per head.
+    pub heads: Vec<HeadRow>,
+}
+
+/// int8 against float for one head.
+#[derive(Debug, Clone, Serialize)]
+pub struct HeadRow {
+    /// The task name (`unspecified`, `semantic`, `roughness`).
+    pub task: String,
+    /// The head's window of the output channels.
+    pub first_channel: usize,
+    pub classes: usize,
+    pub argmax_agreement: f64,
+    pub mean_abs_confidence_diff: f64,
+    pub max_abs_confidence_diff: f64,
+}
+
+impl HeadRow {
+    fn new(w: &HeadInfo, a: &Agreement) -> Self {
+        HeadRow {
+            task: w.task.name().into(),
+            first_channel: w.first_channel,
+            classes: w.classes,
+            argmax_agreement: a.rate(),
+            mean_abs_confidence_diff: a.mean_conf_diff(),
+            max_abs_confidence_diff: a.abs_conf_max,
+        }
+    }
 }
 
 /// The job's products.
@@ -186,6 +221,42 @@ pub fn float_classes(v: &[f32], classes: usize, softmax: bool) -> Vec<(u8, f64)>
         .collect()
 }
 
+/// Per-pixel float `(class, probability)` of each head, head-major as the engine writes
+/// its results: `out` holds `channels` values per pixel, the graph's probabilities when
+/// `probs` (a Softmax over all channels, read by a single head over all of them) or else
+/// the logits, on which a softmax over each head's window is taken.
+pub fn float_heads(
+    out: &[f32],
+    channels: usize,
+    windows: &[HeadInfo],
+    probs: bool,
+) -> Vec<(u8, f64)> {
+    let mut v = Vec::with_capacity(out.len() / channels.max(1) * windows.len());
+    for w in windows {
+        let win: Vec<f32> = out
+            .chunks_exact(channels)
+            .flat_map(|px| px[w.first_channel..w.end()].iter().copied())
+            .collect();
+        v.extend(float_classes(&win, w.classes, probs));
+    }
+    v
+}
+
+/// Whether the float graph's output can stand for the heads' probabilities: it ends in a
+/// Softmax over all channels and one head reads all of them.
+fn probs_usable(net: &FloatNet, windows: &[HeadInfo], channels: usize) -> bool {
+    net.softmax && windows.len() == 1 && windows[0].first_channel == 0 && windows[0].classes == channels
+}
+
+/// Adds one image's int8 results (head-major, `pixels` per head) against the float ones
+/// (the same order) to each head's agreement.
+fn add_heads(agree: &mut [Agreement], t: &Trace, float: &[(u8, f64)], pixels: usize) {
+    for (i, a) in agree.iter_mut().enumerate() {
+        let r = i * pixels..(i + 1) * pixels;
+        a.add(&t.classes[r.clone()], &t.confidence[r.clone()], &float[r]);
+    }
+}
+
 /// Agreement statistics of int8 results against float ones.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Agreement {
@@ -215,11 +286,27 @@ impl Agreement {
     pub fn mean_conf_diff(&self) -> f64 {
         self.abs_conf_sum / self.pixels.max(1) as f64
     }
+    /// Both sets of pixels together.
+    pub fn merge(&self, o: &Agreement) -> Agreement {
+        Agreement {
+            pixels: self.pixels + o.pixels,
+            same_class: self.same_class + o.same_class,
+            abs_conf_sum: self.abs_conf_sum + o.abs_conf_sum,
+            abs_conf_max: self.abs_conf_max.max(o.abs_conf_max),
+        }
+    }
+}
+
+fn pooled(a: &[Agreement]) -> Agreement {
+    a.iter().fold(Agreement::default(), |s, x| s.merge(x))
 }
 
 /// Runs the job.
 pub fn run(job: &Job) -> Result<Outcome, String> {
-    let net = onnx_import::load(&job.onnx)?;
+    let mut net = onnx_import::load(&job.onnx)?;
+    if let Some(h) = &job.heads {
+        net.heads = h.clone();
+    }
     let (images, h, w) = read_image_dir(&job.calib, job.max_images)?;
     let runner = layer_runner(&job.onnx, &net, h, w)?;
     let ranges = calibrate(&runner, &images, job.method)?;
@@ -231,8 +318,11 @@ pub fn run(job: &Job) -> Result<Outcome, String> {
     // int8 against float, layer by layer and at the head.
     let n_t = q.tensors.len();
     let (mut sig, mut noise) = (vec![0f64; n_t], vec![0f64; n_t]);
-    let mut agree = Agreement::default();
-    let classes = q.tensors[n_t - 1].shape[2];
+    let [oh, ow, channels] = q.tensors[n_t - 1].shape;
+    let pixels = oh * ow;
+    let windows = heads::windows(&net.heads, channels)?;
+    let probs = probs_usable(&net, &windows, channels);
+    let mut agree = vec![Agreement::default(); windows.len()];
     for (i, img) in images.iter().enumerate() {
         let f = runner.run(img)?;
         let t: Trace = run_all(&q.graph, img).map_err(|e| format!("int8 trace: {e}"))?;
@@ -247,15 +337,16 @@ pub fn run(job: &Job) -> Result<Outcome, String> {
                 noise[id] += e * e;
             }
         }
-        let probs = if net.softmax {
+        let out = if probs {
             &f[net.layers.len()].0
         } else {
             &f[net.layers.len() - 1].0
         };
-        agree.add(
-            &t.classes,
-            &t.confidence,
-            &float_classes(probs, classes, net.softmax),
+        add_heads(
+            &mut agree,
+            &t,
+            &float_heads(out, channels, &windows, probs),
+            pixels,
         );
         if i == 0 {
             let mut arena = vec![0i8; view.arena_len()];
@@ -279,29 +370,31 @@ pub fn run(job: &Job) -> Result<Outcome, String> {
                     dir.display()
                 ));
             }
-            let probs = FloatRunner::new(
-                &job.onnx,
-                h,
-                w,
-                net.input_channels,
-                std::slice::from_ref(&net.output),
-            )?;
-            let mut a = Agreement::default();
+            let name = match (probs, net.layers.last()) {
+                (false, Some(l)) => l.output.clone(),
+                _ => net.output.clone(),
+            };
+            let runner =
+                FloatRunner::new(&job.onnx, h, w, net.input_channels, &[name])?;
+            let mut a = vec![Agreement::default(); windows.len()];
             for img in &imgs {
                 let t = run_all(&q.graph, img).map_err(|e| format!("int8 trace: {e}"))?;
-                let f = probs.run(img)?;
-                a.add(
-                    &t.classes,
-                    &t.confidence,
-                    &float_classes(&f[0].0, classes, net.softmax),
+                let f = runner.run(img)?;
+                add_heads(
+                    &mut a,
+                    &t,
+                    &float_heads(&f[0].0, channels, &windows, probs),
+                    pixels,
                 );
             }
+            let all = pooled(&a);
             Some(EvalRow {
                 dir: dir.display().to_string(),
                 images: imgs.len(),
-                argmax_agreement: a.rate(),
-                mean_abs_confidence_diff: a.mean_conf_diff(),
-                max_abs_confidence_diff: a.abs_conf_max,
+                argmax_agreement: all.rate(),
+                mean_abs_confidence_diff: all.mean_conf_diff(),
+                max_abs_confidence_diff: all.abs_conf_max,
+                heads: windows.iter().zip(&a).map(|(w, a)| HeadRow::new(w, a)).collect(),
             })
         }
     };
@@ -319,7 +412,7 @@ pub fn run(job: &Job) -> Result<Outcome, String> {
         .enumerate()
         .map(|(index, l)| {
             let o = &q.tensors[l.output];
-            let head = l.op == "head";
+            let head = l.op.starts_with("head");
             LayerRow {
                 index,
                 op: l.op.clone(),
@@ -340,6 +433,7 @@ pub fn run(job: &Job) -> Result<Outcome, String> {
             }
         })
         .collect();
+    let all = pooled(&agree);
     let report = Report {
         onnx: job.onnx.display().to_string(),
         opset: net.opset,
@@ -360,9 +454,14 @@ pub fn run(job: &Job) -> Result<Outcome, String> {
         staging_len: view.staging_len(),
         activation_lower_bound: plan.lower_bound,
         concat_copies: plan.copies,
-        argmax_agreement: agree.rate(),
-        mean_abs_confidence_diff: agree.mean_conf_diff(),
-        max_abs_confidence_diff: agree.abs_conf_max,
+        argmax_agreement: all.rate(),
+        mean_abs_confidence_diff: all.mean_conf_diff(),
+        max_abs_confidence_diff: all.abs_conf_max,
+        heads: windows
+            .iter()
+            .zip(&agree)
+            .map(|(w, a)| HeadRow::new(w, a))
+            .collect(),
         // Checked above on the first image; a mismatch returned an error.
         engine_matches_trace: true,
         eval,
@@ -388,7 +487,7 @@ pub fn table(r: &Report) -> String {
         r.method
     );
     s += &format!(
-        "{:>3} {:<10} {:<20} {:<11} {:<24} {:<20} {:<19} {:>11} {:>8} {:>6} {:>8}\n",
+        "{:>3} {:<14} {:<20} {:<11} {:<24} {:<20} {:<19} {:>11} {:>8} {:>6} {:>8}\n",
         "#",
         "op",
         "input",
@@ -415,7 +514,7 @@ pub fn table(r: &Report) -> String {
         };
         let sq = l.sqnr_db.map_or("-".into(), |v| format!("{v:.1}"));
         s += &format!(
-            "{:>3} {:<10} {:<20} {:<11} {:<24} {:<20} {:<19} {:>11} {:>8} {:>6} {:>8}\n",
+            "{:>3} {:<14} {:<20} {:<11} {:<24} {:<20} {:<19} {:>11} {:>8} {:>6} {:>8}\n",
             l.index,
             l.op,
             ins.join("+"),
@@ -444,6 +543,9 @@ pub fn table(r: &Report) -> String {
         r.max_abs_confidence_diff,
         r.engine_matches_trace
     );
+    if r.heads.len() > 1 {
+        s += &head_lines(&r.heads);
+    }
     if let Some(e) = &r.eval {
         s += &format!(
             "int8 vs float on {} held-out images ({}): argmax agreement {:.4} %, confidence |diff| mean {:.5} max {:.5}\n",
@@ -453,6 +555,27 @@ pub fn table(r: &Report) -> String {
             e.mean_abs_confidence_diff,
             e.max_abs_confidence_diff
         );
+        if e.heads.len() > 1 {
+            s += &head_lines(&e.heads);
+        }
     }
     s
+}
+
+/// One line per head of a multi-head comparison.
+fn head_lines(heads: &[HeadRow]) -> String {
+    heads
+        .iter()
+        .map(|h| {
+            format!(
+                "  head {} (channels {}..{}): argmax agreement {:.4} %, confidence |diff| mean {:.5} max {:.5}\n",
+                h.task,
+                h.first_channel,
+                h.first_channel + h.classes,
+                100.0 * h.argmax_agreement,
+                h.mean_abs_confidence_diff,
+                h.max_abs_confidence_diff
+            )
+        })
+        .collect()
 }

@@ -23,7 +23,9 @@
 
 use crate::blob_writer::{ConvParams, GraphDesc, LayerDesc, TensorDesc};
 use crate::calibrate::Ranges;
+use crate::heads;
 use crate::onnx_import::{FloatLayer, FloatNet, FloatOp};
+use regolith_core::model::{HeadInfo, HeadTask};
 
 /// Quantization parameters and provenance of one tensor.
 #[derive(Debug, Clone, PartialEq)]
@@ -397,11 +399,20 @@ fn conv_report(row: &mut LayerQuant, p: &ConvParams, ws: (f64, f64)) {
     row.weight_scale = Some(ws);
 }
 
-/// The head on the logits tensor, and its report row.
-fn head(net: &FloatNet, logits: usize, s: f64) -> (LayerDesc, LayerQuant) {
+/// The head on window `w` of the logits tensor (of `channels` channels), and its report row.
+fn head(
+    net: &FloatNet,
+    logits: usize,
+    channels: usize,
+    s: f64,
+    w: &HeadInfo,
+) -> Result<(LayerDesc, LayerQuant), String> {
     let exp_table = exp_table(s);
     let row = LayerQuant {
-        op: "head".into(),
+        op: match w.task {
+            HeadTask::Unspecified => "head".into(),
+            t => format!("head:{t}"),
+        },
         nodes: if net.softmax {
             vec!["Softmax".into()]
         } else {
@@ -414,14 +425,14 @@ fn head(net: &FloatNet, logits: usize, s: f64) -> (LayerDesc, LayerQuant) {
         param_bytes: 4 * exp_table.len(),
         weight_scale: None,
     };
-    (
+    Ok((
         LayerDesc::Head {
             input: logits,
             exp_table,
-            head: Default::default(),
+            head: heads::repr(w, channels)?,
         },
         row,
-    )
+    ))
 }
 
 /// Quantizes `net` for an `h x w` input with the calibrated `ranges`.
@@ -437,9 +448,12 @@ pub fn quantize(net: &FloatNet, h: usize, w: usize, ranges: &Ranges) -> Result<Q
         report.push(row);
     }
     let logits = t.names.len() - 1;
-    let (desc, row) = head(net, logits, tensors[logits].scale);
-    layers.push(desc);
-    report.push(row);
+    let channels = tensors[logits].shape[2];
+    for w in heads::windows(&net.heads, channels)? {
+        let (desc, row) = head(net, logits, channels, tensors[logits].scale, &w)?;
+        layers.push(desc);
+        report.push(row);
+    }
     let graph = GraphDesc {
         tensors: tensors
             .iter()

@@ -2,7 +2,12 @@
 //! the BatchNorm nodes unfolded), refusal of unsupported graphs with the op and node named,
 //! and the quantization formulas against their definitions.
 
+use regolith_core::error::{BufferKind, Error};
+use regolith_core::model::engine::{self, Input};
+use regolith_core::model::{HeadInfo, HeadTask, ModelError, ModelView};
 use regolith_quant::calibrate::RangeMethod;
+use regolith_quant::float_run::FloatRunner;
+use regolith_quant::heads::HeadSpec;
 use regolith_quant::onnx_import::{self, FloatOp};
 use regolith_quant::pipeline::{run, Job};
 use regolith_quant::quantize::{activation_params, quantize_multiplier};
@@ -58,6 +63,7 @@ fn batch_norm_is_folded_and_the_int8_net_tracks_tract() {
             method,
             max_images: None,
             eval: None,
+            heads: None,
         })
         .unwrap();
         let r = &out.report;
@@ -507,5 +513,208 @@ fn cli_writes_the_blob_and_text_report_before_the_json_report_that_lists_them() 
         .filter(|n| n.starts_with(regolith_io::atomic::TEMP_PREFIX))
         .collect();
     assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The two-head test network, made by (see training/export_random.py):
+/// `python3 training/export_random.py --features 2 --seed 3 --heads semantic:4,roughness:4
+///  --out model-quant/tests/data/unet2_multitask.onnx`
+const MULTITASK: &str = "unet2_multitask.onnx";
+
+fn head(task: HeadTask, first_channel: usize, classes: usize) -> HeadInfo {
+    HeadInfo {
+        task,
+        first_channel,
+        classes,
+    }
+}
+
+#[test]
+fn a_multitask_onnx_becomes_a_two_head_blob_and_each_head_tracks_tract_on_its_window() {
+    let net = onnx_import::load(&data(MULTITASK)).unwrap();
+    assert!(!net.softmax, "the multitask export has no Softmax");
+    let spec = |task, classes| HeadSpec { task, classes };
+    assert_eq!(
+        net.heads,
+        [spec(HeadTask::Semantic, 4), spec(HeadTask::Roughness, 4)]
+    );
+
+    let dir = std::env::temp_dir().join(format!("regolith-quant-mt-{}", std::process::id()));
+    synthetic_images(&dir, 4);
+    let out = run(&Job {
+        onnx: data(MULTITASK),
+        calib: dir.clone(),
+        method: RangeMethod::MinMax,
+        max_images: None,
+        eval: Some(dir.clone()),
+        heads: None,
+    })
+    .unwrap();
+    let view = ModelView::new_checked(&out.blob).unwrap();
+    assert_eq!(view.head_count(), 2);
+    assert_eq!(view.head(0), Some(head(HeadTask::Semantic, 0, 4)));
+    assert_eq!(view.head(1), Some(head(HeadTask::Roughness, 4, 4)));
+    assert_eq!(view.head(2), None);
+    let r = &out.report;
+    assert!(r.engine_matches_trace);
+    let tasks: Vec<&str> = r.heads.iter().map(|h| h.task.as_str()).collect();
+    assert_eq!(tasks, ["semantic", "roughness"]);
+    let e = r.eval.as_ref().unwrap();
+    assert_eq!(e.heads.len(), 2);
+    println!(
+        "per head agreement {:?}",
+        r.heads
+            .iter()
+            .map(|h| (h.task.clone(), h.argmax_agreement))
+            .collect::<Vec<_>>()
+    );
+    assert!(r.heads.iter().all(|h| h.argmax_agreement >= 0.95));
+    let table = regolith_quant::pipeline::table(r);
+    assert!(
+        table.contains("head semantic (channels 0..4)")
+            && table.contains("head roughness (channels 4..8)"),
+        "{table}"
+    );
+
+    // Independently of the report: each head's int8 classes against tract's argmax of the
+    // float logits over that head's channels only.
+    let logits = net.layers.last().unwrap().output.clone();
+    let float = FloatRunner::new(&data(MULTITASK), 32, 32, 3, &[logits]).unwrap();
+    let mut arena = vec![0i8; view.arena_len()];
+    let (mut classes, mut conf) = (vec![0u8; 2 * 32 * 32], vec![0u16; 2 * 32 * 32]);
+    let (mut same, mut total, mut seen) = ([0usize; 2], 0usize, [[false; 4]; 2]);
+    for i in 0..4 {
+        let (rgb, _, _) =
+            regolith_quant::pipeline::read_rgb_png(&dir.join(format!("{i:02}.png"))).unwrap();
+        engine::run(&view, Input::Rgb(&rgb), &mut arena, &mut classes, &mut conf).unwrap();
+        let f = float.run(&rgb).unwrap();
+        for (p, px) in f[0].0.chunks_exact(8).enumerate() {
+            total += 1;
+            for h in 0..2 {
+                let w = &px[4 * h..4 * h + 4];
+                let best = (0..4).fold(0, |b, c| if w[c] > w[b] { c } else { b });
+                let c = classes[h * 1024 + p];
+                assert!(c < 4, "head {h} class {c} outside its 4 classes");
+                seen[h][c as usize] = true;
+                same[h] += (c as usize == best) as usize;
+            }
+        }
+    }
+    for h in 0..2 {
+        let rate = same[h] as f64 / total as f64;
+        assert!(rate >= 0.95, "head {h}: {rate}");
+        assert!(
+            seen[h].iter().filter(|&&s| s).count() >= 2,
+            "head {h} gives one class everywhere"
+        );
+    }
+    // The buffers must hold both heads.
+    let short = engine::run(
+        &view,
+        Input::Rgb(&vec![0u8; 32 * 32 * 3]),
+        &mut arena,
+        &mut classes[..1024],
+        &mut conf,
+    );
+    assert!(
+        matches!(
+            short,
+            Err(ModelError::Run(Error::BufferLength {
+                buffer: BufferKind::Classes,
+                expected: 2048,
+                actual: 1024
+            }))
+        ),
+        "{short:?}"
+    );
+
+    // --heads overrides the metadata: one semantic head over all 8 channels.
+    let one = run(&Job {
+        onnx: data(MULTITASK),
+        calib: dir.clone(),
+        method: RangeMethod::MinMax,
+        max_images: Some(1),
+        eval: None,
+        heads: Some(vec![spec(HeadTask::Semantic, 8)]),
+    })
+    .unwrap();
+    let v = ModelView::new_checked(&one.blob).unwrap();
+    assert_eq!(v.head_count(), 1);
+    assert_eq!(v.head(0), Some(head(HeadTask::Semantic, 0, 8)));
+    // Counts that do not sum to the output's channels are refused.
+    let bad = run(&Job {
+        onnx: data(MULTITASK),
+        calib: dir.clone(),
+        method: RangeMethod::MinMax,
+        max_images: Some(1),
+        eval: None,
+        heads: Some(vec![spec(HeadTask::Semantic, 4)]),
+    })
+    .unwrap_err();
+    assert!(
+        bad.contains("declare 4 channels") && bad.contains("has 8"),
+        "{bad}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_model_without_the_heads_key_keeps_one_unspecified_head() {
+    let net = onnx_import::load(&data("unet2_bn.onnx")).unwrap();
+    assert!(net.heads.is_empty());
+    let dir = std::env::temp_dir().join(format!("regolith-quant-1h-{}", std::process::id()));
+    synthetic_images(&dir, 6);
+    let out = run(&Job {
+        onnx: data("unet2_bn.onnx"),
+        calib: dir.clone(),
+        method: RangeMethod::MinMax,
+        max_images: None,
+        eval: None,
+        heads: None,
+    })
+    .unwrap();
+    let v = ModelView::new_checked(&out.blob).unwrap();
+    assert_eq!(v.head_count(), 1);
+    assert_eq!(v.head(0), Some(head(HeadTask::Unspecified, 0, 4)));
+    assert_eq!(out.report.heads.len(), 1);
+    assert_eq!(out.report.heads[0].task, "unspecified");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_bad_heads_key_or_option_is_refused_naming_the_entry() {
+    use tract_onnx::prelude::Framework;
+    let bytes = std::fs::read(data(MULTITASK)).unwrap();
+    let mut proto = tract_onnx::onnx()
+        .proto_model_for_read(&mut bytes.as_slice())
+        .unwrap();
+    for (value, want) in [
+        ("semantic:4,depth:4", "unknown task 'depth'"),
+        ("semantic:4,semantic:4", "given twice"),
+        ("semantic", "not task:channels"),
+    ] {
+        proto.metadata_props = vec![pb::StringStringEntryProto {
+            key: "regolith.heads".into(),
+            value: value.into(),
+        }];
+        let e = onnx_import::from_proto(&proto).unwrap_err();
+        assert!(e.contains("regolith.heads") && e.contains(want), "{e}");
+    }
+    let dir = std::env::temp_dir().join(format!("rq-cli-heads-{}", std::process::id()));
+    let calib = dir.join("calib");
+    synthetic_images(&calib, 1);
+    let (code, err) = quant_cli(&[
+        "--onnx".as_ref(),
+        data(MULTITASK).as_os_str(),
+        "--calib".as_ref(),
+        calib.as_os_str(),
+        "--out".as_ref(),
+        dir.join("m.rgm").as_os_str(),
+        "--heads".as_ref(),
+        "semantic:4,elevation:4".as_ref(),
+    ]);
+    assert_ne!(code, 0);
+    assert!(err.contains("--heads") && err.contains("'elevation'"), "{err}");
+    assert!(!dir.join("m.rgm").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -96,6 +96,7 @@ fn quantize_committed_model() -> regolith_quant::pipeline::Outcome {
         method: RangeMethod::MinMax,
         max_images: None,
         eval: None,
+        heads: None,
     })
     .unwrap()
 }
