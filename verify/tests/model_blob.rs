@@ -53,6 +53,90 @@ fn written_blob_loads_with_its_plan() {
     );
 }
 
+/// `small()` with its Head replaced by two: semantic on channels 0..1, roughness on 1..4.
+fn two_heads() -> GraphDesc {
+    use regolith_core::model::layout::HeadRepr;
+    use regolith_core::model::HeadTask;
+    use regolith_quant::blob_writer::LayerDesc;
+    let mut g = small();
+    let table = match g.layers.pop() {
+        Some(LayerDesc::Head { exp_table, .. }) => exp_table,
+        other => panic!("the UNet ends in a Head, not {other:?}"),
+    };
+    for (task, first_channel, classes) in [(HeadTask::Semantic, 0, 1), (HeadTask::Roughness, 1, 3)]
+    {
+        g.layers.push(LayerDesc::Head {
+            input: g.output,
+            exp_table: table.clone(),
+            head: HeadRepr {
+                task,
+                first_channel,
+                classes,
+            },
+        });
+    }
+    g
+}
+
+#[test]
+fn a_two_head_blob_round_trips() {
+    use regolith_core::model::layout::{entry, layer_entry_start, LayerRepr};
+    use regolith_core::model::{HeadInfo, HeadTask};
+    let g = two_heads();
+    let (b, _) = write(&g, PlanOptions::default()).unwrap();
+    let v = ModelView::new_checked(&b).unwrap();
+    assert_eq!(v.layer_count(), g.layers.len());
+    assert_eq!(v.head_count(), 2);
+    let want = [
+        HeadInfo {
+            task: HeadTask::Semantic,
+            first_channel: 0,
+            classes: 1,
+        },
+        HeadInfo {
+            task: HeadTask::Roughness,
+            first_channel: 1,
+            classes: 3,
+        },
+    ];
+    assert_eq!(v.head(0), Some(want[0]));
+    assert_eq!(v.head(1), Some(want[1]));
+    assert_eq!(v.head(2), None);
+    for (i, w) in want.iter().enumerate() {
+        assert_eq!(v.layer(g.layers.len() - 2 + i).unwrap().head, Some(*w));
+    }
+    // Every layer entry re-emits to its own bytes.
+    for i in 0..g.layers.len() {
+        let at = layer_entry_start(g.tensors.len(), i);
+        let e: &[u8; LAYER_ENTRY_LEN] = entry(&b, at).unwrap();
+        let mut out = [0u8; LAYER_ENTRY_LEN];
+        LayerRepr::parse(e).unwrap().emit(&mut out).unwrap();
+        assert_eq!(&out, e, "layer {i}");
+    }
+    // The single-head blob stores the all-zero window, read back as all channels.
+    let one = blob(&small());
+    let v1 = ModelView::new_checked(&one).unwrap();
+    assert_eq!(v1.head_count(), 1);
+    assert_eq!(
+        v1.head(0),
+        Some(HeadInfo {
+            task: HeadTask::Unspecified,
+            first_channel: 0,
+            classes: 4
+        })
+    );
+    // Same graph, same bytes; the two blobs differ only in the heads.
+    assert_eq!(write(&g, PlanOptions::default()).unwrap().0, b);
+    assert_eq!(b.len(), one.len() + LAYER_ENTRY_LEN + 256 * 4);
+    // A two-head blob is as fragile as any: every bit flip is refused.
+    let mut m = b.clone();
+    for bit in 0..b.len() * 8 {
+        m[bit / 8] ^= 1 << (bit % 8);
+        assert!(ModelView::new_checked(&m).is_err(), "bit {bit} accepted");
+        m[bit / 8] ^= 1 << (bit % 8);
+    }
+}
+
 #[test]
 fn every_single_bit_flip_is_refused() {
     let b = blob(&small());
@@ -275,7 +359,7 @@ fn try_run(b: &[u8]) -> (bool, bool) {
         Ok(v) => {
             let mut arena = vec![0i8; v.arena_len().min(1 << 24)];
             let t = v.tensor(v.output()).unwrap().shape();
-            let n = t.height * t.width;
+            let n = t.height * t.width * v.head_count();
             let (hh, ww, cc) = {
                 let s = v.tensor(v.input()).unwrap().shape();
                 (s.height, s.width, s.channels)
@@ -371,7 +455,12 @@ fn random_and_mutated_bytes_never_panic() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(if release { 200_000 } else { 5_000 });
-    let seeds = [small(), unet(3, 2, 8, 8, 3, 9), unet(1, 3, 4, 6, 2, 4)];
+    let seeds = [
+        small(),
+        unet(3, 2, 8, 8, 3, 9),
+        unet(1, 3, 4, 6, 2, 4),
+        two_heads(),
+    ];
     let blobs: Vec<Vec<u8>> = seeds.iter().map(blob).collect();
     let mut rng = Rng::new(0xC0FFEE);
     let (mut loaded, mut ran_ok, mut total) = (0usize, 0usize, 0usize);

@@ -868,24 +868,25 @@ impl<'a> ModelView<'a> {
         if n < 2 {
             return Ok(());
         }
-        let channels = self.tensor(self.output).map(|t| t.shape().channels);
         let mut seen = [HeadTask::Unspecified; MAX_HEADS];
         let mut prev: Option<HeadInfo> = None;
         for i in 0..n {
-            let at = self.first_head + i;
             let h = self.head(i).ok_or(self.counts_err())?;
-            match prev {
-                None if h.first_channel != 0 => return Err(fault(at, HeadFault::Gap)),
-                None => {}
-                Some(p) => p
-                    .check_follows(&h, &seen[..i])
-                    .map_err(|e| fault(at, e))?,
-            }
-            if i + 1 == n && Some(h.end()) != channels {
-                return Err(fault(at, HeadFault::Gap));
+            if let Some(p) = prev {
+                p.check_follows(&h, &seen[..i])
+                    .map_err(|e| fault(self.first_head + i, e))?;
             }
             seen[i] = h.task;
             prev = Some(h);
+        }
+        // In order and adjacent: they cover the output if the first starts at channel 0
+        // and the last ends at its last channel.
+        let channels = self.tensor(self.output).map(|t| t.shape().channels);
+        if self.head(0).map(|h| h.first_channel) != Some(0) {
+            return Err(fault(self.first_head, HeadFault::Gap));
+        }
+        if prev.map(|h| h.end()) != channels {
+            return Err(fault(self.first_head + n - 1, HeadFault::Gap));
         }
         Ok(())
     }
