@@ -11,6 +11,9 @@ use regolith_core::model::engine::{run, Input};
 use regolith_core::model::ModelView;
 
 static MODEL: &[u8] = include_bytes!("../golden/unet_tiny.rgm");
+/// The same body with 8 logits read by two heads (semantic 0..4, roughness 4..8), also
+/// built by `verify/tests/model_golden.rs`.
+static MODEL_2HEAD: &[u8] = include_bytes!("../golden/unet_tiny_2head.rgm");
 /// The trained seed-topology UNet-8 (`verify/data/unet8_semantic.onnx`) as quantized by
 /// `regolith-quant` (see `verify/tests/network_vs_tract.rs`, which re-blesses it).
 static UNET8: &[u8] = include_bytes!("../golden/unet8_semantic.rgm");
@@ -63,8 +66,8 @@ fn digest(name: &str, model: &[u8], rgb: Option<&[u8]>) -> (String, Vec<u8>, Vec
         }
     };
     let mut arena = vec![0i8; view.arena_len()];
-    let mut classes = vec![0u8; h * w];
-    let mut confidence = vec![0u16; h * w];
+    let mut classes = vec![0u8; view.head_count() * h * w];
+    let mut confidence = vec![0u16; view.head_count() * h * w];
     run(
         &view,
         Input::Rgb(rgb),
@@ -79,11 +82,16 @@ fn digest(name: &str, model: &[u8], rgb: Option<&[u8]>) -> (String, Vec<u8>, Vec
     for &c in &confidence {
         hq.u16(c);
     }
-    let distinct_classes = {
-        let mut seen = [false; 256];
-        classes.iter().for_each(|&c| seen[c as usize] = true);
-        seen.iter().filter(|&&s| s).count()
-    };
+    // Per head, joined by '/'.
+    let distinct_classes: Vec<String> = classes
+        .chunks(h * w)
+        .map(|head| {
+            let mut seen = [false; 256];
+            head.iter().for_each(|&c| seen[c as usize] = true);
+            seen.iter().filter(|&&s| s).count().to_string()
+        })
+        .collect();
+    let distinct_classes = distinct_classes.join("/");
     let line = format!(
         "GOLDEN {name} classes={:016x} confidence={:016x} arena_len={} distinct_classes={}",
         hc.finish(),
@@ -120,4 +128,20 @@ fn golden_unet_forward_pass() {
     assert!(!line.ends_with("distinct_classes=1"), "{line}");
     assert!(confidence.iter().all(|&c| c > 0 && c <= 32768));
     assert_eq!(line, EXPECTED, "forward-pass digest changed");
+}
+
+/// Checked-in digest line of the two-head model (x86_64).
+const EXPECTED_2HEAD: &str = "GOLDEN unet_tiny_2head classes=d7ce5f35fd918baf confidence=59eaeed16ed8f7bd arena_len=18688 distinct_classes=2/2";
+
+#[test]
+fn golden_two_head_forward_pass() {
+    let (line, classes, confidence) = digest("unet_tiny_2head", MODEL_2HEAD, None);
+    assert_eq!(classes.len(), 2 * 32 * 32);
+    // Each head answers with its own 4 classes, not with one class everywhere.
+    for head in classes.chunks(32 * 32) {
+        assert!(head.iter().all(|&c| c < 4));
+    }
+    assert!(!line.contains("distinct_classes=1/") && !line.ends_with("/1"), "{line}");
+    assert!(confidence.iter().all(|&c| c > 0 && c <= 32768));
+    assert_eq!(line, EXPECTED_2HEAD, "forward-pass digest changed");
 }
