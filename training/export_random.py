@@ -1,6 +1,7 @@
 """Export the seed-topology UNet with seeded random (untrained) weights to ONNX, with the same
 export settings as train_unet.py (opset 13, input "rgb", output "prob" = softmax, dynamic H/W,
-batch 1, weights inline). Used for benchmarks (e.g. UNet-16); the output is not committed.
+batch 1, weights inline). Used for benchmarks (e.g. UNet-16), whose output is not committed, and
+for the quantizer's multitask test model (the second command below, committed).
 
 --heads TASK:N[,TASK:N] (tasks semantic, roughness) writes the ONNX metadata_props key
 regolith.heads that regolith-quant reads. One entry: the network has N classes and the usual
