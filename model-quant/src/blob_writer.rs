@@ -21,8 +21,7 @@ use regolith_core::crc32::crc32;
 use regolith_core::model::blob::Op;
 use regolith_core::model::layout::{
     self, data_start, entry_mut, layer_entry_start, tensor_entry_start, HeadRepr, HeaderRepr,
-    LayerRepr,
-    ParamOffsets, TensorRepr, NO_TENSOR,
+    LayerRepr, ParamOffsets, TensorRepr, NO_TENSOR,
 };
 
 /// A tensor of the graph: shape and zero point (its place is planned).

@@ -37,17 +37,12 @@ pub fn parse(s: &str) -> Result<Vec<HeadSpec>, String> {
                 ))
             }
         };
-        let classes: usize = n
-            .trim()
-            .parse()
-            .ok()
-            .filter(|&c| c >= 1)
-            .ok_or_else(|| {
-                format!(
-                    "heads entry '{entry}': channel count '{}' is not a positive integer",
-                    n.trim()
-                )
-            })?;
+        let classes: usize = n.trim().parse().ok().filter(|&c| c >= 1).ok_or_else(|| {
+            format!(
+                "heads entry '{entry}': channel count '{}' is not a positive integer",
+                n.trim()
+            )
+        })?;
         if out.iter().any(|h| h.task == task) {
             return Err(format!("heads entry '{entry}': task {task} given twice"));
         }
@@ -172,12 +167,18 @@ mod tests {
             ]
         );
         let e = windows(&specs, 8).unwrap_err();
-        assert!(e.contains("declare 7 channels") && e.contains("has 8"), "{e}");
+        assert!(
+            e.contains("declare 7 channels") && e.contains("has 8"),
+            "{e}"
+        );
         let all = windows(&[], 5).unwrap();
         assert_eq!(all.len(), 1);
         assert_eq!((all[0].first_channel, all[0].classes), (0, 5));
         assert_eq!(repr(&all[0], 5), Ok(HeadRepr::default()));
         let r = repr(&w[1], 7).unwrap();
-        assert_eq!((r.task, r.first_channel, r.classes), (HeadTask::Roughness, 4, 3));
+        assert_eq!(
+            (r.task, r.first_channel, r.classes),
+            (HeadTask::Roughness, 4, 3)
+        );
     }
 }

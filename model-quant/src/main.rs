@@ -66,10 +66,9 @@ fn main() {
         dirs.push(("--eval", e.as_path()));
     }
     let outputs = check(&a.out, &a.onnx, &dirs).unwrap_or_else(|e| fail(&e));
-    let heads = a
-        .heads
-        .as_deref()
-        .map(|h| regolith_quant::heads::parse(h).unwrap_or_else(|e| fail(&format!("--heads: {e}"))));
+    let heads = a.heads.as_deref().map(|h| {
+        regolith_quant::heads::parse(h).unwrap_or_else(|e| fail(&format!("--heads: {e}")))
+    });
     let job = Job {
         onnx: a.onnx,
         calib: a.calib,

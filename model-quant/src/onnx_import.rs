@@ -20,8 +20,8 @@
 //! BatchNorm folding, per output channel `c`, with `g = gamma / sqrt(var + eps)`:
 //! `w'[c] = g w[c]`, `b'[c] = g (b[c] - mean) + beta` (computed in f64, stored as f32).
 
-use std::collections::{HashMap, HashSet};
 use crate::heads::{self, HeadSpec, METADATA_KEY};
+use std::collections::{HashMap, HashSet};
 use tract_onnx::pb;
 
 /// What a fused float layer computes.

@@ -7,11 +7,11 @@ use crate::calibrate::{calibrate, RangeMethod};
 use crate::float_run::FloatRunner;
 use crate::heads::{self, HeadSpec};
 use crate::onnx_import::{self, FloatNet};
-use regolith_core::model::HeadInfo;
 use crate::quantize::{quantize, Quantized};
 use crate::trace::{run_all, Trace};
 use regolith_core::model::blob::ModelView;
 use regolith_core::model::engine::{self, Input};
+use regolith_core::model::HeadInfo;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -245,7 +245,10 @@ pub fn float_heads(
 /// Whether the float graph's output can stand for the heads' probabilities: it ends in a
 /// Softmax over all channels and one head reads all of them.
 fn probs_usable(net: &FloatNet, windows: &[HeadInfo], channels: usize) -> bool {
-    net.softmax && windows.len() == 1 && windows[0].first_channel == 0 && windows[0].classes == channels
+    net.softmax
+        && windows.len() == 1
+        && windows[0].first_channel == 0
+        && windows[0].classes == channels
 }
 
 /// Adds one image's int8 results (head-major, `pixels` per head) against the float ones
@@ -374,8 +377,7 @@ pub fn run(job: &Job) -> Result<Outcome, String> {
                 (false, Some(l)) => l.output.clone(),
                 _ => net.output.clone(),
             };
-            let runner =
-                FloatRunner::new(&job.onnx, h, w, net.input_channels, &[name])?;
+            let runner = FloatRunner::new(&job.onnx, h, w, net.input_channels, &[name])?;
             let mut a = vec![Agreement::default(); windows.len()];
             for img in &imgs {
                 let t = run_all(&q.graph, img).map_err(|e| format!("int8 trace: {e}"))?;
@@ -394,7 +396,11 @@ pub fn run(job: &Job) -> Result<Outcome, String> {
                 argmax_agreement: all.rate(),
                 mean_abs_confidence_diff: all.mean_conf_diff(),
                 max_abs_confidence_diff: all.abs_conf_max,
-                heads: windows.iter().zip(&a).map(|(w, a)| HeadRow::new(w, a)).collect(),
+                heads: windows
+                    .iter()
+                    .zip(&a)
+                    .map(|(w, a)| HeadRow::new(w, a))
+                    .collect(),
             })
         }
     };

@@ -115,8 +115,7 @@ pub fn run_all(g: &GraphDesc, rgb: &[u8]) -> Result<Trace, Error> {
                 // The head's window copied out dense, so this does not rely on the
                 // kernels' window layouts.
                 let c = shape(*input).channels;
-                let win =
-                    HeadInfo::resolve(head.task, head.first_channel, head.classes, c);
+                let win = HeadInfo::resolve(head.task, head.first_channel, head.classes, c);
                 if win.classes == 0 || win.end() > c {
                     return Err(ConfigError::TensorShape.into());
                 }

@@ -714,7 +714,10 @@ fn a_bad_heads_key_or_option_is_refused_naming_the_entry() {
         "semantic:4,elevation:4".as_ref(),
     ]);
     assert_ne!(code, 0);
-    assert!(err.contains("--heads") && err.contains("'elevation'"), "{err}");
+    assert!(
+        err.contains("--heads") && err.contains("'elevation'"),
+        "{err}"
+    );
     assert!(!dir.join("m.rgm").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }

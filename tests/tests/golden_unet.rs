@@ -141,7 +141,10 @@ fn golden_two_head_forward_pass() {
     for head in classes.chunks(32 * 32) {
         assert!(head.iter().all(|&c| c < 4));
     }
-    assert!(!line.contains("distinct_classes=1/") && !line.ends_with("/1"), "{line}");
+    assert!(
+        !line.contains("distinct_classes=1/") && !line.ends_with("/1"),
+        "{line}"
+    );
     assert!(confidence.iter().all(|&c| c > 0 && c <= 32768));
     assert_eq!(line, EXPECTED_2HEAD, "forward-pass digest changed");
 }

@@ -29,7 +29,10 @@ fn golden_blob() -> Vec<u8> {
 fn golden_two_head_blob() -> Vec<u8> {
     let mut g = unet(3, 4, 32, 32, 8, 47);
     g.layers.pop();
-    for (task, first, scale) in [(HeadTask::Semantic, 0, 0.05), (HeadTask::Roughness, 4, 0.08)] {
+    for (task, first, scale) in [
+        (HeadTask::Semantic, 0, 0.05),
+        (HeadTask::Roughness, 4, 0.08),
+    ] {
         g.layers.push(LayerDesc::Head {
             input: g.output,
             exp_table: exp_table(scale),

@@ -184,7 +184,11 @@ fn the_zero_window_is_all_channels_and_matches_a_stated_full_window() {
 #[test]
 fn bad_head_arrangements_are_refused_with_typed_errors() {
     let x = rgb(8, 8, 3);
-    let (s, r, u) = (HeadTask::Semantic, HeadTask::Roughness, HeadTask::Unspecified);
+    let (s, r, u) = (
+        HeadTask::Semantic,
+        HeadTask::Roughness,
+        HeadTask::Unspecified,
+    );
     let g = |heads: &[(HeadTask, u16, u16)]| {
         let h: Vec<_> = heads.iter().map(|&(t, f, n)| (0.05, t, f, n)).collect();
         with_heads(2, 8, 8, 8, 3, &x, &h)
@@ -304,7 +308,10 @@ fn an_unknown_task_code_is_refused() {
         8,
         5,
         &x,
-        &[(0.05, HeadTask::Semantic, 0, 4), (0.05, HeadTask::Roughness, 4, 4)],
+        &[
+            (0.05, HeadTask::Semantic, 0, 4),
+            (0.05, HeadTask::Roughness, 4, 4),
+        ],
     );
     let (b, _) = write(&g, PlanOptions::default()).unwrap();
     let last = g.layers.len() - 1;

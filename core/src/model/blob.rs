@@ -92,11 +92,11 @@
 
 use crate::crc32::crc32;
 use crate::error::ConfigError;
+use crate::model::heads::{HeadFault, HeadInfo, HeadTask, MAX_HEADS};
 use crate::model::layout::{
     self, data_start, entry, layer_entry_start, tensor_entry_start, HeaderRepr, LayerRepr,
     TensorRepr,
 };
-use crate::model::heads::{HeadFault, HeadInfo, HeadTask, MAX_HEADS};
 use crate::model::ops::{prepare, Step};
 use crate::nn::head::EXP_TABLE_LEN;
 use crate::nn::tensor::{I32s, Layout, Shape};

@@ -173,10 +173,9 @@ impl core::fmt::Display for HeadFault {
                 f,
                 "the head's channel window starts before the previous head's"
             ),
-            HeadFault::Overlap => write!(
-                f,
-                "the head's channel window overlaps the previous head's"
-            ),
+            HeadFault::Overlap => {
+                write!(f, "the head's channel window overlaps the previous head's")
+            }
             HeadFault::Gap => write!(
                 f,
                 "the heads' channel windows do not cover the output tensor's channels"
@@ -242,7 +241,11 @@ mod tests {
 
     #[test]
     fn follow_faults() {
-        let (s, r, u) = (HeadTask::Semantic, HeadTask::Roughness, HeadTask::Unspecified);
+        let (s, r, u) = (
+            HeadTask::Semantic,
+            HeadTask::Roughness,
+            HeadTask::Unspecified,
+        );
         let a = h(s, 0, 4);
         assert_eq!(a.check_follows(&h(r, 4, 4), &[s]), Ok(()));
         assert_eq!(a.check_follows(&h(r, 3, 5), &[s]), Err(HeadFault::Overlap));
@@ -283,7 +286,10 @@ mod tests {
             (HeadFault::Order, "starts before"),
             (HeadFault::Overlap, "overlaps"),
             (HeadFault::Gap, "do not cover"),
-            (HeadFault::RepeatedTask(HeadTask::Roughness), "task roughness"),
+            (
+                HeadFault::RepeatedTask(HeadTask::Roughness),
+                "task roughness",
+            ),
         ];
         for (fault, want) in cases {
             let mut b = Buf([0; 128], 0);

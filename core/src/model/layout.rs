@@ -598,7 +598,10 @@ mod tests {
         ] {
             let mut b = [0xEEu8; layer::LEN];
             assert_eq!(r.emit(&mut b), Ok(()));
-            assert_eq!(u16_at(&b, layer::field::HEAD_FIRST_CHANNEL), Some(r.head.first_channel));
+            assert_eq!(
+                u16_at(&b, layer::field::HEAD_FIRST_CHANNEL),
+                Some(r.head.first_channel)
+            );
             assert_eq!(u16_at(&b, layer::field::HEAD_CLASSES), Some(r.head.classes));
             assert_eq!(
                 u32_at(&b, layer::field::HEAD_TASK),
