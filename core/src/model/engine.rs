@@ -71,9 +71,9 @@ fn write_input(view: &ModelView<'_>, input: Input<'_>, act: &mut [i8]) -> Result
 /// for each head: `N * H * W` each for `N` heads ([`ModelView::head_count`]) and the
 /// logits' `H x W`, head-major (head `i` at `[i * H * W, (i + 1) * H * W)`).
 ///
-/// Errors: wrong buffer lengths (checked before any layer runs) ([`ModelError::Run`] with the buffer named), an input kind
-/// the model does not take, and, only for a view whose bytes changed after validation,
-/// whatever the re-checks find. Nothing panics.
+/// Errors: wrong buffer lengths ([`ModelError::Run`] with the buffer named; checked before
+/// any layer runs), an input kind the model does not take, and, only for a view whose bytes
+/// changed after validation, whatever the re-checks find. Nothing panics.
 pub fn run(
     view: &ModelView<'_>,
     input: Input<'_>,
