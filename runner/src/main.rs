@@ -194,7 +194,8 @@ struct EvalArgs {
     /// Float ONNX of each --model, in the same order (run by tract).
     #[arg(long = "onnx", value_name = "FILE.onnx")]
     onnx: Vec<PathBuf>,
-    /// Task of each --model's head, in the same order.
+    /// Task of each --model's head, in the same order, for single-head blobs that do not
+    /// state it (a stated task must agree); leave out when every head states its task.
     #[arg(long = "task", value_name = "TASK", value_parser = ["semantic", "roughness"])]
     tasks: Vec<String>,
     /// Frames to evaluate: a split of splits.json, or every rgb/*.png (default: test when
@@ -238,7 +239,7 @@ fn eval(args: EvalArgs) -> Result<(), String> {
         .transpose()?;
     if args.models.is_empty() {
         return Err(
-            "no embedded default models in this build: give --model FILE.rgm --onnx FILE.onnx --task TASK"
+            "no embedded default models in this build: give --model FILE.rgm --onnx FILE.onnx [--task TASK]"
                 .into(),
         );
     }
@@ -249,9 +250,9 @@ fn eval(args: EvalArgs) -> Result<(), String> {
             args.onnx.len()
         ));
     }
-    if args.tasks.len() != args.models.len() {
+    if !args.tasks.is_empty() && args.tasks.len() != args.models.len() {
         return Err(format!(
-            "{} --model and {} --task: give the task (semantic or roughness) of each --model, in the same order",
+            "{} --model and {} --task: give the task (semantic or roughness) of each --model, in the same order, or none",
             args.models.len(),
             args.tasks.len()
         ));
@@ -266,13 +267,19 @@ fn eval(args: EvalArgs) -> Result<(), String> {
         regolith_io::bounded::read_capped(p, MAX_MODEL_BYTES, what).map_err(|e| e.to_string())
     };
     let mut models = Vec::new();
-    for ((m, o), t) in args.models.iter().zip(&args.onnx).zip(&args.tasks) {
+    for (i, (m, o)) in args.models.iter().zip(&args.onnx).enumerate() {
+        let task = match args.tasks.get(i) {
+            Some(t) => Some(
+                Task::from_name(t).ok_or_else(|| format!("--task {t}: semantic or roughness"))?,
+            ),
+            None => None,
+        };
         models.push(ModelPair {
             name: m.display().to_string(),
             blob: read(m, "model blob")?.into(),
             onnx_name: o.display().to_string(),
             onnx: read(o, "ONNX model")?.into(),
-            task: Task::from_name(t).ok_or_else(|| format!("--task {t}: semantic or roughness"))?,
+            task,
         });
     }
     let opts = EvalOptions {

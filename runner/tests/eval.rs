@@ -58,6 +58,7 @@ fn fixture() -> &'static (PathBuf, PathBuf) {
             method: RangeMethod::MinMax,
             max_images: None,
             eval: None,
+            heads: None,
         })
         .unwrap();
         let blob = scratch("blob").with_extension("rgm");
@@ -140,15 +141,11 @@ fn close(v: &Value, want: f64) -> bool {
     v.as_f64().is_some_and(|x| (x - want).abs() < 1e-12)
 }
 
-#[test]
-fn metrics_equal_those_computed_from_the_saved_predictions() {
+/// Checks `metrics.json` (`m`) of a run with `--split all --save-predictions` and both tasks
+/// against a confusion matrix and `f64` costs computed here from the saved int8 classes and
+/// confidences and the label PNGs.
+fn check_against_predictions(out: &Path, m: &Value, agreement_floor: Option<f64>) {
     let (data, _) = fixture();
-    let out = scratch("all");
-    let o = eval(&out, &["--split", "all", "--save-predictions"]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let m = json(&out.join("metrics.json"));
-    assert_eq!(m["frames"], 6);
-    assert_eq!(m["split"], "all");
     let names = ["0000", "0001", "0002", "0003", "0004", "0005"];
     let (mut ca_sum, mut ca_n) = (0.0f64, 0u64);
     let mut sem_costs: Vec<Vec<Option<(f64, f64)>>> = Vec::new();
@@ -227,11 +224,14 @@ fn metrics_equal_those_computed_from_the_saved_predictions() {
             "{task}: {mad} vs {}",
             err / n as f64
         );
-        // The float model is a different implementation of the same network: close to int8.
-        let agree = m["argmax_agreement_int8_vs_float"][task].as_f64().unwrap();
-        assert!(agree >= 0.95, "{task}: agreement {agree}");
-        let fm = m["float"][task]["pixel_accuracy"].as_f64().unwrap();
-        assert!((fm - right as f64 / total as f64).abs() < 0.03, "{task}: float {fm}");
+        // The float model is a different implementation of the same network: close to int8
+        // (for a trained network; a random one has small margins).
+        if let Some(floor) = agreement_floor {
+            let agree = m["argmax_agreement_int8_vs_float"][task].as_f64().unwrap();
+            assert!(agree >= floor, "{task}: agreement {agree}");
+            let fm = m["float"][task]["pixel_accuracy"].as_f64().unwrap();
+            assert!((fm - right as f64 / total as f64).abs() < 0.03, "{task}: float {fm}");
+        }
     }
     let ca = m["appearance_cost_mad"]["int8"]["c_A"].as_f64().unwrap();
     // Three roundings (two costs, the fusion): within 1.5 LSB.
@@ -240,6 +240,17 @@ fn metrics_equal_those_computed_from_the_saved_predictions() {
         "{ca} vs {}",
         ca_sum / ca_n as f64
     );
+}
+
+#[test]
+fn metrics_equal_those_computed_from_the_saved_predictions() {
+    let out = scratch("all");
+    let o = eval(&out, &["--split", "all", "--save-predictions"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let m = json(&out.join("metrics.json"));
+    assert_eq!(m["frames"], 6);
+    assert_eq!(m["split"], "all");
+    check_against_predictions(&out, &m, Some(0.95));
     // Pictures and the manifest.
     for f in ["confusion_semantic.png", "confusion_roughness.png"] {
         assert!(out.join(f).is_file(), "{f}");
@@ -253,6 +264,70 @@ fn metrics_equal_those_computed_from_the_saved_predictions() {
     for model in m["models"].as_array().unwrap() {
         assert_eq!(model["onnx"]["sha256"].as_str().unwrap().len(), 64);
     }
+}
+
+/// A two-head blob (semantic channels 0-3, roughness 4-7; tasks from the ONNX's
+/// `regolith.heads`) evaluated as one --model without --task: both tasks are reported, each
+/// from its own window.
+#[test]
+fn a_two_head_model_reports_both_tasks() {
+    let (data, _) = fixture();
+    let onnx = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../model-quant/tests/data/unet2_multitask.onnx");
+    let calib = scratch("calib-mt");
+    std::fs::create_dir_all(&calib).unwrap();
+    std::fs::copy(data.join("rgb/0000.png"), calib.join("0000.png")).unwrap();
+    let q = run(&Job {
+        onnx: onnx.clone(),
+        calib,
+        method: RangeMethod::MinMax,
+        max_images: None,
+        eval: None,
+        heads: None,
+    })
+    .unwrap();
+    let blob = scratch("blob-mt").with_extension("rgm");
+    std::fs::write(&blob, &q.blob).unwrap();
+    let out = scratch("two-head");
+    let o = regolith()
+        .arg("eval")
+        .arg("--data")
+        .arg(data)
+        .args(["--quiet", "--split", "all", "--save-predictions", "--out"])
+        .arg(&out)
+        .arg("--model")
+        .arg(&blob)
+        .arg("--onnx")
+        .arg(&onnx)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let m = json(&out.join("metrics.json"));
+    let heads = &m["models"][0]["heads"];
+    assert_eq!(heads[0]["task"], "semantic");
+    assert_eq!(heads[1]["task"], "roughness");
+    assert_eq!(heads[1]["first_channel"], 4);
+    check_against_predictions(&out, &m, None);
+    // The two heads are different windows: their class maps differ somewhere.
+    let a = gray8(&out.join("predictions/semantic_0000.png"));
+    let b = gray8(&out.join("predictions/roughness_0000.png"));
+    assert_ne!(a, b);
+    // A stated task that --task contradicts is refused.
+    let o = regolith()
+        .arg("eval")
+        .arg("--data")
+        .arg(data)
+        .args(["--quiet", "--out"])
+        .arg(scratch("two-head-task"))
+        .arg("--model")
+        .arg(&blob)
+        .arg("--onnx")
+        .arg(&onnx)
+        .args(["--task", "semantic"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("2 heads"), "{}", stderr(&o));
 }
 
 fn common_files(dir: &Path) -> usize {

@@ -3,6 +3,7 @@
 
 use crate::Task;
 use regolith_core::model::blob::ModelView;
+use regolith_core::model::HeadTask;
 use regolith_core::model::engine::{self, Input};
 use regolith_quant::float_run::FloatRunner;
 use regolith_quant::pipeline::float_classes;
@@ -20,8 +21,9 @@ pub struct ModelPair {
     pub onnx_name: String,
     /// The float ONNX.
     pub onnx: Cow<'static, [u8]>,
-    /// The task of its head (a blob's head does not name its task yet).
-    pub task: Task,
+    /// The task of a single head whose blob does not state one (`--task`); a stated task
+    /// must agree with it.
+    pub task: Option<Task>,
 }
 
 /// One head's results on one frame: int8 and float class and Q15 confidence per pixel.
@@ -39,6 +41,8 @@ pub struct HeadOutput {
 pub struct Head {
     pub task: Task,
     pub classes: usize,
+    /// Its window's first channel in the output.
+    pub first_channel: usize,
 }
 
 /// A model ready to run on frames of one size.
@@ -49,6 +53,8 @@ pub struct LoadedModel<'a> {
     float: FloatRunner,
     float_softmax: bool,
     pixels: usize,
+    /// Output channels (every head's window).
+    channels: usize,
     /// Its heads.
     pub heads: Vec<Head>,
 }
@@ -79,16 +85,59 @@ impl<'a> LoadedModel<'a> {
                 output.width, output.height
             ));
         }
-        let classes = output.channels;
-        if classes != pair.task.class_names().len() {
+        let n = view.head_count();
+        if pair.task.is_some() && n != 1 {
             return Err(format!(
-                "{m}: the model has {classes} classes, {} has {}",
-                pair.task.name(),
-                pair.task.class_names().len()
+                "{m}: --task names the task of a single-head model; this one has {n} heads, each stating its task"
             ));
+        }
+        let mut heads = Vec::with_capacity(n);
+        for i in 0..n {
+            let info = view
+                .head(i)
+                .ok_or_else(|| format!("{m}: head {i} missing"))?;
+            let stated = match info.task {
+                HeadTask::Semantic => Some(Task::Semantic),
+                HeadTask::Roughness => Some(Task::Roughness),
+                HeadTask::Unspecified => None,
+            };
+            let task = match (stated, pair.task) {
+                (Some(s), Some(t)) if s != t => {
+                    return Err(format!(
+                        "{m}: --task {} but the model's head is {}",
+                        t.name(),
+                        s.name()
+                    ))
+                }
+                (Some(s), _) => s,
+                (None, Some(t)) => t,
+                (None, None) => {
+                    return Err(format!(
+                        "{m}: head {i} does not state its task: give --task semantic or --task roughness"
+                    ))
+                }
+            };
+            let want = task.class_names().len();
+            if info.classes != want {
+                return Err(format!(
+                    "{m}: the {} head has {} classes, the task has {want}",
+                    task.name(),
+                    info.classes
+                ));
+            }
+            heads.push(Head {
+                task,
+                classes: info.classes,
+                first_channel: info.first_channel,
+            });
         }
         let o = &pair.onnx_name;
         let net = regolith_quant::onnx_import::load_bytes(&pair.onnx, o)?;
+        if net.softmax && n > 1 {
+            return Err(format!(
+                "{o}: a Softmax over all channels of a {n}-head model; export the logits"
+            ));
+        }
         let float = FloatRunner::from_bytes(
             &pair.onnx,
             height,
@@ -104,17 +153,16 @@ impl<'a> LoadedModel<'a> {
             float,
             float_softmax: net.softmax,
             pixels: width * height,
-            heads: vec![Head {
-                task: pair.task,
-                classes,
-            }],
+            channels: output.channels,
+            heads,
         })
     }
 
-    /// Runs int8 and float on one RGB frame (HWC).
+    /// Runs int8 and float on one RGB frame (HWC): one output per head.
     pub fn run(&mut self, rgb: &[u8]) -> Result<Vec<HeadOutput>, String> {
         let n = self.pixels;
-        let (mut classes, mut conf) = (vec![0u8; n], vec![0u16; n]);
+        let heads = self.heads.len();
+        let (mut classes, mut conf) = (vec![0u8; n * heads], vec![0u16; n * heads]);
         engine::run(
             &self.view,
             Input::Rgb(rgb),
@@ -131,24 +179,33 @@ impl<'a> LoadedModel<'a> {
             .into_iter()
             .next()
             .ok_or_else(|| format!("{}: no float output", self.pair.onnx_name))?;
-        let head = self.heads[0];
-        if fh * fw != n || fc != head.classes {
+        if fh * fw != n || fc != self.channels {
             return Err(format!(
-                "{}: float output {fw}x{fh}x{fc}, the int8 model gives {n} pixels of {} classes",
-                self.pair.onnx_name, head.classes
+                "{}: float output {fw}x{fh}x{fc}, the int8 model gives {n} pixels of {} channels",
+                self.pair.onnx_name, self.channels
             ));
         }
-        let fcls = float_classes(&values, fc, self.float_softmax);
-        Ok(vec![HeadOutput {
-            task: head.task,
-            int8_classes: classes,
-            int8_confidence: conf,
-            float_classes: fcls.iter().map(|p| p.0).collect(),
-            float_confidence: fcls
-                .iter()
-                .map(|p| (p.1.clamp(0.0, 1.0) * 32768.0 + 0.5) as u16)
-                .collect(),
-        }])
+        let mut out = Vec::with_capacity(heads);
+        for (i, h) in self.heads.iter().enumerate() {
+            // The head's channel window of every pixel; a softmax over the window unless the
+            // graph ends in one (single head only, checked at load).
+            let window: Vec<f32> = values
+                .chunks_exact(fc)
+                .flat_map(|px| px[h.first_channel..h.first_channel + h.classes].iter().copied())
+                .collect();
+            let fcls = float_classes(&window, h.classes, self.float_softmax);
+            out.push(HeadOutput {
+                task: h.task,
+                int8_classes: classes[i * n..(i + 1) * n].to_vec(),
+                int8_confidence: conf[i * n..(i + 1) * n].to_vec(),
+                float_classes: fcls.iter().map(|p| p.0).collect(),
+                float_confidence: fcls
+                    .iter()
+                    .map(|p| (p.1.clamp(0.0, 1.0) * 32768.0 + 0.5) as u16)
+                    .collect(),
+            });
+        }
+        Ok(out)
     }
 
     /// `{"blob": {name, bytes, sha256}, "onnx": {...}, "heads": [...]}`.
@@ -157,7 +214,7 @@ impl<'a> LoadedModel<'a> {
         json!({
             "blob": {"name": p.name, "bytes": p.blob.len(), "sha256": crate::sha256::hex(&p.blob)},
             "onnx": {"name": p.onnx_name, "bytes": p.onnx.len(), "sha256": crate::sha256::hex(&p.onnx)},
-            "heads": self.heads.iter().map(|h| json!({"task": h.task.name(), "classes": h.classes})).collect::<Vec<_>>(),
+            "heads": self.heads.iter().map(|h| json!({"task": h.task.name(), "classes": h.classes, "first_channel": h.first_channel})).collect::<Vec<_>>(),
             "arena_bytes": self.view.arena_len(),
         })
     }
