@@ -82,9 +82,7 @@ impl ReductionTable {
         check_class_count(values.len())?;
         for (dst, &v) in q.iter_mut().zip(values) {
             if !v.is_finite() || !(0.0..=1.0).contains(&v) {
-                return Err(ConfigError::NotFinite(Bound::new(
-                    "reduction", v, 0.0, 1.0,
-                )));
+                return Err(ConfigError::NotFinite(Bound::new("reduction", v, 0.0, 1.0)));
             }
             *dst = (v * 32768.0 + 0.5) as u16;
         }

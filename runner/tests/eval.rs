@@ -39,7 +39,15 @@ fn fixture() -> &'static (PathBuf, PathBuf) {
     F.get_or_init(|| {
         let data = scratch("data");
         let out = regolith()
-            .args(["dataset", "--count", "6", "--size", "128", "--working", "64"])
+            .args([
+                "dataset",
+                "--count",
+                "6",
+                "--size",
+                "128",
+                "--working",
+                "64",
+            ])
             .args(["--frames-per-scene", "2", "--quiet", "--out"])
             .arg(&data)
             .output()
@@ -150,7 +158,11 @@ fn check_against_predictions(out: &Path, m: &Value, agreement_floor: Option<f64>
     let (mut ca_sum, mut ca_n) = (0.0f64, 0u64);
     let mut sem_costs: Vec<Vec<Option<(f64, f64)>>> = Vec::new();
     for (task, table, names_of) in [
-        ("semantic", TABLE_SEM, ["soil", "bedrock", "sand", "big_rock"]),
+        (
+            "semantic",
+            TABLE_SEM,
+            ["soil", "bedrock", "sand", "big_rock"],
+        ),
         ("roughness", TABLE_ROUGH, ["LV0", "LV1", "LV2", "LV3"]),
     ] {
         let mut pairs = Vec::new();
@@ -216,7 +228,11 @@ fn check_against_predictions(out: &Path, m: &Value, agreement_floor: Option<f64>
             }
         }
         let miou = ious.iter().sum::<f64>() / ious.len() as f64;
-        assert!(close(&got["miou"], miou), "{task}: {} vs {miou}", got["miou"]);
+        assert!(
+            close(&got["miou"], miou),
+            "{task}: {} vs {miou}",
+            got["miou"]
+        );
         // The costs here are reals; the core rounds each to Q15 (half an LSB).
         let mad = m["appearance_cost_mad"]["int8"][task].as_f64().unwrap();
         assert!(
@@ -230,7 +246,10 @@ fn check_against_predictions(out: &Path, m: &Value, agreement_floor: Option<f64>
             let agree = m["argmax_agreement_int8_vs_float"][task].as_f64().unwrap();
             assert!(agree >= floor, "{task}: agreement {agree}");
             let fm = m["float"][task]["pixel_accuracy"].as_f64().unwrap();
-            assert!((fm - right as f64 / total as f64).abs() < 0.03, "{task}: float {fm}");
+            assert!(
+                (fm - right as f64 / total as f64).abs() < 0.03,
+                "{task}: float {fm}"
+            );
         }
     }
     let ca = m["appearance_cost_mad"]["int8"]["c_A"].as_f64().unwrap();
@@ -441,7 +460,11 @@ fn bad_inputs_are_one_clear_line() {
     refused(&base(&empty, blob), &out, "no rgb/ folder");
     // The committed blob takes 256x256 frames.
     let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/golden/unet8_semantic.rgm");
-    refused(&base(data, &golden), &out, "the model takes 256x256x3 input");
+    refused(
+        &base(data, &golden),
+        &out,
+        "the model takes 256x256x3 input",
+    );
     // A label of the wrong size.
     let bad = scratch("badlabel");
     for sub in ["rgb", "semantic"] {

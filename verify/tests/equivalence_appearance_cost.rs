@@ -60,72 +60,63 @@ fn appearance_costs_are_within_half_an_lsb_of_the_real_cost() {
 
 #[test]
 fn label_costs_are_one_minus_r() {
-    run(
-        "label_costs",
-        1000,
-        table_and_pixels(),
-        |(values, px)| {
-            let table = ReductionTable::new(&values).unwrap();
-            // Every tenth pixel unlabelled (with 256 classes, class 255 also reads as no label).
-            let labels: Vec<u8> = px
-                .iter()
-                .enumerate()
-                .map(|(i, p)| if i % 10 == 3 { NO_LABEL } else { p.0 })
-                .collect();
-            let mut out = vec![Cost::ZERO; px.len()];
-            label_costs(&labels, &table, &mut out).unwrap();
-            for (i, (&l, o)) in labels.iter().zip(&out).enumerate() {
-                if l == NO_LABEL {
-                    prop_assert_eq!(*o, Cost::UNKNOWN, "pixel {}", i);
-                } else {
-                    let want = appearance_cost_f64(values[l as usize] as f64 / COST_ONE, 1.0);
-                    prop_assert!((o.0 as f64 - want * COST_ONE).abs() <= 0.5);
-                }
+    run("label_costs", 1000, table_and_pixels(), |(values, px)| {
+        let table = ReductionTable::new(&values).unwrap();
+        // Every tenth pixel unlabelled (with 256 classes, class 255 also reads as no label).
+        let labels: Vec<u8> = px
+            .iter()
+            .enumerate()
+            .map(|(i, p)| if i % 10 == 3 { NO_LABEL } else { p.0 })
+            .collect();
+        let mut out = vec![Cost::ZERO; px.len()];
+        label_costs(&labels, &table, &mut out).unwrap();
+        for (i, (&l, o)) in labels.iter().zip(&out).enumerate() {
+            if l == NO_LABEL {
+                prop_assert_eq!(*o, Cost::UNKNOWN, "pixel {}", i);
+            } else {
+                let want = appearance_cost_f64(values[l as usize] as f64 / COST_ONE, 1.0);
+                prop_assert!((o.0 as f64 - want * COST_ONE).abs() <= 0.5);
             }
-            Ok(())
-        },
-    );
+        }
+        Ok(())
+    });
 }
 
 #[test]
 fn fused_appearance_cost_is_within_one_lsb_of_the_real_weighted_sum() {
     let px = prop::collection::vec((0u8..4, q15(), 0u8..4, q15()), 1..100);
-    run(
-        "c_A",
-        1000,
-        (px, 0u16..=32768),
-        |(px, w_s)| {
-            let (sem, rough) = (ReductionTable::SEMANTIC, ReductionTable::ROUGHNESS);
-            let w = Weights::new(w_s, 32768 - w_s).unwrap();
-            let n = px.len();
-            let (mut cs, mut cr, mut ca) = (vec![Cost::ZERO; n], vec![Cost::ZERO; n], vec![
-                Cost::ZERO;
-                n
-            ]);
-            let sc: Vec<u8> = px.iter().map(|p| p.0).collect();
-            let sf: Vec<u16> = px.iter().map(|p| p.1).collect();
-            let rc: Vec<u8> = px.iter().map(|p| p.2).collect();
-            let rf: Vec<u16> = px.iter().map(|p| p.3).collect();
-            appearance_costs(&sc, &sf, &sem, &mut cs).unwrap();
-            appearance_costs(&rc, &rf, &rough, &mut cr).unwrap();
-            fuse_maps(&cs, &cr, &w, UnknownPolicy::Strict, &mut ca).unwrap();
-            for i in 0..n {
-                let s = appearance_cost_f64(
-                    sem.values()[sc[i] as usize] as f64 / COST_ONE,
-                    sf[i] as f64 / COST_ONE,
-                );
-                let r = appearance_cost_f64(
-                    rough.values()[rc[i] as usize] as f64 / COST_ONE,
-                    rf[i] as f64 / COST_ONE,
-                );
-                let want = w_s as f64 * s + (32768 - w_s) as f64 * r;
-                prop_assert!(
-                    (ca[i].0 as f64 - want).abs() <= 1.0,
-                    "got {}, want {want}",
-                    ca[i].0
-                );
-            }
-            Ok(())
-        },
-    );
+    run("c_A", 1000, (px, 0u16..=32768), |(px, w_s)| {
+        let (sem, rough) = (ReductionTable::SEMANTIC, ReductionTable::ROUGHNESS);
+        let w = Weights::new(w_s, 32768 - w_s).unwrap();
+        let n = px.len();
+        let (mut cs, mut cr, mut ca) = (
+            vec![Cost::ZERO; n],
+            vec![Cost::ZERO; n],
+            vec![Cost::ZERO; n],
+        );
+        let sc: Vec<u8> = px.iter().map(|p| p.0).collect();
+        let sf: Vec<u16> = px.iter().map(|p| p.1).collect();
+        let rc: Vec<u8> = px.iter().map(|p| p.2).collect();
+        let rf: Vec<u16> = px.iter().map(|p| p.3).collect();
+        appearance_costs(&sc, &sf, &sem, &mut cs).unwrap();
+        appearance_costs(&rc, &rf, &rough, &mut cr).unwrap();
+        fuse_maps(&cs, &cr, &w, UnknownPolicy::Strict, &mut ca).unwrap();
+        for i in 0..n {
+            let s = appearance_cost_f64(
+                sem.values()[sc[i] as usize] as f64 / COST_ONE,
+                sf[i] as f64 / COST_ONE,
+            );
+            let r = appearance_cost_f64(
+                rough.values()[rc[i] as usize] as f64 / COST_ONE,
+                rf[i] as f64 / COST_ONE,
+            );
+            let want = w_s as f64 * s + (32768 - w_s) as f64 * r;
+            prop_assert!(
+                (ca[i].0 as f64 - want).abs() <= 1.0,
+                "got {}, want {want}",
+                ca[i].0
+            );
+        }
+        Ok(())
+    });
 }

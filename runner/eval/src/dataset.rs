@@ -181,8 +181,12 @@ fn png_size(path: &Path) -> Result<Option<(usize, usize)>, String> {
     if !path.exists() {
         return Ok(None);
     }
-    let file = regolith_io::bounded::open_capped(path, regolith_io::png_io::DEFAULT_MAX_FILE_BYTES, "PNG image")
-        .map_err(|e| e.to_string())?;
+    let file = regolith_io::bounded::open_capped(
+        path,
+        regolith_io::png_io::DEFAULT_MAX_FILE_BYTES,
+        "PNG image",
+    )
+    .map_err(|e| e.to_string())?;
     let r = png::Decoder::new(std::io::BufReader::new(file))
         .read_info()
         .map_err(|e| format!("{}: not a readable PNG: {e}", path.display()))?;

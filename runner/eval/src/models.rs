@@ -3,8 +3,8 @@
 
 use crate::Task;
 use regolith_core::model::blob::ModelView;
-use regolith_core::model::HeadTask;
 use regolith_core::model::engine::{self, Input};
+use regolith_core::model::HeadTask;
 use regolith_quant::float_run::FloatRunner;
 use regolith_quant::pipeline::float_classes;
 use serde_json::{json, Value};
@@ -191,7 +191,11 @@ impl<'a> LoadedModel<'a> {
             // graph ends in one (single head only, checked at load).
             let window: Vec<f32> = values
                 .chunks_exact(fc)
-                .flat_map(|px| px[h.first_channel..h.first_channel + h.classes].iter().copied())
+                .flat_map(|px| {
+                    px[h.first_channel..h.first_channel + h.classes]
+                        .iter()
+                        .copied()
+                })
                 .collect();
             let fcls = float_classes(&window, h.classes, self.float_softmax);
             out.push(HeadOutput {
