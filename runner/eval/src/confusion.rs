@@ -1,11 +1,12 @@
 //! Confusion matrices accumulated over every labelled pixel of every frame, and the metrics
 //! read from them (so a metric is over all pixels, never a mean of per-frame metrics).
 //!
-//! Rows are the true class, columns the predicted one. Truth labels outside `0..classes`
-//! (255 = no label) are not counted. IoU of class `k` is `TP / (TP + FP + FN)`; a class absent
+//! Rows are the true class, columns the predicted one. Pixels labelled 255 (no label) are not
+//! counted. IoU of class `k` is `TP / (TP + FP + FN)`; a class absent
 //! from both truth and prediction has no IoU (`None`, `null` in JSON) and is left out of the
 //! mean IoU.
 
+use regolith_core::appearance_cost::NO_LABEL;
 use serde_json::{json, Value};
 
 /// A `classes x classes` confusion matrix.
@@ -47,9 +48,9 @@ impl Confusion {
         self.counts[t * self.classes + p]
     }
 
-    /// Counts one frame: `truth` and `predicted` per pixel, same length. Pixels whose truth is
-    /// outside the classes (255, no label) are skipped; a prediction outside the classes is
-    /// an error (the model has more classes than the task).
+    /// Counts one frame: `truth` and `predicted` per pixel, same length. Pixels labelled
+    /// [`NO_LABEL`] are skipped; any other label outside the classes, or a prediction outside
+    /// them, is an error (nothing is counted then).
     pub fn add(&mut self, truth: &[u8], predicted: &[u8]) -> Result<(), String> {
         if truth.len() != predicted.len() {
             return Err(format!(
@@ -58,18 +59,24 @@ impl Confusion {
                 predicted.len()
             ));
         }
-        for (&t, &p) in truth.iter().zip(predicted) {
-            let (t, p) = (t as usize, p as usize);
-            if t >= self.classes {
-                continue;
-            }
-            if p >= self.classes {
+        let n = self.classes;
+        for (i, (&t, &p)) in truth.iter().zip(predicted).enumerate() {
+            if t != NO_LABEL && t as usize >= n {
                 return Err(format!(
-                    "predicted class {p} outside the task's {} classes",
-                    self.classes
+                    "pixel {i} is labelled {t}: labels are 0..={} or {NO_LABEL} (none)",
+                    n - 1
                 ));
             }
-            self.counts[t * self.classes + p] += 1;
+            if p as usize >= n {
+                return Err(format!(
+                    "pixel {i}: predicted class {p} outside the task's {n} classes"
+                ));
+            }
+        }
+        for (&t, &p) in truth.iter().zip(predicted) {
+            if t != NO_LABEL {
+                self.counts[t as usize * n + p as usize] += 1;
+            }
         }
         Ok(())
     }
@@ -182,8 +189,12 @@ mod tests {
                 vec![1, 0, 0, 1]
             ]
         );
+        let before = m.clone();
         assert!(m.add(&[0], &[4]).is_err());
         assert!(m.add(&[0, 1], &[0]).is_err());
+        // A label that is neither a class nor 255 is refused, and nothing of the frame counted.
+        assert!(m.add(&[0, 7], &[0, 0]).is_err());
+        assert_eq!(m, before);
         // An all-unlabelled frame defines nothing.
         let mut e = Confusion::new(4);
         e.add(&[255, 255], &[0, 1]).unwrap();

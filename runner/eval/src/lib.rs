@@ -292,11 +292,10 @@ pub fn evaluate(opts: &EvalOptions) -> Result<Outcome, String> {
             match &ft.labels {
                 Some(l) => {
                     st.frames_labelled += 1;
-                    st.int8.add(l, &o.int8_classes)?;
-                    st.float.add(l, &o.float_classes)?;
-                    // Labels outside the table other than 255 are refused by the core.
-                    label_costs(l, &table, &mut c_truth)
-                        .map_err(|e| format!("frame {name} {} labels: {e}", ft.task.name()))?;
+                    let bad = |e: String| format!("frame {name}, {}: {e}", ft.task.name());
+                    st.int8.add(l, &o.int8_classes).map_err(bad)?;
+                    st.float.add(l, &o.float_classes).map_err(bad)?;
+                    label_costs(l, &table, &mut c_truth).map_err(|e| bad(e.to_string()))?;
                     let (s, n) = abs_diff(&c_int8, &c_truth);
                     let (sf, _) = abs_diff(&c_float, &c_truth);
                     st.cost_err_int8 += s;
