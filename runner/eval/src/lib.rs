@@ -157,6 +157,58 @@ impl TaskStats {
             frames_without_labels: 0,
         }
     }
+
+    /// Counts one frame's head output against its labels (if any); returns its cost maps.
+    fn add_frame(&mut self, ft: &FrameTask, name: &str) -> Result<CostMaps, String> {
+        let pixels = ft.out.int8_classes.len();
+        let o = &ft.out;
+        self.pixels += pixels as u64;
+        self.agree += o
+            .int8_classes
+            .iter()
+            .zip(&o.float_classes)
+            .filter(|(a, b)| a == b)
+            .count() as u64;
+        self.conf_int8 += o
+            .int8_confidence
+            .iter()
+            .map(|&c| c as f64 / 32768.0)
+            .sum::<f64>();
+        self.conf_float += o
+            .float_confidence
+            .iter()
+            .map(|&c| c as f64 / 32768.0)
+            .sum::<f64>();
+        let table = ft.task.reductions();
+        let mut c_int8 = vec![Cost::UNKNOWN; pixels];
+        let mut c_float = vec![Cost::UNKNOWN; pixels];
+        appearance_costs(&o.int8_classes, &o.int8_confidence, &table, &mut c_int8)
+            .map_err(core_err)?;
+        appearance_costs(&o.float_classes, &o.float_confidence, &table, &mut c_float)
+            .map_err(core_err)?;
+        let mut c_truth = vec![Cost::UNKNOWN; pixels];
+        match &ft.labels {
+            Some(l) => {
+                self.frames_labelled += 1;
+                let bad = |e: String| format!("frame {name}, {}: {e}", ft.task.name());
+                self.int8.add(l, &o.int8_classes).map_err(bad)?;
+                self.float.add(l, &o.float_classes).map_err(bad)?;
+                label_costs(l, &table, &mut c_truth).map_err(|e| bad(e.to_string()))?;
+                let (s, n) = abs_diff(&c_int8, &c_truth);
+                let (sf, _) = abs_diff(&c_float, &c_truth);
+                self.cost_err_int8 += s;
+                self.cost_err_float += sf;
+                self.cost_pixels += n;
+            }
+            None => self.frames_without_labels += 1,
+        }
+        Ok(CostMaps {
+            task: ft.task,
+            int8: c_int8,
+            float: c_float,
+            truth: c_truth,
+        })
+    }
 }
 
 /// Sum of `|a - b|` (Q15) over pixels where `b` is known, and their count.
@@ -263,47 +315,8 @@ pub fn evaluate(opts: &EvalOptions) -> Result<Outcome, String> {
                 .find(|(t, _)| *t == ft.task)
                 .expect("every head's task has stats")
                 .1;
+            let maps = st.add_frame(ft, name)?;
             let o = &ft.out;
-            st.pixels += pixels as u64;
-            st.agree += o
-                .int8_classes
-                .iter()
-                .zip(&o.float_classes)
-                .filter(|(a, b)| a == b)
-                .count() as u64;
-            st.conf_int8 += o
-                .int8_confidence
-                .iter()
-                .map(|&c| c as f64 / 32768.0)
-                .sum::<f64>();
-            st.conf_float += o
-                .float_confidence
-                .iter()
-                .map(|&c| c as f64 / 32768.0)
-                .sum::<f64>();
-            let table = ft.task.reductions();
-            let mut c_int8 = vec![Cost::UNKNOWN; pixels];
-            let mut c_float = vec![Cost::UNKNOWN; pixels];
-            appearance_costs(&o.int8_classes, &o.int8_confidence, &table, &mut c_int8)
-                .map_err(core_err)?;
-            appearance_costs(&o.float_classes, &o.float_confidence, &table, &mut c_float)
-                .map_err(core_err)?;
-            let mut c_truth = vec![Cost::UNKNOWN; pixels];
-            match &ft.labels {
-                Some(l) => {
-                    st.frames_labelled += 1;
-                    let bad = |e: String| format!("frame {name}, {}: {e}", ft.task.name());
-                    st.int8.add(l, &o.int8_classes).map_err(bad)?;
-                    st.float.add(l, &o.float_classes).map_err(bad)?;
-                    label_costs(l, &table, &mut c_truth).map_err(|e| bad(e.to_string()))?;
-                    let (s, n) = abs_diff(&c_int8, &c_truth);
-                    let (sf, _) = abs_diff(&c_float, &c_truth);
-                    st.cost_err_int8 += s;
-                    st.cost_err_float += sf;
-                    st.cost_pixels += n;
-                }
-                None => st.frames_without_labels += 1,
-            }
             if opts.save_predictions {
                 let rel = format!("predictions/{}_{name}.png", ft.task.name());
                 regolith_io::png_io::write_gray8_png(
@@ -344,12 +357,7 @@ pub fn evaluate(opts: &EvalOptions) -> Result<Outcome, String> {
                 let rel = format!("overlays/{name}_{}.png", ft.task.name());
                 save(&opts.out, &rel, &img, &mut files)?;
             }
-            cost_maps.push(CostMaps {
-                task: ft.task,
-                int8: c_int8,
-                float: c_float,
-                truth: c_truth,
-            });
+            cost_maps.push(maps);
         }
         // c_A where both tasks are present.
         let sem = cost_maps.iter().find(|c| c.task == Task::Semantic);
