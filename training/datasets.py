@@ -156,9 +156,10 @@ def load(roots, split, size=256, tasks=TASKS):
     return rgb, labels
 
 
-def class_weights(labels, classes=4):
-    """Weighted Cross Entropy weights proportional to the inverse class share (paper
-    Section 2.1), normalised to sum to 1; a class with no pixel gets weight 0."""
+def class_weights(labels, classes=4, power=1.0):
+    """Weighted Cross Entropy weights proportional to (1 / class share) ** power (power 1: the
+    paper's inverse frequency, Section 2.1; 0.5: its square root, a milder balance; 0: equal),
+    normalised to sum to 1; a class with no pixel gets weight 0."""
     counts = np.bincount(labels[labels != IGNORE].reshape(-1), minlength=classes)[:classes].astype(np.float64)
-    inv = np.where(counts > 0, counts.sum() / np.maximum(counts, 1), 0.0)
+    inv = np.where(counts > 0, (counts.sum() / np.maximum(counts, 1)) ** power, 0.0)
     return inv / inv.sum() if inv.sum() > 0 else inv

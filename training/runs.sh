@@ -4,6 +4,9 @@
 # RUNS_DIR/NAME.onnx, NAME.json (recipe, per-epoch validation, final metrics), NAME.pt, NAME.log)
 # DATA_DIR is made by: regolith dataset --seed 1 --out DATA_DIR   (670 frames, 1024 -> 256)
 set -euo pipefail
+# OpenMP threads that spin while waiting collapse under a shared CPU (measured: 10 s per UNet-8
+# step with 2 spinning threads beside a compile, 1.8 s with passive waiting).
+export OMP_WAIT_POLICY=PASSIVE
 data=${1:?DATA_DIR}; runs=${2:?RUNS_DIR}; shift 2
 here=$(cd "$(dirname "$0")" && pwd)
 mkdir -p "$runs"
@@ -16,11 +19,15 @@ run() {
         > "$runs/$name.log" 2>&1
 }
 only="$*"
-# The likely shipped net: improved recipe, multitask, width 8.
-run mt8_improved   --task multitask --features 8  --recipe improved --epochs 20
-# The paper's recipe (baselines): one task per net, and the multitask net.
-run sem8_paper     --task semantic  --features 8  --recipe paper
+# The likely shipped net: improved recipe, multitask, width 8, the paper's 15 epochs.
+run mt8_improved   --task multitask --features 8  --recipe improved --epochs 15
+# The paper's recipe (the baseline), on the multitask net.
 run mt8_paper      --task multitask --features 8  --recipe paper
-# Width 16 under the improved recipe, fewer epochs (2.8 s per step on 2 cores).
-run mt16_improved  --task multitask --features 16 --recipe improved --epochs 8
+# The improved recipe with square-root class weights (the inverse-frequency weights are 35x and
+# 150x the common class for big rock and LV3).
+run mt8_sqrt       --task multitask --features 8  --recipe improved --epochs 15 --class-weights sqrt
+# One net per task under the paper's recipe (the paper's own architecture).
+run sem8_paper     --task semantic  --features 8  --recipe paper
 run rough8_paper   --task roughness --features 8  --recipe paper
+# Width 16 under the improved recipe, 5 epochs (about 3x the time per step of width 8).
+run mt16_improved  --task multitask --features 16 --recipe improved --epochs 5

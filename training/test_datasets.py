@@ -94,6 +94,9 @@ class Ai4MarsLayout(unittest.TestCase):
         w = datasets.class_weights(lab)
         # shares 3/4 and 1/4 -> inverse 4/3 and 4, normalised: 0.25, 0.75; absent classes 0.
         np.testing.assert_allclose(w, [0.25, 0.75, 0.0, 0.0])
+        # sqrt: 1/sqrt(3/4) and 1/sqrt(1/4) = 2/sqrt(3) and 2 -> 1/(1+sqrt(3)), sqrt(3)/(1+sqrt(3)).
+        r3 = np.sqrt(3.0)
+        np.testing.assert_allclose(datasets.class_weights(lab, power=0.5), [1 / (1 + r3), r3 / (1 + r3), 0.0, 0.0])
 
 
 if __name__ == "__main__":

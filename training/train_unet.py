@@ -37,9 +37,10 @@ TASK_HEADS = {
     "multitask": (("semantic", 4), ("roughness", 4)),
 }
 RECIPES = {
-    "paper": dict(optimizer="adam", lr=1e-3, schedule="step", epochs=15, augment="none", batch=8, weight_decay=0.0),
+    "paper": dict(optimizer="adam", lr=1e-3, schedule="step", epochs=15, augment="none", batch=8, weight_decay=0.0,
+                  class_weights="inverse"),
     "improved": dict(optimizer="adamw", lr=3e-3, schedule="cosine", epochs=30, augment="full", batch=8,
-                     weight_decay=1e-4),
+                     weight_decay=1e-4, class_weights="inverse"),
 }
 # Dusty Martian sky colour (linear RGB in [0, 1]) that haze blends toward, before jitter.
 HAZE_SKY = (0.78, 0.62, 0.50)
@@ -139,6 +140,8 @@ def main():
     ap.add_argument("--optimizer", choices=["adam", "adamw"], default=None)
     ap.add_argument("--weight-decay", type=float, default=None)
     ap.add_argument("--augment", choices=["none", "flip", "full"], default=None)
+    ap.add_argument("--class-weights", choices=["inverse", "sqrt", "none"], default=None,
+                    help="inverse: proportional to 1 / class share (the paper); sqrt: to 1 / sqrt(share); none: plain CE")
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--out-onnx", required=True)
@@ -167,9 +170,10 @@ def main():
     te_rgb, te_lab = datasets.load(a.data, "test")
     print(f"loaded train {len(tr_rgb)} / val {len(va_rgb)} / test {len(te_rgb)} frames from {a.data} "
           f"in {time.time() - t0:.1f} s", flush=True)
-    weights = {t: torch.tensor(datasets.class_weights(tr_lab[t]), dtype=torch.float32) for t in tasks}
+    weights = {t: torch.tensor(datasets.class_weights(tr_lab[t], power={"inverse": 1.0, "sqrt": 0.5, "none": 0.0}[
+        r["class_weights"]]), dtype=torch.float32) for t in tasks}
     for t in tasks:
-        print(f"{t} class weights (inverse frequency, train split): {[round(float(v), 5) for v in weights[t]]}",
+        print(f"{t} class weights ({r['class_weights']}, train split): {[round(float(v), 5) for v in weights[t]]}",
               flush=True)
     crit = {t: nn.CrossEntropyLoss(weight=weights[t], ignore_index=datasets.IGNORE) for t in tasks}
 
