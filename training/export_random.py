@@ -1,13 +1,12 @@
 """Export the seed-topology UNet with seeded random (untrained) weights to ONNX, with the same
-export settings as train_unet.py (opset 13, input "rgb", output "prob" = softmax, dynamic H/W,
-batch 1, weights inline). Used for benchmarks (e.g. UNet-16), whose output is not committed, and
+export as train_unet.py (unet.export_onnx: opset 17, input "rgb", dynamic H/W, batch 1, weights
+inline, the regolith.heads metadata). Used for benchmarks (e.g. UNet-16), whose output is not committed, and
 for the quantizer's multitask test model (the second command below, committed).
 
---heads TASK:N[,TASK:N] (tasks semantic, roughness) writes the ONNX metadata_props key
-regolith.heads that regolith-quant reads. One entry: the network has N classes and the usual
-softmax output "prob". Several: a multitask network whose output "logits" (1, sum N, H, W) has no
-Softmax, the heads' logits in the order given (e.g. semantic:4,roughness:4: channels 0-3 semantic,
-4-7 roughness).
+--heads TASK:N[,TASK:N] (tasks semantic, roughness; default semantic:4) sets the heads. One
+entry: N classes and the softmax output "prob". Several: a multitask network whose output
+"logits" (1, sum N, H, W) has no Softmax, the heads' logits in the order given (e.g.
+semantic:4,roughness:4: channels 0-3 semantic, 4-7 roughness).
 
 BatchNorm gets non-trivial eval-mode statistics: gamma ~ U(0.5, 1.5), beta ~ N(0, 0.1), and the
 running mean/var are measured by a few train-mode forward passes on seeded random images (so the
@@ -25,10 +24,9 @@ import torch
 import torch.nn as nn
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from unet import ALLOWED_OPS, UNet, export_onnx, ort_vs_torch  # noqa: E402
+from unet import UNet, export_onnx, ort_vs_torch  # noqa: E402
 
 TASKS = ("semantic", "roughness")
-HEADS_KEY = "regolith.heads"
 
 
 def parse_heads(s):
@@ -44,55 +42,6 @@ def parse_heads(s):
     return heads
 
 
-def export_logits(net, path, size=256):
-    """Export `net` without a Softmax (output "logits"), the settings of unet.export_onnx
-    otherwise; returns the ONNX op histogram."""
-    import collections
-    import onnx
-
-    net.eval()
-    with torch.no_grad():
-        torch.onnx.export(
-            net, (torch.zeros(1, 3, size, size),), path,
-            dynamo=False, opset_version=13, do_constant_folding=True,
-            input_names=["rgb"], output_names=["logits"],
-            dynamic_axes={"rgb": {2: "h", 3: "w"}, "logits": {2: "h", 3: "w"}},
-        )
-    m = onnx.load(path)
-    onnx.checker.check_model(m)
-    hist = collections.Counter(n.op_type for n in m.graph.node)
-    bad = set(hist) - (ALLOWED_OPS - {"Softmax"})
-    if bad:
-        raise RuntimeError(f"disallowed ONNX ops in export: {sorted(bad)} (histogram {dict(hist)})")
-    return dict(sorted(hist.items()))
-
-
-def ort_vs_torch_logits(net, path, x):
-    """Max abs difference between onnxruntime and PyTorch logits for input x (1,3,H,W)."""
-    import onnxruntime as ort
-
-    so = ort.SessionOptions()
-    so.intra_op_num_threads = 2
-    so.inter_op_num_threads = 1
-    sess = ort.InferenceSession(path, so, providers=["CPUExecutionProvider"])
-    out = sess.run(["logits"], {"rgb": x.numpy()})[0]
-    with torch.no_grad():
-        ref = net.eval()(x).numpy()
-    return float(abs(out - ref).max())
-
-
-def write_heads_key(path, heads):
-    import onnx
-
-    m = onnx.load(path)
-    del m.metadata_props[:]
-    p = m.metadata_props.add()
-    p.key = HEADS_KEY
-    p.value = ",".join(f"{t}:{n}" for t, n in heads)
-    onnx.checker.check_model(m)
-    onnx.save(m, path)
-
-
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--features", type=int, default=16)
@@ -104,10 +53,7 @@ def main():
     a = ap.parse_args()
     torch.set_num_threads(a.threads)
     torch.manual_seed(a.seed)
-    if a.heads is None:
-        net = UNet(a.features)
-    else:
-        net = UNet(a.features, classes=sum(n for _, n in a.heads))
+    net = UNet(a.features, heads=a.heads)
     g = torch.Generator().manual_seed(a.seed + 1)
     with torch.no_grad():
         for m in net.modules():
@@ -128,15 +74,8 @@ def main():
                 m.momentum = 0.1
     net.eval()
     os.makedirs(os.path.dirname(os.path.abspath(a.out)), exist_ok=True)
-    multitask = a.heads is not None and len(a.heads) > 1
-    hist = export_logits(net, a.out) if multitask else export_onnx(net, a.out)
-    if a.heads is not None:
-        write_heads_key(a.out, a.heads)
-    x = torch.rand(1, 3, 256, 256, generator=g)
-    if multitask:
-        diff = ort_vs_torch_logits(net, a.out, x)
-    else:
-        diff, _, _ = ort_vs_torch(net, a.out, x)
+    hist = export_onnx(net, a.out)
+    diff, _, _ = ort_vs_torch(net, a.out, torch.rand(1, 3, 256, 256, generator=g))
     print(f"UNet-{a.features} (random, seed {a.seed}): {sum(p.numel() for p in net.parameters())} parameters; "
           f"wrote {a.out} ({os.path.getsize(a.out)} bytes); ops {hist}; onnxruntime vs PyTorch max abs diff "
           f"(256x256): {diff:.3e}")
