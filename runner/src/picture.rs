@@ -22,6 +22,7 @@
 //! the ends of the colour map (so do +/- infinity).
 
 use regolith_io::png_io::RgbImage;
+pub use regolith_io::text::{draw_text, text_width, GLYPH};
 
 /// A colour map from `[0, 1]` to RGB, defined by a few control points interpolated linearly.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -134,7 +135,6 @@ pub struct PictureSpec<'a> {
 
 const MARGIN: usize = 16;
 const TITLE_SCALE: usize = 2;
-const GLYPH: usize = 8;
 const LINE: usize = 12;
 const BAR_W: usize = 18;
 const BAR_MIN_H: usize = 128;
@@ -148,41 +148,6 @@ const INK: [u8; 3] = [25, 25, 25];
 const FRAME: [u8; 3] = [90, 90, 90];
 /// The two greys of the unknown-value checker.
 pub const UNKNOWN_GREYS: [[u8; 3]; 2] = [[120, 120, 120], [138, 138, 138]];
-
-fn glyph(c: char) -> [u8; 8] {
-    let code = c as u32;
-    match code {
-        0x20..=0x7F => font8x8::legacy::BASIC_LEGACY[code as usize],
-        0xA0..=0xFF => font8x8::legacy::LATIN_LEGACY[(code - 0xA0) as usize],
-        _ => font8x8::legacy::BASIC_LEGACY[b'?' as usize],
-    }
-}
-
-/// Width in pixels of `text` drawn with [`draw_text`] at `scale`.
-pub fn text_width(text: &str, scale: usize) -> usize {
-    text.chars().count() * GLYPH * scale.max(1)
-}
-
-/// Draws `text` with its top-left corner at (`x`, `y`), each glyph pixel a `scale` x `scale`
-/// block; clipped to the image. Characters outside Latin-1 are drawn as '?'.
-pub fn draw_text(img: &mut RgbImage, x: usize, y: usize, text: &str, scale: usize, rgb: [u8; 3]) {
-    let s = scale.max(1);
-    for (i, c) in text.chars().enumerate() {
-        let g = glyph(c);
-        let gx = x + i * GLYPH * s;
-        for (row, bits) in g.iter().enumerate() {
-            for col in 0..GLYPH {
-                if bits & (1 << col) != 0 {
-                    for dy in 0..s {
-                        for dx in 0..s {
-                            img.put(gx + col * s + dx, y + row * s + dy, rgb);
-                        }
-                    }
-                }
-            }
-        }
-    }
-}
 
 fn fill_rect(img: &mut RgbImage, x: usize, y: usize, w: usize, h: usize, rgb: [u8; 3]) {
     for yy in y..y + h {

@@ -8,6 +8,8 @@
 //! well): its metrics on that task are poor, but it exercises two models and `c_A`.
 //! Errors are one line, exit code 1, and create nothing at `--out`.
 
+mod common;
+
 use regolith_quant::calibrate::RangeMethod;
 use regolith_quant::pipeline::{run, Job};
 use serde_json::Value;
@@ -60,19 +62,24 @@ fn fixture() -> &'static (PathBuf, PathBuf) {
             let n = format!("{:04}.png", id.as_u64().unwrap());
             std::fs::copy(data.join("rgb").join(&n), calib.join(&n)).unwrap();
         }
-        let q = run(&Job {
-            onnx: onnx(),
-            calib,
-            method: RangeMethod::MinMax,
-            max_images: None,
-            eval: None,
-            heads: None,
-        })
-        .unwrap();
-        let blob = scratch("blob").with_extension("rgm");
-        std::fs::write(&blob, &q.blob).unwrap();
-        (data, blob)
+        (data, quantize(onnx(), calib, "blob"))
     })
+}
+
+/// Quantizes `onnx` (min/max over the PNGs in `calib`) into the scratch blob `name.rgm`.
+fn quantize(onnx: PathBuf, calib: PathBuf, name: &str) -> PathBuf {
+    let q = run(&Job {
+        onnx,
+        calib,
+        method: RangeMethod::MinMax,
+        max_images: None,
+        eval: None,
+        heads: None,
+    })
+    .unwrap();
+    let blob = scratch(name).with_extension("rgm");
+    std::fs::write(&blob, &q.blob).unwrap();
+    blob
 }
 
 fn stderr(o: &Output) -> String {
@@ -278,7 +285,7 @@ fn metrics_equal_those_computed_from_the_saved_predictions() {
     assert!(out.join("overlays/0002_cost.png").is_file());
     assert!(!out.join("overlays/0003_cost.png").exists());
     let listed = regolith_io::out_dir::verify_manifest(&out, &m).unwrap();
-    let on_disk = common_files(&out);
+    let on_disk = common::tree(&out).len();
     assert_eq!(listed + 1, on_disk, "metrics.json lists every other file");
     for model in m["models"].as_array().unwrap() {
         assert_eq!(model["onnx"]["sha256"].as_str().unwrap().len(), 64);
@@ -296,17 +303,7 @@ fn a_two_head_model_reports_both_tasks() {
     let calib = scratch("calib-mt");
     std::fs::create_dir_all(&calib).unwrap();
     std::fs::copy(data.join("rgb/0000.png"), calib.join("0000.png")).unwrap();
-    let q = run(&Job {
-        onnx: onnx.clone(),
-        calib,
-        method: RangeMethod::MinMax,
-        max_images: None,
-        eval: None,
-        heads: None,
-    })
-    .unwrap();
-    let blob = scratch("blob-mt").with_extension("rgm");
-    std::fs::write(&blob, &q.blob).unwrap();
+    let blob = quantize(onnx.clone(), calib, "blob-mt");
     let out = scratch("two-head");
     let o = regolith()
         .arg("eval")
@@ -347,22 +344,6 @@ fn a_two_head_model_reports_both_tasks() {
         .unwrap();
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("2 heads"), "{}", stderr(&o));
-}
-
-fn common_files(dir: &Path) -> usize {
-    let mut n = 0;
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                n += 1;
-            }
-        }
-    }
-    n
 }
 
 #[test]
@@ -521,4 +502,63 @@ fn a_folder_with_foreign_files_is_refused_without_force() {
         })
         .count();
     assert_eq!(costs, 1, "--overlays 1: one frame's cost picture");
+}
+
+#[test]
+fn without_model_flags_the_embedded_shipped_models_are_run() {
+    // The shipped blob takes 256x256 frames: two of them, one scene.
+    let data = scratch("data-256");
+    let o = regolith()
+        .args([
+            "dataset",
+            "--count",
+            "2",
+            "--size",
+            "256",
+            "--working",
+            "256",
+        ])
+        .args(["--frames-per-scene", "2", "--quiet", "--out"])
+        .arg(&data)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = scratch("embedded");
+    let o = regolith()
+        .args([
+            "eval",
+            "--split",
+            "all",
+            "--quiet",
+            "--overlays",
+            "0",
+            "--data",
+        ])
+        .arg(&data)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let m = json(&out.join("metrics.json"));
+    assert_eq!(m["frames"].as_u64(), Some(2));
+    let models = m["models"].as_array().unwrap();
+    assert_eq!(models.len(), regolith_models::DEFAULT.len());
+    let manifest: Value = serde_json::from_str(regolith_models::MANIFEST).unwrap();
+    for (got, shipped) in models.iter().zip(regolith_models::DEFAULT) {
+        for (kind, ext) in [("blob", "rgm"), ("onnx", "onnx")] {
+            let file = format!("{}.{ext}", shipped.name);
+            assert_eq!(
+                got[kind]["sha256"], manifest["files"][&file]["sha256"],
+                "{file}: metrics.json names another file than the embedded one"
+            );
+        }
+    }
+    // Both tasks come from the shipped heads, with no --task.
+    for task in ["semantic", "roughness"] {
+        for kind in ["int8", "float"] {
+            let acc = m[kind][task]["pixel_accuracy"].as_f64().unwrap();
+            assert!((0.0..=1.0).contains(&acc), "{kind} {task}: {acc}");
+        }
+    }
 }

@@ -19,7 +19,6 @@ pub mod confusion;
 pub mod dataset;
 pub mod models;
 pub mod pictures;
-pub mod sha256;
 
 use confusion::Confusion;
 use dataset::Split;
@@ -287,7 +286,7 @@ pub fn evaluate(opts: &EvalOptions) -> Result<Outcome, String> {
         mkdir(&opts.out.join("predictions"))?;
     }
 
-    let bar = progress_bar(opts.progress, names.len());
+    let bar = regolith_io::progress::frame_bar(opts.progress, names.len());
     let pixels = width * height;
     for (fi, name) in names.iter().enumerate() {
         let rgb = if fi == 0 {
@@ -453,25 +452,6 @@ fn save(
     img.save_png(&out.join(rel)).map_err(|e| e.to_string())?;
     files.push(rel.to_string());
     Ok(())
-}
-
-fn progress_bar(on: bool, n: usize) -> indicatif::ProgressBar {
-    let bar = if on {
-        indicatif::ProgressBar::with_draw_target(
-            Some(n as u64),
-            indicatif::ProgressDrawTarget::stderr(),
-        )
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:40}] {pos}/{len} frames ({per_sec}, eta {eta})",
-        )
-        .expect("valid template")
-        .progress_chars("=> "),
-    );
-    bar
 }
 
 fn q15_mean(sum: u64, n: u64) -> Option<f64> {

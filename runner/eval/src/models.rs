@@ -216,10 +216,19 @@ impl<'a> LoadedModel<'a> {
     pub fn describe(&self) -> Value {
         let p = self.pair;
         json!({
-            "blob": {"name": p.name, "bytes": p.blob.len(), "sha256": crate::sha256::hex(&p.blob)},
-            "onnx": {"name": p.onnx_name, "bytes": p.onnx.len(), "sha256": crate::sha256::hex(&p.onnx)},
+            "blob": {"name": p.name, "bytes": p.blob.len(), "sha256": sha256_hex(&p.blob)},
+            "onnx": {"name": p.onnx_name, "bytes": p.onnx.len(), "sha256": sha256_hex(&p.onnx)},
             "heads": self.heads.iter().map(|h| json!({"task": h.task.name(), "classes": h.classes, "first_channel": h.first_channel})).collect::<Vec<_>>(),
             "arena_bytes": self.view.arena_len(),
         })
     }
+}
+
+/// Lower-case hex SHA-256 of `bytes` (the manifest's and metrics.json's file digests).
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::{Digest, Sha256};
+    Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
 }

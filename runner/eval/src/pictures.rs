@@ -8,8 +8,8 @@ use crate::confusion::Confusion;
 use crate::Task;
 use regolith_core::cost::Cost;
 use regolith_io::png_io::RgbImage;
+use regolith_io::text::{draw_text, GLYPH};
 
-const GLYPH: usize = 8;
 const WHITE: [u8; 3] = [255, 255, 255];
 const BLACK: [u8; 3] = [0, 0, 0];
 /// Colour of unlabelled (255) pixels.
@@ -27,30 +27,6 @@ pub fn palette(task: Task) -> &'static [[u8; 3]] {
         ],
         // LV0 .. LV3: green to red
         Task::Roughness => &[[40, 160, 70], [215, 200, 40], [235, 125, 30], [200, 30, 30]],
-    }
-}
-
-fn glyph(c: char) -> [u8; 8] {
-    let code = c as u32;
-    match code {
-        0x20..=0x7F => font8x8::legacy::BASIC_LEGACY[code as usize],
-        _ => font8x8::legacy::BASIC_LEGACY[b'?' as usize],
-    }
-}
-
-/// Draws `text` (ASCII; others as '?') with its top-left corner at (`x`, `y`), clipped.
-pub fn draw_text(img: &mut RgbImage, x: usize, y: usize, text: &str, scale: usize, rgb: [u8; 3]) {
-    let s = scale.max(1);
-    for (i, c) in text.chars().enumerate() {
-        let g = glyph(c);
-        let gx = x + i * GLYPH * s;
-        for (row, bits) in g.iter().enumerate() {
-            for col in 0..GLYPH {
-                if bits & (1 << col) != 0 {
-                    fill(img, gx + col * s, y + row * s, s, s, rgb);
-                }
-            }
-        }
     }
 }
 

@@ -25,5 +25,7 @@ pub mod npy;
 pub mod out_dir;
 pub mod png_io;
 pub mod pose;
+pub mod progress;
+pub mod text;
 
 pub use error::{FileError, FileErrorKind};

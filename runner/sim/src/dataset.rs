@@ -1298,21 +1298,7 @@ pub fn generate_dataset_part(
         Part::Shard { .. } => Vec::new(),
         Part::Whole | Part::Finalise => contact_sheet_indices(opts),
     };
-    let bar = if progress {
-        indicatif::ProgressBar::with_draw_target(
-            Some(frame_count as u64),
-            indicatif::ProgressDrawTarget::stderr(),
-        )
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:40}] {pos}/{len} frames ({per_sec}, eta {eta})",
-        )
-        .expect("valid template")
-        .progress_chars("=> "),
-    );
+    let bar = regolith_io::progress::frame_bar(progress, frame_count);
     let workers = rayon::current_num_threads();
     let scenes: Vec<usize> = scene_range.clone().collect();
     let mut results: Vec<FrameResult> = Vec::with_capacity(frame_count);
