@@ -26,8 +26,11 @@ run mt8_paper      --task multitask --features 8  --recipe paper
 # The improved recipe with square-root class weights (the inverse-frequency weights are 35x and
 # 150x the common class for big rock and LV3).
 run mt8_sqrt       --task multitask --features 8  --recipe improved --epochs 15 --class-weights sqrt
+# The shipped net: the best of the above (square-root weights), trained longer.
+run mt8_sqrt_e40   --task multitask --features 8  --recipe improved --epochs 40 --class-weights sqrt
 # One net per task under the paper's recipe (the paper's own architecture).
 run sem8_paper     --task semantic  --features 8  --recipe paper
 run rough8_paper   --task roughness --features 8  --recipe paper
-# Width 16 under the improved recipe, 5 epochs (about 3x the time per step of width 8).
-run mt16_improved  --task multitask --features 16 --recipe improved --epochs 5
+# Width 8 against width 16 at the same short budget (5 epochs; a width-16 step takes about 3x as long).
+run mt8_sqrt_e5    --task multitask --features 8  --recipe improved --epochs 5 --class-weights sqrt
+run mt16_sqrt_e5   --task multitask --features 16 --recipe improved --epochs 5 --class-weights sqrt

@@ -237,12 +237,6 @@ fn eval(args: EvalArgs) -> Result<(), String> {
         .as_deref()
         .map(|s| Split::from_name(s).ok_or_else(|| format!("--split {s}: test, val, train or all")))
         .transpose()?;
-    if args.models.is_empty() {
-        return Err(
-            "no embedded default models in this build: give --model FILE.rgm --onnx FILE.onnx [--task TASK]"
-                .into(),
-        );
-    }
     if args.onnx.len() != args.models.len() {
         return Err(format!(
             "{} --model and {} --onnx: give one --onnx (the float model) per --model, in the same order",
@@ -267,6 +261,18 @@ fn eval(args: EvalArgs) -> Result<(), String> {
         regolith_io::bounded::read_capped(p, MAX_MODEL_BYTES, what).map_err(|e| e.to_string())
     };
     let mut models = Vec::new();
+    if args.models.is_empty() {
+        // The shipped models (regolith-models), embedded in this binary.
+        for s in regolith_models::DEFAULT {
+            models.push(ModelPair {
+                name: format!("embedded {}.rgm", s.name),
+                blob: s.blob.into(),
+                onnx_name: format!("embedded {}.onnx", s.name),
+                onnx: s.onnx.into(),
+                task: None,
+            });
+        }
+    }
     for (i, (m, o)) in args.models.iter().zip(&args.onnx).enumerate() {
         let task = match args.tasks.get(i) {
             Some(t) => Some(

@@ -1,0 +1,131 @@
+"""Quantize trained runs and write the shipped model files and their manifest.
+
+For each `--model RUN_NAME:SHIPPED_NAME`: copies RUNS/RUN_NAME.onnx to files/SHIPPED_NAME.onnx,
+quantizes it with regolith-quant on calibration frames from the dataset's TRAIN split only
+(`--calib-frames`, spread over the train scenes), compares int8 with float on validation frames,
+and writes files/SHIPPED_NAME.rgm (+ the quantizer's report). Then writes files/manifest.json:
+the dataset command and seed, each model's recipe and float metrics (from the run's JSON log),
+the quantizer's agreement, and the SHA-256 and size of every file.
+
+  python3 runner/models/ship.py --runs /work/runs --data /work/data/sim670 \
+      --model mt8_improved:appearance_mt8 --quant target/release/regolith-quant
+"""
+import argparse
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import tempfile
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+FILES = os.path.join(HERE, "files")
+
+
+def sha256(path):
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for b in iter(lambda: f.read(1 << 20), b""):
+            h.update(b)
+    return h.hexdigest()
+
+
+def spread(ids, n):
+    """n ids spread evenly over the sorted list (so over many scenes: ids are scene-ordered)."""
+    ids = sorted(ids)
+    if n >= len(ids):
+        return ids
+    return [ids[(2 * k + 1) * len(ids) // (2 * n)] for k in range(n)]
+
+
+def copy_frames(data, ids, dst):
+    os.makedirs(dst)
+    for i in ids:
+        shutil.copy(os.path.join(data, "rgb", f"{i:04d}.png"), os.path.join(dst, f"{i:04d}.png"))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--runs")
+    ap.add_argument("--data")
+    ap.add_argument("--model", action="append", default=[], metavar="RUN:NAME",
+                    help="none: keep the files and manifest, only merge --extra into it")
+    ap.add_argument("--quant", help="the regolith-quant binary")
+    ap.add_argument("--calib-frames", type=int, default=32)
+    ap.add_argument("--eval-frames", type=int, default=16)
+    ap.add_argument("--dataset-command", default="regolith dataset --seed 1 --out DATA  (670 frames, 1024 -> 256)")
+    ap.add_argument("--extra", action="append", default=[],
+                    help="NAME=FILE.json (a regolith eval metrics.json) merged into the manifest under NAME, "
+                         "without its list of written files")
+    a = ap.parse_args()
+    if not a.model:
+        path = os.path.join(FILES, "manifest.json")
+        manifest = json.load(open(path))
+        for extra in a.extra:
+            k, p = extra.split("=", 1)
+            manifest[k] = {kk: v for kk, v in json.load(open(p)).items() if kk != "files"}
+        with open(path, "w") as fh:
+            json.dump(manifest, fh, indent=1)
+            fh.write("\n")
+        return
+    if not (a.runs and a.data and a.quant):
+        ap.error("--model needs --runs, --data and --quant")
+    splits = json.load(open(os.path.join(a.data, "splits.json")))
+    dataset = json.load(open(os.path.join(a.data, "dataset.json")))
+    calib_ids = spread(splits["train"], a.calib_frames)
+    eval_ids = spread(splits["val"], a.eval_frames)
+    os.makedirs(FILES, exist_ok=True)
+    manifest = {
+        "about": "The shipped appearance models of regolith-models (embedded in the runner). Regenerate: "
+                 "runner/models/README.md.",
+        "dataset": {"command": a.dataset_command, "options": dataset,
+                    "splits": {k: len(splits[k]) for k in ("train", "val", "test")}},
+        "calibration": {"split": "train", "frame_ids": calib_ids, "eval_split": "val", "eval_frame_ids": eval_ids},
+        "models": [],
+        "files": {},
+    }
+    with tempfile.TemporaryDirectory() as tmp:
+        calib = os.path.join(tmp, "calib")
+        ev = os.path.join(tmp, "eval")
+        copy_frames(a.data, calib_ids, calib)
+        copy_frames(a.data, eval_ids, ev)
+        for spec in a.model:
+            run, name = spec.split(":")
+            log = json.load(open(os.path.join(a.runs, run + ".json")))
+            onnx = os.path.join(FILES, name + ".onnx")
+            shutil.copy(os.path.join(a.runs, run + ".onnx"), onnx)
+            blob = os.path.join(FILES, name + ".rgm")
+            subprocess.run([a.quant, "--onnx", onnx, "--calib", calib, "--eval", ev, "--out", blob], check=True)
+            report = json.load(open(os.path.join(FILES, name + ".report.json")))
+            manifest["models"].append({
+                "name": name,
+                "run": run,
+                "heads": ",".join(f"{t}:{c}" for t, c in log["heads"]),
+                "features": log["features"],
+                "parameters": log["parameters"],
+                "macs_256": log["macs_256"],
+                "recipe": log["recipe"],
+                "settings": log["settings"],
+                "seed": log["seed"],
+                "torch": log["torch"],
+                "epochs_done": len(log["epochs"]),
+                "train_wall_s": log["train_wall_s"],
+                "float_metrics": {s: {t: {k: v[k] for k in ("pixel_accuracy", "miou", "iou")} for t, v in log[s].items()}
+                                  for s in ("val", "test") if s in log},
+                "quantizer": {k: report[k] for k in ("argmax_agreement", "mean_abs_confidence_diff",
+                                                     "max_abs_confidence_diff", "arena_len", "total_macs",
+                                                     "blob_bytes", "method", "eval") if k in report},
+            })
+    for f in sorted(os.listdir(FILES)):
+        if f == "manifest.json":
+            continue
+        p = os.path.join(FILES, f)
+        manifest["files"][f] = {"bytes": os.path.getsize(p), "sha256": sha256(p)}
+    with open(os.path.join(FILES, "manifest.json"), "w") as fh:
+        json.dump(manifest, fh, indent=1)
+        fh.write("\n")
+    print(json.dumps(manifest["files"], indent=1))
+
+
+if __name__ == "__main__":
+    main()

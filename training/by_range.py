@@ -1,0 +1,59 @@
+"""Accuracy of saved int8 predictions by range (depth) band: where in the frame each task fails.
+
+Reads a dataset (depth/NNNN.png, 16-bit mm; semantic/ and roughness/ labels) and the
+predictions that `regolith eval --save-predictions` wrote (predictions/TASK_NNNN.png), and
+prints per range band the labelled share, pixel accuracy and per-class recall.
+
+  python3 training/by_range.py --data /work/data/sim670 --eval /tmp/eval_test [--json OUT.json]
+"""
+import argparse
+import glob
+import json
+import os
+
+import numpy as np
+from PIL import Image
+
+BANDS_M = [(0, 3), (3, 6), (6, 10), (10, 20), (20, 1e9)]
+NAMES = {"semantic": ["soil", "bedrock", "sand", "big_rock"], "roughness": ["LV0", "LV1", "LV2", "LV3"]}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--data", required=True)
+    ap.add_argument("--eval", required=True)
+    ap.add_argument("--json", default=None)
+    a = ap.parse_args()
+    out = {}
+    for task in ("semantic", "roughness"):
+        conf = np.zeros((len(BANDS_M), 4, 4), np.int64)
+        for p in sorted(glob.glob(os.path.join(a.eval, "predictions", f"{task}_[0-9][0-9][0-9][0-9].png"))):
+            fid = os.path.basename(p)[len(task) + 1:-4]
+            pred = np.asarray(Image.open(p)).astype(np.int64)
+            lab = np.asarray(Image.open(os.path.join(a.data, task, fid + ".png"))).astype(np.int64)
+            depth = np.asarray(Image.open(os.path.join(a.data, "depth", fid + ".png"))).astype(np.float64) / 1000.0
+            ok = (lab != 255) & (depth > 0)
+            for b, (lo, hi) in enumerate(BANDS_M):
+                m = ok & (depth >= lo) & (depth < hi)
+                conf[b] += np.bincount(lab[m] * 4 + pred[m], minlength=16).reshape(4, 4)
+        rows = []
+        total = conf.sum()
+        for b, (lo, hi) in enumerate(BANDS_M):
+            c = conf[b]
+            n = c.sum()
+            if n == 0:
+                continue
+            recall = {NAMES[task][k]: (float(c[k, k] / c[k].sum()) if c[k].sum() else None) for k in range(4)}
+            share = {NAMES[task][k]: float(c[k].sum() / n) for k in range(4)}
+            rows.append({"range_m": [lo, hi if hi < 1e9 else None], "pixel_share": float(n / total),
+                         "pixel_accuracy": float(np.trace(c) / n), "recall": recall, "label_share": share})
+            print(f"{task:9s} {lo:>4.0f}-{'' if hi >= 1e9 else f'{hi:.0f}':>3s} m  {100 * n / total:5.1f} % of pixels  "
+                  f"acc {np.trace(c) / n:.3f}  recall " + " ".join(
+                      f"{k}={'-' if v is None else f'{v:.2f}'}" for k, v in recall.items()))
+        out[task] = rows
+    if a.json:
+        json.dump(out, open(a.json, "w"), indent=1)
+
+
+if __name__ == "__main__":
+    main()
