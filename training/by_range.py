@@ -1,4 +1,5 @@
-"""Accuracy of saved int8 predictions by range (depth) band: where in the frame each task fails.
+"""Accuracy of saved int8 predictions by range (depth) band, and by lighting (low sun below 15
+deg elevation, heavy haze above 0.015 /m, the rest; from meta/NNNN.json): where each task fails.
 
 Reads a dataset (depth/NNNN.png, 16-bit mm; semantic/ and roughness/ labels) and the
 predictions that `regolith eval --save-predictions` wrote (predictions/TASK_NNNN.png), and
@@ -16,6 +17,35 @@ from PIL import Image
 
 BANDS_M = [(0, 3), (3, 6), (6, 10), (10, 20), (20, 1e9)]
 NAMES = {"semantic": ["soil", "bedrock", "sand", "big_rock"], "roughness": ["LV0", "LV1", "LV2", "LV3"]}
+
+
+def lighting_group(meta):
+    l = meta["lighting"]
+    if l["sun_elevation_deg"] < 15:
+        return "low sun (< 15 deg)"
+    if l["haze"] > 0.015:
+        return "heavy haze (> 0.015 /m)"
+    return "other"
+
+
+def by_lighting(a, task):
+    conf = {}
+    for p in sorted(glob.glob(os.path.join(a.eval, "predictions", f"{task}_[0-9][0-9][0-9][0-9].png"))):
+        fid = os.path.basename(p)[len(task) + 1:-4]
+        g = lighting_group(json.load(open(os.path.join(a.data, "meta", fid + ".json"))))
+        pred = np.asarray(Image.open(p)).astype(np.int64)
+        lab = np.asarray(Image.open(os.path.join(a.data, task, fid + ".png"))).astype(np.int64)
+        m = lab != 255
+        c, n = conf.get(g, (np.zeros((4, 4), np.int64), 0))
+        conf[g] = (c + np.bincount(lab[m] * 4 + pred[m], minlength=16).reshape(4, 4), n + 1)
+    rows = {}
+    for g, (c, n) in sorted(conf.items()):
+        tp = np.diag(c).astype(np.float64)
+        union = c.sum(0) + c.sum(1) - np.diag(c)
+        iou = [tp[k] / union[k] for k in range(4) if union[k] > 0]
+        rows[g] = {"frames": n, "pixel_accuracy": float(tp.sum() / c.sum()), "miou": float(np.mean(iou))}
+        print(f"{task:9s} {g:24s} {n:4d} frames  acc {rows[g]['pixel_accuracy']:.3f}  mIoU {rows[g]['miou']:.3f}")
+    return rows
 
 
 def main():
@@ -51,6 +81,7 @@ def main():
                   f"acc {np.trace(c) / n:.3f}  recall " + " ".join(
                       f"{k}={'-' if v is None else f'{v:.2f}'}" for k, v in recall.items()))
         out[task] = rows
+        out[task + "_by_lighting"] = by_lighting(a, task)
     if a.json:
         json.dump(out, open(a.json, "w"), indent=1)
 

@@ -18,7 +18,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 
 def label(log):
-    return f"{log['task']} UNet-{log['features']} {log['recipe']} ({log['steps_done'] / (log['steps_scheduled'] / log['settings']['epochs']):.0f} ep)"
+    epochs = log["steps_done"] / (log["steps_scheduled"] / log["settings"]["epochs"])
+    w = log["settings"].get("class_weights", "inverse")
+    return f"UNet-{log['features']} {log['recipe']}, {w} weights, {epochs:.0f} ep"
 
 
 def main():
@@ -36,7 +38,7 @@ def main():
     for s, r in a.pair:
         ls, lr = json.load(open(s)), json.load(open(r))
         if a.split in ls and a.split in lr:
-            points.append((f"two nets UNet-{ls['features']} {ls['recipe']}", ls["macs_256"] + lr["macs_256"],
+            points.append((f"two nets UNet-{ls['features']} {ls['recipe']}, 15 ep", ls["macs_256"] + lr["macs_256"],
                            {"semantic": ls[a.split]["semantic"]["miou"], "roughness": lr[a.split]["roughness"]["miou"]}))
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     for ax, task in zip(axes, ("semantic", "roughness")):
