@@ -53,25 +53,27 @@ def _to_rgb(img):
     return img[..., :3]
 
 
-def _resize_rgb(rgb, size):
-    h, w = rgb.shape[:2]
-    if (h, w) == (size, size):
-        return rgb
+def _factors(a, size, what):
+    """The integer down-scaling factors (rows, columns) from `a` to size x size."""
+    h, w = a.shape[:2]
     if h % size or w % size:
-        raise ValueError(f"image {w}x{h} is not a multiple of the working size {size}")
-    fy, fx = h // size, w // size
+        raise ValueError(f"{what} {w}x{h} is not a multiple of the working size {size}")
+    return h // size, w // size
+
+
+def _resize_rgb(rgb, size):
+    if rgb.shape[:2] == (size, size):
+        return rgb
+    fy, fx = _factors(rgb, size, "image")
     x = rgb.reshape(size, fy, size, fx, 3).astype(np.uint32).sum(axis=(1, 3))
     n = fy * fx
     return ((x + n // 2) // n).astype(np.uint8)
 
 
 def _resize_label(lab, size):
-    h, w = lab.shape[:2]
-    if (h, w) == (size, size):
+    if lab.shape[:2] == (size, size):
         return lab
-    if h % size or w % size:
-        raise ValueError(f"label {w}x{h} is not a multiple of the working size {size}")
-    fy, fx = h // size, w // size
+    fy, fx = _factors(lab, size, "label")
     # The centre sample of each block (nearest neighbour): labels are never averaged.
     return lab[fy // 2::fy, fx // 2::fx][:size, :size]
 
