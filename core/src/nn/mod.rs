@@ -4,7 +4,7 @@
 //! - [`conv`]: `k x k` convolution, stride 1, same padding (3x3 and 1x1 in the UNet).
 //! - [`pool`]: 2x2 max-pool, stride 2.
 //! - [`upconv`]: 2x2 transposed convolution, stride 2.
-//! - [`concat`]: channel concatenation (a copy; or none at all through channel windows).
+//! - [`mod@concat`]: channel concatenation (a copy; or none at all through channel windows).
 //! - [`head`]: per-pixel argmax and softmax confidence from an offline exp table.
 //! - [`requant`]: per-channel bias, requantization and fused activation;
 //!   [`tensor`]: shapes, layouts, tensor views and `i32` parameter arrays.
