@@ -181,17 +181,9 @@ fn png_size(path: &Path) -> Result<Option<(usize, usize)>, String> {
     if !path.exists() {
         return Ok(None);
     }
-    let file = regolith_io::bounded::open_capped(
-        path,
-        regolith_io::png_io::DEFAULT_MAX_FILE_BYTES,
-        "PNG image",
-    )
-    .map_err(|e| e.to_string())?;
-    let r = png::Decoder::new(std::io::BufReader::new(file))
-        .read_info()
-        .map_err(|e| format!("{}: not a readable PNG: {e}", path.display()))?;
-    let info = r.info();
-    Ok(Some((info.width as usize, info.height as usize)))
+    regolith_io::png_io::read_png_size(path, &ReadLimits::default())
+        .map(Some)
+        .map_err(|e| e.to_string())
 }
 
 /// Reads an 8-bit grey label PNG of exactly `width x height`; `Ok(None)` if the file does
@@ -200,39 +192,7 @@ pub fn read_labels(path: &Path, width: usize, height: usize) -> Result<Option<Ve
     if !path.exists() {
         return Ok(None);
     }
-    let limit = (width * height * 2 + (1 << 20)) as u64;
-    let file =
-        regolith_io::bounded::open_capped(path, limit, "label image").map_err(|e| e.to_string())?;
-    let mut dec = png::Decoder::new(std::io::BufReader::new(file));
-    dec.set_transformations(png::Transformations::IDENTITY);
-    let bad = |what: String| format!("{}: {what}", path.display());
-    let mut r = dec
-        .read_info()
-        .map_err(|e| bad(format!("not a readable PNG: {e}")))?;
-    let info = r.info();
-    let (w, h) = (info.width as usize, info.height as usize);
-    if (w, h) != (width, height) {
-        return Err(bad(format!(
-            "label image is {w}x{h}, the frame is {width}x{height}"
-        )));
-    }
-    if info.color_type != png::ColorType::Grayscale || info.bit_depth != png::BitDepth::Eight {
-        return Err(bad(format!(
-            "label image is {:?} {}-bit, expected 8-bit grey",
-            info.color_type, info.bit_depth as u8
-        )));
-    }
-    let mut buf = vec![0u8; r.output_buffer_size()];
-    let frame = r
-        .next_frame(&mut buf)
-        .map_err(|e| bad(format!("cannot decode: {e}")))?;
-    buf.truncate(frame.buffer_size());
-    if buf.len() != width * height {
-        return Err(bad(format!(
-            "decoded {} bytes, expected {}",
-            buf.len(),
-            width * height
-        )));
-    }
-    Ok(Some(buf))
+    regolith_io::png_io::read_gray8_png_limited(path, &ReadLimits::expecting(width, height))
+        .map(Some)
+        .map_err(|e| e.to_string())
 }

@@ -161,15 +161,8 @@ struct Decoded {
     buf: Vec<u8>,
 }
 
-/// Decodes the first frame of the PNG stream `r`. `out_bytes_per_pixel` is what the caller
-/// allocates per pixel for its own result, counted against the limit with the decoder's buffer.
-fn decode<R: Read>(
-    path: &Path,
-    mut r: R,
-    limits: &ReadLimits,
-    transform: png::Transformations,
-    out_bytes_per_pixel: u64,
-) -> Result<Decoded, FileError> {
+/// Reads and checks the 8-byte PNG signature at the start of `r`.
+fn read_signature<R: Read>(path: &Path, r: &mut R) -> Result<[u8; 8], FileError> {
     let mut sig = [0u8; 8];
     let mut got = 0;
     while got < 8 {
@@ -192,6 +185,32 @@ fn decode<R: Read>(
             "not a PNG file (it does not start with the PNG signature)",
         ));
     }
+    Ok(sig)
+}
+
+/// Width and height from a PNG file's header, without decoding any pixel.
+pub fn read_png_size(path: &Path, limits: &ReadLimits) -> Result<(usize, usize), FileError> {
+    let mut r = open_png(path, limits)?;
+    let sig = read_signature(path, &mut r)?;
+    // The header is the first chunk: the decoder reads no more than it.
+    let mut decoder =
+        png::Decoder::new_with_limits(Cursor::new(sig).chain(r), png::Limits { bytes: 1 << 20 });
+    let info = decoder
+        .read_header_info()
+        .map_err(|e| decode_error(path, e))?;
+    Ok((info.width as usize, info.height as usize))
+}
+
+/// Decodes the first frame of the PNG stream `r`. `out_bytes_per_pixel` is what the caller
+/// allocates per pixel for its own result, counted against the limit with the decoder's buffer.
+fn decode<R: Read>(
+    path: &Path,
+    mut r: R,
+    limits: &ReadLimits,
+    transform: png::Transformations,
+    out_bytes_per_pixel: u64,
+) -> Result<Decoded, FileError> {
+    let sig = read_signature(path, &mut r)?;
     // The png crate's own allocations (metadata chunks, inflate state) stay under this.
     let meta_limit = usize::try_from(limits.max_decoded_bytes.min(64 << 20)).unwrap_or(64 << 20);
     let mut decoder =
@@ -338,6 +357,34 @@ fn decode_rgb<R: Read>(path: &Path, r: R, limits: &ReadLimits) -> Result<RgbImag
         height: d.height,
         data,
     })
+}
+
+/// Reads an 8-bit single-channel grey PNG (class ids, masks): its pixels, row-major, after
+/// the same header checks as the other readers. Any other colour type or depth is refused.
+pub fn read_gray8_png_limited(path: &Path, limits: &ReadLimits) -> Result<Vec<u8>, FileError> {
+    let d = decode(
+        path,
+        open_png(path, limits)?,
+        limits,
+        png::Transformations::IDENTITY,
+        1,
+    )?;
+    if d.src_color != png::ColorType::Grayscale || d.src_depth != png::BitDepth::Eight {
+        return Err(FileError::with_kind(
+            FileErrorKind::Mismatch,
+            path,
+            format!(
+                "this PNG is {} at {} bits per sample, expected 8-bit grey (one id per pixel)",
+                color_name(d.src_color),
+                d.src_depth as u8
+            ),
+        ));
+    }
+    let mut data = Vec::with_capacity(d.width * d.height);
+    for row in 0..d.height {
+        data.extend_from_slice(&d.buf[row * d.line_size..row * d.line_size + d.width]);
+    }
+    Ok(data)
 }
 
 /// Reads a depth PNG: 16-bit single-channel grey, millimetres (REP-118 `16UC1`), 0 = invalid.

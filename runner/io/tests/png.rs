@@ -1,7 +1,8 @@
 //! Tests for `regolith_io::png_io`: PNG reading/writing and its error messages.
 
 use regolith_io::png_io::{
-    read_depth_png, read_rgb_png, write_gray16_png, write_rgb_png, RgbImage,
+    read_depth_png, read_gray8_png_limited, read_png_size, read_rgb_png, write_gray16_png,
+    write_rgb_png, ReadLimits, RgbImage,
 };
 use regolith_io::FileError;
 use std::path::{Path, PathBuf};
@@ -271,4 +272,39 @@ fn rgb_image_helpers() {
     let p = tmp("helper.png");
     img.save_png(&p).unwrap();
     assert_eq!(read_rgb_png(&p).unwrap(), img);
+}
+
+#[test]
+fn gray8_labels_read_back_and_other_layouts_are_refused() {
+    // Written by the png crate directly: 3x2 ids, row-major.
+    let p = tmp("labels.png");
+    let ids = [0u8, 1, 2, 3, 255, 7];
+    raw_png(
+        &p,
+        3,
+        2,
+        png::ColorType::Grayscale,
+        png::BitDepth::Eight,
+        &ids,
+        None,
+    );
+    assert_eq!(read_png_size(&p, &ReadLimits::default()).unwrap(), (3, 2));
+    assert_eq!(
+        read_gray8_png_limited(&p, &ReadLimits::expecting(3, 2)).unwrap(),
+        ids
+    );
+    let e = read_gray8_png_limited(&p, &ReadLimits::expecting(4, 2)).unwrap_err();
+    assert!(e.to_string().contains("4x2 are expected"), "{e}");
+    let rgb = tmp("labels_rgb.png");
+    raw_png(
+        &rgb,
+        1,
+        1,
+        png::ColorType::Rgb,
+        png::BitDepth::Eight,
+        &[1, 2, 3],
+        None,
+    );
+    let e = read_gray8_png_limited(&rgb, &ReadLimits::default()).unwrap_err();
+    assert!(e.to_string().contains("expected 8-bit grey"), "{e}");
 }
