@@ -4,9 +4,9 @@
 use crate::Task;
 use regolith_core::model::blob::ModelView;
 use regolith_core::model::engine::{self, Input};
-use regolith_core::model::HeadTask;
+use regolith_core::model::{HeadInfo, HeadTask};
 use regolith_quant::float_run::FloatRunner;
-use regolith_quant::pipeline::float_classes;
+use regolith_quant::pipeline::float_heads;
 use serde_json::{json, Value};
 use std::borrow::Cow;
 
@@ -36,13 +36,11 @@ pub struct HeadOutput {
     pub float_confidence: Vec<u16>,
 }
 
-/// A head of a model: its task and class count.
+/// A head of a model: its task and its channel window in the output.
 #[derive(Debug, Clone, Copy)]
 pub struct Head {
     pub task: Task,
-    pub classes: usize,
-    /// Its window's first channel in the output.
-    pub first_channel: usize,
+    pub window: HeadInfo,
 }
 
 /// A model ready to run on frames of one size.
@@ -125,11 +123,7 @@ impl<'a> LoadedModel<'a> {
                     info.classes
                 ));
             }
-            heads.push(Head {
-                task,
-                classes: info.classes,
-                first_channel: info.first_channel,
-            });
+            heads.push(Head { task, window: info });
         }
         let o = &pair.onnx_name;
         let net = regolith_quant::onnx_import::load_bytes(&pair.onnx, o)?;
@@ -185,19 +179,13 @@ impl<'a> LoadedModel<'a> {
                 self.pair.onnx_name, self.channels
             ));
         }
+        // Each head's window, head-major like the engine's output; a softmax over the window
+        // unless the graph ends in one (single head only, checked at load).
+        let windows: Vec<HeadInfo> = self.heads.iter().map(|h| h.window).collect();
+        let float = float_heads(&values, fc, &windows, self.float_softmax);
         let mut out = Vec::with_capacity(heads);
         for (i, h) in self.heads.iter().enumerate() {
-            // The head's channel window of every pixel; a softmax over the window unless the
-            // graph ends in one (single head only, checked at load).
-            let window: Vec<f32> = values
-                .chunks_exact(fc)
-                .flat_map(|px| {
-                    px[h.first_channel..h.first_channel + h.classes]
-                        .iter()
-                        .copied()
-                })
-                .collect();
-            let fcls = float_classes(&window, h.classes, self.float_softmax);
+            let fcls = &float[i * n..(i + 1) * n];
             out.push(HeadOutput {
                 task: h.task,
                 int8_classes: classes[i * n..(i + 1) * n].to_vec(),
@@ -218,7 +206,7 @@ impl<'a> LoadedModel<'a> {
         json!({
             "blob": {"name": p.name, "bytes": p.blob.len(), "sha256": sha256_hex(&p.blob)},
             "onnx": {"name": p.onnx_name, "bytes": p.onnx.len(), "sha256": sha256_hex(&p.onnx)},
-            "heads": self.heads.iter().map(|h| json!({"task": h.task.name(), "classes": h.classes, "first_channel": h.first_channel})).collect::<Vec<_>>(),
+            "heads": self.heads.iter().map(|h| json!({"task": h.task.name(), "classes": h.window.classes, "first_channel": h.window.first_channel})).collect::<Vec<_>>(),
             "arena_bytes": self.view.arena_len(),
         })
     }
