@@ -19,6 +19,15 @@ BANDS_M = [(0, 3), (3, 6), (6, 10), (10, 20), (20, 1e9)]
 NAMES = {"semantic": ["soil", "bedrock", "sand", "big_rock"], "roughness": ["LV0", "LV1", "LV2", "LV3"]}
 
 
+def saved_frames(a, task):
+    """(frame id, int8 prediction, label) of every saved prediction of `task`, as int64 maps."""
+    for p in sorted(glob.glob(os.path.join(a.eval, "predictions", f"{task}_[0-9][0-9][0-9][0-9].png"))):
+        fid = os.path.basename(p)[len(task) + 1:-4]
+        pred = np.asarray(Image.open(p)).astype(np.int64)
+        lab = np.asarray(Image.open(os.path.join(a.data, task, fid + ".png"))).astype(np.int64)
+        yield fid, pred, lab
+
+
 def lighting_group(meta):
     l = meta["lighting"]
     if l["sun_elevation_deg"] < 15:
@@ -30,11 +39,8 @@ def lighting_group(meta):
 
 def by_lighting(a, task):
     conf = {}
-    for p in sorted(glob.glob(os.path.join(a.eval, "predictions", f"{task}_[0-9][0-9][0-9][0-9].png"))):
-        fid = os.path.basename(p)[len(task) + 1:-4]
+    for fid, pred, lab in saved_frames(a, task):
         g = lighting_group(json.load(open(os.path.join(a.data, "meta", fid + ".json"))))
-        pred = np.asarray(Image.open(p)).astype(np.int64)
-        lab = np.asarray(Image.open(os.path.join(a.data, task, fid + ".png"))).astype(np.int64)
         m = lab != 255
         c, n = conf.get(g, (np.zeros((4, 4), np.int64), 0))
         conf[g] = (c + np.bincount(lab[m] * 4 + pred[m], minlength=16).reshape(4, 4), n + 1)
@@ -57,10 +63,7 @@ def main():
     out = {}
     for task in ("semantic", "roughness"):
         conf = np.zeros((len(BANDS_M), 4, 4), np.int64)
-        for p in sorted(glob.glob(os.path.join(a.eval, "predictions", f"{task}_[0-9][0-9][0-9][0-9].png"))):
-            fid = os.path.basename(p)[len(task) + 1:-4]
-            pred = np.asarray(Image.open(p)).astype(np.int64)
-            lab = np.asarray(Image.open(os.path.join(a.data, task, fid + ".png"))).astype(np.int64)
+        for fid, pred, lab in saved_frames(a, task):
             depth = np.asarray(Image.open(os.path.join(a.data, "depth", fid + ".png"))).astype(np.float64) / 1000.0
             ok = (lab != 255) & (depth > 0)
             for b, (lo, hi) in enumerate(BANDS_M):
