@@ -211,6 +211,11 @@ impl Extrinsics {
             micromath::F32Ext::sin(t) as f64,
             micromath::F32Ext::cos(t) as f64,
         );
+        // micromath's sine and cosine are approximations whose squares need not sum to 1
+        // within the orthonormality tolerance; scaling both onto the unit circle makes the
+        // rotation orthonormal to f64 rounding (the angle keeps micromath's accuracy).
+        let norm = micromath::F32Ext::sqrt((s * s + c * c) as f32) as f64;
+        let (s, c) = (s / norm, c / norm);
         // Columns: optical x -> -y (right), optical y -> down, optical z -> forward-down.
         let rot = [[0.0, -s, c], [-1.0, 0.0, 0.0], [0.0, -c, -s]];
         Self::from_f64(rot, [forward_m as f64, 0.0, height_m as f64])

@@ -111,6 +111,8 @@ pub enum ConfigError {
     },
     /// The downscale factor is zero or too large.
     Downscale(Bound),
+    /// The hybrid pipeline's CRC re-check period is zero.
+    Integrity(Bound),
     /// The downscale factor does not divide the image size.
     DownscaleDivides {
         /// The factor.
@@ -203,7 +205,8 @@ impl core::fmt::Display for ConfigError {
             | ConfigError::NotFinite(b)
             | ConfigError::NormalWindow(b)
             | ConfigError::Grid(b)
-            | ConfigError::Downscale(b) => write!(f, "{b}"),
+            | ConfigError::Downscale(b)
+            | ConfigError::Integrity(b) => write!(f, "{b}"),
             ConfigError::Rotation { fault } => match fault {
                 RotationFault::Entry => {
                     write!(f, "rotation: an entry is not finite or not within [-1, 1]")

@@ -23,6 +23,16 @@ impl Weights {
         second: 16384,
     };
 
+    /// `(first, 32768 - first)` in Q15, usable in constants; `first` above 32768 is taken
+    /// as 32768 (1.0).
+    pub const fn from_q15(first: u16) -> Self {
+        let first = if first > 32768 { 32768 } else { first };
+        Weights {
+            first,
+            second: 32768 - first,
+        }
+    }
+
     /// Validated Q15 weights: `first + second` must be 32768.
     pub fn new(first: u16, second: u16) -> Result<Self, ConfigError> {
         if first as u32 + second as u32 != 32768 {

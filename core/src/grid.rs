@@ -149,14 +149,37 @@ pub fn aggregate(
     scratch: &mut [CellAccumulator],
     cells: &mut [Cost],
 ) -> Result<usize, Error> {
+    check_len(BufferKind::PixelCosts, pixel_cells.len(), pixel_costs.len())?;
+    aggregate_iter(
+        config,
+        pixel_cells,
+        pixel_costs.iter().copied(),
+        scratch,
+        cells,
+    )
+}
+
+/// [`aggregate`] over costs computed on the fly, one per entry of `pixel_cells` (the
+/// hybrid pipeline derives appearance costs from class and confidence this way, without a
+/// per-pixel cost layer). Costs beyond the table's length are ignored.
+pub fn aggregate_iter<I: Iterator<Item = Cost>>(
+    config: &GridConfig,
+    pixel_cells: &[u32],
+    pixel_costs: I,
+    scratch: &mut [CellAccumulator],
+    cells: &mut [Cost],
+) -> Result<usize, Error> {
     config.validate()?;
     let n = config.cells();
-    check_len(BufferKind::PixelCosts, pixel_cells.len(), pixel_costs.len())?;
     check_len(BufferKind::Cells, n, cells.len())?;
     check_scratch(n, scratch.len())?;
-    let acc = &mut scratch[..n];
+    let acc = scratch.get_mut(..n).ok_or(Error::BufferLength {
+        buffer: BufferKind::Scratch,
+        expected: n,
+        actual: 0,
+    })?;
     acc.fill(CellAccumulator::default());
-    for (&c, &cost) in pixel_cells.iter().zip(pixel_costs.iter()) {
+    for (&c, cost) in pixel_cells.iter().zip(pixel_costs) {
         if c == NO_CELL || !cost.is_known() {
             continue;
         }
@@ -173,13 +196,18 @@ pub fn aggregate(
     }
     let mut known = 0usize;
     for (out, a) in cells.iter_mut().zip(acc.iter()) {
-        *out = if a.count == 0 {
-            Cost::UNKNOWN
-        } else {
-            known += 1;
-            match config.aggregation {
-                Aggregation::Mean => Cost(((a.sum + a.count as u64 / 2) / a.count as u64) as u16),
-                Aggregation::Max => Cost(a.sum as u16),
+        *out = match (
+            config.aggregation,
+            core::num::NonZeroU64::new(a.count as u64),
+        ) {
+            (_, None) => Cost::UNKNOWN,
+            (Aggregation::Mean, Some(count)) => {
+                known += 1;
+                Cost(((a.sum + count.get() / 2) / count) as u16)
+            }
+            (Aggregation::Max, Some(_)) => {
+                known += 1;
+                Cost(a.sum as u16)
             }
         };
     }

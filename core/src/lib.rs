@@ -42,6 +42,7 @@ pub mod grid;
 pub mod model;
 pub mod nn;
 pub mod normals;
+pub mod pipeline;
 pub mod quant;
 pub mod slope;
 pub mod slope_cost;

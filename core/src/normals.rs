@@ -196,6 +196,49 @@ pub fn estimate_normals(
     scratch: &mut [WindowMoments],
     normals: &mut [Normal],
 ) -> Result<usize, Error> {
+    let out_len = normals.len();
+    walk(
+        points,
+        width,
+        height,
+        config,
+        scratch,
+        Some(out_len),
+        |i, n| {
+            if let Some(o) = normals.get_mut(i) {
+                *o = n;
+            }
+        },
+    )
+}
+
+/// [`estimate_normals`] handing each pixel's normal to `sink(pixel index, normal)` in
+/// row-major order instead of storing it, so a caller that only needs something derived
+/// from the normal (the hybrid pipeline keeps the slope cost) needs no normal layer.
+///
+/// Returns the number of known normals.
+pub fn for_each_normal<F: FnMut(usize, Normal)>(
+    points: &[Point],
+    width: usize,
+    height: usize,
+    config: &NormalConfig,
+    scratch: &mut [WindowMoments],
+    sink: F,
+) -> Result<usize, Error> {
+    walk(points, width, height, config, scratch, None, sink)
+}
+
+/// The window walk behind both; `out_len` is checked against the pixel count with the
+/// other shapes, before any output.
+fn walk<F: FnMut(usize, Normal)>(
+    points: &[Point],
+    width: usize,
+    height: usize,
+    config: &NormalConfig,
+    scratch: &mut [WindowMoments],
+    out_len: Option<usize>,
+    mut sink: F,
+) -> Result<usize, Error> {
     config.validate()?;
     let max = crate::camera::MAX_DIMENSION as usize;
     for (field, v) in [("image width (px)", width), ("image height (px)", height)] {
@@ -206,43 +249,49 @@ pub fn estimate_normals(
         }
     }
     check_len(BufferKind::Points, width * height, points.len())?;
-    check_len(BufferKind::Normals, width * height, normals.len())?;
+    if let Some(n) = out_len {
+        check_len(BufferKind::Normals, width * height, n)?;
+    }
     check_scratch(width, scratch.len())?;
-    let cols = &mut scratch[..width];
+    let cols = scratch.get_mut(..width).ok_or(Error::BufferLength {
+        buffer: BufferKind::Scratch,
+        expected: width,
+        actual: 0,
+    })?;
     let r = config.radius_px as usize;
+    let row_at = |v: usize| points.get(v * width..(v + 1) * width);
     cols.fill(WindowMoments::ZERO);
     // Rows 0..r enter before the first output row.
     for row in points.chunks_exact(width).take(r) {
         add_row(cols, row);
     }
     let mut known = 0usize;
-    for v in 0..height {
-        if v + r < height {
-            add_row(cols, &points[(v + r) * width..(v + r + 1) * width]);
+    for (v, prow) in points.chunks_exact(width).enumerate() {
+        // The row r below enters (none past the bottom); the row r + 1 above leaves.
+        if let Some(entering) = row_at(v + r) {
+            add_row(cols, entering);
         }
-        if v > r {
-            let leaving = v - r - 1;
-            sub_row(cols, &points[leaving * width..(leaving + 1) * width]);
+        if let Some(leaving) = v.checked_sub(r + 1).and_then(row_at) {
+            sub_row(cols, leaving);
         }
-        let prow = &points[v * width..(v + 1) * width];
-        let nrow = &mut normals[v * width..(v + 1) * width];
         let mut win = WindowMoments::ZERO;
         for c in cols.iter().take(r) {
             win.add(c);
         }
-        for u in 0..width {
-            if u + r < width {
-                win.add(&cols[u + r]);
+        for (u, p) in prow.iter().enumerate() {
+            if let Some(c) = cols.get(u + r) {
+                win.add(c);
             }
-            if u > r {
-                win.sub(&cols[u - r - 1]);
+            if let Some(c) = u.checked_sub(r + 1).and_then(|k| cols.get(k)) {
+                win.sub(c);
             }
-            nrow[u] = if prow[u].is_valid() {
+            let n = if p.is_valid() {
                 normal_from_moments(&win, config.min_neighbours)
             } else {
                 Normal::UNKNOWN
             };
-            known += nrow[u].is_known() as usize;
+            known += n.is_known() as usize;
+            sink(v * width + u, n);
         }
     }
     Ok(known)
