@@ -22,7 +22,7 @@ W=$(mktemp -d "${TMPDIR:-/tmp}/regolith-hostile.XXXXXX")
 trap 'rm -rf "$W"' EXIT
 
 # A user frame to start from: the exported sample (1024 x 1024).
-"$BIN" run --repeat 1 --out "$W/sample" >/dev/null 2>&1 || { echo "cannot make the sample frame" >&2; exit 2; }
+"$BIN" run --geometry-only --repeat 1 --out "$W/sample" >/dev/null 2>&1 || { echo "cannot make the sample frame" >&2; exit 2; }
 S="$W/sample/sample_input"
 
 python3 - "$W" "$S/camera.json" <<'EOF'

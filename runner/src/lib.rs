@@ -2,6 +2,10 @@
 
 pub mod frame_input;
 pub mod geometry_run;
+pub mod hybrid_command;
+pub mod hybrid_report;
+pub mod hybrid_run;
 pub mod options;
 pub mod picture;
 pub mod report;
+pub mod sim_frame;

@@ -42,10 +42,21 @@ enum AggregationArg {
     Max,
 }
 
+#[derive(Clone, Copy, ValueEnum)]
+enum OneSidedArg {
+    /// c_H unknown where only one side saw the cell.
+    Strict,
+    /// c_H = the known side's cost there.
+    UseKnown,
+}
+
 #[derive(Subcommand)]
 enum Command {
-    /// Process one RGB-D frame (the built-in analytic scene unless --rgb/--depth/--camera
-    /// are given) and write summary.json, pictures and .npy layers into --out.
+    /// Run the hybrid pipeline (appearance networks + geometry, fused) on one RGB-D frame
+    /// (the built-in simulated frame unless --rgb/--depth/--camera or --frames are given) and
+    /// write summary.json, pictures (hybrid_grid.png is the map) and .npy layers into --out.
+    /// With --geometry-only: the geometry half alone (on the built-in analytic scene with its
+    /// slope truth unless a frame is given).
     Run {
         /// Output directory (created if missing).
         #[arg(long)]
@@ -101,6 +112,42 @@ enum Command {
         /// (they are left alone; regolith run's own files are cleared first).
         #[arg(long)]
         force: bool,
+        /// The geometry half only (no networks); without a frame, the built-in analytic scene
+        /// with its slope truth.
+        #[arg(long)]
+        geometry_only: bool,
+        /// A folder of frames in the layout `regolith dataset` writes (rgb/NNNN.png,
+        /// depth/NNNN.png, meta/NNNN_camera.json): every frame, outputs in --out/NNNN/.
+        #[arg(long, conflicts_with_all = ["rgb", "depth", "camera", "geometry_only"])]
+        frames: Option<PathBuf>,
+        /// Int8 model blob (.rgm): one multitask model, or two (semantic, then roughness);
+        /// default: the shipped model embedded in this binary.
+        #[arg(
+            long = "model",
+            value_name = "FILE.rgm",
+            conflicts_with = "geometry_only"
+        )]
+        models: Vec<PathBuf>,
+        /// w_S of c_A = w_S c_sem + (1 - w_S) c_rough, 0..=1 (rounded to Q15).
+        #[arg(long, default_value_t = 0.7, value_parser = options::parse_weight)]
+        w_semantic: f64,
+        /// w_A of c_H = w_A c_A + (1 - w_A) c_G, 0..=1 (rounded to Q15).
+        #[arg(long, default_value_t = 0.5, value_parser = options::parse_weight)]
+        w_appearance: f64,
+        /// c_H of a cell only one side saw.
+        #[arg(long, value_enum, default_value_t = OneSidedArg::Strict)]
+        one_sided: OneSidedArg,
+        /// Re-check the model blobs' CRC every this many frames, 1..=1000000.
+        #[arg(long, default_value_t = 1,
+              value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+        integrity_period: u32,
+        /// Built-in simulated frame: its index in the held-out simulated set.
+        #[arg(long, default_value_t = 0,
+              value_parser = RangedU64ValueParser::<usize>::new().range(0..=9999))]
+        sim_frame: usize,
+        /// Print less (no progress bar, no summary line).
+        #[arg(long)]
+        quiet: bool,
     },
     /// Render the synthetic training set (paper Section 3.2): RGB, depth, semantic and roughness
     /// labels, true slope and metadata per frame at working resolution, plus splits.json,
@@ -435,6 +482,15 @@ fn run(cmd: Command) -> Result<(), String> {
         seed,
         repeat,
         force,
+        geometry_only,
+        frames,
+        models,
+        w_semantic,
+        w_appearance,
+        one_sided,
+        integrity_period,
+        sim_frame,
+        quiet,
     } = cmd
     else {
         return Err("not a run command".into());
@@ -447,6 +503,48 @@ fn run(cmd: Command) -> Result<(), String> {
         AggregationArg::Max => Aggregation::Max,
     };
     let grid = options::grid_config(grid_m, resolution_m, aggregation)?;
+    if !geometry_only {
+        use regolith_runner::hybrid_command::{run_hybrid, HybridArgs, Source};
+        let source = match (rgb, depth, camera, frames) {
+            (Some(rgb), Some(depth), Some(camera), _) => Source::User { rgb, depth, camera },
+            (_, _, _, Some(dir)) => Source::Folder(dir),
+            _ => Source::Sim {
+                seed: regolith_runner::sim_frame::SIM_SEED,
+                index: sim_frame,
+            },
+        };
+        let placeholder = regolith_core::camera::Camera {
+            intrinsics: regolith_core::camera::Intrinsics::from_f64(1, 1, 1.0, 1.0, 0.0, 0.0)
+                .map_err(|e| e.to_string())?,
+            extrinsics: regolith_core::camera::Extrinsics::from_f64(
+                [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+                [0.0; 3],
+            )
+            .map_err(|e| e.to_string())?,
+        };
+        return run_hybrid(HybridArgs {
+            out,
+            source,
+            downscale: factor,
+            geometry: GeometryConfig {
+                camera: placeholder,
+                normals,
+                slope_cost,
+                grid,
+            },
+            w_semantic,
+            w_appearance,
+            one_sided: match one_sided {
+                OneSidedArg::Strict => regolith_core::fusion::UnknownPolicy::Strict,
+                OneSidedArg::UseKnown => regolith_core::fusion::UnknownPolicy::UseKnown,
+            },
+            integrity_period,
+            models,
+            repeat,
+            force,
+            quiet,
+        });
+    }
     let user = match (rgb, depth, camera) {
         (Some(r), Some(d), Some(c)) => {
             options::check_out_dir(&out, &[("--rgb", &r), ("--depth", &d), ("--camera", &c)])?;

@@ -153,7 +153,7 @@ pub const RUN_OUTPUTS: &[&str] = &[
 pub const RUN_MANIFEST: &str = "summary.json";
 
 fn run_owns(rel: &str) -> bool {
-    RUN_OUTPUTS.contains(&rel)
+    RUN_OUTPUTS.contains(&rel) || crate::hybrid_command::hybrid_owns(rel)
 }
 
 /// The output set of `regolith run` for `regolith_io::out_dir`.

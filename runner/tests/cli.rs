@@ -22,7 +22,7 @@ fn summary(dir: &Path) -> serde_json::Value {
 fn sample_run_writes_outputs_and_meets_accuracy_then_user_frame_reproduces_it() {
     let a = fresh_dir("sample");
     let st = regolith()
-        .args(["run", "--repeat", "1", "--out"])
+        .args(["run", "--geometry-only", "--repeat", "1", "--out"])
         .arg(&a)
         .status()
         .expect("runs");
@@ -54,7 +54,7 @@ fn sample_run_writes_outputs_and_meets_accuracy_then_user_frame_reproduces_it() 
     let b = fresh_dir("user");
     let inp = a.join("sample_input");
     let st = regolith()
-        .args(["run", "--repeat", "1", "--out"])
+        .args(["run", "--geometry-only", "--repeat", "1", "--out"])
         .arg(&b)
         .arg("--rgb")
         .arg(inp.join("rgb.png"))
@@ -84,7 +84,7 @@ fn bad_inputs_give_errors_naming_the_file() {
     let cam = dir.join("camera.json");
     std::fs::write(&cam, b"{\"width\": 4}").unwrap();
     let out = regolith()
-        .args(["run", "--out"])
+        .args(["run", "--geometry-only", "--out"])
         .arg(dir.join("o"))
         .arg("--rgb")
         .arg(&not_png)
@@ -99,7 +99,7 @@ fn bad_inputs_give_errors_naming_the_file() {
     assert!(err.contains("camera.json"), "{err}");
 
     let out = regolith()
-        .args(["run", "--out"])
+        .args(["run", "--geometry-only", "--out"])
         .arg(dir.join("o2"))
         .args(["--t-soft-deg", "80", "--t-deg", "70"])
         .output()

@@ -23,7 +23,7 @@ fn user_files() -> &'static Path {
     DIR.get_or_init(|| {
         let d = scratch("sample");
         let out = regolith()
-            .args(["run", "--repeat", "1", "--out"])
+            .args(["run", "--geometry-only", "--repeat", "1", "--out"])
             .arg(&d)
             .output()
             .expect("runs");
@@ -67,6 +67,11 @@ fn refused(sub: &str, args: &[&str], needles: &[&str]) -> String {
     let out_dir = scratch(&format!("out{}", N.fetch_add(1, Ordering::Relaxed)));
     let out: Output = regolith()
         .arg(sub)
+        .args(if sub == "run" {
+            &["--geometry-only"][..]
+        } else {
+            &[]
+        })
         .arg("--out")
         .arg(&out_dir)
         .args(args)
@@ -166,6 +171,7 @@ fn a_grid_of_whole_cells_is_used_exactly() {
     let out = regolith()
         .args([
             "run",
+            "--geometry-only",
             "--repeat",
             "1",
             "--grid-m",
@@ -324,7 +330,7 @@ fn out_that_would_overwrite_an_input_is_refused() {
         i.join("camera.json"),
     ] {
         let o = regolith()
-            .args(["run", "--repeat", "1", "--out"])
+            .args(["run", "--geometry-only", "--repeat", "1", "--out"])
             .arg(&out)
             .args(&a)
             .output()

@@ -602,6 +602,7 @@ fn cli_dataset_frame_runs_through_regolith_run() {
     let run = d.join("run");
     let out = std::process::Command::new(exe)
         .arg("run")
+        .arg("--geometry-only")
         .arg("--rgb")
         .arg(d.join("rgb/0001.png"))
         .arg("--depth")

@@ -129,7 +129,7 @@ fn without_timings(mut s: Value) -> Value {
 #[test]
 fn killed_runs_never_leave_a_manifest_beside_a_broken_file() {
     let _serial = serial();
-    let args = ["run", "--repeat", "1"];
+    let args = ["run", "--geometry-only", "--repeat", "1"];
     let clean = tmp("run-clean");
     let t = run_clean(&args, &clean);
     let reference = without_timings(read_manifest(&clean, "summary.json").unwrap());
@@ -144,7 +144,14 @@ fn killed_runs_never_leave_a_manifest_beside_a_broken_file() {
         // Two window radii give different layers, so a manifest left from the other one would
         // not match the files beside it.
         let radius = ["2", "3"][rng.below(2) as usize];
-        let args = ["run", "--repeat", "1", "--radius", radius];
+        let args = [
+            "run",
+            "--geometry-only",
+            "--repeat",
+            "1",
+            "--radius",
+            radius,
+        ];
         killed += run_killed(&args, &dir, delay) as usize;
         check_every_file_parses(&dir);
         if let Some(m) = read_manifest(&dir, "summary.json") {
@@ -319,7 +326,7 @@ fn dataset_with_other_options_is_refused_and_force_clears_it() {
 #[test]
 fn run_refuses_foreign_files_and_force_keeps_them() {
     let _serial = serial();
-    let args = ["run", "--repeat", "1"];
+    let args = ["run", "--geometry-only", "--repeat", "1"];
     let dir = tmp("run-foreign");
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("notes.txt"), b"mine").unwrap();
@@ -354,7 +361,7 @@ fn run_refuses_foreign_files_and_force_keeps_them() {
         }
     }
     let out = Command::new(env!("CARGO_BIN_EXE_regolith"))
-        .args(["run", "--repeat", "1", "--out"])
+        .args(["run", "--geometry-only", "--repeat", "1", "--out"])
         .arg(&copy)
         .arg("--rgb")
         .arg(s("rgb.png"))

@@ -429,7 +429,8 @@ fn every_wrong_buffer_is_named_before_anything_runs() {
         named(b.process(&mut p, &rgb, &depth[1..]).unwrap_err()),
         BufferKind::Depth
     );
-    let cases: [(fn(&mut Bufs), BufferKind); 7] = [
+    type Spoil = fn(&mut Bufs);
+    let cases: [(Spoil, BufferKind); 7] = [
         (|b| b.labels.push(0), BufferKind::Classes),
         (
             |b| {
