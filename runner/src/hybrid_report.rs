@@ -68,6 +68,53 @@ pub fn grid_display(g: &GridConfig, costs: &[Cost]) -> (usize, usize, Vec<f32>) 
     (cy, cx, out)
 }
 
+/// A cost grid as seen from above (forward up), colour-mapped with a scale, base_link marked.
+pub fn grid_picture(
+    g: &GridConfig,
+    costs: &[Cost],
+    title: &str,
+    unknown_label: &str,
+    ticks: &[f32],
+) -> RgbImage {
+    let res_note = format!(
+        "{} x {} cells of {} mm, {} per cell",
+        g.cells_x,
+        g.cells_y,
+        g.resolution_mm,
+        match g.aggregation {
+            Aggregation::Mean => "mean",
+            Aggregation::Max => "max",
+        }
+    );
+    let notes = [
+        "forward (+x) is up, left (+y) is left",
+        "white cross: base_link",
+        res_note.as_str(),
+    ];
+    let (gw, gh, values) = grid_display(g, costs);
+    let spec = PictureSpec {
+        title,
+        units: "cost",
+        min: 0.0,
+        max: 1.0,
+        colormap: Colormap::CostGreenRed,
+        ticks,
+        scale: (500 / gw.max(gh)).clamp(1, 8),
+        unknown_label,
+        flip_vertical: false,
+        notes: &notes,
+    };
+    let field = Field {
+        width: gw,
+        height: gh,
+        values: &values,
+    };
+    let mut img = render_picture(&field, &spec);
+    let (mx, my) = field_to_picture(&field, &spec, gw as f32 / 2.0, gh as f32 / 2.0);
+    draw_marker(&mut img, mx, my, [255, 255, 255]);
+    img
+}
+
 /// The class map blended half and half over the RGB.
 fn overlay(task: Task, rgb: &[u8], classes: &[u8], w: usize, h: usize) -> RgbImage {
     let pal = palette(task);
@@ -151,46 +198,15 @@ pub fn write_hybrid_outputs(
         },
     )
     .save_png(&dir.join("slope_cost.png"))?;
-    let res_note = format!(
-        "{} x {} cells of {} mm, {} per cell",
-        g.cells_x,
-        g.cells_y,
-        g.resolution_mm,
-        match g.aggregation {
-            Aggregation::Mean => "mean",
-            Aggregation::Max => "max",
-        }
-    );
-    let notes = [
-        "forward (+x) is up, left (+y) is left",
-        "white cross: base_link",
-        res_note.as_str(),
-    ];
-    let (gw, gh) = (g.cells_y as usize, g.cells_x as usize);
-    let gscale = (500 / gw.max(gh)).clamp(1, 8);
     for layer in GridLayer::ALL {
-        let (gw, gh, values) = grid_display(&g, run.grid(layer));
-        let spec = PictureSpec {
-            title: grid_title(layer),
-            units: "cost",
-            min: 0.0,
-            max: 1.0,
-            colormap: Colormap::CostGreenRed,
-            ticks: &cost_ticks,
-            scale: gscale,
-            unknown_label: "unknown",
-            flip_vertical: false,
-            notes: &notes,
-        };
-        let field = Field {
-            width: gw,
-            height: gh,
-            values: &values,
-        };
-        let mut img = render_picture(&field, &spec);
-        let (mx, my) = field_to_picture(&field, &spec, gw as f32 / 2.0, gh as f32 / 2.0);
-        draw_marker(&mut img, mx, my, [255, 255, 255]);
-        img.save_png(&dir.join(format!("{}_grid.png", layer.name())))?;
+        grid_picture(
+            &g,
+            run.grid(layer),
+            grid_title(layer),
+            "unknown",
+            &cost_ticks,
+        )
+        .save_png(&dir.join(format!("{}_grid.png", layer.name())))?;
     }
     write_npy(&dir.join("semantic_class.npy"), &[h, w], sem)?;
     write_npy(&dir.join("roughness_level.npy"), &[h, w], rough)?;

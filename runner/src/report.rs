@@ -2,7 +2,7 @@
 
 use crate::frame_input::{Frame, Truth};
 use crate::geometry_run::{GeometryRun, StageTimes};
-use crate::picture::{draw_marker, render_picture, Colormap, Field, PictureSpec};
+use crate::picture::{render_picture, Colormap, Field, PictureSpec};
 use regolith_core::geometry::GeometryStats;
 use regolith_core::grid::NO_CELL;
 use regolith_io::npy::write_npy;
@@ -110,20 +110,6 @@ pub fn slope_error_report(run: &GeometryRun, truth: &Truth) -> Value {
 
 fn save(img: &RgbImage, path: &Path) -> Result<(), FileError> {
     img.save_png(path)
-}
-
-/// Display field of the grid: forward (+x) up, left (+y) left, as seen from above.
-fn grid_display(run: &GeometryRun) -> (usize, usize, Vec<f32>) {
-    let g = &run.config.grid;
-    let (cx, cy) = (g.cells_x as usize, g.cells_y as usize);
-    let mut out = vec![f32::NAN; cx * cy];
-    for row in 0..cx {
-        for col in 0..cy {
-            let (x_idx, y_idx) = (cx - 1 - row, cy - 1 - col);
-            out[row * cy + col] = run.grid[y_idx * cx + x_idx].to_f32().unwrap_or(f32::NAN);
-        }
-    }
-    (cy, cx, out)
 }
 
 /// Every file `regolith run` writes into `--out` (besides `summary.json`, its manifest).
@@ -236,44 +222,13 @@ pub fn write_outputs(
     note("pixel_cost.png");
 
     let g = run.config.grid;
-    let (gw, gh, gd) = grid_display(run);
-    let gscale = (500 / gw.max(gh)).clamp(1, 8);
-    let res_note = format!(
-        "{} x {} cells of {} mm, {} per cell",
-        g.cells_x,
-        g.cells_y,
-        g.resolution_mm,
-        match g.aggregation {
-            regolith_core::grid::Aggregation::Mean => "mean",
-            regolith_core::grid::Aggregation::Max => "max",
-        }
+    let img = crate::hybrid_report::grid_picture(
+        &g,
+        &run.grid,
+        "Geometry cost grid (robot-centric)",
+        "unknown (no points)",
+        &cost_ticks,
     );
-    let notes = [
-        "forward (+x) is up, left (+y) is left",
-        "white cross: base_link",
-        res_note.as_str(),
-    ];
-    let spec = PictureSpec {
-        title: "Geometry cost grid (robot-centric)",
-        units: "cost",
-        min: 0.0,
-        max: 1.0,
-        colormap: Colormap::CostGreenRed,
-        ticks: &cost_ticks,
-        scale: gscale,
-        unknown_label: "unknown (no points)",
-        flip_vertical: false,
-        notes: &notes,
-    };
-    let grid_field = Field {
-        width: gw,
-        height: gh,
-        values: &gd,
-    };
-    let mut img = render_picture(&grid_field, &spec);
-    let (mx, my) =
-        crate::picture::field_to_picture(&grid_field, &spec, gw as f32 / 2.0, gh as f32 / 2.0);
-    draw_marker(&mut img, mx, my, [255, 255, 255]);
     save(&img, &dir.join("cost_grid.png"))?;
     note("cost_grid.png");
 
