@@ -12,6 +12,8 @@
 //! exceed [`MAX_COORD_MM`] in magnitude (the bound that keeps the normal estimator's exact
 //! integer moments inside `i64`).
 
+use core::num::NonZeroU64;
+
 use crate::camera::Camera;
 use crate::error::{check_len, check_scratch, BufferKind, Error};
 use crate::fixed::{div_round, shr_round};
@@ -56,12 +58,12 @@ pub fn backproject_scratch_len(camera: &Camera) -> usize {
 
 /// `R * e * (x_q16 - c_q16) / f_q16` in Q30 for axis column `col` of `R`.
 #[inline]
-fn axis_term(camera: &Camera, col: usize, offset_q16: i64, f_q16: i32) -> [i64; 3] {
+fn axis_term(camera: &Camera, col: usize, offset_q16: i64, f_q16: NonZeroU64) -> [i64; 3] {
     let r = &camera.extrinsics.rotation_q30;
     let mut out = [0i64; 3];
     for (i, o) in out.iter_mut().enumerate() {
         // |r| <= 2^30, |offset| < 2^30 (3 image sizes in Q16): product < 2^60.
-        *o = div_round(r[i][col] as i64 * offset_q16, f_q16 as i64);
+        *o = div_round(r[i][col] as i64 * offset_q16, f_q16);
     }
     out
 }
@@ -76,9 +78,10 @@ pub fn backproject(
     scratch: &mut [[i64; 3]],
     points: &mut [Point],
 ) -> Result<usize, Error> {
-    camera.validate()?;
+    let proven = camera.intrinsics.validated()?;
+    camera.extrinsics.validate()?;
     let intr = &camera.intrinsics;
-    let (w, h) = (intr.width as usize, intr.height as usize);
+    let (w, h) = (proven.width.get(), intr.height as usize);
     check_len(BufferKind::Depth, w * h, depth.len())?;
     check_len(BufferKind::Points, w * h, points.len())?;
     check_scratch(w, scratch.len())?;
@@ -88,7 +91,7 @@ pub fn backproject(
             camera,
             0,
             ((u as i64) << 16) - intr.cx_q16 as i64,
-            intr.fx_q16,
+            proven.fx_q16,
         );
     }
     let r = &camera.extrinsics.rotation_q30;
@@ -103,7 +106,7 @@ pub fn backproject(
             camera,
             1,
             ((v as i64) << 16) - intr.cy_q16 as i64,
-            intr.fy_q16,
+            proven.fy_q16,
         );
         let row = [
             yterm[0] + r[0][2] as i64,
@@ -141,20 +144,16 @@ fn point_from_ray(d: u16, ray: [i64; 3], t: &[i32; 3]) -> Point {
 }
 
 /// Back-projects one pixel (same arithmetic as [`backproject`]); for tests and tools.
+/// A focal length below 1 px (a camera that fails validation) gives [`Point::INVALID`]:
+/// there is no ray to follow.
 pub fn backproject_pixel(camera: &Camera, u: u16, v: u16, d: u16) -> Point {
     let intr = &camera.intrinsics;
-    let c = axis_term(
-        camera,
-        0,
-        ((u as i64) << 16) - intr.cx_q16 as i64,
-        intr.fx_q16,
-    );
-    let y = axis_term(
-        camera,
-        1,
-        ((v as i64) << 16) - intr.cy_q16 as i64,
-        intr.fy_q16,
-    );
+    let focal = |q: i32| u64::try_from(q).ok().and_then(NonZeroU64::new);
+    let (Some(fx), Some(fy)) = (focal(intr.fx_q16), focal(intr.fy_q16)) else {
+        return Point::INVALID;
+    };
+    let c = axis_term(camera, 0, ((u as i64) << 16) - intr.cx_q16 as i64, fx);
+    let y = axis_term(camera, 1, ((v as i64) << 16) - intr.cy_q16 as i64, fy);
     let r = &camera.extrinsics.rotation_q30;
     let ray = [
         c[0] + y[0] + r[0][2] as i64,

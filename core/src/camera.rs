@@ -11,6 +11,8 @@
 //! Q30 (`i32`, `2^30` = 1.0); translation in integer millimetres. The fixed-point values
 //! *are* the configuration: references and tests read them back as exact reals.
 
+use core::num::{NonZeroU16, NonZeroU64, NonZeroUsize};
+
 use crate::backproject::MAX_COORD_MM;
 use crate::error::{Bound, ConfigError, RotationFault};
 
@@ -106,6 +108,26 @@ impl Intrinsics {
         Ok(())
     }
 
+    /// [`Intrinsics::validate`], returning what the per-frame arithmetic divides and chunks
+    /// by as types that prove it non-zero (so no division or chunking there can fault).
+    pub(crate) fn validated(&self) -> Result<ProvenIntrinsics, ConfigError> {
+        self.validate()?;
+        let focal = |field: &'static str, q: i32| {
+            u64::try_from(q).ok().and_then(NonZeroU64::new).ok_or_else(|| {
+                let px = q as f64 / Q16 as f64;
+                ConfigError::Intrinsics(Bound::new(field, px, 1.0, i32::MAX as f64 / Q16 as f64))
+            })
+        };
+        let width = NonZeroUsize::new(self.width as usize).ok_or_else(|| {
+            ConfigError::ImageSize(Bound::new("image width (px)", 0.0, 1.0, MAX_DIMENSION as f64))
+        })?;
+        Ok(ProvenIntrinsics {
+            width,
+            fx_q16: focal("fx (px)", self.fx_q16)?,
+            fy_q16: focal("fy (px)", self.fy_q16)?,
+        })
+    }
+
     /// Number of pixels.
     pub fn pixels(&self) -> usize {
         self.width as usize * self.height as usize
@@ -115,28 +137,28 @@ impl Intrinsics {
     /// `f' = f / k`, `c' = (c - (k - 1) / 2) / k` (a block's centre), each rounded to
     /// nearest in Q16. `k` must divide both dimensions.
     pub fn downscaled(&self, k: u16) -> Result<Intrinsics, ConfigError> {
-        if k == 0 {
+        let Some(kz) = NonZeroU16::new(k) else {
             return Err(ConfigError::Downscale(Bound::new(
                 "downscale factor",
                 0.0,
                 1.0,
                 self.width.min(self.height) as f64,
             )));
-        }
-        if self.width % k != 0 || self.height % k != 0 {
+        };
+        if self.width % kz != 0 || self.height % kz != 0 {
             return Err(ConfigError::DownscaleDivides {
                 k: k as u32,
                 width: self.width as u32,
                 height: self.height as u32,
             });
         }
-        let k64 = k as i64;
-        let off = (k64 - 1) * (Q16 / 2);
+        let k64 = NonZeroU64::from(kz);
+        let off = (k as i64 - 1) * (Q16 / 2);
         let d = |x: i32| crate::fixed::div_round(x as i64, k64) as i32;
         let c = |x: i32| crate::fixed::div_round(x as i64 - off, k64) as i32;
         let i = Intrinsics {
-            width: self.width / k,
-            height: self.height / k,
+            width: self.width / kz,
+            height: self.height / kz,
             fx_q16: d(self.fx_q16),
             fy_q16: d(self.fy_q16),
             cx_q16: c(self.cx_q16),
@@ -145,6 +167,17 @@ impl Intrinsics {
         i.validate()?;
         Ok(i)
     }
+}
+
+/// The values of validated [`Intrinsics`] that the per-frame code divides or chunks by.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct ProvenIntrinsics {
+    /// Image width, px.
+    pub(crate) width: NonZeroUsize,
+    /// Focal length along x, Q16 px (validated at least 1 px).
+    pub(crate) fx_q16: NonZeroU64,
+    /// Focal length along y, Q16 px (validated at least 1 px).
+    pub(crate) fy_q16: NonZeroU64,
 }
 
 /// Rigid transform from the camera optical frame into `base_link`.

@@ -12,6 +12,8 @@
 //! Rounding: unless a function says otherwise, results are rounded to nearest with ties
 //! away from zero, so that negative and positive values round symmetrically.
 
+use core::num::NonZeroU64;
+
 use crate::angle::Angle;
 
 /// `x / 2^s` rounded to nearest, ties away from zero. `s` must be in `1..=62`.
@@ -32,15 +34,17 @@ pub fn shr_round_up(x: i64, s: u32) -> i64 {
     (x + (1i64 << (s - 1))) >> s
 }
 
-/// `n / d` rounded to nearest, ties away from zero. `d` must be positive and `|n| + d/2`
-/// must not overflow; callers keep `|n| < 2^62`.
+/// `n / d` rounded to nearest, ties away from zero. `|n| + d/2` must not overflow `u64`
+/// and the quotient must fit `i64`; callers keep `|n| < 2^62`. The divisor's type proves it
+/// positive, so the division can neither fault nor overflow.
 #[inline]
-pub fn div_round(n: i64, d: i64) -> i64 {
-    let half = d / 2;
+pub fn div_round(n: i64, d: NonZeroU64) -> i64 {
+    let d = d.get();
+    let q = ((n.unsigned_abs() + d / 2) / d) as i64;
     if n >= 0 {
-        (n + half) / d
+        q
     } else {
-        -((half - n) / d)
+        -q
     }
 }
 
@@ -283,9 +287,19 @@ mod tests {
         assert_eq!(shr_round(-3, 1), -2);
         assert_eq!(shr_round(5, 2), 1);
         assert_eq!(shr_round(-5, 2), -1);
-        assert_eq!(div_round(7, 2), 4);
-        assert_eq!(div_round(-7, 2), -4);
-        assert_eq!(div_round(-5, 3), -2);
+    }
+
+    #[test]
+    fn div_round_ties_away_from_zero_and_extremes() {
+        let d = |x: u64| NonZeroU64::new(x).unwrap();
+        assert_eq!(div_round(7, d(2)), 4);
+        assert_eq!(div_round(-7, d(2)), -4);
+        assert_eq!(div_round(-5, d(3)), -2);
+        assert_eq!(div_round(-4, d(3)), -1);
+        assert_eq!(div_round(4, d(3)), 1);
+        // The most negative input divides without the signed-overflow fault.
+        assert_eq!(div_round(i64::MIN, d(2)), -(1i64 << 62));
+        assert_eq!(div_round(i64::MIN + 1, d(1)), i64::MIN + 1);
     }
 
     #[test]

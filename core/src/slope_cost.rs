@@ -22,6 +22,8 @@
 //! `(th + 2^14) >> 15`, branch 2 is `(th * 2^15 + t/2) / t`; the error against the real
 //! function at the same angle is at most half an LSB.
 
+use core::num::{NonZeroU32, NonZeroU64};
+
 use crate::angle::Angle;
 use crate::cost::Cost;
 use crate::error::{check_len, BufferKind, ConfigError, Error};
@@ -31,26 +33,34 @@ use crate::error::{check_len, BufferKind, ConfigError, Error};
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct SlopeCostParams {
     t_soft: Angle,
-    t: Angle,
+    /// `t` as a divisor its type proves non-zero (`new` guarantees `t > t_soft >= 1`).
+    t: NonZeroU32,
 }
 
 impl SlopeCostParams {
     /// The paper's values: `t_soft` = 30 deg, `t` = 70 deg (nearest binary angles).
     pub const DEFAULT: SlopeCostParams = SlopeCostParams {
         t_soft: Angle(357_913_941),
-        t: Angle(835_132_530),
+        t: match NonZeroU32::new(835_132_530) {
+            Some(t) => t,
+            None => panic!("70 deg is not zero"), // evaluated at compile time only
+        },
     };
 
     /// Thresholds as binary angles; requires `0 < t_soft < t <= 90 deg`.
     pub fn new(t_soft: Angle, t: Angle) -> Result<Self, ConfigError> {
-        if t_soft.0 == 0 || t_soft.0 >= t.0 || t.0 > Angle::QUARTER.0 {
-            let deg = |a: Angle| crate::error::Real::new(a.0 as f64 * (360.0 / 4_294_967_296.0));
-            return Err(ConfigError::SlopeThresholds {
-                t_soft_deg: deg(t_soft),
-                t_deg: deg(t),
-            });
+        let ordered = t_soft.0 != 0 && t_soft.0 < t.0 && t.0 <= Angle::QUARTER.0;
+        match NonZeroU32::new(t.0) {
+            Some(tz) if ordered => Ok(SlopeCostParams { t_soft, t: tz }),
+            _ => {
+                let deg =
+                    |a: Angle| crate::error::Real::new(a.0 as f64 * (360.0 / 4_294_967_296.0));
+                Err(ConfigError::SlopeThresholds {
+                    t_soft_deg: deg(t_soft),
+                    t_deg: deg(t),
+                })
+            }
         }
-        Ok(SlopeCostParams { t_soft, t })
     }
 
     /// Thresholds in degrees. Configuration time only.
@@ -68,7 +78,7 @@ impl SlopeCostParams {
 
     /// The hard threshold.
     pub fn t(&self) -> Angle {
-        self.t
+        Angle(self.t.get())
     }
 }
 
@@ -84,9 +94,9 @@ pub fn slope_cost(theta: Angle, p: &SlopeCostParams) -> Cost {
     let folded = theta.0.min(theta.0.wrapping_neg()) as u64;
     if folded < p.t_soft.0 as u64 {
         Cost(((folded + (1 << 14)) >> 15) as u16)
-    } else if folded <= p.t.0 as u64 {
-        let t = p.t.0 as u64;
-        Cost((((folded << 15) + t / 2) / t) as u16)
+    } else if folded <= p.t.get() as u64 {
+        let t = NonZeroU64::from(p.t);
+        Cost((((folded << 15) + t.get() / 2) / t) as u16)
     } else {
         Cost::ONE
     }

@@ -83,9 +83,10 @@ impl Rig {
     /// The rotation rounded to Q30 (nearest, ties away from zero), as the core sees it.
     pub fn extrinsics(&self) -> Extrinsics {
         let mut r = [[0i32; 3]; 3];
+        let den = core::num::NonZeroU64::new(self.den.unsigned_abs()).expect("den != 0");
         for i in 0..3 {
             for j in 0..3 {
-                r[i][j] = div_round(self.num[i][j] * Q30, self.den) as i32;
+                r[i][j] = div_round(self.num[i][j] * Q30, den) as i32;
             }
         }
         Extrinsics {

@@ -752,7 +752,9 @@ impl<'a> ModelView<'a> {
         if input.parent.is_some() || (self.input_mode == INPUT_RGB_U8 && input.zero_point != -128) {
             return Err(ModelError::InputOutput);
         }
-        def[self.input as usize] = 0;
+        // Ids index the fixed tables below through `get`: ids were checked against the
+        // counts (at most MAX_TENSORS), so a miss is a corrupted view, reported as such.
+        *def.get_mut(self.input as usize).ok_or(ModelError::InputOutput)? = 0;
         let mut staging = 0usize;
         for i in 0..self.layers {
             let fault = |fault| ModelError::Layer {
@@ -764,11 +766,12 @@ impl<'a> ModelView<'a> {
             let l = step.layer;
             let time = (i + 1) as u16;
             let n_in = if matches!(l.op, Op::Concat) { 2 } else { 1 };
-            for &x in &l.inputs[..n_in] {
-                if def[x as usize] == UNSET {
+            let ids = fault(LayerFault::TensorId);
+            for &x in l.inputs.iter().take(n_in) {
+                if def.get(x as usize).ok_or(ids)? == &UNSET {
                     return Err(fault(LayerFault::Order));
                 }
-                last[x as usize] = time;
+                *last.get_mut(x as usize).ok_or(ids)? = time;
             }
             if matches!(l.op, Op::Head) {
                 if l.inputs[0] != self.output {
@@ -781,13 +784,14 @@ impl<'a> ModelView<'a> {
                 return Err(fault(LayerFault::Head));
             }
             let o = l.output;
-            if def[o as usize] != UNSET {
+            let d = def.get_mut(o as usize).ok_or(ids)?;
+            if *d != UNSET {
                 return Err(fault(LayerFault::Rewrite));
             }
-            def[o as usize] = time;
-            producer[o as usize] = i as u16;
+            *d = time;
+            *producer.get_mut(o as usize).ok_or(ids)? = i as u16;
             let ro = self.root(o);
-            for &x in &l.inputs[..n_in] {
+            for &x in l.inputs.iter().take(n_in) {
                 let in_place =
                     matches!(l.op, Op::Concat) && self.tensor(x).and_then(|t| t.parent) == Some(o);
                 if !in_place && self.root(x) == ro {
@@ -797,8 +801,8 @@ impl<'a> ModelView<'a> {
         }
         self.check_heads()?;
         // Every tensor written (or the input) and read; windows are concat inputs.
-        for t in 0..self.tensors {
-            if def[t] == UNSET || last[t] == UNSET {
+        for (t, (&d, &l)) in def.iter().zip(&last).enumerate().take(self.tensors) {
+            if d == UNSET || l == UNSET {
                 return Err(ModelError::Unused { tensor: t as u16 });
             }
             if let Some(p) = self.tensor(t as u16).and_then(|x| x.parent) {
@@ -817,22 +821,26 @@ impl<'a> ModelView<'a> {
         // Buffer live intervals: [min write, max read] over root and windows.
         let mut start = [UNSET; MAX_TENSORS];
         let mut end = [0u16; MAX_TENSORS];
-        for t in 0..self.tensors {
+        for (t, (&d, &l)) in def.iter().zip(&last).enumerate().take(self.tensors) {
             let r = self.root(t as u16) as usize;
-            start[r] = start[r].min(def[t]);
-            end[r] = end[r].max(last[t]);
+            let (Some(s), Some(e)) = (start.get_mut(r), end.get_mut(r)) else {
+                return Err(self.counts_err());
+            };
+            *s = (*s).min(d);
+            *e = (*e).max(l);
         }
-        for a in 0..self.tensors {
+        let live = || start.iter().zip(&end).enumerate().take(self.tensors);
+        for (a, (&start_a, &end_a)) in live() {
             if self.tensor(a as u16).map(|t| t.parent.is_some()) != Some(false) {
                 continue;
             }
             let (ao, al) = self.footprint(a as u16).ok_or(self.counts_err())?;
-            for b in a + 1..self.tensors {
+            for (b, (&start_b, &end_b)) in live().skip(a + 1) {
                 if self.tensor(b as u16).map(|t| t.parent.is_some()) != Some(false) {
                     continue;
                 }
                 let (bo, bl) = self.footprint(b as u16).ok_or(self.counts_err())?;
-                let live_together = start[a] <= end[b] && start[b] <= end[a];
+                let live_together = start_a <= end_b && start_b <= end_a;
                 // Footprints end within the arena (checked), so these sums do not overflow.
                 let overlap = ao < bo + bl && bo < ao + al;
                 if live_together && overlap {

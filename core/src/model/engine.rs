@@ -61,7 +61,9 @@ fn write_input(view: &ModelView<'_>, input: Input<'_>, act: &mut [i8]) -> Result
         }
         Input::Int8(x) => {
             check_len(BufferKind::NnInput, len, x.len()).map_err(run_err)?;
-            dst.copy_from_slice(x);
+            for (q, &v) in dst.iter_mut().zip(x) {
+                *q = v;
+            }
         }
     }
     Ok(())

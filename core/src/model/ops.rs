@@ -246,8 +246,8 @@ fn split<'b>(
     if oe > act.len() || ie > act.len() {
         return None;
     }
-    let (left, rest) = act.split_at_mut(oo);
-    let (o, right) = rest.split_at_mut(ol);
+    let (left, rest) = act.split_at_mut_checked(oo)?;
+    let (o, right) = rest.split_at_mut_checked(ol)?;
     let (left, right): (&'b [i8], &'b [i8]) = (left, right);
     if ie <= oo {
         Some((o, left.get(io..ie)?))

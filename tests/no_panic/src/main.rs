@@ -420,7 +420,7 @@ pub extern "C" fn np_geometry_parts(
     o[5] = fixed::sqrt_approx_u64(g(15) as u64) as u32
         ^ fixed::atan2_first_quadrant(g(1) as u64, g(2) as u64).0;
     o[6] = fixed::ratio_q30(g(3) as u64, g(4) as u64) as u32
-        ^ fixed::div_round(g(5), g(6)) as u32
+        ^ core::num::NonZeroU64::new(g(6) as u64).map_or(0, |d| fixed::div_round(g(5), d)) as u32
         ^ fixed::shr_round(g(7), g(8) as u32) as u32
         ^ fixed::shr_round_up(g(9), g(10) as u32) as u32;
     o[7] = a.is_known() as u32 + p.is_valid() as u32;
@@ -494,7 +494,9 @@ pub extern "C" fn np_appearance(
     };
     let p = policy_of(policy);
     let mut e = code(appearance_costs(classes, confidence, &t, out));
-    let (a, b) = out.split_at_mut(out_n / 2);
+    let Some((a, b)) = out.split_at_mut_checked(out_n / 2) else {
+        return -2;
+    };
     e += code(label_costs(classes, &ReductionTable::SEMANTIC, b));
     e += code(fuse_maps(a, b, &w, p, fused));
     let c = cost_of(w1, w2);
