@@ -102,6 +102,7 @@ for t in "${TARGETS[@]}"; do
         else
             echo "!!! $t: the build failed for another reason (see $log):"
             tail -n 30 "$log"
+            continue # the teeth build would fail the same way
         fi
     fi
 

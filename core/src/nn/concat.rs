@@ -80,15 +80,16 @@ pub fn concat_channels(
 
 /// Per-pixel copy between two checked layouts of the same shape.
 fn copy_checked(src: &[i8], sl: Layout, dst: &mut [i8], dl: Layout) {
-    let c = sl.shape.channels;
-    let pixels = sl.shape.height * sl.shape.width;
     if sl.is_dense() && dl.is_dense() {
-        dst.copy_from_slice(src);
+        // Checked to the same length: one contiguous copy.
+        for (d, &s) in dst.iter_mut().zip(src) {
+            *d = s;
+        }
         return;
     }
-    for p in 0..pixels {
-        let s = p * sl.stride + sl.offset;
-        let d = p * dl.stride + dl.offset;
-        dst[d..d + c].copy_from_slice(&src[s..s + c]);
+    for (d, s) in dl.pixel_runs_mut(dst).zip(sl.pixel_runs(src)) {
+        for (d, &s) in d.iter_mut().zip(s) {
+            *d = s;
+        }
     }
 }

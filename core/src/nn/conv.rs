@@ -21,6 +21,8 @@
 //! requantization constants. `bench/stack_sizes.sh` (sum of every function's frame, no
 //! recursion) bounds the whole core's stack; the README's Memory section gives the figures.
 
+use core::num::NonZeroUsize;
+
 use crate::error::{check_len, BufferKind, ConfigError, Error};
 use crate::nn::requant::{dot_i16, widen, BlockRequant, ChannelRequant, TILE_CHANNELS};
 use crate::nn::tensor::{Layout, Shape, TensorMut, TensorRef};
@@ -98,18 +100,23 @@ pub fn conv2d(conv: &Conv2d<'_>, input: TensorRef<'_>, output: TensorMut<'_>) ->
     let out = output.data;
     let zp_out = output.zero_point;
     let mut oc = 0;
+    // Every slice below is taken with `get`: the checks above make each one fit, and a miss
+    // (which they rule out) ends the call with a typed error instead of a panic.
+    let miss = || Error::from(ConfigError::TensorShape);
     // Deep layers: 32 channels per gathered pixel (the gather is then 1/32 element per
     // multiply-accumulate).
     while oc + 4 * TILE_CHANNELS <= cout {
-        im2col_channels::<{ 4 * TILE_CHANNELS }>(&ctx, &conv.requant, oc, out, ol, zp_out);
+        im2col_channels::<{ 4 * TILE_CHANNELS }>(&ctx, &conv.requant, oc, out, ol, zp_out)
+            .ok_or_else(miss)?;
         oc += 4 * TILE_CHANNELS;
     }
     while oc + TILE_CHANNELS <= cout {
-        im2col_channels::<TILE_CHANNELS>(&ctx, &conv.requant, oc, out, ol, zp_out);
+        im2col_channels::<TILE_CHANNELS>(&ctx, &conv.requant, oc, out, ol, zp_out)
+            .ok_or_else(miss)?;
         oc += TILE_CHANNELS;
     }
     while oc < cout {
-        im2col_channels::<1>(&ctx, &conv.requant, oc, out, ol, zp_out);
+        im2col_channels::<1>(&ctx, &conv.requant, oc, out, ol, zp_out).ok_or_else(miss)?;
         oc += 1;
     }
     Ok(())
@@ -136,7 +143,7 @@ fn im2col_channels<const Q: usize>(
     out: &mut [i8],
     ol: Layout,
     zp_out: i32,
-) {
+) -> Option<()> {
     let params = BlockRequant::<Q>::new(rq, oc0, zp_out);
     let per_out = c.per_out;
     let (nseg, seg) = segments(per_out);
@@ -148,42 +155,52 @@ fn im2col_channels<const Q: usize>(
                 let s0 = s * seg;
                 let s1 = per_out.min(s0 + seg);
                 let n = s1 - s0;
-                gather(c, oy, ox, s0, s1, &mut buf[..n]);
+                gather(c, oy, ox, s0, s1, buf.get_mut(..n)?)?;
                 // Zero taps up to a whole number of 16-lane chunks: their products are 0
                 // whatever weights they meet (the next channel's), so the sum is the same
                 // and the dot is one chunk loop without tails.
                 let n16 = n.next_multiple_of(16);
-                buf[n..n16].fill(0);
-                let (b, b16) = (&buf[..n], &buf[..n16]);
+                buf.get_mut(n..n16)?.fill(0);
+                let (b, b16) = (buf.get(..n)?, buf.get(..n16)?);
                 for (q, a) in acc.iter_mut().enumerate() {
                     let w0 = (oc0 + q) * per_out + s0;
                     let d = match c.w.get(w0..w0 + n16) {
                         Some(wp) => dot_i16(b16, wp),
-                        None => dot_i16(b, &c.w[w0..w0 + n]),
+                        None => dot_i16(b, c.w.get(w0..w0 + n)?),
                     };
                     *a = a.wrapping_add(d);
                 }
             }
             let ob = (oy * c.wd + ox) * ol.stride + ol.offset + oc0;
-            params.store(&acc, &mut out[ob..ob + Q]);
+            params.store(&acc, out.get_mut(ob..ob + Q)?);
         }
     }
+    Some(())
 }
 
 /// Writes taps `s0..s1` (flat `[ky][kx][ci]` indices) of output pixel `(oy, ox)` into
-/// `dst` (`s1 - s0` long) as `x - zp`, 0 for padding taps.
+/// `dst` (`s1 - s0` long) as `x - zp`, 0 for padding taps. `None` only if a range does not
+/// fit (the caller's checks rule it out).
 #[inline(always)]
-fn gather(c: &ConvCtx<'_>, oy: usize, ox: usize, s0: usize, s1: usize, dst: &mut [i16]) {
+fn gather(
+    c: &ConvCtx<'_>,
+    oy: usize,
+    ox: usize,
+    s0: usize,
+    s1: usize,
+    dst: &mut [i16],
+) -> Option<()> {
     let (k, pad, cin, w) = (c.k, c.pad, c.cin, c.wd);
-    let rl = k * cin;
+    let rl = NonZeroUsize::new(k * cin)?;
     // Kernel columns inside the image, as row-local flat bounds.
     let lo = pad.saturating_sub(ox) * cin;
     let hi = k.min(w + pad - ox) * cin;
     let mut i = s0;
     while i < s1 {
         let ky = i / rl;
+        let rl = rl.get();
         let (a, b) = (i - ky * rl, rl.min(s1 - ky * rl));
-        let d = &mut dst[i - s0..i - s0 + (b - a)];
+        let d = dst.get_mut(i - s0..i - s0 + (b - a))?;
         i += b - a;
         let iy = match (oy + ky).checked_sub(pad) {
             Some(iy) if iy < c.h => iy,
@@ -199,30 +216,32 @@ fn gather(c: &ConvCtx<'_>, oy: usize, ox: usize, s0: usize, s1: usize, dst: &mut
         }
         // (Guarded: an empty fill is still a `memset` call.)
         if va > a {
-            d[..va - a].fill(0);
+            d.get_mut(..va - a)?.fill(0);
         }
         if vb < b {
-            d[vb - a..].fill(0);
+            d.get_mut(vb - a..)?.fill(0);
         }
-        let dv = &mut d[va - a..vb - a];
+        let dv = d.get_mut(va - a..vb - a)?;
         // Row-local index r is input pixel iy * w + ox + r / cin - pad, channel r % cin.
         // r >= va >= lo keeps ox + r / cin >= pad, so adding before subtracting `pad` never
         // goes below zero (`ox - pad` alone would, at the left border).
         let row0 = iy * w + ox;
         if c.il.stride == cin {
             let s = row0 * cin + c.il.offset + va - pad * cin;
-            widen(&c.x[s..s + (vb - va)], c.zp, dv);
+            widen(c.x.get(s..s + (vb - va))?, c.zp, dv);
         } else {
+            let cin = NonZeroUsize::new(cin)?;
             let mut r = va;
             while r < vb {
                 let (t, ci) = (r / cin, r % cin);
-                let n = (cin - ci).min(vb - r);
+                let n = (cin.get() - ci).min(vb - r);
                 let s = (row0 + t - pad) * c.il.stride + c.il.offset + ci;
-                widen(&c.x[s..s + n], c.zp, &mut dv[r - va..r - va + n]);
+                widen(c.x.get(s..s + n)?, c.zp, dv.get_mut(r - va..r - va + n)?);
                 r += n;
             }
         }
     }
+    Some(())
 }
 
 /// The checked constants of one [`conv2d`] call.

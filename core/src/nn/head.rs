@@ -97,10 +97,9 @@ pub fn argmax_confidence(
     let pixels = s.height * s.width; // cannot overflow: the layout's length was checked
     check_len(BufferKind::Classes, pixels, classes.len())?;
     check_len(BufferKind::Confidence, pixels, confidence.len())?;
-    let l = logits.layout;
-    for (p, (cl, cf)) in classes.iter_mut().zip(confidence.iter_mut()).enumerate() {
-        let b = p * l.stride + l.offset;
-        let (c, q) = classify_pixel(&logits.data[b..b + s.channels], exp_table);
+    let runs = logits.layout.pixel_runs(logits.data);
+    for ((cl, cf), px) in classes.iter_mut().zip(confidence.iter_mut()).zip(runs) {
+        let (c, q) = classify_pixel(px, exp_table);
         *cl = c;
         *cf = q;
     }

@@ -3,8 +3,11 @@
 //! requires it), so the pooled value is the plain int8 maximum; an odd last row or column is
 //! dropped (floor), as both frameworks do.
 
+use core::num::NonZeroUsize;
+
 use crate::error::{BufferKind, ConfigError, Error};
-use crate::nn::tensor::{Shape, TensorMut, TensorRef};
+
+use crate::nn::tensor::{chunk_len, Shape, TensorMut, TensorRef};
 
 /// The output shape of pooling `input`: `(H / 2, W / 2, C)`, or `None` when `H` or `W` is
 /// below 2.
@@ -44,22 +47,39 @@ pub fn max_pool_2x2(input: TensorRef<'_>, output: TensorMut<'_>) -> Result<(), E
         }
         .into());
     }
-    let (w, c) = (input.shape().width, input.shape().channels);
-    let os = output.shape();
-    let (x, il) = (input.data, input.layout);
-    let ol = output.layout;
-    let out = output.data;
-    for oy in 0..os.height {
-        for ox in 0..os.width {
-            let p = |dy: usize, dx: usize| {
-                let b = ((2 * oy + dy) * w + 2 * ox + dx) * il.stride + il.offset;
-                &x[b..b + c]
+    let il = input.layout;
+    // Input rows in pairs (a band); each row in pixel pairs; the four runs of a 2x2 block
+    // then sit at `offset` and `stride + offset` of the two rows' pairs. Floor division of
+    // odd sizes drops the last row and column, as the output shape says.
+    let (Some(row), Some(pair)) = (
+        chunk_len(&[input.shape().width, il.stride]),
+        chunk_len(&[2, il.stride]),
+    ) else {
+        return Err(ConfigError::TensorShape.into());
+    };
+    let c = il.shape.channels;
+    let first = il.offset..il.offset.saturating_add(c);
+    let second = il.stride.saturating_add(il.offset)..il.stride.saturating_add(il.offset + c);
+    let mut out = output.layout.pixel_runs_mut(output.data);
+    let two_rows = row.saturating_mul(NonZeroUsize::MIN.saturating_add(1));
+    for band in input.data.chunks_exact(two_rows.get()) {
+        let (top, bottom) = band.split_at(row.get().min(band.len()));
+        let mut bottoms = bottom.chunks_exact(pair.get());
+        for tp in top.chunks_exact(pair.get()) {
+            let (Some(o), Some(bp)) = (out.next(), bottoms.next()) else {
+                return Err(ConfigError::TensorShape.into());
             };
-            let (a, b, d, e) = (p(0, 0), p(0, 1), p(1, 0), p(1, 1));
-            let ob = (oy * os.width + ox) * ol.stride + ol.offset;
-            // Four contiguous channel rows: an elementwise max the compiler vectorises.
-            for ((((o, &a), &b), &d), &e) in out[ob..ob + c].iter_mut().zip(a).zip(b).zip(d).zip(e)
-            {
+            let runs = (
+                tp.get(first.clone()),
+                tp.get(second.clone()),
+                bp.get(first.clone()),
+                bp.get(second.clone()),
+            );
+            let (Some(a), Some(b), Some(d), Some(e)) = runs else {
+                return Err(ConfigError::TensorShape.into());
+            };
+            // Four contiguous channel runs: an elementwise max the compiler vectorises.
+            for ((((o, &a), &b), &d), &e) in o.iter_mut().zip(a).zip(b).zip(d).zip(e) {
                 *o = a.max(b).max(d.max(e));
             }
         }

@@ -95,7 +95,8 @@ pub(crate) const TILE_PIXELS: usize = 1;
 
 /// `acc[p][q] += sum_i (x[xo[p] + i] - zp) * w[wo[q] + i]` for `i < n`: `P x Q` dot
 /// products over contiguous runs, exact in int32 (wrapping only for a malformed model).
-/// Each is [`dot_i8`]. Panics only on out-of-range offsets, which the callers rule out.
+/// Each is [`dot_i8`]. `None` (nothing more added) if an offset is out of range, which the
+/// callers rule out.
 #[inline(always)]
 pub(crate) fn dot_tile<const P: usize, const Q: usize>(
     x: &[i8],
@@ -105,14 +106,15 @@ pub(crate) fn dot_tile<const P: usize, const Q: usize>(
     n: usize,
     zp: i16,
     acc: &mut [[i32; Q]; P],
-) {
-    for p in 0..P {
-        let xs = &x[xo[p]..xo[p] + n];
-        for q in 0..Q {
-            let d = dot_i8(xs, zp, &w[wo[q]..wo[q] + n]);
-            acc[p][q] = acc[p][q].wrapping_add(d);
+) -> Option<()> {
+    for (&xp, accp) in xo.iter().zip(acc.iter_mut()) {
+        let xs = x.get(xp..xp + n)?;
+        for (&wq, a) in wo.iter().zip(accp.iter_mut()) {
+            let d = dot_i8(xs, zp, w.get(wq..wq + n)?);
+            *a = a.wrapping_add(d);
         }
     }
+    Some(())
 }
 
 /// Lanes of one step of [`dot_i16`] and [`dot_i8`].

@@ -1,6 +1,8 @@
 //! Shapes, layouts and borrowed views of int8 activation tensors, and a view of per-channel
 //! `i32` parameters that reads either native slices or little-endian bytes (a model blob).
 
+use core::num::NonZeroUsize;
+
 use crate::error::{BufferKind, ConfigError, Error};
 use crate::quant::check_zero_point;
 
@@ -108,10 +110,38 @@ impl Layout {
         }
     }
 
+    /// Each pixel's channel run `[offset, offset + channels)` of `data`, in pixel order (one
+    /// `stride`-long chunk per pixel). Kernels call it on layouts and buffers they checked, so
+    /// every pixel has its run; on anything else the iteration ends early rather than index
+    /// out of bounds (a zero stride gives no pixels).
+    pub(crate) fn pixel_runs<'d>(&self, data: &'d [i8]) -> impl Iterator<Item = &'d [i8]> {
+        let run = self.offset..self.offset.saturating_add(self.shape.channels);
+        data.chunks_exact(chunk_len(&[self.stride]).map_or(usize::MAX, NonZeroUsize::get))
+            .map_while(move |px| px.get(run.clone()))
+    }
+
+    /// [`Layout::pixel_runs`], mutable.
+    pub(crate) fn pixel_runs_mut<'d>(
+        &self,
+        data: &'d mut [i8],
+    ) -> impl Iterator<Item = &'d mut [i8]> {
+        let run = self.offset..self.offset.saturating_add(self.shape.channels);
+        data.chunks_exact_mut(chunk_len(&[self.stride]).map_or(usize::MAX, NonZeroUsize::get))
+            .map_while(move |px| px.get_mut(run.clone()))
+    }
+
     /// Checks the layout and that a buffer of `len` elements matches it exactly.
     pub(crate) fn check(&self, buffer: BufferKind, len: usize) -> Result<(), Error> {
         crate::error::check_len(buffer, self.buffer_len()?, len)
     }
+}
+
+/// The product of `factors` as a chunk length its type proves non-zero; `None` for a zero
+/// factor or overflow (which the layout checks reject before any kernel loop).
+pub(crate) fn chunk_len(factors: &[usize]) -> Option<NonZeroUsize> {
+    factors
+        .iter()
+        .try_fold(NonZeroUsize::MIN, |acc, &f| acc.checked_mul(NonZeroUsize::new(f)?))
 }
 
 /// A borrowed int8 activation tensor: data, layout and zero point.

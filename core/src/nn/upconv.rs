@@ -55,12 +55,16 @@ pub fn transpose_conv_2x2(
     let out = output.data;
     let zp = input.zero_point as i16;
     let mut oc = 0;
+    // Every slice below is taken with `get`: the checks above make each one fit, and a miss
+    // (which they rule out) ends the call with a typed error instead of a panic.
+    let miss = || Error::from(ConfigError::TensorShape);
     while oc + TILE_CHANNELS <= cout {
-        up_channels::<TILE_CHANNELS>(up, x, il, oc, out, ol, output.zero_point, zp);
+        up_channels::<TILE_CHANNELS>(up, x, il, oc, out, ol, output.zero_point, zp)
+            .ok_or_else(miss)?;
         oc += TILE_CHANNELS;
     }
     while oc < cout {
-        up_channels::<1>(up, x, il, oc, out, ol, output.zero_point, zp);
+        up_channels::<1>(up, x, il, oc, out, ol, output.zero_point, zp).ok_or_else(miss)?;
         oc += 1;
     }
     Ok(())
@@ -79,7 +83,7 @@ fn up_channels<const Q: usize>(
     ol: Layout,
     zp_out: i32,
     zp: i16,
-) {
+) -> Option<()> {
     let params = BlockRequant::<Q>::new(&up.requant, oc0, zp_out);
     let is = il.shape;
     let (w, cin) = (is.width, is.channels);
@@ -96,21 +100,22 @@ fn up_channels<const Q: usize>(
                     let xo: [usize; TILE_PIXELS] =
                         core::array::from_fn(|p| (iy * w + ix + p) * il.stride + il.offset);
                     let mut acc = [[0i32; Q]; TILE_PIXELS];
-                    dot_tile::<TILE_PIXELS, Q>(x, xo, up.weights, wo, cin, zp, &mut acc);
+                    dot_tile::<TILE_PIXELS, Q>(x, xo, up.weights, wo, cin, zp, &mut acc)?;
                     for (p, a) in acc.iter().enumerate() {
                         let ob = (oy * ow + 2 * (ix + p) + kx) * ol.stride + ol.offset + oc0;
-                        params.store(a, &mut out[ob..ob + Q]);
+                        params.store(a, out.get_mut(ob..ob + Q)?);
                     }
                     ix += TILE_PIXELS;
                 } else {
                     let xo = [(iy * w + ix) * il.stride + il.offset];
                     let mut acc = [[0i32; Q]; 1];
-                    dot_tile::<1, Q>(x, xo, up.weights, wo, cin, zp, &mut acc);
+                    dot_tile::<1, Q>(x, xo, up.weights, wo, cin, zp, &mut acc)?;
                     let ob = (oy * ow + 2 * ix + kx) * ol.stride + ol.offset + oc0;
-                    params.store(&acc[0], &mut out[ob..ob + Q]);
+                    params.store(&acc[0], out.get_mut(ob..ob + Q)?);
                     ix += 1;
                 }
             }
         }
     }
+    Some(())
 }
