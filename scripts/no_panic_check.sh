@@ -67,14 +67,15 @@ report() {
         echo "(llvm-objdump not found, Debian package llvm: cannot list the sites)"
         return
     fi
-    if ! build "$target" report "$log"; then
+    # Line tables (no other change to the code) so each site names its source line.
+    if ! CARGO_PROFILE_RELEASE_DEBUG=line-tables-only build "$target" report "$log"; then
         echo "!!! the report build failed too (see $log):"
         tail -n 20 "$log"
         return
     fi
     bin="$CRATE/target/$target/release/regolith-no-panic"
     dis="$LOG_DIR/$target.dis"
-    llvm-objdump -d -C --no-show-raw-insn "$bin" >"$dis"
+    llvm-objdump -d -C -l --no-show-raw-insn "$bin" >"$dis"
     python3 scripts/panic_sites.py "$dis"
 }
 

@@ -17,7 +17,7 @@
 //!   used by the quantizer on the host, never on board. (`parse` and the readers are called.)
 //! - `Angle::to_degrees` / `to_radians`, `Cost::to_f32`, `Real::get`: conversions for
 //!   reporting (plain float arithmetic, no indexing).
-//! - `const` items and `*_macs` / `*_ops` counters other than those below: plain arithmetic.
+//! - `process_depth_observed`: what `process_depth` runs (with a no-op observer).
 //!
 //! The crate's only `unsafe` turns the C arguments into slices ([`slice`], [`slice_mut`]) and
 //! calls the undefined symbol from the panic handler.
@@ -722,6 +722,40 @@ pub extern "C" fn np_head(
 fn slice_bytes(x: &[i8]) -> &[u8] {
     // SAFETY: i8 and u8 have the same size and alignment; the slice is only read.
     unsafe { slice::<u8>(x.as_ptr().cast(), x.len()) }
+}
+
+/// Sizes and operation counts a caller reads before the first frame.
+#[no_mangle]
+pub extern "C" fn np_counts(s: *const c_void, cam: *const c_void, grid: *const c_void) -> u64 {
+    // SAFETY: C contract: `s` holds 5 usize, `cam` 15 i32, `grid` 4 u32.
+    let (s, cam, grid) = unsafe {
+        (
+            slice::<usize>(s, 5),
+            slice::<i32>(cam, 15),
+            slice::<u32>(grid, 4),
+        )
+    };
+    let (Ok(cam), Ok(grid)) = (<&[i32; 15]>::try_from(cam), <&[u32; 4]>::try_from(grid)) else {
+        return 0;
+    };
+    let l = layout_of(s);
+    let sh = l.shape;
+    let camera = camera_of(cam);
+    let grid = grid_of(grid);
+    let n = (sh.pixels().unwrap_or(0) ^ sh.elements().unwrap_or(0)) as u64
+        ^ l.buffer_len().unwrap_or(0) as u64
+        ^ l.is_dense() as u64
+        ^ regolith_core::nn::conv2d_macs(sh, s[3], s[4])
+        ^ regolith_core::nn::transpose_conv_2x2_macs(sh, s[3])
+        ^ regolith_core::nn::pool::max_pool_2x2_ops(sh)
+        ^ regolith_core::nn::head::argmax_confidence_ops(sh)
+        ^ regolith_core::nn::pool::max_pool_2x2_output_shape(sh).map_or(0, |o| o.width as u64)
+        ^ regolith_core::backproject::backproject_scratch_len(&camera) as u64
+        ^ regolith_core::normals::normals_scratch_len(s[0]) as u64
+        ^ regolith_core::grid::grid_scratch_len(&grid) as u64
+        ^ I32s::Native(&[]).len().unwrap_or(0) as u64
+        ^ Cost(s[1] as u16).is_known() as u64;
+    n ^ camera.intrinsics.pixels() as u64
 }
 
 /// The requantization arithmetic and parameter checks.
