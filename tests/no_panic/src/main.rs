@@ -147,8 +147,11 @@ fn policy_of(p: u32) -> UnknownPolicy {
 }
 
 /// Configuration: camera, extrinsics, slope thresholds, weights, tables from reals.
+///
+/// # Safety
+/// Each pointer holds what the body's SAFETY comment names, outputs not aliased.
 #[no_mangle]
-pub extern "C" fn np_configure(
+pub unsafe extern "C" fn np_configure(
     f: *const c_void,
     out: *mut c_void,
     r: *const c_void,
@@ -207,8 +210,11 @@ pub extern "C" fn np_configure(
 }
 
 /// Camera and grid validation, integer-side constructors.
+///
+/// # Safety
+/// Each pointer holds what the body's SAFETY comment names, outputs not aliased.
 #[no_mangle]
-pub extern "C" fn np_validate(
+pub unsafe extern "C" fn np_validate(
     cam: *const c_void,
     grid: *const c_void,
     normals: u32,
@@ -242,8 +248,11 @@ pub extern "C" fn np_validate(
 }
 
 /// The whole geometry path (backproject, normals, slope, slope cost, grid) in one call.
+///
+/// # Safety
+/// Each pointer holds what the body's SAFETY comment names, outputs not aliased.
 #[no_mangle]
-pub extern "C" fn np_process_depth(
+pub unsafe extern "C" fn np_process_depth(
     cam: *const c_void,
     grid: *const c_void,
     normals: u32,
@@ -309,8 +318,11 @@ pub extern "C" fn np_process_depth(
 }
 
 /// Each geometry stage alone, as a caller composing its own pipeline would.
+///
+/// # Safety
+/// Each pointer holds what the body's SAFETY comment names, outputs not aliased.
 #[no_mangle]
-pub extern "C" fn np_geometry_stages(
+pub unsafe extern "C" fn np_geometry_stages(
     cam: *const c_void,
     grid: *const c_void,
     normals: u32,
@@ -378,8 +390,11 @@ pub extern "C" fn np_geometry_stages(
 }
 
 /// Per-pixel and small helpers of the geometry side.
+///
+/// # Safety
+/// Each pointer holds what the body's SAFETY comment names, outputs not aliased.
 #[no_mangle]
-pub extern "C" fn np_geometry_parts(
+pub unsafe extern "C" fn np_geometry_parts(
     x: *const c_void,
     t_soft: u32,
     t: u32,
@@ -431,8 +446,11 @@ pub extern "C" fn np_geometry_parts(
 }
 
 /// Integer downscaling of RGB and depth.
+///
+/// # Safety
+/// Each pointer holds what the body's SAFETY comment names, outputs not aliased.
 #[no_mangle]
-pub extern "C" fn np_downscale(
+pub unsafe extern "C" fn np_downscale(
     rgb: *const c_void,
     rgb_len: usize,
     depth: *const c_void,
@@ -464,8 +482,11 @@ pub extern "C" fn np_downscale(
 }
 
 /// Appearance cost maps and the weighted fusion of two maps.
+///
+/// # Safety
+/// Each pointer holds what the body's SAFETY comment names, outputs not aliased.
 #[no_mangle]
-pub extern "C" fn np_appearance(
+pub unsafe extern "C" fn np_appearance(
     table: *const c_void,
     tn: usize,
     classes: *const c_void,
@@ -504,8 +525,11 @@ pub extern "C" fn np_appearance(
 }
 
 /// A model blob: validation, tables, integrity checks and a whole forward pass.
+///
+/// # Safety
+/// Each pointer holds what the body's SAFETY comment names, outputs not aliased.
 #[no_mangle]
-pub extern "C" fn np_model(
+pub unsafe extern "C" fn np_model(
     blob: *const c_void,
     blob_len: usize,
     input: *const c_void,
@@ -552,8 +576,11 @@ pub extern "C" fn np_model(
 
 /// The blob format's readers and the head windows (used by validation and by tools on
 /// board that inspect a blob).
+///
+/// # Safety
+/// Each pointer holds what the body's SAFETY comment names, outputs not aliased.
 #[no_mangle]
-pub extern "C" fn np_blob_format(bytes: *const c_void, n: usize, at: usize, x: u32) -> i32 {
+pub unsafe extern "C" fn np_blob_format(bytes: *const c_void, n: usize, at: usize, x: u32) -> i32 {
     // SAFETY: C contract: `bytes` holds `n` bytes.
     let b = unsafe { slice::<u8>(bytes, n) };
     let mut e = 0;
@@ -608,8 +635,11 @@ fn layout_of(s: &[usize]) -> Layout {
 }
 
 /// The int8 kernels on caller tensors (shapes, strides and offsets all opaque).
+///
+/// # Safety
+/// Each pointer holds what the body's SAFETY comment names, outputs not aliased.
 #[no_mangle]
-pub extern "C" fn np_nn(
+pub unsafe extern "C" fn np_nn(
     op: u32,
     a: *const c_void,
     a_len: usize,
@@ -682,8 +712,11 @@ pub extern "C" fn np_nn(
 }
 
 /// The classification head: exp-table check, one pixel, and a whole logits tensor.
+///
+/// # Safety
+/// Each pointer holds what the body's SAFETY comment names, outputs not aliased.
 #[no_mangle]
-pub extern "C" fn np_head(
+pub unsafe extern "C" fn np_head(
     logits: *const c_void,
     n: usize,
     shape: *const c_void,
@@ -725,8 +758,11 @@ fn slice_bytes(x: &[i8]) -> &[u8] {
 }
 
 /// Sizes and operation counts a caller reads before the first frame.
+///
+/// # Safety
+/// Each pointer holds what the body's SAFETY comment names, outputs not aliased.
 #[no_mangle]
-pub extern "C" fn np_counts(s: *const c_void, cam: *const c_void, grid: *const c_void) -> u64 {
+pub unsafe extern "C" fn np_counts(s: *const c_void, cam: *const c_void, grid: *const c_void) -> u64 {
     // SAFETY: C contract: `s` holds 5 usize, `cam` 15 i32, `grid` 4 u32.
     let (s, cam, grid) = unsafe {
         (
@@ -771,8 +807,11 @@ pub extern "C" fn np_quant(x: i32, m: i32, s: i32, zp: i32, lo: i32, hi: i32) ->
 }
 
 /// Integrity and digests: CRC-32 (one shot and incremental) and FNV-1a.
+///
+/// # Safety
+/// Each pointer holds what the body's SAFETY comment names, outputs not aliased.
 #[no_mangle]
-pub extern "C" fn np_checksums(bytes: *const c_void, n: usize, split: usize) -> u64 {
+pub unsafe extern "C" fn np_checksums(bytes: *const c_void, n: usize, split: usize) -> u64 {
     // SAFETY: C contract: `bytes` holds `n` bytes.
     let b = unsafe { slice::<u8>(bytes, n) };
     let (x, y) = b.split_at(split.min(b.len()));
@@ -788,9 +827,12 @@ pub extern "C" fn np_checksums(bytes: *const c_void, n: usize, split: usize) -> 
 }
 
 /// A deliberately panicking call: with `prove_teeth` the default build must fail to link.
+///
+/// # Safety
+/// `bytes` holds `n` bytes.
 #[cfg(feature = "prove_teeth")]
 #[no_mangle]
-pub extern "C" fn np_prove_teeth(bytes: *const c_void, n: usize, i: usize) -> u8 {
+pub unsafe extern "C" fn np_prove_teeth(bytes: *const c_void, n: usize, i: usize) -> u8 {
     // SAFETY: C contract: `bytes` holds `n` bytes.
     let b = unsafe { slice::<u8>(bytes, n) };
     b[i]
