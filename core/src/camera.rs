@@ -113,13 +113,26 @@ impl Intrinsics {
     pub(crate) fn validated(&self) -> Result<ProvenIntrinsics, ConfigError> {
         self.validate()?;
         let focal = |field: &'static str, q: i32| {
-            u64::try_from(q).ok().and_then(NonZeroU64::new).ok_or_else(|| {
-                let px = q as f64 / Q16 as f64;
-                ConfigError::Intrinsics(Bound::new(field, px, 1.0, i32::MAX as f64 / Q16 as f64))
-            })
+            u64::try_from(q)
+                .ok()
+                .and_then(NonZeroU64::new)
+                .ok_or_else(|| {
+                    let px = q as f64 / Q16 as f64;
+                    ConfigError::Intrinsics(Bound::new(
+                        field,
+                        px,
+                        1.0,
+                        i32::MAX as f64 / Q16 as f64,
+                    ))
+                })
         };
         let width = NonZeroUsize::new(self.width as usize).ok_or_else(|| {
-            ConfigError::ImageSize(Bound::new("image width (px)", 0.0, 1.0, MAX_DIMENSION as f64))
+            ConfigError::ImageSize(Bound::new(
+                "image width (px)",
+                0.0,
+                1.0,
+                MAX_DIMENSION as f64,
+            ))
         })?;
         Ok(ProvenIntrinsics {
             width,

@@ -102,7 +102,11 @@ pub fn downscale_rgb(
 ) -> Result<(), Error> {
     let b = check_shape(width, height, k)?;
     check_len(BufferKind::Rgb, width * height * 3, src.len())?;
-    check_len(BufferKind::Downscaled, b.out_width.get() * b.out_height * 3, dst.len())?;
+    check_len(
+        BufferKind::Downscaled,
+        b.out_width.get() * b.out_height * 3,
+        dst.len(),
+    )?;
     let n = (k * k) as u32;
     let rgb = NonZeroUsize::MIN.saturating_add(2);
     let row = times(b.width, rgb).get();
@@ -115,7 +119,10 @@ pub fn downscale_rgb(
     {
         for (ox, out) in out_row.chunks_exact_mut(3).enumerate() {
             let mut sum = [0u32; 3];
-            for blk in band.chunks_exact(row).filter_map(|r| r.chunks_exact(block).nth(ox)) {
+            for blk in band
+                .chunks_exact(row)
+                .filter_map(|r| r.chunks_exact(block).nth(ox))
+            {
                 for px in blk.chunks_exact(3) {
                     for (s, &v) in sum.iter_mut().zip(px) {
                         *s += v as u32;
@@ -141,7 +148,11 @@ pub fn downscale_depth(
 ) -> Result<(), Error> {
     let b = check_shape(width, height, k)?;
     check_len(BufferKind::Depth, width * height, src.len())?;
-    check_len(BufferKind::Downscaled, b.out_width.get() * b.out_height, dst.len())?;
+    check_len(
+        BufferKind::Downscaled,
+        b.out_width.get() * b.out_height,
+        dst.len(),
+    )?;
     let need = if rule.min_valid == 0 {
         (k * k / 2 + 1) as u32
     } else {

@@ -754,7 +754,8 @@ impl<'a> ModelView<'a> {
         }
         // Ids index the fixed tables below through `get`: ids were checked against the
         // counts (at most MAX_TENSORS), so a miss is a corrupted view, reported as such.
-        *def.get_mut(self.input as usize).ok_or(ModelError::InputOutput)? = 0;
+        *def.get_mut(self.input as usize)
+            .ok_or(ModelError::InputOutput)? = 0;
         let mut staging = 0usize;
         for i in 0..self.layers {
             let fault = |fault| ModelError::Layer {

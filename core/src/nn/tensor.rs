@@ -139,9 +139,9 @@ impl Layout {
 /// The product of `factors` as a chunk length its type proves non-zero; `None` for a zero
 /// factor or overflow (which the layout checks reject before any kernel loop).
 pub(crate) fn chunk_len(factors: &[usize]) -> Option<NonZeroUsize> {
-    factors
-        .iter()
-        .try_fold(NonZeroUsize::MIN, |acc, &f| acc.checked_mul(NonZeroUsize::new(f)?))
+    factors.iter().try_fold(NonZeroUsize::MIN, |acc, &f| {
+        acc.checked_mul(NonZeroUsize::new(f)?)
+    })
 }
 
 /// A borrowed int8 activation tensor: data, layout and zero point.

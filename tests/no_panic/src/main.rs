@@ -47,8 +47,8 @@ use regolith_core::nn::{
     concat_channels, conv2d, copy_channels, max_pool_2x2, transpose_conv_2x2, ChannelRequant,
     Conv2d, I32s, Layout, Shape, TensorMut, TensorRef, TransposeConv2x2,
 };
-use regolith_core::normals::{estimate_normals, normal_from_moments, Normal, NormalConfig};
 use regolith_core::normals::WindowMoments;
+use regolith_core::normals::{estimate_normals, normal_from_moments, Normal, NormalConfig};
 use regolith_core::quant;
 use regolith_core::slope::{slope_of, slopes};
 use regolith_core::slope_cost::{slope_cost, slope_costs, SlopeCostParams};
@@ -119,7 +119,11 @@ fn camera_of(c: &[i32; 15]) -> Camera {
             cy_q16: c[5],
         },
         extrinsics: Extrinsics {
-            rotation_q30: [[c[6], c[7], c[8]], [c[9], c[10], c[11]], [c[12], c[13], c[14]]],
+            rotation_q30: [
+                [c[6], c[7], c[8]],
+                [c[9], c[10], c[11]],
+                [c[12], c[13], c[14]],
+            ],
             translation_mm: [c[0] >> 16, c[1] >> 16, c[2] >> 16],
         },
     }
@@ -162,7 +166,13 @@ pub unsafe extern "C" fn np_configure(
     tilt: f32,
 ) -> i32 {
     // SAFETY: C contract: `f` holds 26 f64, `out` 15 i32, `r` `rn` f64.
-    let (f, out, r) = unsafe { (slice::<f64>(f, 26), slice_mut::<i32>(out, 15), slice::<f64>(r, rn)) };
+    let (f, out, r) = unsafe {
+        (
+            slice::<f64>(f, 26),
+            slice_mut::<i32>(out, 15),
+            slice::<f64>(r, rn),
+        )
+    };
     let mut e = 0;
     let g = |i: usize| f.get(i).copied().unwrap_or(0.0);
     match Intrinsics::from_f64(w, h, g(0), g(1), g(2), g(3)) {
@@ -178,7 +188,11 @@ pub unsafe extern "C" fn np_configure(
         }
         Err(_) => e += 1,
     }
-    let rot = [[g(4), g(5), g(6)], [g(7), g(8), g(9)], [g(10), g(11), g(12)]];
+    let rot = [
+        [g(4), g(5), g(6)],
+        [g(7), g(8), g(9)],
+        [g(10), g(11), g(12)],
+    ];
     match Extrinsics::from_f64(rot, [g(13), g(14), g(15)]) {
         Ok(x) => out[2] = x.rotation_q30[1][2],
         Err(_) => e += 1,
@@ -227,7 +241,11 @@ pub unsafe extern "C" fn np_validate(
 ) -> i32 {
     // SAFETY: C contract: `cam` holds 15 i32, `grid` 4 u32, `table` `tn` u16.
     let (cam, grid, table) = unsafe {
-        (slice::<i32>(cam, 15), slice::<u32>(grid, 4), slice::<u16>(table, tn))
+        (
+            slice::<i32>(cam, 15),
+            slice::<u32>(grid, 4),
+            slice::<u16>(table, tn),
+        )
     };
     let (Ok(cam), Ok(grid)) = (<&[i32; 15]>::try_from(cam), <&[u32; 4]>::try_from(grid)) else {
         return -1;
@@ -559,7 +577,10 @@ pub unsafe extern "C" fn np_model(
     };
     let mut e = code(view.verify_crc()) + code(view.verify_all());
     e += code(view.layer(i));
-    e += view.tensor(i as u16).map(|t| t.buffer_len().unwrap_or(0)).unwrap_or(0) as i32;
+    e += view
+        .tensor(i as u16)
+        .map(|t| t.buffer_len().unwrap_or(0))
+        .unwrap_or(0) as i32;
     e += view.footprint(i as u16).map(|f| f.0).unwrap_or(0) as i32;
     e += view.head(i).map(|h| h.classes).unwrap_or(0) as i32;
     e += (view.arena_len() + view.activation_len() + view.staging_len()) as i32;
@@ -617,9 +638,7 @@ pub unsafe extern "C" fn np_blob_format(bytes: *const c_void, n: usize, at: usiz
 }
 
 fn requant_of<'a>(p: &'a [i32], n: usize, act: u32) -> ChannelRequant<'a> {
-    let part = |k: usize| {
-        p.get(k * n..(k + 1) * n).unwrap_or(&[])
-    };
+    let part = |k: usize| p.get(k * n..(k + 1) * n).unwrap_or(&[]);
     ChannelRequant {
         bias: I32s::Native(part(0)),
         multipliers: I32s::Native(part(1)),
@@ -762,7 +781,11 @@ fn slice_bytes(x: &[i8]) -> &[u8] {
 /// # Safety
 /// Each pointer holds what the body's SAFETY comment names, outputs not aliased.
 #[no_mangle]
-pub unsafe extern "C" fn np_counts(s: *const c_void, cam: *const c_void, grid: *const c_void) -> u64 {
+pub unsafe extern "C" fn np_counts(
+    s: *const c_void,
+    cam: *const c_void,
+    grid: *const c_void,
+) -> u64 {
     // SAFETY: C contract: `s` holds 5 usize, `cam` 15 i32, `grid` 4 u32.
     let (s, cam, grid) = unsafe {
         (
