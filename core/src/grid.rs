@@ -87,10 +87,11 @@ impl GridConfig {
             return None;
         }
         let res2 = 2 * self.resolution_mm as i64;
-        let col =
-            (2 * p.x as i64 + self.cells_x as i64 * self.resolution_mm as i64).div_euclid(res2);
-        let row =
-            (2 * p.y as i64 + self.cells_y as i64 * self.resolution_mm as i64).div_euclid(res2);
+        // A zero resolution (a grid that fails validation) has no cells.
+        let col = (2 * p.x as i64 + self.cells_x as i64 * self.resolution_mm as i64)
+            .checked_div_euclid(res2)?;
+        let row = (2 * p.y as i64 + self.cells_y as i64 * self.resolution_mm as i64)
+            .checked_div_euclid(res2)?;
         if col < 0 || row < 0 || col >= self.cells_x as i64 || row >= self.cells_y as i64 {
             return None;
         }

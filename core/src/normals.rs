@@ -259,14 +259,19 @@ fn walk<F: FnMut(usize, Normal)>(
         actual: 0,
     })?;
     let r = config.radius_px as usize;
+    let Some(w) = core::num::NonZeroUsize::new(width) else {
+        return Err(
+            ConfigError::ImageSize(Bound::new("image width (px)", 0.0, 1.0, max as f64)).into(),
+        );
+    };
     let row_at = |v: usize| points.get(v * width..(v + 1) * width);
     cols.fill(WindowMoments::ZERO);
     // Rows 0..r enter before the first output row.
-    for row in points.chunks_exact(width).take(r) {
+    for row in points.chunks_exact(w.get()).take(r) {
         add_row(cols, row);
     }
     let mut known = 0usize;
-    for (v, prow) in points.chunks_exact(width).enumerate() {
+    for (v, prow) in points.chunks_exact(w.get()).enumerate() {
         // The row r below enters (none past the bottom); the row r + 1 above leaves.
         if let Some(entering) = row_at(v + r) {
             add_row(cols, entering);

@@ -348,7 +348,14 @@ impl Pipeline<'_> {
         let points_in_grid = assign_cells(&g.grid, points, out.pixel_cells)?;
         done(Stage::Cells);
 
-        let mut layers = out.grids.chunks_exact_mut(z.cells);
+        let no_cells = Error::BufferLength {
+            buffer: BufferKind::Cells,
+            expected: z.grids,
+            actual: 0,
+        };
+        // A validated grid has cells; the type says so to the compiler too.
+        let cells_nz = core::num::NonZeroUsize::new(z.cells).ok_or(no_cells)?;
+        let mut layers = out.grids.chunks_exact_mut(cells_nz.get());
         let (Some(g_sem), Some(g_rough), Some(g_app), Some(g_geo), Some(g_hyb)) = (
             layers.next(),
             layers.next(),
@@ -356,12 +363,7 @@ impl Pipeline<'_> {
             layers.next(),
             layers.next(),
         ) else {
-            return Err(Error::BufferLength {
-                buffer: BufferKind::Cells,
-                expected: z.grids,
-                actual: 0,
-            }
-            .into());
+            return Err(no_cells.into());
         };
         let cells = &*out.pixel_cells;
         let (st, rt, aw) = (&self.semantic, &self.roughness, &self.appearance_weights);

@@ -47,7 +47,9 @@ use regolith_core::nn::{
     concat_channels, conv2d, copy_channels, max_pool_2x2, transpose_conv_2x2, ChannelRequant,
     Conv2d, I32s, Layout, Shape, TensorMut, TensorRef, TransposeConv2x2,
 };
-use regolith_core::normals::WindowMoments;
+use regolith_core::normals::{for_each_normal, WindowMoments};
+use regolith_core::grid::aggregate_iter;
+use regolith_core::pipeline::{FrameIn, Models, Outputs, Pipeline, PipelineConfig, Scratch as PScratch};
 use regolith_core::normals::{estimate_normals, normal_from_moments, Normal, NormalConfig};
 use regolith_core::quant;
 use regolith_core::slope::{slope_of, slopes};
@@ -847,6 +849,139 @@ pub unsafe extern "C" fn np_checksums(bytes: *const c_void, n: usize, split: usi
     f.u32(split as u32);
     f.i32(split as i32);
     (crc32(b) as u64) ^ ((c.finish() as u64) << 32) ^ f.finish()
+}
+
+/// The hybrid pipeline: configuration from raw values (one or two model blobs), its sizes
+/// and memory plan, and one frame on caller buffers; plus the two geometry helpers it uses.
+///
+/// # Safety
+/// Each pointer holds what the body's SAFETY comment names, outputs not aliased.
+#[no_mangle]
+pub unsafe extern "C" fn np_pipeline(
+    cam: *const c_void,
+    grid: *const c_void,
+    params: *const c_void,
+    blobs: *const *const c_void,
+    blob_lens: *const usize,
+    frame: *const *const c_void,
+    bufs: *const *mut c_void,
+    lens: *const usize,
+    frames: u32,
+) -> i32 {
+    // SAFETY: C contract: `cam` 15 i32, `grid` 4 u32, `params` 8 u32, `blobs` and
+    // `blob_lens` 2 entries, `frame` 2 (rgb, depth), `bufs` 10 and `lens` 12 entries.
+    let (cam, grid, pr, bl, bn, fr, b, l) = unsafe {
+        (
+            slice::<i32>(cam, 15),
+            slice::<u32>(grid, 4),
+            slice::<u32>(params, 8),
+            slice::<*const c_void>(blobs.cast(), 2),
+            slice::<usize>(blob_lens.cast(), 2),
+            slice::<*const c_void>(frame.cast(), 2),
+            slice::<*mut c_void>(bufs.cast(), 10),
+            slice::<usize>(lens.cast(), 12),
+        )
+    };
+    let (Ok(cam), Ok(grid), Ok(pr), Ok(bl), Ok(bn), Ok(fr), Ok(b), Ok(l)) = (
+        <&[i32; 15]>::try_from(cam),
+        <&[u32; 4]>::try_from(grid),
+        <&[u32; 8]>::try_from(pr),
+        <&[*const c_void; 2]>::try_from(bl),
+        <&[usize; 2]>::try_from(bn),
+        <&[*const c_void; 2]>::try_from(fr),
+        <&[*mut c_void; 10]>::try_from(b),
+        <&[usize; 12]>::try_from(l),
+    ) else {
+        return -1;
+    };
+    let Ok(slope_cost) = SlopeCostParams::new(Angle(pr[0]), Angle(pr[1])) else {
+        return -2;
+    };
+    let geometry = GeometryConfig {
+        camera: camera_of(cam),
+        normals: NormalConfig {
+            radius_px: pr[2] as u8,
+            min_neighbours: (pr[2] >> 8) as u16,
+        },
+        slope_cost,
+        grid: grid_of(grid),
+    };
+    // SAFETY: C contract: blob i holds blob_lens[i] bytes.
+    let (m0, m1) = unsafe { (slice::<u8>(bl[0], bn[0]), slice::<u8>(bl[1], bn[1])) };
+    let models = if pr[3] & 1 == 0 {
+        Models::Multitask(m0)
+    } else {
+        Models::TwoNets {
+            semantic: m0,
+            roughness: m1,
+        }
+    };
+    let mut config = PipelineConfig::new(geometry, models);
+    config.appearance_weights = Weights::from_q15(pr[4] as u16);
+    config.hybrid_weights = Weights::from_q15(pr[5] as u16);
+    config.one_sided = if pr[3] & 2 == 0 {
+        UnknownPolicy::Strict
+    } else {
+        UnknownPolicy::UseKnown
+    };
+    config.integrity_period = pr[6];
+    let mut p = match Pipeline::new(&config) {
+        Ok(p) => p,
+        Err(_) => return -3,
+    };
+    let sizes = p.sizes();
+    let mut e = code(sizes.memory());
+    // SAFETY: C contract: buffer i holds lens[i] elements of its type, none overlapping;
+    // the frame's rgb holds lens[10] bytes and its depth lens[11] values.
+    let (rgb, depth, arena, rays, moments, points, acc, labels, conf, slope, cells, grids) = unsafe {
+        (
+            slice::<u8>(fr[0], l[10]),
+            slice::<u16>(fr[1], l[11]),
+            slice_mut::<i8>(b[0], l[0]),
+            slice_mut::<RayTerm>(b[1], l[1]),
+            slice_mut::<WindowMoments>(b[2], l[2]),
+            slice_mut::<Point>(b[3], l[3]),
+            slice_mut::<CellAccumulator>(b[4], l[4]),
+            slice_mut::<u8>(b[5], l[5]),
+            slice_mut::<u16>(b[6], l[6]),
+            slice_mut::<Cost>(b[7], l[7]),
+            slice_mut::<u32>(b[8], l[8]),
+            slice_mut::<Cost>(b[9], l[9]),
+        )
+    };
+    for _ in 0..frames {
+        e += code(p.process(
+            &FrameIn { rgb, depth },
+            &mut PScratch {
+                arena: &mut *arena,
+                rays: &mut *rays,
+                moments: &mut *moments,
+                points: &mut *points,
+                cells: &mut *acc,
+            },
+            &mut Outputs {
+                labels: &mut *labels,
+                confidence: &mut *conf,
+                pixel_slope_cost: &mut *slope,
+                pixel_cells: &mut *cells,
+                grids: &mut *grids,
+            },
+        ));
+    }
+    // The two geometry helpers the pipeline is built on, called alone too.
+    let (w, h) = (cam[0] as usize, cam[1] as usize);
+    let mut sum = 0u32;
+    e += code(for_each_normal(points, w, h, &geometry.normals, moments, |i, n| {
+        sum = sum.wrapping_add(i as u32 ^ n.v[2] as u32);
+    }));
+    e += code(aggregate_iter(
+        &geometry.grid,
+        cells,
+        slope.iter().copied(),
+        acc,
+        grids,
+    ));
+    e + (sum & 1) as i32
 }
 
 /// A deliberately panicking call: with `prove_teeth` the default build must fail to link.
