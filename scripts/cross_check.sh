@@ -4,7 +4,7 @@
 #  (a) builds regolith-core (no_std) for the embedded targets, with and without the
 #      `defmt` feature, in dev and release;
 #  (b) runs the golden-vector tests (tests/tests/golden.rs: geometry; golden_unet.rs: an
-#      int8 UNet forward pass) on the host (x86_64), on 32-bit
+#      int8 UNet forward pass; golden_pipeline.rs: the whole hybrid pipeline) on the host (x86_64), on 32-bit
 #      big-endian PowerPC and on AArch64 under qemu-user. Each run asserts the same
 #      checked-in digests, so passing on all three means bit-identical results; the
 #      printed digests are also captured and diffed explicitly.
@@ -134,7 +134,7 @@ run_golden() {
     local target=$1 profile=$2 label log rc
     label=${target:-$HOST}
     log="$LOG_DIR/golden-$label-$profile.log"
-    local args=(test -p regolith-tests --test golden --test golden_unet)
+    local args=(test -p regolith-tests --test golden --test golden_unet --test golden_pipeline)
     [ -n "$target" ] && args+=(--target "$target")
     [ "$profile" = release ] && args+=(--release)
     section "(b) golden test on $label ($profile)"

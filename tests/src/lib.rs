@@ -13,6 +13,8 @@
 
 #![allow(clippy::needless_range_loop)] // 3x3 matrix loops read better indexed
 
+pub mod pipeline;
+
 use regolith_core::camera::{Camera, Extrinsics, Intrinsics};
 use regolith_core::checksum::Fnv1a;
 use regolith_core::downscale::{downscale_depth, downscale_rgb, DepthRule};
