@@ -5,7 +5,8 @@
 #   - x86_64 (host gcc), and
 #   - 32-bit big-endian PowerPC (powerpc-linux-gnu-gcc, static link, qemu-ppc);
 # each run must print the Rust golden line of tests/src/pipeline.rs (EXPECTED) and pass the
-# program's error-path checks. Also checks the header compiles as C++ (F Prime is C++).
+# program's error-path checks. Also checks the header compiles as C++ (F Prime is C++) and
+# that the bare-metal (no std) static library builds for Cortex-M7.
 #
 # Usage: scripts/ffi_check.sh        (after scripts/cross_check.sh has installed the
 #                                     PowerPC target, cross gcc and qemu-user)
@@ -67,6 +68,9 @@ powerpc-linux-gnu-readelf -h "$OUT/pipeline_test-powerpc" | grep -q "big endian"
     status=1
 }
 run_case "powerpc (big-endian, qemu-ppc)" "$OUT/pipeline_test-powerpc" qemu-ppc
+
+section "bare metal: cargo build --release -p regolith-ffi --no-default-features --target thumbv7em-none-eabihf"
+cargo build --release -p regolith-ffi --no-default-features --target thumbv7em-none-eabihf --quiet
 
 section "done in $(($(date +%s) - T0))s, status $status"
 if ((status == 0)); then

@@ -66,7 +66,7 @@ fn pixel_hash(seed: u64, u: u32, v: u32) -> u64 {
 /// `round(f h / (v - cy))`, the pillar's where it is nearer, plus noise.
 pub fn depth_at(u: u32, v: u32) -> u16 {
     let x = pixel_hash(DEPTH_SEED, u, v);
-    if v <= HORIZON_ROW || x % DROPOUT_MOD == 0 {
+    if v <= HORIZON_ROW || x.is_multiple_of(DROPOUT_MOD) {
         return 0;
     }
     let rows = v - HORIZON_ROW;

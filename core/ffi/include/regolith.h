@@ -394,7 +394,7 @@ void regolith_pipeline_release(struct RegolithPipeline *pipeline);
 enum RegolithStatus regolith_process(struct RegolithPipeline *pipeline,
                                      const struct RegolithFrame *frame,
                                      const struct RegolithBuffers *buffers,
-                                     struct RegolithReport *report_out,
+                                     struct RegolithReport *report,
                                      struct RegolithErrorDetail *detail);
 
 // Validates `config` and its model blobs as `regolith_pipeline_init` does (one CRC pass

@@ -3,7 +3,7 @@
 use crate::boundary::{disjoint, region, slice, slice_mut, Region};
 use crate::handle::{access, RegolithPipeline};
 use crate::sizes::{ScratchLayout, REGOLITH_GRID_LAYERS};
-use crate::status::{report, Fault, RegolithBufferKind as K, RegolithErrorDetail, RegolithStatus};
+use crate::status::{Fault, RegolithBufferKind as K, RegolithErrorDetail, RegolithStatus};
 use crate::REGOLITH_MAX_CLASSES;
 use core::mem::{align_of, size_of};
 use regolith_core::backproject::{Point, RayTerm};
@@ -139,6 +139,7 @@ unsafe fn run(
     };
     let rgb = region(f.rgb, f.rgb_len, K::Rgb, false)?;
     let depth = region(f.depth, f.depth_len, K::Depth, false)?;
+    // Checked as `u64`s for the block's 8-byte alignment, measured in bytes.
     let scratch = region(b.scratch.cast::<u64>(), 0, K::Scratch, true)?;
     let scratch = Region {
         bytes: region(b.scratch.cast::<u8>(), b.scratch_bytes, K::Scratch, true)?.bytes,
@@ -223,11 +224,11 @@ pub unsafe extern "C" fn regolith_process(
     pipeline: *mut RegolithPipeline,
     frame: *const RegolithFrame,
     buffers: *const RegolithBuffers,
-    report_out: *mut RegolithReport,
+    report: *mut RegolithReport,
     detail: *mut RegolithErrorDetail,
 ) -> RegolithStatus {
     // SAFETY: every pointer's contract is this function's.
-    let result = unsafe { run(pipeline, frame, buffers, report_out) };
+    let result = unsafe { run(pipeline, frame, buffers, report) };
     // SAFETY: `detail` is NULL or valid for one write (contract).
-    unsafe { report(result, detail) }
+    unsafe { crate::status::report(result, detail) }
 }

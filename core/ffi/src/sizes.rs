@@ -166,14 +166,13 @@ pub unsafe extern "C" fn regolith_sizes(
     detail: *mut RegolithErrorDetail,
 ) -> RegolithStatus {
     let result = (|| {
-        let out = crate::boundary::region(sizes, 1, crate::RegolithBufferKind::Output, true)?;
+        crate::boundary::region(sizes, 1, crate::RegolithBufferKind::Output, true)?;
         // SAFETY: the config and blob contracts are this function's.
         let p = unsafe { crate::handle::build(config) }?;
         let s = sizes_of(&p)?;
-        // SAFETY: `out` checked non-null and aligned; valid for one write by the contract.
-        unsafe { crate::boundary::slice_mut(sizes, &out) }
-            .iter_mut()
-            .for_each(|x| *x = s);
+        // SAFETY: `sizes` checked non-null and aligned; valid for one write by the contract;
+        // `write` does not read the old contents.
+        unsafe { sizes.write(s) };
         Ok(())
     })();
     // SAFETY: `detail` is NULL or valid for one write (contract).

@@ -240,7 +240,8 @@ fn sizes_are_the_core_memory_plan() {
 fn config_fields_and_values_are_checked() {
     let mut p = new_pipeline();
     let good = c_config(MODEL);
-    let cases: [(fn(&mut RegolithConfig), RegolithStatus); 9] = [
+    type Edit = fn(&mut RegolithConfig);
+    let cases: [(Edit, RegolithStatus); 9] = [
         (|c| c.models = 2, RegolithStatus::ConfigField),
         (|c| c.one_sided = 9, RegolithStatus::ConfigField),
         (|c| c.grid_aggregation = 2, RegolithStatus::ConfigField),
@@ -381,4 +382,48 @@ fn every_status_has_its_own_message() {
     let m = unsafe { std::ffi::CStr::from_ptr(regolith_error_message(12)) };
     assert_eq!(m.to_str(), Ok("unknown status code"));
     assert_eq!(RegolithStatus::Appearance as u32, 11);
+}
+
+#[test]
+fn shipped_model_at_256x256_fits_4_mib_and_runs() {
+    let blob = regolith_models::DEFAULT[0].blob;
+    let mut c = RegolithConfig::defaults();
+    let cam = regolith_core::camera::Camera {
+        intrinsics: regolith_core::camera::Intrinsics::from_f64(256, 256, 222.0, 222.0, 127.5, 127.5)
+            .expect("intrinsics"),
+        extrinsics: regolith_core::camera::Extrinsics::mast(1.2, 0.3, 25.0).expect("mast"),
+    };
+    let i = cam.intrinsics;
+    (c.width, c.height) = (i.width, i.height);
+    (c.fx_q16, c.fy_q16, c.cx_q16, c.cy_q16) = (i.fx_q16, i.fy_q16, i.cx_q16, i.cy_q16);
+    for (k, v) in cam.extrinsics.rotation_q30.iter().flatten().enumerate() {
+        c.rotation_q30[k] = *v;
+    }
+    c.translation_mm = cam.extrinsics.translation_mm;
+    c.multitask_model = RegolithBlob {
+        data: blob.as_ptr(),
+        len: blob.len(),
+    };
+    let s = sizes(&c);
+    eprintln!(
+        "256x256, shipped multitask model, 100x100 grid: scratch {} B (arena {} B), outputs {} B, total working {} B",
+        s.scratch_bytes,
+        s.arena_bytes,
+        s.total_working_bytes - s.scratch_bytes,
+        s.total_working_bytes
+    );
+    // The target: the whole frame's working memory at most 4 MiB.
+    assert!(s.total_working_bytes <= 4 << 20, "{}", s.total_working_bytes);
+    let n = s.pixels;
+    let mut rng = regolith_sim::rng::SplitMix64::new(7);
+    let rgb: Vec<u8> = (0..3 * n).map(|_| rng.next_u64() as u8).collect();
+    let depth = vec![2500u16; n];
+    let mut b = Bufs::new(&s);
+    let mut p = new_pipeline();
+    assert_eq!(init(&c, &mut p).0, RegolithStatus::Ok);
+    let (st, r, d) = process(&mut p, &c_frame(&rgb, &depth), &b.c());
+    assert_eq!(st, RegolithStatus::Ok, "{}", message(&d));
+    assert_eq!(r.valid_points as usize, n);
+    assert_eq!(r.semantic_pixels.iter().sum::<u32>() as usize, n);
+    assert!(b.labels.iter().all(|&l| l < 4));
 }
