@@ -4,8 +4,9 @@
 # run on
 #   - x86_64 (host gcc), and
 #   - 32-bit big-endian PowerPC (powerpc-linux-gnu-gcc, static link, qemu-ppc);
-# each run must print the Rust golden line of tests/src/pipeline.rs (EXPECTED) and pass the
-# program's error-path checks. Also checks the header compiles as C++ (F Prime is C++) and
+# each run must print the Rust golden lines of tests/src/pipeline.rs (EXPECTED: the 32x32
+# case; EXPECTED_FULL: 256x256 with the shipped model) and pass the program's error-path
+# checks. Also checks the header compiles as C++ (F Prime is C++) and
 # that the bare-metal (no std) static library builds for Cortex-M7.
 #
 # Usage: scripts/ffi_check.sh        (after scripts/cross_check.sh has installed the
@@ -20,30 +21,41 @@ TARGET_DIR=${CARGO_TARGET_DIR:-target}
 OUT="$TARGET_DIR/ffi-check"
 mkdir -p "$OUT"
 MODEL=tests/golden/unet_tiny_2head.rgm
-EXPECTED=$(sed -n 's/^pub const EXPECTED: &str = "\(.*\)";$/\1/p' tests/src/pipeline.rs)
-[ -n "$EXPECTED" ] || { echo "no EXPECTED line in tests/src/pipeline.rs" >&2; exit 1; }
+MODEL_FULL=runner/models/files/appearance_mt8.rgm
+expected() { sed -n "s/^pub const $1: &str = \"\(.*\)\";\$/\1/p" tests/src/pipeline.rs; }
+EXPECTED=$(expected EXPECTED)
+EXPECTED_FULL=$(expected EXPECTED_FULL)
+[ -n "$EXPECTED" ] && [ -n "$EXPECTED_FULL" ] || {
+    echo "no EXPECTED / EXPECTED_FULL line in tests/src/pipeline.rs" >&2
+    exit 1
+}
 CFLAGS=(-std=c99 -O2 -Wall -Wextra -Wpedantic -Werror -Icore/ffi/include)
 # std's objects in the static library need these on glibc (cargo's native-static-libs).
 LIBS=(-lpthread -ldl -lm)
 PPC=powerpc-unknown-linux-gnu
 status=0
 
+# run_case LABEL EXE [RUNNER...]: both golden cases.
 run_case() {
-    local label=$1 exe=$2 log="$OUT/$1.log"
+    local label=$1 exe=$2 mode model want log rc
     shift 2
-    section "run on $label"
-    set +e
-    "$@" "$exe" "$MODEL" "$EXPECTED" >"$log" 2>&1
-    local rc=$?
-    set -e
-    cat "$log"
-    if ((rc != 0)); then
-        echo "!!! C test program FAILED on $label (exit $rc)"
-        status=1
-    elif ! grep -qxF "$EXPECTED" "$log"; then
-        echo "!!! $label did not print the golden line"
-        status=1
-    fi
+    for mode in small full; do
+        if [ "$mode" = small ]; then model=$MODEL want=$EXPECTED; else model=$MODEL_FULL want=$EXPECTED_FULL; fi
+        log="$OUT/${label%% *}-$mode.log"
+        section "run on $label ($mode)"
+        set +e
+        "$@" "$exe" "$model" "$want" "$mode" >"$log" 2>&1
+        rc=$?
+        set -e
+        cat "$log"
+        if ((rc != 0)); then
+            echo "!!! C test program FAILED on $label, $mode case (exit $rc)"
+            status=1
+        elif ! grep -qxF "$want" "$log"; then
+            echo "!!! $label did not print the $mode golden line"
+            status=1
+        fi
+    done
 }
 
 section "header compiles as C++"

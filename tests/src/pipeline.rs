@@ -1,14 +1,17 @@
-//! The hybrid pipeline's golden case: one small frame built from closed-form integer
-//! formulas (so `core/ffi/tests/c/pipeline_test.c` builds the same bytes in C), the
-//! checked-in two-head UNet `tests/golden/unet_tiny_2head.rgm` (32x32 RGB, a semantic and
-//! a roughness head, built by `verify/tests/model_golden.rs`), and one digest line over every
-//! output and the frame report.
+//! The hybrid pipeline's golden cases: frames built from closed-form integer formulas (so
+//! `core/ffi/tests/c/pipeline_test.c` builds the same bytes in C) and one digest line per
+//! case over every output and the frame report.
 //!
-//! The scene: a level camera 800 mm up over a flat floor, sky above row 4, a vertical
-//! pillar 1800 mm ahead in columns 11..=19, +-3 mm hashed depth noise and hashed dropouts.
-//! The configuration departs from the defaults where the C interface must map a value
-//! (max aggregation, the `UseKnown` one-sided rule) so that a wrong mapping changes the
-//! digest.
+//! - [`SMALL`], 32x32, with the checked-in two-head UNet `tests/golden/unet_tiny_2head.rgm`
+//!   (a semantic and a roughness head, built by `verify/tests/model_golden.rs`): the case the
+//!   C interface checks too.
+//! - [`FULL`], 256x256, with the shipped multitask model (`regolith-models`), the
+//!   navigation camera's size: the full-size arena and frame on every CPU.
+//!
+//! The scene: a level camera 800 mm up over a flat floor, sky down to the horizon row, a
+//! vertical pillar 1800 mm ahead, +-3 mm hashed depth noise and hashed dropouts. The
+//! configuration departs from the defaults where the C interface must map a value (max
+//! aggregation, the `UseKnown` one-sided rule) so that a wrong mapping changes the digest.
 
 use regolith_core::appearance_cost::MAX_CLASSES;
 use regolith_core::backproject::Point;
@@ -28,20 +31,55 @@ use regolith_sim::rng::splitmix64;
 /// The model: 32x32 RGB in, a semantic head (4 classes) then a roughness head (4 levels).
 pub static MODEL: &[u8] = include_bytes!("../golden/unet_tiny_2head.rgm");
 
-/// Frame width (the model's input width).
-pub const WIDTH: u16 = 32;
-/// Frame height.
-pub const HEIGHT: u16 = 32;
+/// One golden scene: the camera and the frame's closed-form parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Spec {
+    /// Name in the digest line.
+    pub name: &'static str,
+    /// Frame width (the model's input width).
+    pub width: u16,
+    /// Frame height.
+    pub height: u16,
+    /// Focal length, pixels (both axes); the principal point is the image centre across and
+    /// the horizon row down.
+    pub focal_px: u32,
+    /// Principal point row; rows at or above it see sky.
+    pub horizon_row: u32,
+    /// Pillar columns, inclusive.
+    pub pillar_columns: [u32; 2],
+}
+
+/// The small case: 32x32 with the tiny two-head UNet ([`MODEL`]).
+pub const SMALL: Spec = Spec {
+    name: "pipeline_hybrid",
+    width: 32,
+    height: 32,
+    focal_px: 28,
+    horizon_row: 4,
+    pillar_columns: [11, 19],
+};
+
+/// The full-size case: 256x256 with the shipped multitask model (`regolith-models`), the
+/// navigation camera's focal length.
+pub const FULL: Spec = Spec {
+    name: "pipeline_shipped",
+    width: 256,
+    height: 256,
+    focal_px: 222,
+    horizon_row: 40,
+    pillar_columns: [100, 150],
+};
+
+/// Frame width of [`SMALL`].
+pub const WIDTH: u16 = SMALL.width;
+/// Frame height of [`SMALL`].
+pub const HEIGHT: u16 = SMALL.height;
 /// Camera height above the floor, mm.
 pub const CAMERA_HEIGHT_MM: i32 = 800;
-/// Focal length, pixels (both axes).
-pub const FOCAL_PX: i32 = 28;
-/// Principal point row; rows at or above it see sky.
-pub const HORIZON_ROW: u32 = 4;
 /// Planar depth of the pillar, mm.
 pub const PILLAR_MM: u32 = 1800;
-/// Pillar columns, inclusive.
-pub const PILLAR_COLUMNS: [u32; 2] = [11, 19];
+/// Floor beyond this planar depth (mm) is invalid (out of the sensor's range).
+pub const MAX_RANGE_MM: u32 = 30000;
 /// Hash seed of the depth noise and dropouts.
 pub const DEPTH_SEED: u64 = 0x5EED_DEE7;
 /// Hash seed of the RGB texture.
@@ -54,8 +92,10 @@ pub const DROPOUT_MOD: u64 = 29;
 // -p regolith-tests --test golden_pipeline` rewrites the block between the markers; review
 // the diff, then rerun `scripts/cross_check.sh` and `scripts/ffi_check.sh`.
 // BEGIN GOLDEN
-/// The golden line of [`digest_line`] for [`config`] on [`frame`].
+/// The golden line of [`digest_line`] for [`SMALL`].
 pub const EXPECTED: &str = "GOLDEN pipeline_hybrid input=8c9d5b4402f5156d labels=ffce1728aaa2ebf7 confidence=1577f5e13973d71a slope_cost=9c27909d739ef7a2 pixel_cells=ae21d442d4e20750 semantic=e61ae6293791f97a roughness=e0df62dfbbe1adda appearance=ed830088fbb06991 geometry=30f28e8393df6783 hybrid=f4c7f1b31b1ee16f integrity_checked=1 valid_points=837 known_normals=823 points_in_grid=725 known_cells=282/282/282/282/282 semantic_pixels=873/0/151/0 roughness_pixels=0/0/2/1022 other_classes=0";
+/// The golden line of [`digest_line`] for [`FULL`].
+pub const EXPECTED_FULL: &str = "GOLDEN pipeline_shipped input=3c3f2913db7d3337 labels=67b0347ad31ce2c1 confidence=d7cf5c25be0ea4cd slope_cost=06d58a5e8551e479 pixel_cells=650642b39e4c3110 semantic=463089377ed04162 roughness=672d240f958e763f appearance=d7b376df2772d5bb geometry=dca917c25bbf1a7d hybrid=ee80ccea194d5b39 integrity_checked=1 valid_points=52118 known_normals=52085 points_in_grid=44279 known_cells=783/783/783/783/783 semantic_pixels=655/3184/1/61696 roughness_pixels=0/231/53552/11753 other_classes=0";
 // END GOLDEN
 
 fn pixel_hash(seed: u64, u: u32, v: u32) -> u64 {
@@ -63,26 +103,29 @@ fn pixel_hash(seed: u64, u: u32, v: u32) -> u64 {
 }
 
 /// Depth of pixel `(u, v)`, mm (0 = invalid): the floor's planar depth
-/// `round(f h / (v - cy))`, the pillar's where it is nearer, plus noise.
-pub fn depth_at(u: u32, v: u32) -> u16 {
+/// `round(f h / (v - cy))` (invalid beyond [`MAX_RANGE_MM`]), the pillar's where it is
+/// nearer, plus noise.
+pub fn depth_at(spec: &Spec, u: u32, v: u32) -> u16 {
     let x = pixel_hash(DEPTH_SEED, u, v);
-    if v <= HORIZON_ROW || x.is_multiple_of(DROPOUT_MOD) {
+    if v <= spec.horizon_row || x.is_multiple_of(DROPOUT_MOD) {
         return 0;
     }
-    let rows = v - HORIZON_ROW;
-    let floor = (FOCAL_PX as u32 * CAMERA_HEIGHT_MM as u32 + rows / 2) / rows;
-    let in_pillar = (PILLAR_COLUMNS[0]..=PILLAR_COLUMNS[1]).contains(&u);
+    let rows = v - spec.horizon_row;
+    let floor = (spec.focal_px * CAMERA_HEIGHT_MM as u32 + rows / 2) / rows;
+    let in_pillar = (spec.pillar_columns[0]..=spec.pillar_columns[1]).contains(&u);
     let d = if in_pillar && floor > PILLAR_MM {
         PILLAR_MM
+    } else if floor > MAX_RANGE_MM {
+        return 0;
     } else {
         floor
     };
     (d + ((x >> 32) % 7) as u32 - 3) as u16
 }
 
-/// The frame: RGB8 interleaved and depth, row-major.
-pub fn frame() -> (Vec<u8>, Vec<u16>) {
-    let (w, h) = (WIDTH as u32, HEIGHT as u32);
+/// The frame of `spec`: RGB8 interleaved and depth, row-major.
+pub fn frame_of(spec: &Spec) -> (Vec<u8>, Vec<u16>) {
+    let (w, h) = (spec.width as u32, spec.height as u32);
     let mut rgb = Vec::with_capacity((w * h * 3) as usize);
     let mut depth = Vec::with_capacity((w * h) as usize);
     for v in 0..h {
@@ -91,24 +134,31 @@ pub fn frame() -> (Vec<u8>, Vec<u16>) {
             rgb.push(((u * 8 + v * 3) & 0xff) as u8);
             rgb.push((x >> 24) as u8);
             rgb.push((((u ^ v) * 9 + (x as u32 & 31)) & 0xff) as u8);
-            depth.push(depth_at(u, v));
+            depth.push(depth_at(spec, u, v));
         }
     }
     (rgb, depth)
 }
 
-/// The camera: level, looking along +x, 800 mm up; pixel centres at integers, principal
-/// point between columns 15 and 16 and on row 4. Exact in Q16 and Q30.
-pub fn camera() -> Camera {
+/// The frame of [`SMALL`].
+pub fn frame() -> (Vec<u8>, Vec<u16>) {
+    frame_of(&SMALL)
+}
+
+/// The camera of `spec`: level, looking along +x, 800 mm up; pixel centres at integers,
+/// principal point between the two middle columns and on the horizon row. Exact in Q16
+/// and Q30.
+pub fn camera_of(spec: &Spec) -> Camera {
     let one = 1 << 30;
+    let f = (spec.focal_px as i32) << 16;
     Camera {
         intrinsics: Intrinsics {
-            width: WIDTH,
-            height: HEIGHT,
-            fx_q16: FOCAL_PX << 16,
-            fy_q16: FOCAL_PX << 16,
-            cx_q16: (15 << 16) + (1 << 15),
-            cy_q16: (HORIZON_ROW as i32) << 16,
+            width: spec.width,
+            height: spec.height,
+            fx_q16: f,
+            fy_q16: f,
+            cx_q16: ((spec.width as i32) << 15) - (1 << 15),
+            cy_q16: (spec.horizon_row as i32) << 16,
         },
         extrinsics: Extrinsics {
             rotation_q30: [[0, 0, one], [-one, 0, 0], [0, -one, 0]],
@@ -117,11 +167,16 @@ pub fn camera() -> Camera {
     }
 }
 
-/// The configuration: the paper's tables, thresholds and weights; 80 x 40 cells of 100 mm,
-/// max aggregation, `UseKnown`, the CRC checked every frame.
-pub fn config() -> PipelineConfig<'static> {
+/// The camera of [`SMALL`].
+pub fn camera() -> Camera {
+    camera_of(&SMALL)
+}
+
+/// The configuration of `spec` with `models`: the paper's tables, thresholds and weights;
+/// 80 x 40 cells of 100 mm, max aggregation, `UseKnown`, the CRC checked every frame.
+pub fn config_of<'m>(spec: &Spec, models: Models<'m>) -> PipelineConfig<'m> {
     let geometry = GeometryConfig {
-        camera: camera(),
+        camera: camera_of(spec),
         normals: NormalConfig::DEFAULT,
         slope_cost: SlopeCostParams::DEFAULT,
         grid: GridConfig {
@@ -131,9 +186,19 @@ pub fn config() -> PipelineConfig<'static> {
             aggregation: Aggregation::Max,
         },
     };
-    let mut c = PipelineConfig::new(geometry, Models::Multitask(MODEL));
+    let mut c = PipelineConfig::new(geometry, models);
     c.one_sided = UnknownPolicy::UseKnown;
     c
+}
+
+/// The configuration of [`SMALL`] with [`MODEL`].
+pub fn config() -> PipelineConfig<'static> {
+    config_of(&SMALL, Models::Multitask(MODEL))
+}
+
+/// The configuration of [`FULL`] with the shipped multitask model.
+pub fn config_full() -> PipelineConfig<'static> {
+    config_of(&FULL, Models::Multitask(regolith_models::DEFAULT[0].blob))
 }
 
 /// Every output of one frame.
@@ -215,7 +280,7 @@ fn counts(c: &[u32; MAX_CLASSES], classes: usize) -> String {
 /// The digest line: FNV-1a 64 (little-endian bytes) of the input and of every output, each
 /// grid separately, then the report's fields. Class counts print the first four entries
 /// (the tables' classes) and the line says `other_classes=N` for the sum of the rest.
-pub fn digest_line(rgb: &[u8], depth: &[u16], r: &PipelineRun) -> String {
+pub fn digest_line(name: &str, rgb: &[u8], depth: &[u16], r: &PipelineRun) -> String {
     let mut input = Fnv1a::new();
     input.bytes(rgb);
     depth.iter().for_each(|&d| input.u16(d));
@@ -224,7 +289,7 @@ pub fn digest_line(rgb: &[u8], depth: &[u16], r: &PipelineRun) -> String {
     let mut cells = Fnv1a::new();
     r.pixel_cells.iter().for_each(|&c| cells.u32(c));
     let mut line = format!(
-        "GOLDEN pipeline_hybrid input={:016x} labels={:016x} confidence={:016x} \
+        "GOLDEN {name} input={:016x} labels={:016x} confidence={:016x} \
          slope_cost={:016x} pixel_cells={:016x}",
         input.finish(),
         labels.finish(),

@@ -147,8 +147,7 @@ impl RegolithConfig {
     /// The paper's defaults around an unset (all-zero, invalid) camera and no models.
     pub fn defaults() -> RegolithConfig {
         let (semantic_reduction_q15, semantic_classes) = table_array(&ReductionTable::SEMANTIC);
-        let (roughness_reduction_q15, roughness_classes) =
-            table_array(&ReductionTable::ROUGHNESS);
+        let (roughness_reduction_q15, roughness_classes) = table_array(&ReductionTable::ROUGHNESS);
         let grid = GridConfig::DEFAULT;
         let n = NormalConfig::DEFAULT;
         let deg = |a: regolith_core::Angle| a.0 as f64 * (360.0 / 4_294_967_296.0);
@@ -213,10 +212,18 @@ pub unsafe extern "C" fn regolith_config_default(config: *mut RegolithConfig) ->
 }
 
 fn field(text: &'static str) -> Fault {
-    Fault::at(RegolithStatus::ConfigField, RegolithBufferKind::Config, text)
+    Fault::at(
+        RegolithStatus::ConfigField,
+        RegolithBufferKind::Config,
+        text,
+    )
 }
 
-fn table(values: &[u16; MAX_CLASSES], classes: u16, text: &'static str) -> Result<ReductionTable, Fault> {
+fn table(
+    values: &[u16; MAX_CLASSES],
+    classes: u16,
+    text: &'static str,
+) -> Result<ReductionTable, Fault> {
     let used = values.get(..classes as usize).ok_or(field(text))?;
     ReductionTable::new(used).map_err(config_error)
 }

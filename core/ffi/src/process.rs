@@ -135,7 +135,11 @@ unsafe fn run(
     // SAFETY: as above.
     let b = unsafe { slice(buffers, &br) }.first().copied();
     let (Some(f), Some(b)) = (f, b) else {
-        return Err(Fault::at(RegolithStatus::NullPointer, K::Frame, "null pointer"));
+        return Err(Fault::at(
+            RegolithStatus::NullPointer,
+            K::Frame,
+            "null pointer",
+        ));
     };
     let rgb = region(f.rgb, f.rgb_len, K::Rgb, false)?;
     let depth = region(f.depth, f.depth_len, K::Depth, false)?;
@@ -147,7 +151,12 @@ unsafe fn run(
     };
     let labels = region(b.labels, b.labels_len, K::Labels, true)?;
     let conf = region(b.confidence, b.confidence_len, K::Confidence, true)?;
-    let slope = region(b.pixel_slope_cost, b.pixel_slope_cost_len, K::PixelSlopeCost, true)?;
+    let slope = region(
+        b.pixel_slope_cost,
+        b.pixel_slope_cost_len,
+        K::PixelSlopeCost,
+        true,
+    )?;
     let cells = region(b.pixel_cells, b.pixel_cells_len, K::PixelCells, true)?;
     let grids = region(b.grids, b.grids_len, K::Grids, true)?;
     let storage = region(pipeline, 1, K::Pipeline, true)?;

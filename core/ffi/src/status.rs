@@ -213,7 +213,9 @@ impl Fault {
 impl From<PipelineError> for Fault {
     fn from(e: PipelineError) -> Fault {
         let (status, buffer) = match e {
-            PipelineError::Core(Error::Config(_)) => (RegolithStatus::Config, RegolithBufferKind::None),
+            PipelineError::Core(Error::Config(_)) => {
+                (RegolithStatus::Config, RegolithBufferKind::None)
+            }
             PipelineError::Core(Error::BufferLength { buffer, .. }) => {
                 (RegolithStatus::BufferLength, buffer_of(buffer))
             }

@@ -15,7 +15,10 @@ static SINGLE: &[u8] = include_bytes!("../../../tests/golden/unet_tiny.rgm");
 fn c_config(model: &[u8]) -> RegolithConfig {
     let mut c = std::mem::MaybeUninit::<RegolithConfig>::uninit();
     // SAFETY: a valid pointer to writable storage for one config.
-    assert_eq!(unsafe { regolith_config_default(c.as_mut_ptr()) }, RegolithStatus::Ok);
+    assert_eq!(
+        unsafe { regolith_config_default(c.as_mut_ptr()) },
+        RegolithStatus::Ok
+    );
     // SAFETY: regolith_config_default wrote it.
     let mut c = unsafe { c.assume_init() };
     let cam = camera();
@@ -57,7 +60,12 @@ fn detail() -> RegolithErrorDetail {
 }
 
 fn message(d: &RegolithErrorDetail) -> String {
-    let bytes: Vec<u8> = d.message.iter().take_while(|&&c| c != 0).map(|&c| c as u8).collect();
+    let bytes: Vec<u8> = d
+        .message
+        .iter()
+        .take_while(|&&c| c != 0)
+        .map(|&c| c as u8)
+        .collect();
     String::from_utf8_lossy(&bytes).into_owned()
 }
 
@@ -167,7 +175,11 @@ fn outputs_equal_the_core_pipeline_multitask() {
     assert_eq!(r.valid_points as usize, w.valid_points);
     assert_eq!(r.known_normals as usize, w.known_normals);
     assert_eq!(r.points_in_grid as usize, w.points_in_grid);
-    assert!(r.known_cells.iter().zip(w.known_cells).all(|(&a, b)| a as usize == b));
+    assert!(r
+        .known_cells
+        .iter()
+        .zip(w.known_cells)
+        .all(|(&a, b)| a as usize == b));
     assert_eq!(r.semantic_pixels, w.semantic_pixels);
     assert_eq!(r.roughness_pixels, w.roughness_pixels);
 }
@@ -250,7 +262,10 @@ fn config_fields_and_values_are_checked() {
         (|c| c.t_soft_deg = 80.0, RegolithStatus::Config),
         (|c| c.integrity_period = 0, RegolithStatus::Config),
         (|c| c.rotation_q30[0] = 1 << 29, RegolithStatus::Config),
-        (|c| c.multitask_model.data = null(), RegolithStatus::NullPointer),
+        (
+            |c| c.multitask_model.data = null(),
+            RegolithStatus::NullPointer,
+        ),
     ];
     for (i, (edit, want)) in cases.iter().enumerate() {
         let mut c = good;
@@ -264,7 +279,10 @@ fn config_fields_and_values_are_checked() {
     let mut c = good;
     c.multitask_model.len -= 1;
     let (st, d) = init(&c, &mut p);
-    assert_eq!((st, d.model), (RegolithStatus::Model, RegolithModelSlot::Multitask));
+    assert_eq!(
+        (st, d.model),
+        (RegolithStatus::Model, RegolithModelSlot::Multitask)
+    );
     // The default tables are the paper's.
     assert_eq!(
         &good.semantic_reduction_q15[..4],
@@ -279,7 +297,10 @@ fn config_fields_and_values_are_checked() {
     let st = unsafe { regolith_pipeline_init(&good, null_mut(), null_mut()) };
     assert_eq!(st, RegolithStatus::NullPointer);
     // SAFETY: as above.
-    assert_eq!(unsafe { regolith_config_default(null_mut()) }, RegolithStatus::NullPointer);
+    assert_eq!(
+        unsafe { regolith_config_default(null_mut()) },
+        RegolithStatus::NullPointer
+    );
 }
 
 #[test]
@@ -320,9 +341,21 @@ fn boundary_refusals_leave_the_outputs_alone() {
     let cases = [
         (misaligned, RegolithStatus::Misaligned, k),
         (short, RegolithStatus::BufferLength, k),
-        (long_grids, RegolithStatus::BufferLength, RegolithBufferKind::Grids),
-        (grids_on_labels, RegolithStatus::Overlap, RegolithBufferKind::Labels),
-        (null_cells, RegolithStatus::NullPointer, RegolithBufferKind::PixelCells),
+        (
+            long_grids,
+            RegolithStatus::BufferLength,
+            RegolithBufferKind::Grids,
+        ),
+        (
+            grids_on_labels,
+            RegolithStatus::Overlap,
+            RegolithBufferKind::Labels,
+        ),
+        (
+            null_cells,
+            RegolithStatus::NullPointer,
+            RegolithBufferKind::PixelCells,
+        ),
     ];
     for (i, (bufs, want, kind)) in cases.iter().enumerate() {
         let (st, r, d) = process(&mut p, &f, bufs);
@@ -354,7 +387,15 @@ fn boundary_refusals_leave_the_outputs_alone() {
         ..f
     };
     let (st, _, d) = process(&mut p, &f_short, &base);
-    assert_eq!((st, d.buffer, d.expected, d.actual), (RegolithStatus::BufferLength, RegolithBufferKind::Depth, depth.len(), depth.len() - 1));
+    assert_eq!(
+        (st, d.buffer, d.expected, d.actual),
+        (
+            RegolithStatus::BufferLength,
+            RegolithBufferKind::Depth,
+            depth.len(),
+            depth.len() - 1
+        )
+    );
     // A NULL detail is allowed; the status still says what happened.
     let mut r = report_zero();
     // SAFETY: valid pointers but a NULL detail, which the interface allows.
@@ -362,7 +403,10 @@ fn boundary_refusals_leave_the_outputs_alone() {
     assert_eq!(st, RegolithStatus::BufferLength);
     // Zero-filled and released storage.
     let mut zero = new_pipeline();
-    assert_eq!(process(&mut zero, &f, &base).0, RegolithStatus::NotInitialised);
+    assert_eq!(
+        process(&mut zero, &f, &base).0,
+        RegolithStatus::NotInitialised
+    );
     // SAFETY: valid storage.
     unsafe { regolith_pipeline_release(&mut *p) };
     assert_eq!(process(&mut p, &f, &base).0, RegolithStatus::NotInitialised);
@@ -389,8 +433,10 @@ fn shipped_model_at_256x256_fits_4_mib_and_runs() {
     let blob = regolith_models::DEFAULT[0].blob;
     let mut c = RegolithConfig::defaults();
     let cam = regolith_core::camera::Camera {
-        intrinsics: regolith_core::camera::Intrinsics::from_f64(256, 256, 222.0, 222.0, 127.5, 127.5)
-            .expect("intrinsics"),
+        intrinsics: regolith_core::camera::Intrinsics::from_f64(
+            256, 256, 222.0, 222.0, 127.5, 127.5,
+        )
+        .expect("intrinsics"),
         extrinsics: regolith_core::camera::Extrinsics::mast(1.2, 0.3, 25.0).expect("mast"),
     };
     let i = cam.intrinsics;
@@ -413,7 +459,11 @@ fn shipped_model_at_256x256_fits_4_mib_and_runs() {
         s.total_working_bytes
     );
     // The target: the whole frame's working memory at most 4 MiB.
-    assert!(s.total_working_bytes <= 4 << 20, "{}", s.total_working_bytes);
+    assert!(
+        s.total_working_bytes <= 4 << 20,
+        "{}",
+        s.total_working_bytes
+    );
     let n = s.pixels;
     let mut rng = regolith_sim::rng::SplitMix64::new(7);
     let rgb: Vec<u8> = (0..3 * n).map(|_| rng.next_u64() as u8).collect();

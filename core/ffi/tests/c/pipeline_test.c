@@ -1,6 +1,7 @@
 /*
- * The hybrid pipeline through the C interface: builds the golden frame of
- * tests/src/pipeline.rs (the same closed-form integer formulas), runs it through
+ * The hybrid pipeline through the C interface: builds a golden frame of
+ * tests/src/pipeline.rs (the same closed-form integer formulas; SMALL, or FULL with the
+ * shipped 256x256 model), runs it through
  * regolith_process with the golden configuration, computes the same digest line as the
  * Rust golden test and compares it with the expected line given on the command line.
  * Then the error paths: a wrong buffer length, a misaligned and a null pointer, an
@@ -12,7 +13,7 @@
  * per-frame CRC check. Writing a live blob is outside the interface's contract; this test
  * does it on purpose, to show the upset is detected and nothing is output.
  *
- * Usage: pipeline_test MODEL.rgm "EXPECTED GOLDEN LINE"
+ * Usage: pipeline_test MODEL.rgm "EXPECTED GOLDEN LINE" [small|full]   (default small)
  * Exit status 0 when every check passes.
  */
 #include <inttypes.h>
@@ -22,14 +23,19 @@
 
 #include "regolith.h"
 
-#define W 32u
-#define H 32u
+/* The cases of tests/src/pipeline.rs (Spec SMALL and FULL). */
+typedef struct {
+    const char *name;
+    uint32_t width, height, focal_px, horizon_row, pillar_u0, pillar_u1;
+} spec;
+static const spec SMALL = {"pipeline_hybrid", 32, 32, 28, 4, 11, 19};
+static const spec FULL = {"pipeline_shipped", 256, 256, 222, 40, 100, 150};
+static spec S;
+#define W S.width
+#define H S.height
 #define CAMERA_HEIGHT_MM 800u
-#define FOCAL_PX 28u
-#define HORIZON_ROW 4u
 #define PILLAR_MM 1800u
-#define PILLAR_U0 11u
-#define PILLAR_U1 19u
+#define MAX_RANGE_MM 30000u
 #define DEPTH_SEED UINT64_C(0x5EEDDEE7)
 #define RGB_SEED UINT64_C(0x5EED0C0B)
 #define DROPOUT_MOD 29u
@@ -60,10 +66,16 @@ static uint64_t pixel_hash(uint64_t seed, uint32_t u, uint32_t v) {
 static uint16_t depth_at(uint32_t u, uint32_t v) {
     uint64_t x = pixel_hash(DEPTH_SEED, u, v);
     uint32_t rows, floor_mm, d;
-    if (v <= HORIZON_ROW || x % DROPOUT_MOD == 0) return 0;
-    rows = v - HORIZON_ROW;
-    floor_mm = (FOCAL_PX * CAMERA_HEIGHT_MM + rows / 2) / rows;
-    d = (u >= PILLAR_U0 && u <= PILLAR_U1 && floor_mm > PILLAR_MM) ? PILLAR_MM : floor_mm;
+    if (v <= S.horizon_row || x % DROPOUT_MOD == 0) return 0;
+    rows = v - S.horizon_row;
+    floor_mm = (S.focal_px * CAMERA_HEIGHT_MM + rows / 2) / rows;
+    if (u >= S.pillar_u0 && u <= S.pillar_u1 && floor_mm > PILLAR_MM) {
+        d = PILLAR_MM;
+    } else if (floor_mm > MAX_RANGE_MM) {
+        return 0;
+    } else {
+        d = floor_mm;
+    }
     return (uint16_t)(d + (uint32_t)((x >> 32) % 7) - 3);
 }
 
@@ -144,10 +156,10 @@ static void digest_line(char *out, size_t n, const uint8_t *rgb, const uint16_t 
     fnv_init(&cel);
     for (i = 0; i < x->s.pixel_cells_len; i++) fnv_u32(&cel, x->cells[i]);
     len = (size_t)snprintf(out, n,
-                           "GOLDEN pipeline_hybrid input=%016" PRIx64 " labels=%016" PRIx64
+                           "GOLDEN %s input=%016" PRIx64 " labels=%016" PRIx64
                            " confidence=%016" PRIx64 " slope_cost=%016" PRIx64
                            " pixel_cells=%016" PRIx64,
-                           in.h, lab.h, hash_u16(x->confidence, x->s.confidence_len),
+                           S.name, in.h, lab.h, hash_u16(x->confidence, x->s.confidence_len),
                            hash_u16(x->slope, x->s.pixel_slope_cost_len), cel.h);
     for (k = 0; k < REGOLITH_GRID_LAYERS; k++) {
         len += (size_t)snprintf(out + len, n - len, " %s=%016" PRIx64, layers[k],
@@ -192,12 +204,12 @@ static void golden_config(RegolithConfig *c, const uint8_t *model, size_t model_
     const int32_t rot[9] = {0, 0, one, -one, 0, 0, 0, -one, 0};
     RegolithStatus st = regolith_config_default(c);
     CHECK(st == REGOLITH_STATUS_OK, "config_default: %d", (int)st);
-    c->width = W;
-    c->height = H;
-    c->fx_q16 = (int32_t)(FOCAL_PX << 16);
-    c->fy_q16 = (int32_t)(FOCAL_PX << 16);
-    c->cx_q16 = (15 << 16) + (1 << 15);
-    c->cy_q16 = (int32_t)(HORIZON_ROW << 16);
+    c->width = (uint16_t)W;
+    c->height = (uint16_t)H;
+    c->fx_q16 = (int32_t)(S.focal_px << 16);
+    c->fy_q16 = (int32_t)(S.focal_px << 16);
+    c->cx_q16 = (int32_t)(S.width << 15) - (1 << 15);
+    c->cy_q16 = (int32_t)(S.horizon_row << 16);
     memcpy(c->rotation_q30, rot, sizeof rot);
     c->translation_mm[0] = 0;
     c->translation_mm[1] = 0;
@@ -221,17 +233,21 @@ int main(int argc, char **argv) {
     RegolithFrame frame;
     RegolithStatus st;
     buffers x;
-    uint8_t rgb[3 * W * H];
-    uint16_t depth_store[W * H + 1];
-    uint16_t *depth = depth_store;
+    uint8_t *rgb;
+    uint16_t *depth_store, *depth;
     uint8_t *model;
     size_t model_len = 0, flip;
     char line[1024];
 
-    if (argc != 3) {
-        fprintf(stderr, "usage: %s MODEL.rgm EXPECTED_LINE\n", argv[0]);
+    if (argc < 3 || argc > 4) {
+        fprintf(stderr, "usage: %s MODEL.rgm EXPECTED_LINE [small|full]\n", argv[0]);
         return 2;
     }
+    S = (argc == 4 && strcmp(argv[3], "full") == 0) ? FULL : SMALL;
+    rgb = malloc(3 * W * H);
+    depth_store = malloc(2 * (W * H + 1));
+    depth = depth_store;
+    if (!rgb || !depth_store) return 2;
     model = read_file(argv[1], &model_len);
     if (!model) {
         fprintf(stderr, "cannot read %s\n", argv[1]);
@@ -239,7 +255,7 @@ int main(int argc, char **argv) {
     }
     make_frame(rgb, depth);
     frame.rgb = rgb;
-    frame.rgb_len = sizeof rgb;
+    frame.rgb_len = 3 * W * H;
     frame.depth = depth;
     frame.depth_len = W * H;
 
@@ -247,7 +263,8 @@ int main(int argc, char **argv) {
     st = regolith_sizes(&cfg, &sizes, &err);
     CHECK(st == REGOLITH_STATUS_OK, "sizes: %d %s", (int)st, err.message);
     if (st != REGOLITH_STATUS_OK) return 1;
-    CHECK(sizes.pixels == W * H && sizes.rgb_len == 3 * W * H && sizes.cells == 80 * 40,
+    CHECK(sizes.pixels == W * H && sizes.rgb_len == 3 * W * H && sizes.cells == 80 * 40 &&
+              sizes.total_working_bytes <= (size_t)4 << 20,
           "sizes: pixels %zu cells %zu", sizes.pixels, sizes.cells);
     CHECK(sizes.grids_len == REGOLITH_GRID_LAYERS * sizes.cells, "grids_len %zu", sizes.grids_len);
     CHECK(sizes.total_working_bytes == sizes.scratch_bytes + sizes.labels_bytes +
