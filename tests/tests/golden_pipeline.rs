@@ -40,9 +40,7 @@ type Case = (String, Vec<u16>, PipelineRun);
 fn case(spec: &Spec, cfg: &PipelineConfig<'_>) -> Case {
     let (rgb, depth) = frame_of(spec);
     let r = run(cfg, &rgb, &depth).expect("golden frame runs");
-    let line = digest_line(spec.name, &rgb, &depth, &r);
-    eprintln!("{line}");
-    (line, depth, r)
+    (digest_line(spec.name, &rgb, &depth, &r), depth, r)
 }
 
 /// The full-size case, run once for both tests (it takes seconds under qemu).
@@ -55,6 +53,8 @@ fn full() -> &'static Case {
 fn golden_pipeline_digests_match_checked_in_constants() {
     let (small, _, _) = case(&SMALL, &config());
     let full = &full().0;
+    // One line per case, for scripts/cross_check.sh to compare across CPUs.
+    eprintln!("{small}\n{full}");
     if std::env::var_os("REGOLITH_GOLDEN_BLESS").is_some() {
         bless(&small, full);
         return;

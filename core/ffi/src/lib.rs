@@ -21,18 +21,20 @@
 //! valid and in place until `regolith_pipeline_release` (or until the storage is reused).
 //! The pipeline itself holds no pointer into its own storage, so the storage may be copied.
 //!
-//! `unsafe` is confined to the pointer boundary (`boundary.rs`: pointer to slice, each with
-//! its checks and `// SAFETY:` argument; `handle.rs`: the pipeline storage); the core stays
-//! `forbid(unsafe_code)`. Null, misaligned, too-short and overlapping buffers are refused
-//! with a status, never dereferenced.
+//! `unsafe` appears only where a C pointer becomes a Rust reference: the `extern "C"`
+//! functions, after the checks of `boundary.rs`; the pipeline storage (`handle.rs`); the
+//! parts of the scratch block (`process.rs`). Each block states its `// SAFETY:` argument
+//! (`clippy::undocumented_unsafe_blocks` is denied); the core stays `forbid(unsafe_code)`.
+//! Null, misaligned, too-short and overlapping buffers are refused with a status, never
+//! dereferenced.
 //!
 //! Panics: the code is `no_std` and allocation-free (no `alloc`); nothing here or in the
 //! core is meant to panic (the core's no-panic guarantee; this crate indexes only through
 //! checked accessors). A static library still needs a panic handler. With the default `std`
 //! feature (hosted targets: Linux, RTEMS, VxWorks) std provides it, so the C program links
-//! the libraries `cargo rustc -- --print native-static-libs` lists (on Linux glibc:
-//! `-lgcc_s -lutil -lrt -lpthread -lm -ldl -lc`); a panic would abort the process, since it
-//! cannot unwind through an `extern "C"` function. Without `std` (bare metal), the crate's
+//! the libraries rustc's `--print native-static-libs` lists (with glibc, `-lpthread -ldl
+//! -lm` besides libc, as `scripts/ffi_check.sh` links); a panic would abort the process,
+//! since it cannot unwind through an `extern "C"` function. Without `std` (bare metal), the crate's
 //! handler calls `void regolith_panic_handler(void)`, which the integrator defines (enter a
 //! safe mode, reset); it must not return.
 
