@@ -2,7 +2,9 @@
 //!
 //! `0xFFFF` marks "unknown" (no valid data). Values 32769..=65534 never occur.
 
-/// A traversability cost in Q15 (`32768` = 1.0), or [`Cost::UNKNOWN`].
+/// A traversability cost in Q15 (`32768` = 1.0), or [`Cost::UNKNOWN`]. Laid out as its
+/// `u16` (C callers pass `uint16_t` arrays).
+#[repr(transparent)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Cost(pub u16);

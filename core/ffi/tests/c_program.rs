@@ -8,14 +8,26 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// `libregolith_ffi.a` of the profile this test was built in (`target/<profile>/`).
+/// `libregolith_ffi.a` of the profile this test was built in: `cargo test` builds the
+/// staticlib beside the rlib in `target/<profile>/deps/` (named with its hash) and copies it
+/// to `target/<profile>/` only on `cargo build`, so the newest `deps/` one is this build's.
 fn static_lib() -> PathBuf {
     let exe = std::env::current_exe().expect("test executable path");
-    let profile_dir = exe
-        .parent()
-        .and_then(Path::parent)
-        .expect("target/<profile>/deps");
-    let lib = profile_dir.join("libregolith_ffi.a");
+    let deps = exe.parent().expect("target/<profile>/deps");
+    let newest = std::fs::read_dir(deps)
+        .expect("deps dir")
+        .filter_map(|e| e.ok())
+        .filter(|e| {
+            let n = e.file_name();
+            let n = n.to_string_lossy();
+            n.starts_with("libregolith_ffi-") && n.ends_with(".a")
+        })
+        .filter_map(|e| Some((e.metadata().ok()?.modified().ok()?, e.path())))
+        .max();
+    let lib = match newest {
+        Some((_, p)) => p,
+        None => deps.parent().expect("target/<profile>").join("libregolith_ffi.a"),
+    };
     assert!(lib.is_file(), "{} not built", lib.display());
     lib
 }
