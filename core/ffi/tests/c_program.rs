@@ -26,7 +26,10 @@ fn static_lib() -> PathBuf {
         .max();
     let lib = match newest {
         Some((_, p)) => p,
-        None => deps.parent().expect("target/<profile>").join("libregolith_ffi.a"),
+        None => deps
+            .parent()
+            .expect("target/<profile>")
+            .join("libregolith_ffi.a"),
     };
     assert!(lib.is_file(), "{} not built", lib.display());
     lib
