@@ -18,6 +18,9 @@ use regolith_sim::scene::SceneOptions;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+mod bag_command;
+mod sim_bag;
+
 /// Side of the built-in sample frame, pixels.
 const SAMPLE_SIDE: usize = 1024;
 /// Largest `--repeat`.
@@ -110,6 +113,11 @@ enum Command {
     /// (tract) against the labels; writes metrics.json, confusion matrices, overlays and
     /// the appearance-cost error against the ground-truth cost.
     Eval(EvalArgs),
+    /// Read a rosbag2 (MCAP) camera bag (sensor_msgs/Image RGB and depth, CameraInfo, tf) and
+    /// write a bag of nav_msgs/OccupancyGrid cost grids (see the README, "Bags").
+    Bag(bag_command::BagArgs),
+    /// Record a simulated traverse as a rosbag2 (MCAP) camera bag for `regolith bag`.
+    SimBag(sim_bag::SimBagArgs),
     /// Runs the geometry path of the sample frame on a thread with a stack of --bytes and
     /// exits 0 if it completes (a stack overflow aborts the process). Used by
     /// bench/geometry_vs_open3d.sh to bound the core's peak stack.
@@ -609,6 +617,8 @@ fn main() -> ExitCode {
         Command::ProbeStack { bytes } => probe_stack(bytes),
         Command::Dataset(args) => dataset(args),
         Command::Eval(args) => eval(args),
+        Command::Bag(args) => bag_command::bag(args),
+        Command::SimBag(args) => sim_bag::sim_bag(args),
         cmd => run(cmd),
     };
     match result {

@@ -146,6 +146,15 @@ impl InputBag {
                 ),
             ));
         };
+        if info.encoding != MESSAGE_ENCODING {
+            return Err(BagError::new(
+                BagErrorKind::UnknownEncoding,
+                format!(
+                    "{name}: topic {topic} has unknown message encoding '{}' (only {MESSAGE_ENCODING} is read)",
+                    info.encoding
+                ),
+            ));
+        }
         if info.type_name != T::TYPE_NAME {
             return Err(BagError::new(
                 BagErrorKind::WrongType,
@@ -153,15 +162,6 @@ impl InputBag {
                     "{name}: topic {topic} ({role}) carries '{}', expected {}",
                     info.type_name,
                     T::TYPE_NAME
-                ),
-            ));
-        }
-        if info.encoding != MESSAGE_ENCODING {
-            return Err(BagError::new(
-                BagErrorKind::UnknownEncoding,
-                format!(
-                    "{name}: topic {topic} has unknown message encoding '{}' (only {MESSAGE_ENCODING} is read)",
-                    info.encoding
                 ),
             ));
         }

@@ -104,3 +104,78 @@ impl TfBuffer {
         ))
     }
 }
+
+/// The unit quaternion `[x, y, z, w]` (w >= 0) of a rotation matrix (row-major), by the
+/// largest-diagonal branch (Shepperd), so that no branch divides by a small number.
+pub fn matrix_to_quaternion(m: &[[f64; 3]; 3]) -> [f64; 4] {
+    let trace = m[0][0] + m[1][1] + m[2][2];
+    let q = if trace > m[0][0] && trace > m[1][1] && trace > m[2][2] {
+        let s = (1.0 + trace).sqrt() * 2.0;
+        [
+            (m[2][1] - m[1][2]) / s,
+            (m[0][2] - m[2][0]) / s,
+            (m[1][0] - m[0][1]) / s,
+            s / 4.0,
+        ]
+    } else if m[0][0] >= m[1][1] && m[0][0] >= m[2][2] {
+        let s = (1.0 + m[0][0] - m[1][1] - m[2][2]).sqrt() * 2.0;
+        [
+            s / 4.0,
+            (m[0][1] + m[1][0]) / s,
+            (m[0][2] + m[2][0]) / s,
+            (m[2][1] - m[1][2]) / s,
+        ]
+    } else if m[1][1] >= m[2][2] {
+        let s = (1.0 + m[1][1] - m[0][0] - m[2][2]).sqrt() * 2.0;
+        [
+            (m[0][1] + m[1][0]) / s,
+            s / 4.0,
+            (m[1][2] + m[2][1]) / s,
+            (m[0][2] - m[2][0]) / s,
+        ]
+    } else {
+        let s = (1.0 + m[2][2] - m[0][0] - m[1][1]).sqrt() * 2.0;
+        [
+            (m[0][2] + m[2][0]) / s,
+            (m[1][2] + m[2][1]) / s,
+            s / 4.0,
+            (m[1][0] - m[0][1]) / s,
+        ]
+    };
+    if q[3] < 0.0 {
+        [-q[0], -q[1], -q[2], -q[3]]
+    } else {
+        q
+    }
+}
+
+/// A TransformStamped of `child` in `parent` from a rigid transform (child -> parent).
+pub fn transform_stamped(
+    parent: &str,
+    child: &str,
+    stamp: crate::messages::builtin_interfaces::Time,
+    t: &RigidTransform,
+) -> TransformStamped {
+    use crate::messages::geometry_msgs::{Quaternion, Transform, Vector3};
+    let q = matrix_to_quaternion(&t.rotation);
+    TransformStamped {
+        header: crate::messages::std_msgs::Header {
+            stamp,
+            frame_id: parent.to_string(),
+        },
+        child_frame_id: child.to_string(),
+        transform: Transform {
+            translation: Vector3 {
+                x: t.translation_m[0],
+                y: t.translation_m[1],
+                z: t.translation_m[2],
+            },
+            rotation: Quaternion {
+                x: q[0],
+                y: q[1],
+                z: q[2],
+                w: q[3],
+            },
+        },
+    }
+}

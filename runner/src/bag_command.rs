@@ -1,0 +1,124 @@
+//! `regolith bag IN.mcap --out OUT.mcap`: a camera bag in, cost grids out (regolith-bag's
+//! `run_bag` around the core).
+//!
+//! Each RGB-D pair goes through the core's geometry path at the bag's resolution, with the
+//! camera from CameraInfo and tf; the geometry grid is written on `/regolith/geometry_grid`.
+//! `--layers-dir DIR` also writes each frame's layers as `DIR/NNNN_<layer>_q15.npy` (u16 Q15,
+//! 65535 = unknown: the exact values the grids are made from).
+
+use regolith_bag::{run_bag, BagOptions, FrameLayers, GridShape, Layer, PairedFrame};
+use regolith_core::geometry::GeometryConfig;
+use regolith_core::grid::GridConfig;
+use regolith_core::normals::NormalConfig;
+use regolith_core::slope_cost::SlopeCostParams;
+use regolith_runner::geometry_run::GeometryRun;
+use std::path::PathBuf;
+
+/// Largest `--slop-ms`.
+const MAX_SLOP_MS: f64 = 10_000.0;
+
+#[derive(clap::Args)]
+pub struct BagArgs {
+    /// Input bag: a single rosbag2 .mcap file.
+    pub input: PathBuf,
+    /// Output bag (a single .mcap file, written atomically).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// sensor_msgs/Image topic of the colour camera (rgb8 or bgr8).
+    #[arg(long, default_value = "/camera/color/image_raw")]
+    pub rgb_topic: String,
+    /// sensor_msgs/Image topic of depth registered to the colour camera (16UC1 mm or 32FC1 m).
+    #[arg(long, default_value = "/camera/depth/image_raw")]
+    pub depth_topic: String,
+    /// sensor_msgs/CameraInfo topic of the colour camera.
+    #[arg(long, default_value = "/camera/color/camera_info")]
+    pub camera_info_topic: String,
+    /// Largest RGB-depth stamp difference of a pair, milliseconds (0..=10000).
+    #[arg(long, default_value_t = 20.0, value_parser = parse_slop_ms)]
+    pub slop_ms: f64,
+    /// Also write each frame's layers as .npy into this folder (created if missing).
+    #[arg(long)]
+    pub layers_dir: Option<PathBuf>,
+}
+
+fn parse_slop_ms(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("'{s}' is not a number"))?;
+    if !(0.0..=MAX_SLOP_MS).contains(&v) {
+        return Err(format!("{v} is outside 0..={MAX_SLOP_MS} ms"));
+    }
+    Ok(v)
+}
+
+pub fn bag(args: BagArgs) -> Result<(), String> {
+    let opts = BagOptions {
+        rgb_topic: args.rgb_topic,
+        depth_topic: args.depth_topic,
+        camera_info_topic: args.camera_info_topic,
+        slop_ns: (args.slop_ms * 1e6).round() as u64,
+        ..BagOptions::default()
+    };
+    if let Some(dir) = &args.layers_dir {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| format!("{}: cannot create the folder: {e}", dir.display()))?;
+    }
+    let grid = GridConfig::DEFAULT;
+    let mut geometry: Option<GeometryRun> = None;
+    let layers_dir = args.layers_dir.clone();
+    let mut process = |f: &PairedFrame| -> Result<FrameLayers, String> {
+        let camera = f
+            .camera
+            .to_core()
+            .map_err(|e| format!("camera rejected: {e}"))?;
+        if geometry.as_ref().is_none_or(|g| g.config.camera != camera) {
+            let config = GeometryConfig {
+                camera,
+                normals: NormalConfig::DEFAULT,
+                slope_cost: SlopeCostParams::DEFAULT,
+                grid,
+            };
+            geometry = Some(
+                GeometryRun::new(config)
+                    .map_err(|e| format!("configuration rejected by the core: {e}"))?,
+            );
+        }
+        let Some(run) = geometry.as_mut() else {
+            return Err("no geometry run".to_string());
+        };
+        run.process(&f.depth_mm)
+            .map_err(|e| format!("frame rejected by the core: {e}"))?;
+        let costs: Vec<u16> = run.grid.iter().map(|c| c.0).collect();
+        let shape = GridShape {
+            cells_x: u32::from(grid.cells_x),
+            cells_y: u32::from(grid.cells_y),
+            resolution_m: f64::from(grid.resolution_mm) / 1000.0,
+        };
+        let layers = vec![(Layer::Geometry, costs)];
+        if let Some(dir) = &layers_dir {
+            for (layer, values) in &layers {
+                let path = dir.join(format!("{:04}_{}_q15.npy", f.index, layer.name()));
+                regolith_io::npy::write_npy(
+                    &path,
+                    &[shape.cells_y as usize, shape.cells_x as usize],
+                    values,
+                )
+                .map_err(|e| e.to_string())?;
+            }
+        }
+        Ok(FrameLayers {
+            grid: shape,
+            layers,
+            overlays: Vec::new(),
+        })
+    };
+    let report = run_bag(&args.input, &args.out, &opts, &mut process).map_err(|e| e.to_string())?;
+    println!(
+        "regolith bag: {} RGB, {} depth frames, {} pairs within {} ms -> {} ({})",
+        report.rgb_frames,
+        report.depth_frames,
+        report.pairs,
+        args.slop_ms,
+        args.out.display(),
+        report.topics.join(", ")
+    );
+    Ok(())
+}
