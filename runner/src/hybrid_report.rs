@@ -116,7 +116,7 @@ pub fn grid_picture(
 }
 
 /// The class map blended half and half over the RGB.
-fn overlay(task: Task, rgb: &[u8], classes: &[u8], w: usize, h: usize) -> RgbImage {
+pub fn overlay(task: Task, rgb: &[u8], classes: &[u8], w: usize, h: usize) -> RgbImage {
     let pal = palette(task);
     let mut img = RgbImage::new(w, h, [0, 0, 0]);
     for (i, &c) in classes.iter().enumerate().take(w * h) {

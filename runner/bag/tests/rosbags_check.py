@@ -24,8 +24,8 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 TS = get_typestore(Stores.ROS2_JAZZY)
 T0 = 1_700_000_000
-W, H = 64, 48
-FX = FY = 50.0
+W, H = 256, 256
+FX = FY = 200.0
 CX, CY = (W - 1) / 2, (H - 1) / 2
 TILT = math.radians(30.0)
 CAM_HEIGHT = 1.5
@@ -164,9 +164,25 @@ def part_a(regolith, work):
     layers = work / 'layers'
     subprocess.run([regolith, 'bag', str(inp), '--out', str(out), '--layers-dir', str(layers)], check=True)
     msgs = read_all(out)
-    check(set(msgs) == {'/regolith/geometry_grid'}, f'output topics {sorted(msgs)}')
-    grids = msgs.get('/regolith/geometry_grid', [])
-    check(len(grids) == FRAMES, f'{len(grids)} grids for {FRAMES} frames')
+    layer_names = ['hybrid', 'semantic', 'roughness', 'appearance', 'geometry']
+    expect = {f'/regolith/{n}_grid' for n in layer_names}
+    expect |= {'/regolith/semantic_overlay', '/regolith/roughness_overlay'}
+    check(set(msgs) == expect, f'output topics {sorted(msgs)}')
+    for name in ['semantic_overlay', 'roughness_overlay']:
+        imgs = msgs.get(f'/regolith/{name}', [])
+        check(len(imgs) == FRAMES, f'{name}: {len(imgs)} images')
+        for i, (ts, _, m) in enumerate(imgs):
+            st = T0 * 10**9 + i * PERIOD_NS
+            check(m.encoding == 'rgb8' and len(m.data) == m.width * m.height * 3 and m.step == m.width * 3,
+                  f'{name} {i}: rgb8 layout')
+            check((m.header.stamp.sec, m.header.stamp.nanosec) == (st // 10**9, st % 10**9), f'{name} {i}: stamp')
+    for name in layer_names:
+        check_layer(msgs, layers, name)
+
+
+def check_layer(msgs, layers, name):
+    grids = msgs.get(f'/regolith/{name}_grid', [])
+    check(len(grids) == FRAMES, f'{name}: {len(grids)} grids for {FRAMES} frames')
     for i, (ts, msgtype, g) in enumerate(grids):
         check(msgtype == 'nav_msgs/msg/OccupancyGrid', 'grid type')
         st = T0 * 10**9 + i * PERIOD_NS
@@ -178,11 +194,14 @@ def part_a(regolith, work):
         check((info.width, info.height) == (100, 100), f'grid {i} size')
         check(abs(info.origin.position.x + 5.0) < 1e-9 and abs(info.origin.position.y + 5.0) < 1e-9, f'grid {i} origin')
         check(info.origin.orientation.w == 1.0, f'grid {i} origin orientation')
-        q15 = np.load(layers / f'{i:04d}_geometry_q15.npy')
+        q15 = np.load(layers / f'{i:04d}_{name}_q15.npy')
         check(q15.shape == (100, 100), 'npy shape')
         expected = np.where(q15 == 0xFFFF, -1, (q15.astype(np.int64) * 100 + 16384) // 32768).astype(np.int8)
         data = np.asarray(g.data, dtype=np.int8)
-        check(np.array_equal(data, expected.flatten()), f'grid {i} values equal the .npy layer')
+        check(np.array_equal(data, expected.flatten()), f'{name} grid {i} values equal the .npy layer')
+        check(np.count_nonzero(data >= 0) > 50, f'{name} grid {i}: known cells')
+        if name != 'geometry':
+            continue
         known = data[data >= 0]
         # Flat ground: a known share, and costs near 0 (edges of the seen area may be higher).
         check(known.size > 50, f'grid {i}: {known.size} known cells')
@@ -194,8 +213,8 @@ def part_a(regolith, work):
 
 def part_b(regolith, work):
     out = work / 'sim.mcap'
-    subprocess.run([regolith, 'sim-bag', '--out', str(out), '--frames', '3', '--render-size', '128',
-                    '--working-size', '64'], check=True)
+    subprocess.run([regolith, 'sim-bag', '--out', str(out), '--frames', '3', '--render-size', '256',
+                    '--working-size', '256'], check=True)
     msgs = read_all(out)
     expect = {
         '/camera/color/image_raw': 'sensor_msgs/msg/Image',
@@ -210,8 +229,8 @@ def part_b(regolith, work):
     check(len(rgb) == 3 and len(depth) == 3, 'three RGB and depth frames')
     for a, b in zip(rgb, depth):
         check(a.encoding == 'rgb8' and b.encoding == '16UC1', 'encodings')
-        check((a.width, a.height, len(a.data)) == (64, 64, 64 * 64 * 3), 'rgb size')
-        check((b.width, b.height, len(b.data)) == (64, 64, 64 * 64 * 2), 'depth size')
+        check((a.width, a.height, len(a.data)) == (256, 256, 256 * 256 * 3), 'rgb size')
+        check((b.width, b.height, len(b.data)) == (256, 256, 256 * 256 * 2), 'depth size')
         ta = a.header.stamp.sec * 10**9 + a.header.stamp.nanosec
         tb = b.header.stamp.sec * 10**9 + b.header.stamp.nanosec
         check(0 < tb - ta <= 10_000_000, 'depth a few ms after RGB')
@@ -222,7 +241,7 @@ def part_b(regolith, work):
     check(len(st) == 1 and st[0][2].transforms[0].header.frame_id == 'base_link', 'tf_static base_link -> camera')
     out2 = work / 'sim_grids.mcap'
     subprocess.run([regolith, 'bag', str(out), '--out', str(out2)], check=True)
-    grids = read_all(out2).get('/regolith/geometry_grid', [])
+    grids = read_all(out2).get('/regolith/hybrid_grid', [])
     check(len(grids) == 3, 'sim-bag -> bag: three grids')
     check(all(np.count_nonzero(np.asarray(g.data) >= 0) > 0 for _, _, g in grids), 'sim grids have known cells')
 
