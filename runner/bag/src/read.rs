@@ -60,8 +60,7 @@ impl InputBag {
         })?;
         let mut topics: Vec<TopicInfo> = Vec::new();
         let mut kept: BTreeMap<String, Vec<Recorded>> = BTreeMap::new();
-        let mut count = 0usize;
-        for item in stream {
+        for (count, item) in stream.enumerate() {
             let msg = match item {
                 Ok(m) => m,
                 Err(e) => {
@@ -89,7 +88,6 @@ impl InputBag {
                     });
                 }
             };
-            count += 1;
             let ch = &msg.channel;
             let type_name = ch.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default();
             match topics.iter_mut().find(|t| t.topic == ch.topic) {

@@ -188,7 +188,7 @@ fn run_bag_writes_grids_with_metadata_and_values() {
         assert!(ch.metadata["offered_qos_profiles"].contains("reliability: 1"));
         assert_eq!(ch.schema.as_ref().unwrap().encoding, "ros2msg");
     }
-    assert_eq!(mcap::read::footer(&bytes).is_ok(), true);
+    assert!(mcap::read::footer(&bytes).is_ok());
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -237,7 +237,7 @@ fn pairing_drops_frames_without_a_partner_and_never_reuses_one() {
     assert_eq!(pairs, vec![Pair { rgb: 0, depth: 0 }, Pair { rgb: 2, depth: 1 }]);
     // Out-of-order recording: indices refer to the original positions, pairs in time order.
     let rgb = [200 * MS, 0, 100 * MS];
-    let depth = [101 * MS, 199 * MS, 1 * MS];
+    let depth = [101 * MS, 199 * MS, MS];
     let pairs = pair_frames(&rgb, &depth, 5 * MS);
     assert_eq!(
         pairs,
