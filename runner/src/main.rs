@@ -161,7 +161,7 @@ enum Command {
     /// the appearance-cost error against the ground-truth cost.
     Eval(EvalArgs),
     /// Read a rosbag2 (MCAP) camera bag (sensor_msgs/Image RGB and depth, CameraInfo, tf) and
-    /// write a bag of nav_msgs/OccupancyGrid cost grids (see the README, "Bags").
+    /// write a bag of nav_msgs/OccupancyGrid cost grids and overlays (runner/bag/README.md).
     Bag(bag_command::BagArgs),
     /// Record a simulated traverse as a rosbag2 (MCAP) camera bag for `regolith bag`.
     SimBag(sim_bag::SimBagArgs),
