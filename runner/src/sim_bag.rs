@@ -54,7 +54,8 @@ pub struct SimBagArgs {
 }
 
 fn time(ns: u64) -> Result<Time, String> {
-    Time::from_nanos(ns).ok_or_else(|| format!("stamp {ns} ns does not fit builtin_interfaces/Time"))
+    Time::from_nanos(ns)
+        .ok_or_else(|| format!("stamp {ns} ns does not fit builtin_interfaces/Time"))
 }
 
 pub fn sim_bag(args: SimBagArgs) -> Result<(), String> {
@@ -78,7 +79,8 @@ pub fn sim_bag(args: SimBagArgs) -> Result<(), String> {
         let depth_ch = w.add_topic::<Image>(&topics.depth_topic, Durability::Volatile)?;
         let info_ch = w.add_topic::<CameraInfo>(&topics.camera_info_topic, Durability::Volatile)?;
         let tf_ch = w.add_topic::<TFMessage>(&topics.tf_topic, Durability::Volatile)?;
-        let tf_static_ch = w.add_topic::<TFMessage>(&topics.tf_static_topic, Durability::TransientLocal)?;
+        let tf_static_ch =
+            w.add_topic::<TFMessage>(&topics.tf_static_topic, Durability::TransientLocal)?;
         let err = |e: String| regolith_bag::BagError::new(regolith_bag::BagErrorKind::Process, e);
         for i in 0..args.frames {
             let pose = (-8.0 + 0.1 * i as f64, 0.0, 0.5 * i as f64);
@@ -89,7 +91,13 @@ pub fn sim_bag(args: SimBagArgs) -> Result<(), String> {
             let cam = f.frame.camera.camera;
             if i == 0 {
                 let t = transform_stamped(BASE_LINK, CAMERA_FRAME, stamp, &f.camera_to_base_link);
-                w.write(tf_static_ch, stamp_ns, &TFMessage { transforms: vec![t] })?;
+                w.write(
+                    tf_static_ch,
+                    stamp_ns,
+                    &TFMessage {
+                        transforms: vec![t],
+                    },
+                )?;
             }
             let odom = transform_stamped("odom", BASE_LINK, stamp, &f.base_link_to_world);
             let header = Header {
@@ -105,15 +113,27 @@ pub fn sim_bag(args: SimBagArgs) -> Result<(), String> {
                 d: vec![0.0; 5],
                 k: [cam.fx, 0.0, cam.cx, 0.0, cam.fy, cam.cy, 0.0, 0.0, 1.0],
                 r: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
-                p: [cam.fx, 0.0, cam.cx, 0.0, 0.0, cam.fy, cam.cy, 0.0, 0.0, 0.0, 1.0, 0.0],
+                p: [
+                    cam.fx, 0.0, cam.cx, 0.0, 0.0, cam.fy, cam.cy, 0.0, 0.0, 0.0, 1.0, 0.0,
+                ],
                 binning_x: 0,
                 binning_y: 0,
                 roi: Default::default(),
             };
             let log = stamp_ns + RECEIVE_DELAY_NS;
-            w.write(tf_ch, log, &TFMessage { transforms: vec![odom] })?;
+            w.write(
+                tf_ch,
+                log,
+                &TFMessage {
+                    transforms: vec![odom],
+                },
+            )?;
             w.write(info_ch, log, &info)?;
-            w.write(rgb_ch, log, &rgb8_image(header.clone(), wd, ht, f.frame.rgb.clone()))?;
+            w.write(
+                rgb_ch,
+                log,
+                &rgb8_image(header.clone(), wd, ht, f.frame.rgb.clone()),
+            )?;
             let depth_header = Header {
                 stamp: depth_stamp,
                 frame_id: CAMERA_FRAME.to_string(),
@@ -127,6 +147,10 @@ pub fn sim_bag(args: SimBagArgs) -> Result<(), String> {
         Ok(())
     })
     .map_err(|e| e.to_string())?;
-    eprintln!("regolith: wrote {} frames to {}", args.frames, args.out.display());
+    eprintln!(
+        "regolith: wrote {} frames to {}",
+        args.frames,
+        args.out.display()
+    );
     Ok(())
 }

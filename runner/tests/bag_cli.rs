@@ -26,11 +26,24 @@ fn sim_bag() -> &'static Path {
     BAG.get_or_init(|| {
         let bag = scratch("sim").join("sim.mcap");
         let out = regolith()
-            .args(["sim-bag", "--frames", "2", "--render-size", "256", "--working-size", "256", "--out"])
+            .args([
+                "sim-bag",
+                "--frames",
+                "2",
+                "--render-size",
+                "256",
+                "--working-size",
+                "256",
+                "--out",
+            ])
             .arg(&bag)
             .output()
             .unwrap();
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         bag
     })
 }
@@ -39,13 +52,24 @@ fn sim_bag() -> &'static Path {
 fn bag_error(input: &Path, extra: &[&str]) -> String {
     let dir = scratch("err");
     let out_bag = dir.join("out.mcap");
-    let out: Output = regolith().arg("bag").arg(input).arg("--out").arg(&out_bag).args(extra).output().unwrap();
+    let out: Output = regolith()
+        .arg("bag")
+        .arg(input)
+        .arg("--out")
+        .arg(&out_bag)
+        .args(extra)
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8_lossy(&out.stderr).into_owned();
     let lines: Vec<&str> = err.lines().collect();
     assert_eq!(lines.len(), 1, "one line: {err}");
     assert!(lines[0].starts_with("error: "), "{err}");
-    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0, "nothing left in the output folder");
+    assert_eq!(
+        std::fs::read_dir(&dir).unwrap().count(),
+        0,
+        "nothing left in the output folder"
+    );
     lines[0].to_string()
 }
 
@@ -63,13 +87,26 @@ fn sim_bag_through_bag_gives_every_layer_per_frame() {
         .arg(&layers)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let names = ["hybrid", "semantic", "roughness", "appearance", "geometry"];
-    let topics: Vec<String> = names.iter().map(|n| format!("/regolith/{n}_grid")).collect();
-    let keep: Vec<&str> = topics.iter().map(String::as_str).chain(["/regolith/semantic_overlay"]).collect();
+    let topics: Vec<String> = names
+        .iter()
+        .map(|n| format!("/regolith/{n}_grid"))
+        .collect();
+    let keep: Vec<&str> = topics
+        .iter()
+        .map(String::as_str)
+        .chain(["/regolith/semantic_overlay"])
+        .collect();
     let bag = InputBag::open(&out_bag, 1 << 30, &keep).unwrap();
     let input = InputBag::open(sim_bag(), 1 << 30, &["/camera/color/image_raw"]).unwrap();
-    let rgb = input.messages::<Image>("/camera/color/image_raw", "rgb").unwrap();
+    let rgb = input
+        .messages::<Image>("/camera/color/image_raw", "rgb")
+        .unwrap();
     for (name, topic) in names.iter().zip(&topics) {
         let grids = bag.messages::<OccupancyGrid>(topic, name).unwrap();
         assert_eq!(grids.len(), 2, "{topic}");
@@ -80,17 +117,32 @@ fn sim_bag_through_bag_gives_every_layer_per_frame() {
             // The grid equals the raw layer: round(q * 100 / 32768), -1 for unknown.
             let npy = std::fs::read(layers.join(format!("{i:04}_{name}_q15.npy"))).unwrap();
             let arr = regolith_io::npy::parse_npy(&npy).unwrap();
-            let q: Vec<u16> = arr.data.chunks_exact(2).map(|b| u16::from_le_bytes([b[0], b[1]])).collect();
+            let q: Vec<u16> = arr
+                .data
+                .chunks_exact(2)
+                .map(|b| u16::from_le_bytes([b[0], b[1]]))
+                .collect();
             assert_eq!(q.len(), 10_000);
             let expected: Vec<i8> = q
                 .iter()
-                .map(|&v| if v == 0xFFFF { -1 } else { ((f64::from(v) / 32768.0) * 100.0).round() as i8 })
+                .map(|&v| {
+                    if v == 0xFFFF {
+                        -1
+                    } else {
+                        ((f64::from(v) / 32768.0) * 100.0).round() as i8
+                    }
+                })
                 .collect();
             assert_eq!(g.data, expected, "{topic} frame {i}");
-            assert!(g.data.iter().any(|&v| v >= 0), "{topic} frame {i} has known cells");
+            assert!(
+                g.data.iter().any(|&v| v >= 0),
+                "{topic} frame {i} has known cells"
+            );
         }
     }
-    let overlays = bag.messages::<Image>("/regolith/semantic_overlay", "overlay").unwrap();
+    let overlays = bag
+        .messages::<Image>("/regolith/semantic_overlay", "overlay")
+        .unwrap();
     assert_eq!(overlays.len(), 2);
     assert_eq!((overlays[0].1.width, overlays[0].1.height), (256, 256));
 }
@@ -99,7 +151,10 @@ fn sim_bag_through_bag_gives_every_layer_per_frame() {
 fn missing_topic_lists_what_the_bag_has() {
     let e = bag_error(sim_bag(), &["--rgb-topic", "/front/image"]);
     assert!(e.contains("missing topic /front/image"), "{e}");
-    assert!(e.contains("/camera/color/image_raw (sensor_msgs/msg/Image, 2 messages)"), "{e}");
+    assert!(
+        e.contains("/camera/color/image_raw (sensor_msgs/msg/Image, 2 messages)"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -116,13 +171,21 @@ fn truncated_bag_is_named() {
 fn a_depth_topic_of_colour_images_is_an_unknown_encoding() {
     // The RGB topic given as depth: rgb8 is not a depth encoding.
     let e = bag_error(sim_bag(), &["--depth-topic", "/camera/color/image_raw"]);
-    assert!(e.contains("unknown encoding 'rgb8'") && e.contains("16UC1"), "{e}");
+    assert!(
+        e.contains("unknown encoding 'rgb8'") && e.contains("16UC1"),
+        "{e}"
+    );
 }
 
 #[test]
 fn wrong_topic_type_and_bad_slop_are_refused() {
     let e = bag_error(sim_bag(), &["--camera-info-topic", "/tf"]);
-    assert!(e.contains("/tf") && e.contains("tf2_msgs/msg/TFMessage") && e.contains("sensor_msgs/msg/CameraInfo"), "{e}");
+    assert!(
+        e.contains("/tf")
+            && e.contains("tf2_msgs/msg/TFMessage")
+            && e.contains("sensor_msgs/msg/CameraInfo"),
+        "{e}"
+    );
     let e = bag_error(sim_bag(), &["--slop-ms=20000"]);
     assert!(e.contains("--slop-ms") && e.contains("10000"), "{e}");
 }

@@ -18,7 +18,10 @@ pub const DEPTH_ENCODINGS: &str = "16UC1 (mm), 32FC1 (m)";
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum ImageError {
     /// The `encoding` string is not one this layer takes.
-    UnknownEncoding { encoding: String, supported: &'static str },
+    UnknownEncoding {
+        encoding: String,
+        supported: &'static str,
+    },
     /// `width`, `height`, `step` and the data length disagree.
     WrongSize(String),
 }
@@ -53,9 +56,9 @@ fn rows(img: &Image, bpp: usize) -> Result<impl Iterator<Item = &[u8]>, ImageErr
             "step {step} is less than width {width} x {bpp} bytes"
         )));
     }
-    let need = step.checked_mul(height).ok_or_else(|| {
-        ImageError::WrongSize(format!("step {step} x height {height} overflows"))
-    })?;
+    let need = step
+        .checked_mul(height)
+        .ok_or_else(|| ImageError::WrongSize(format!("step {step} x height {height} overflows")))?;
     if img.data.len() != need {
         return Err(ImageError::WrongSize(format!(
             "{} data bytes for {width}x{height} with step {step} (expected {need})",
@@ -143,7 +146,12 @@ pub fn depth_mm(img: &Image) -> Result<Vec<u16>, ImageError> {
 }
 
 /// An `rgb8` image message of `H x W x 3` bytes.
-pub fn rgb8_image(header: crate::messages::std_msgs::Header, width: u32, height: u32, rgb: Vec<u8>) -> Image {
+pub fn rgb8_image(
+    header: crate::messages::std_msgs::Header,
+    width: u32,
+    height: u32,
+    rgb: Vec<u8>,
+) -> Image {
     Image {
         header,
         height,
@@ -156,7 +164,12 @@ pub fn rgb8_image(header: crate::messages::std_msgs::Header, width: u32, height:
 }
 
 /// A little-endian `16UC1` image message of depth in millimetres.
-pub fn depth16_image(header: crate::messages::std_msgs::Header, width: u32, height: u32, depth: &[u16]) -> Image {
+pub fn depth16_image(
+    header: crate::messages::std_msgs::Header,
+    width: u32,
+    height: u32,
+    depth: &[u16],
+) -> Image {
     Image {
         header,
         height,

@@ -27,4 +27,6 @@ pub mod tf;
 pub mod write;
 
 pub use error::{BagError, BagErrorKind};
-pub use run::{run_bag, BagOptions, BagReport, FrameLayers, GridShape, Layer, Overlay, PairedFrame};
+pub use run::{
+    run_bag, BagOptions, BagReport, FrameLayers, GridShape, Layer, Overlay, PairedFrame,
+};

@@ -56,7 +56,10 @@ impl InputBag {
             ));
         }
         let stream = mcap::MessageStream::new(&bytes).map_err(|e| {
-            BagError::new(BagErrorKind::Malformed, format!("{name}: not a readable MCAP bag: {e}"))
+            BagError::new(
+                BagErrorKind::Malformed,
+                format!("{name}: not a readable MCAP bag: {e}"),
+            )
         })?;
         let mut topics: Vec<TopicInfo> = Vec::new();
         let mut kept: BTreeMap<String, Vec<Recorded>> = BTreeMap::new();
@@ -89,7 +92,11 @@ impl InputBag {
                 }
             };
             let ch = &msg.channel;
-            let type_name = ch.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default();
+            let type_name = ch
+                .schema
+                .as_ref()
+                .map(|s| s.name.clone())
+                .unwrap_or_default();
             match topics.iter_mut().find(|t| t.topic == ch.topic) {
                 Some(t) => t.count += 1,
                 None => topics.push(TopicInfo {
@@ -133,7 +140,11 @@ impl InputBag {
 
     /// The decoded messages of `topic` with their log times, after checking that the topic
     /// exists, carries `T` and is CDR.
-    pub fn messages<T: RosMessage>(&self, topic: &str, role: &str) -> Result<Vec<(u64, T)>, BagError> {
+    pub fn messages<T: RosMessage>(
+        &self,
+        topic: &str,
+        role: &str,
+    ) -> Result<Vec<(u64, T)>, BagError> {
         let name = self.path.display();
         let Some(info) = self.topics.iter().find(|t| t.topic == topic) else {
             return Err(BagError::new(

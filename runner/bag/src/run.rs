@@ -2,7 +2,7 @@
 //! function (the pipeline) and write its grids and overlays to an output bag.
 
 use crate::error::{BagError, BagErrorKind};
-use crate::image::{depth_mm, rgb_pixels, rgb8_image, ImageError};
+use crate::image::{depth_mm, rgb8_image, rgb_pixels, ImageError};
 use crate::messages::builtin_interfaces::Time;
 use crate::messages::geometry_msgs::{Point, Pose, Quaternion};
 use crate::messages::nav_msgs::{MapMetaData, OccupancyGrid};
@@ -199,7 +199,11 @@ fn camera_of(
     let pose = tf.lookup(&frame.frame_id, stamp_ns(frame)).map_err(|e| {
         BagError::new(
             BagErrorKind::NoTransform,
-            format!("{}: no transform for camera frame '{}': {e}", bag.display(), frame.frame_id),
+            format!(
+                "{}: no transform for camera frame '{}': {e}",
+                bag.display(),
+                frame.frame_id
+            ),
         )
     })?;
     Ok(HostCamera {
@@ -277,7 +281,11 @@ pub fn run_bag(
     if infos.is_empty() {
         return Err(BagError::new(
             BagErrorKind::NoCameraInfo,
-            format!("{}: no camera_info on {}", input.display(), opts.camera_info_topic),
+            format!(
+                "{}: no camera_info on {}",
+                input.display(),
+                opts.camera_info_topic
+            ),
         ));
     }
     let rgb_stamps: Vec<u64> = rgb.iter().map(|(_, m)| stamp_ns(&m.header)).collect();
@@ -310,7 +318,8 @@ pub fn run_bag(
     let decode = |index: usize, rgb_i: usize, depth_i: usize| -> Result<PairedFrame, BagError> {
         let (log_time, rgb_msg) = &rgb[rgb_i];
         let (_, depth_msg) = &depth[depth_i];
-        let rgb_px = rgb_pixels(rgb_msg).map_err(|e| image_error(input, &opts.rgb_topic, rgb_i, e))?;
+        let rgb_px =
+            rgb_pixels(rgb_msg).map_err(|e| image_error(input, &opts.rgb_topic, rgb_i, e))?;
         let depth_px =
             depth_mm(depth_msg).map_err(|e| image_error(input, &opts.depth_topic, depth_i, e))?;
         let info = info_for(*log_time);
@@ -365,7 +374,12 @@ pub fn run_bag(
             let layers = frame(&f).map_err(|e| {
                 BagError::new(
                     BagErrorKind::Process,
-                    format!("{}: frame {index} (stamp {}.{:09}): {e}", input.display(), f.header.stamp.sec, f.header.stamp.nanosec),
+                    format!(
+                        "{}: frame {index} (stamp {}.{:09}): {e}",
+                        input.display(),
+                        f.header.stamp.sec,
+                        f.header.stamp.nanosec
+                    ),
                 )
             })?;
             let cells = layers.grid.cells_x as usize * layers.grid.cells_y as usize;
@@ -377,19 +391,28 @@ pub fn run_bag(
                 if costs.len() != cells {
                     return Err(BagError::new(
                         BagErrorKind::Process,
-                        format!("frame {index}: {} layer has {} cells, grid has {cells}", layer.name(), costs.len()),
+                        format!(
+                            "frame {index}: {} layer has {} cells, grid has {cells}",
+                            layer.name(),
+                            costs.len()
+                        ),
                     ));
                 }
                 let ch = match grid_channels.iter().find(|(l, _)| l == layer) {
                     Some((_, ch)) => *ch,
                     None => {
-                        let ch = w.add_topic::<OccupancyGrid>(&layer.topic(), Durability::Volatile)?;
+                        let ch =
+                            w.add_topic::<OccupancyGrid>(&layer.topic(), Durability::Volatile)?;
                         grid_channels.push((*layer, ch));
                         topics.push(layer.topic());
                         ch
                     }
                 };
-                w.write(ch, f.log_time, &occupancy_grid(grid_header.clone(), &layers.grid, costs))?;
+                w.write(
+                    ch,
+                    f.log_time,
+                    &occupancy_grid(grid_header.clone(), &layers.grid, costs),
+                )?;
             }
             for o in layers.overlays {
                 let topic = format!("/regolith/{}", o.name);
@@ -405,10 +428,20 @@ pub fn run_bag(
                 if o.rgb.len() != o.width as usize * o.height as usize * 3 {
                     return Err(BagError::new(
                         BagErrorKind::Process,
-                        format!("frame {index}: overlay {} has {} bytes for {}x{}", o.name, o.rgb.len(), o.width, o.height),
+                        format!(
+                            "frame {index}: overlay {} has {} bytes for {}x{}",
+                            o.name,
+                            o.rgb.len(),
+                            o.width,
+                            o.height
+                        ),
                     ));
                 }
-                w.write(ch, f.log_time, &rgb8_image(f.header.clone(), o.width, o.height, o.rgb))?;
+                w.write(
+                    ch,
+                    f.log_time,
+                    &rgb8_image(f.header.clone(), o.width, o.height, o.rgb),
+                )?;
             }
         }
         Ok(())

@@ -16,8 +16,14 @@ const DEFINITIONS: &[(&str, &str)] = &[
         "builtin_interfaces/Time",
         include_str!("../msg/builtin_interfaces/Time.msg"),
     ),
-    ("std_msgs/Header", include_str!("../msg/std_msgs/Header.msg")),
-    ("sensor_msgs/Image", include_str!("../msg/sensor_msgs/Image.msg")),
+    (
+        "std_msgs/Header",
+        include_str!("../msg/std_msgs/Header.msg"),
+    ),
+    (
+        "sensor_msgs/Image",
+        include_str!("../msg/sensor_msgs/Image.msg"),
+    ),
     (
         "sensor_msgs/CameraInfo",
         include_str!("../msg/sensor_msgs/CameraInfo.msg"),
@@ -42,8 +48,14 @@ const DEFINITIONS: &[(&str, &str)] = &[
         "geometry_msgs/TransformStamped",
         include_str!("../msg/geometry_msgs/TransformStamped.msg"),
     ),
-    ("geometry_msgs/Point", include_str!("../msg/geometry_msgs/Point.msg")),
-    ("geometry_msgs/Pose", include_str!("../msg/geometry_msgs/Pose.msg")),
+    (
+        "geometry_msgs/Point",
+        include_str!("../msg/geometry_msgs/Point.msg"),
+    ),
+    (
+        "geometry_msgs/Pose",
+        include_str!("../msg/geometry_msgs/Pose.msg"),
+    ),
     (
         "tf2_msgs/TFMessage",
         include_str!("../msg/tf2_msgs/TFMessage.msg"),

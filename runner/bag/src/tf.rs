@@ -27,7 +27,8 @@ pub struct TfBuffer {
 
 impl TfBuffer {
     pub fn add_static(&mut self, t: TransformStamped) {
-        self.statics.retain(|s| s.child_frame_id != t.child_frame_id);
+        self.statics
+            .retain(|s| s.child_frame_id != t.child_frame_id);
         self.statics.push(t);
     }
 
@@ -42,7 +43,11 @@ impl TfBuffer {
         }
         let mut best: Option<&(u64, TransformStamped)> = None;
         let mut first: Option<&(u64, TransformStamped)> = None;
-        for entry in self.dynamic.iter().filter(|(_, t)| t.child_frame_id == child) {
+        for entry in self
+            .dynamic
+            .iter()
+            .filter(|(_, t)| t.child_frame_id == child)
+        {
             if first.is_none_or(|f| entry.0 < f.0) {
                 first = Some(entry);
             }

@@ -77,7 +77,12 @@ fn write_input(path: &Path, input: &Input) {
                 translation_m: [0.2, 0.0, 1.0],
             };
             let msg = TFMessage {
-                transforms: vec![transform_stamped("base_link", "cam", Time::from_nanos(T0).unwrap(), &t)],
+                transforms: vec![transform_stamped(
+                    "base_link",
+                    "cam",
+                    Time::from_nanos(T0).unwrap(),
+                    &t,
+                )],
             };
             w.write(tf, T0, &msg)?;
         }
@@ -98,7 +103,11 @@ fn write_input(path: &Path, input: &Input) {
             w.write(rgb, t + 1, &img)?;
             let d = vec![1000 + i as u16; (input.depth_width * H) as usize];
             if let Some(depth) = depth {
-                w.write(depth, t + 3_000_001, &depth16_image(header(t + 3_000_000), input.depth_width, H, &d))?;
+                w.write(
+                    depth,
+                    t + 3_000_001,
+                    &depth16_image(header(t + 3_000_000), input.depth_width, H, &d),
+                )?;
             }
         }
         Ok(())
@@ -114,10 +123,20 @@ fn write_input(path: &Path, input: &Input) {
                 w.write(&m.unwrap()).unwrap();
             }
             let ch = w
-                .add_channel(0, "/camera/depth/image_raw", input.depth_message_encoding, &Default::default())
+                .add_channel(
+                    0,
+                    "/camera/depth/image_raw",
+                    input.depth_message_encoding,
+                    &Default::default(),
+                )
                 .unwrap();
             w.write_to_known_channel(
-                &mcap::records::MessageHeader { channel_id: ch, sequence: 0, log_time: T0, publish_time: T0 },
+                &mcap::records::MessageHeader {
+                    channel_id: ch,
+                    sequence: 0,
+                    log_time: T0,
+                    publish_time: T0,
+                },
                 b"{}",
             )
             .unwrap();
@@ -130,18 +149,37 @@ fn write_input(path: &Path, input: &Input) {
 
 /// The test's frame function: a 4 x 2 grid; geometry cost = depth mm * 10 of the first pixel
 /// in Q15 (1000 mm -> 10000), semantic all unknown, hybrid cell j = j * 8192.
-fn frame_fn(seen: &mut Vec<(usize, u64, u8, u16)>) -> impl FnMut(&PairedFrame) -> Result<FrameLayers, String> + '_ {
+fn frame_fn(
+    seen: &mut Vec<(usize, u64, u8, u16)>,
+) -> impl FnMut(&PairedFrame) -> Result<FrameLayers, String> + '_ {
     move |f: &PairedFrame| {
-        seen.push((f.index, f.depth_stamp.to_nanos().unwrap() - f.header.stamp.to_nanos().unwrap(), f.rgb[0], f.depth_mm[0]));
+        seen.push((
+            f.index,
+            f.depth_stamp.to_nanos().unwrap() - f.header.stamp.to_nanos().unwrap(),
+            f.rgb[0],
+            f.depth_mm[0],
+        ));
         let g = f.depth_mm[0] * 10;
         Ok(FrameLayers {
-            grid: GridShape { cells_x: 4, cells_y: 2, resolution_m: 0.25 },
+            grid: GridShape {
+                cells_x: 4,
+                cells_y: 2,
+                resolution_m: 0.25,
+            },
             layers: vec![
-                (Layer::Hybrid, (0..8).map(|j| (j * 8192).min(32768) as u16).collect()),
+                (
+                    Layer::Hybrid,
+                    (0..8).map(|j| (j * 8192).min(32768) as u16).collect(),
+                ),
                 (Layer::Semantic, vec![0xFFFF; 8]),
                 (Layer::Geometry, vec![g; 8]),
             ],
-            overlays: vec![Overlay { name: "semantic_overlay".to_string(), width: 2, height: 1, rgb: vec![f.rgb[0]; 6] }],
+            overlays: vec![Overlay {
+                name: "semantic_overlay".to_string(),
+                width: 2,
+                height: 1,
+                rgb: vec![f.rgb[0]; 6],
+            }],
         })
     }
 }
@@ -153,10 +191,34 @@ fn run_bag_writes_grids_with_metadata_and_values() {
     write_input(&inp, &Input::default());
     let mut seen = Vec::new();
     let report = run_bag(&inp, &out, &BagOptions::default(), &mut frame_fn(&mut seen)).unwrap();
-    assert_eq!((report.rgb_frames, report.depth_frames, report.pairs), (3, 3, 3));
-    assert_eq!(seen, vec![(0, 3_000_000, 0, 1000), (1, 3_000_000, 1, 1001), (2, 3_000_000, 2, 1002)]);
-    let topics = ["/regolith/hybrid_grid", "/regolith/semantic_grid", "/regolith/geometry_grid"];
-    let bag = InputBag::open(&out, 1 << 30, &[topics[0], topics[1], topics[2], "/regolith/semantic_overlay"]).unwrap();
+    assert_eq!(
+        (report.rgb_frames, report.depth_frames, report.pairs),
+        (3, 3, 3)
+    );
+    assert_eq!(
+        seen,
+        vec![
+            (0, 3_000_000, 0, 1000),
+            (1, 3_000_000, 1, 1001),
+            (2, 3_000_000, 2, 1002)
+        ]
+    );
+    let topics = [
+        "/regolith/hybrid_grid",
+        "/regolith/semantic_grid",
+        "/regolith/geometry_grid",
+    ];
+    let bag = InputBag::open(
+        &out,
+        1 << 30,
+        &[
+            topics[0],
+            topics[1],
+            topics[2],
+            "/regolith/semantic_overlay",
+        ],
+    )
+    .unwrap();
     let hybrid = bag.messages::<OccupancyGrid>(topics[0], "hybrid").unwrap();
     assert_eq!(hybrid.len(), 3);
     for (i, (log, g)) in hybrid.iter().enumerate() {
@@ -164,19 +226,34 @@ fn run_bag_writes_grids_with_metadata_and_values() {
         assert_eq!(*log, t + 1, "log time of the RGB message");
         assert_eq!(g.header.stamp.to_nanos(), Some(t));
         assert_eq!(g.header.frame_id, "base_link");
-        assert_eq!((g.info.width, g.info.height, g.info.resolution), (4, 2, 0.25));
-        assert_eq!((g.info.origin.position.x, g.info.origin.position.y), (-0.5, -0.25));
+        assert_eq!(
+            (g.info.width, g.info.height, g.info.resolution),
+            (4, 2, 0.25)
+        );
+        assert_eq!(
+            (g.info.origin.position.x, g.info.origin.position.y),
+            (-0.5, -0.25)
+        );
         // j * 0.25 -> 0, 25, 50, 75, 100, then 100 (capped cost 1.0).
         assert_eq!(g.data, vec![0, 25, 50, 75, 100, 100, 100, 100]);
     }
-    let semantic = bag.messages::<OccupancyGrid>(topics[1], "semantic").unwrap();
+    let semantic = bag
+        .messages::<OccupancyGrid>(topics[1], "semantic")
+        .unwrap();
     assert!(semantic.iter().all(|(_, g)| g.data == vec![-1; 8]));
-    let geometry = bag.messages::<OccupancyGrid>(topics[2], "geometry").unwrap();
+    let geometry = bag
+        .messages::<OccupancyGrid>(topics[2], "geometry")
+        .unwrap();
     // 10000 / 32768 * 100 = 30.52 -> 31; 10010 -> 30.55 -> 31; 10020 -> 30.58 -> 31.
     assert!(geometry.iter().all(|(_, g)| g.data == vec![31; 8]));
-    let overlays = bag.messages::<Image>("/regolith/semantic_overlay", "overlay").unwrap();
+    let overlays = bag
+        .messages::<Image>("/regolith/semantic_overlay", "overlay")
+        .unwrap();
     assert_eq!(overlays.len(), 3);
-    assert_eq!((overlays[2].1.encoding.as_str(), overlays[2].1.data.clone()), ("rgb8", vec![2; 6]));
+    assert_eq!(
+        (overlays[2].1.encoding.as_str(), overlays[2].1.data.clone()),
+        ("rgb8", vec![2; 6])
+    );
     // The summary holds a Statistics record and chunk indexes; channels carry their QoS.
     let bytes = std::fs::read(&out).unwrap();
     let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
@@ -213,11 +290,19 @@ fn missing_topic_names_it_and_lists_the_bag_topics() {
     let dir = tmp("missing");
     let inp = dir.join("in.mcap");
     write_input(&inp, &Input::default());
-    let opts = BagOptions { rgb_topic: "/front/rgb".to_string(), ..BagOptions::default() };
+    let opts = BagOptions {
+        rgb_topic: "/front/rgb".to_string(),
+        ..BagOptions::default()
+    };
     let e = run_err(&dir, &inp, &opts);
     assert_eq!(e.kind, BagErrorKind::MissingTopic);
     assert!(e.line.contains("/front/rgb"), "{}", e.line);
-    assert!(e.line.contains("/camera/color/image_raw (sensor_msgs/msg/Image, 3 messages)"), "{}", e.line);
+    assert!(
+        e.line
+            .contains("/camera/color/image_raw (sensor_msgs/msg/Image, 3 messages)"),
+        "{}",
+        e.line
+    );
     assert!(e.line.contains("/tf_static"), "{}", e.line);
 }
 
@@ -225,20 +310,40 @@ fn missing_topic_names_it_and_lists_the_bag_topics() {
 fn unknown_image_encoding_is_named() {
     let dir = tmp("encoding");
     let inp = dir.join("in.mcap");
-    write_input(&inp, &Input { rgb_encoding: "yuv422", ..Input::default() });
+    write_input(
+        &inp,
+        &Input {
+            rgb_encoding: "yuv422",
+            ..Input::default()
+        },
+    );
     let e = run_err(&dir, &inp, &BagOptions::default());
     assert_eq!(e.kind, BagErrorKind::UnknownEncoding);
-    assert!(e.line.contains("unknown encoding 'yuv422'") && e.line.contains("/camera/color/image_raw"), "{}", e.line);
+    assert!(
+        e.line.contains("unknown encoding 'yuv422'") && e.line.contains("/camera/color/image_raw"),
+        "{}",
+        e.line
+    );
 }
 
 #[test]
 fn unknown_message_encoding_is_named() {
     let dir = tmp("msg-encoding");
     let inp = dir.join("in.mcap");
-    write_input(&inp, &Input { depth_message_encoding: "json", ..Input::default() });
+    write_input(
+        &inp,
+        &Input {
+            depth_message_encoding: "json",
+            ..Input::default()
+        },
+    );
     let e = run_err(&dir, &inp, &BagOptions::default());
     assert_eq!(e.kind, BagErrorKind::UnknownEncoding, "{e}");
-    assert!(e.line.contains("/camera/depth/image_raw") && e.line.contains("'json'"), "{}", e.line);
+    assert!(
+        e.line.contains("/camera/depth/image_raw") && e.line.contains("'json'"),
+        "{}",
+        e.line
+    );
 }
 
 #[test]
@@ -254,35 +359,68 @@ fn truncated_bag_is_reported_at_every_cut() {
         std::fs::write(&inp, &bytes[..cut]).unwrap();
         let e = run_err(&dir, &inp, &BagOptions::default());
         assert_eq!(e.kind, BagErrorKind::Truncated, "cut at {cut}: {e}");
-        assert!(e.line.contains("truncated bag") && e.line.contains("in.mcap"), "{}", e.line);
+        assert!(
+            e.line.contains("truncated bag") && e.line.contains("in.mcap"),
+            "{}",
+            e.line
+        );
     }
     // Not an MCAP file at all.
     std::fs::write(&inp, b"hello world, no magic here").unwrap();
-    assert_eq!(run_err(&dir, &inp, &BagOptions::default()).kind, BagErrorKind::Malformed);
+    assert_eq!(
+        run_err(&dir, &inp, &BagOptions::default()).kind,
+        BagErrorKind::Malformed
+    );
 }
 
 #[test]
 fn depth_of_another_size_is_a_wrong_size_error() {
     let dir = tmp("size");
     let inp = dir.join("in.mcap");
-    write_input(&inp, &Input { depth_width: W - 2, ..Input::default() });
+    write_input(
+        &inp,
+        &Input {
+            depth_width: W - 2,
+            ..Input::default()
+        },
+    );
     let e = run_err(&dir, &inp, &BagOptions::default());
     assert_eq!(e.kind, BagErrorKind::WrongSize);
-    assert!(e.line.contains("wrong size") && e.line.contains("6x6") && e.line.contains("8x6"), "{}", e.line);
+    assert!(
+        e.line.contains("wrong size") && e.line.contains("6x6") && e.line.contains("8x6"),
+        "{}",
+        e.line
+    );
 }
 
 #[test]
 fn no_camera_info_and_no_transform_are_named() {
     let dir = tmp("info");
     let inp = dir.join("in.mcap");
-    write_input(&inp, &Input { camera_info: false, ..Input::default() });
+    write_input(
+        &inp,
+        &Input {
+            camera_info: false,
+            ..Input::default()
+        },
+    );
     let e = run_err(&dir, &inp, &BagOptions::default());
     assert_eq!(e.kind, BagErrorKind::MissingTopic);
     assert!(e.line.contains("/camera/color/camera_info"), "{}", e.line);
-    write_input(&inp, &Input { tf_static: false, ..Input::default() });
+    write_input(
+        &inp,
+        &Input {
+            tf_static: false,
+            ..Input::default()
+        },
+    );
     let e = run_err(&dir, &inp, &BagOptions::default());
     assert_eq!(e.kind, BagErrorKind::NoTransform);
-    assert!(e.line.contains("'cam'") && e.line.contains("base_link"), "{}", e.line);
+    assert!(
+        e.line.contains("'cam'") && e.line.contains("base_link"),
+        "{}",
+        e.line
+    );
 }
 
 #[test]
@@ -290,7 +428,10 @@ fn no_pair_within_the_slop_is_an_error() {
     let dir = tmp("slop");
     let inp = dir.join("in.mcap");
     write_input(&inp, &Input::default());
-    let opts = BagOptions { slop_ns: 2_000_000, ..BagOptions::default() };
+    let opts = BagOptions {
+        slop_ns: 2_000_000,
+        ..BagOptions::default()
+    };
     let e = run_err(&dir, &inp, &opts);
     assert_eq!(e.kind, BagErrorKind::NoPairs);
 }

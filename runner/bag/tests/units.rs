@@ -20,11 +20,15 @@ fn header_cdr_bytes_are_the_plain_cdr_layout() {
     };
     let bytes = cdr::encode(&h).unwrap();
     // encapsulation CDR_LE, sec, nanosec, string length 3 (with NUL), "ab\0".
-    let expected: Vec<u8> = vec![0, 1, 0, 0, 1, 0, 0, 0, 2, 0, 0, 0, 3, 0, 0, 0, b'a', b'b', 0];
+    let expected: Vec<u8> = vec![
+        0, 1, 0, 0, 1, 0, 0, 0, 2, 0, 0, 0, 3, 0, 0, 0, b'a', b'b', 0,
+    ];
     assert_eq!(bytes, expected);
     assert_eq!(cdr::decode::<Header>(&expected).unwrap(), h);
     // The same message big-endian decodes to the same value.
-    let be: Vec<u8> = vec![0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 2, 0, 0, 0, 3, b'a', b'b', 0];
+    let be: Vec<u8> = vec![
+        0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 2, 0, 0, 0, 3, b'a', b'b', 0,
+    ];
     assert_eq!(cdr::decode::<Header>(&be).unwrap(), h);
 }
 
@@ -54,7 +58,9 @@ fn image_data_is_aligned_after_the_encoding_string() {
 fn cdr_decode_refuses_short_and_unknown_representations() {
     assert!(cdr::decode::<Header>(&[0, 1]).is_err());
     // XCDR2 little-endian (0x0007) is not plain CDR.
-    assert!(cdr::decode::<Header>(&[0, 7, 0, 0, 0, 0, 0, 0]).unwrap_err().contains("0x0007"));
+    assert!(cdr::decode::<Header>(&[0, 7, 0, 0, 0, 0, 0, 0])
+        .unwrap_err()
+        .contains("0x0007"));
     // A string length running past the end.
     assert!(cdr::decode::<Header>(&[0, 1, 0, 0, 1, 0, 0, 0, 2, 0, 0, 0, 200, 0, 0, 0]).is_err());
 }
@@ -71,7 +77,10 @@ fn separators(text: &str) -> Vec<String> {
 fn schema_text_follows_the_rosbag2_composition() {
     let image = full_text("sensor_msgs/msg/Image").unwrap();
     assert!(image.starts_with(include_str!("../msg/sensor_msgs/Image.msg")));
-    assert_eq!(separators(&image), ["std_msgs/Header", "builtin_interfaces/Time"]);
+    assert_eq!(
+        separators(&image),
+        ["std_msgs/Header", "builtin_interfaces/Time"]
+    );
     let tf = full_text("tf2_msgs/msg/TFMessage").unwrap();
     assert_eq!(
         separators(&tf),
@@ -99,7 +108,11 @@ fn schema_text_follows_the_rosbag2_composition() {
     let info = full_text("sensor_msgs/msg/CameraInfo").unwrap();
     assert_eq!(
         separators(&info),
-        ["sensor_msgs/RegionOfInterest", "std_msgs/Header", "builtin_interfaces/Time"]
+        [
+            "sensor_msgs/RegionOfInterest",
+            "std_msgs/Header",
+            "builtin_interfaces/Time"
+        ]
     );
     // Each dependency's text follows its separator verbatim.
     assert!(image.ends_with(&format!(
@@ -124,16 +137,31 @@ fn image(encoding: &str, w: u32, h: u32, step: u32, data: Vec<u8>) -> Image {
 #[test]
 fn colour_images_become_rgb_and_padding_is_dropped() {
     // 2x2 bgr8 with 2 bytes of row padding.
-    let bgr = image("bgr8", 2, 2, 8, vec![1, 2, 3, 4, 5, 6, 0, 0, 7, 8, 9, 10, 11, 12, 0, 0]);
-    assert_eq!(rgb_pixels(&bgr).unwrap(), vec![3, 2, 1, 6, 5, 4, 9, 8, 7, 12, 11, 10]);
+    let bgr = image(
+        "bgr8",
+        2,
+        2,
+        8,
+        vec![1, 2, 3, 4, 5, 6, 0, 0, 7, 8, 9, 10, 11, 12, 0, 0],
+    );
+    assert_eq!(
+        rgb_pixels(&bgr).unwrap(),
+        vec![3, 2, 1, 6, 5, 4, 9, 8, 7, 12, 11, 10]
+    );
     let rgb = image("rgb8", 1, 1, 3, vec![1, 2, 3]);
     assert_eq!(rgb_pixels(&rgb).unwrap(), vec![1, 2, 3]);
     assert!(matches!(
         rgb_pixels(&image("yuv422", 1, 1, 2, vec![0, 0])),
         Err(ImageError::UnknownEncoding { .. })
     ));
-    assert!(matches!(rgb_pixels(&image("rgb8", 2, 2, 6, vec![0; 11])), Err(ImageError::WrongSize(_))));
-    assert!(matches!(rgb_pixels(&image("rgb8", 2, 2, 5, vec![0; 10])), Err(ImageError::WrongSize(_))));
+    assert!(matches!(
+        rgb_pixels(&image("rgb8", 2, 2, 6, vec![0; 11])),
+        Err(ImageError::WrongSize(_))
+    ));
+    assert!(matches!(
+        rgb_pixels(&image("rgb8", 2, 2, 5, vec![0; 10])),
+        Err(ImageError::WrongSize(_))
+    ));
 }
 
 #[test]
@@ -142,10 +170,23 @@ fn depth_images_become_millimetres_with_zero_for_invalid() {
     assert_eq!(depth_mm(&d16).unwrap(), vec![10000, 65535]);
     d16.is_bigendian = 1;
     assert_eq!(depth_mm(&d16).unwrap(), vec![0x1027, 65535]);
-    let metres = [1.2345f32, f32::NAN, f32::INFINITY, -1.0, 0.0, 65.5354, 65.536, 0.0004, 0.0005];
+    let metres = [
+        1.2345f32,
+        f32::NAN,
+        f32::INFINITY,
+        -1.0,
+        0.0,
+        65.5354,
+        65.536,
+        0.0004,
+        0.0005,
+    ];
     let data: Vec<u8> = metres.iter().flat_map(|m| m.to_le_bytes()).collect();
     let d32 = image("32FC1", 9, 1, 36, data);
-    assert_eq!(depth_mm(&d32).unwrap(), vec![1235, 0, 0, 0, 0, 65535, 0, 0, 1]);
+    assert_eq!(
+        depth_mm(&d32).unwrap(),
+        vec![1235, 0, 0, 0, 0, 65535, 0, 0, 1]
+    );
     assert_eq!(metres_to_mm(f32::NEG_INFINITY), 0);
     assert!(matches!(
         depth_mm(&image("8UC1", 1, 1, 1, vec![0])),
@@ -168,13 +209,25 @@ fn occupancy_values_round_half_up_and_mark_unknown() {
 fn link(parent: &str, child: &str, t: [f64; 3], q: [f64; 4], stamp_sec: i32) -> TransformStamped {
     TransformStamped {
         header: Header {
-            stamp: Time { sec: stamp_sec, nanosec: 0 },
+            stamp: Time {
+                sec: stamp_sec,
+                nanosec: 0,
+            },
             frame_id: parent.to_string(),
         },
         child_frame_id: child.to_string(),
         transform: Transform {
-            translation: Vector3 { x: t[0], y: t[1], z: t[2] },
-            rotation: Quaternion { x: q[0], y: q[1], z: q[2], w: q[3] },
+            translation: Vector3 {
+                x: t[0],
+                y: t[1],
+                z: t[2],
+            },
+            rotation: Quaternion {
+                x: q[0],
+                y: q[1],
+                z: q[2],
+                w: q[3],
+            },
         },
     }
 }
@@ -185,21 +238,61 @@ fn tf_chain_composes_links_up_to_base_link() {
     let mut tf = TfBuffer::default();
     // camera_link sits 1 m up, 0.5 m forward; optical frame is rotated by the REP-103
     // optical convention (z forward, x right, y down): quaternion (-0.5, 0.5, -0.5, 0.5).
-    tf.add_static(link("base_link", "camera_link", [0.5, 0.0, 1.0], [0.0, 0.0, 0.0, 1.0], 0));
-    tf.add_static(link("camera_link", "camera_optical", [0.0, 0.0, 0.0], [-0.5, 0.5, -0.5, 0.5], 0));
+    tf.add_static(link(
+        "base_link",
+        "camera_link",
+        [0.5, 0.0, 1.0],
+        [0.0, 0.0, 0.0, 1.0],
+        0,
+    ));
+    tf.add_static(link(
+        "camera_link",
+        "camera_optical",
+        [0.0, 0.0, 0.0],
+        [-0.5, 0.5, -0.5, 0.5],
+        0,
+    ));
     let t = tf.lookup("camera_optical", 0).unwrap();
     // A point 2 m ahead on the optical axis is 2.5 m forward, 1 m up in base_link; 1 m to the
     // image right (optical +x) is 1 m to the robot's right (-y).
     let p = t.apply([1.0, 0.0, 2.0]);
-    assert!((p[0] - 2.5).abs() < 1e-12 && (p[1] + 1.0).abs() < 1e-12 && (p[2] - 1.0).abs() < 1e-12, "{p:?}");
+    assert!(
+        (p[0] - 2.5).abs() < 1e-12 && (p[1] + 1.0).abs() < 1e-12 && (p[2] - 1.0).abs() < 1e-12,
+        "{p:?}"
+    );
     // A 90 degree yaw of camera_link on /tf: the later sample at or before the stamp is used.
     tf.add_static(link("camera_link", "cam2", [0.0; 3], [0.0, 0.0, s, s], 0));
-    tf.add_dynamic(link("base_link", "mast", [0.0, 0.0, 2.0], [0.0, 0.0, 0.0, 1.0], 5));
-    tf.add_dynamic(link("base_link", "mast", [0.0, 0.0, 3.0], [0.0, 0.0, 0.0, 1.0], 10));
-    tf.add_static(link("mast", "mast_cam", [1.0, 0.0, 0.0], [0.0, 0.0, s, s], 0));
-    let at = |sec: u64| tf.lookup("mast_cam", sec * 1_000_000_000).unwrap().apply([1.0, 0.0, 0.0]);
+    tf.add_dynamic(link(
+        "base_link",
+        "mast",
+        [0.0, 0.0, 2.0],
+        [0.0, 0.0, 0.0, 1.0],
+        5,
+    ));
+    tf.add_dynamic(link(
+        "base_link",
+        "mast",
+        [0.0, 0.0, 3.0],
+        [0.0, 0.0, 0.0, 1.0],
+        10,
+    ));
+    tf.add_static(link(
+        "mast",
+        "mast_cam",
+        [1.0, 0.0, 0.0],
+        [0.0, 0.0, s, s],
+        0,
+    ));
+    let at = |sec: u64| {
+        tf.lookup("mast_cam", sec * 1_000_000_000)
+            .unwrap()
+            .apply([1.0, 0.0, 0.0])
+    };
     let p = at(7);
-    assert!((p[0] - 1.0).abs() < 1e-12 && (p[1] - 1.0).abs() < 1e-12 && (p[2] - 2.0).abs() < 1e-12, "{p:?}");
+    assert!(
+        (p[0] - 1.0).abs() < 1e-12 && (p[1] - 1.0).abs() < 1e-12 && (p[2] - 2.0).abs() < 1e-12,
+        "{p:?}"
+    );
     assert!((at(11)[2] - 3.0).abs() < 1e-12);
     // Before the first sample, the first one.
     assert!((at(1)[2] - 2.0).abs() < 1e-12);
@@ -221,7 +314,12 @@ fn pairing_takes_mutual_nearest_within_slop() {
     let rgb: Vec<u64> = (0..5).map(|i| 1000 * MS + i * 100 * MS).collect();
     let depth: Vec<u64> = rgb.iter().map(|t| t + 3 * MS).collect();
     let pairs = pair_frames(&rgb, &depth, 10 * MS);
-    assert_eq!(pairs, (0..5).map(|i| Pair { rgb: i, depth: i }).collect::<Vec<_>>());
+    assert_eq!(
+        pairs,
+        (0..5)
+            .map(|i| Pair { rgb: i, depth: i })
+            .collect::<Vec<_>>()
+    );
     // Slop below the offset: nothing pairs.
     assert!(pair_frames(&rgb, &depth, 2 * MS).is_empty());
     // Exactly the slop pairs (the bound is inclusive).
@@ -234,14 +332,21 @@ fn pairing_drops_frames_without_a_partner_and_never_reuses_one() {
     let rgb = [0, 100 * MS, 200 * MS, 300 * MS];
     let depth = [2 * MS, 205 * MS, 210 * MS];
     let pairs = pair_frames(&rgb, &depth, 20 * MS);
-    assert_eq!(pairs, vec![Pair { rgb: 0, depth: 0 }, Pair { rgb: 2, depth: 1 }]);
+    assert_eq!(
+        pairs,
+        vec![Pair { rgb: 0, depth: 0 }, Pair { rgb: 2, depth: 1 }]
+    );
     // Out-of-order recording: indices refer to the original positions, pairs in time order.
     let rgb = [200 * MS, 0, 100 * MS];
     let depth = [101 * MS, 199 * MS, MS];
     let pairs = pair_frames(&rgb, &depth, 5 * MS);
     assert_eq!(
         pairs,
-        vec![Pair { rgb: 1, depth: 2 }, Pair { rgb: 2, depth: 0 }, Pair { rgb: 0, depth: 1 }]
+        vec![
+            Pair { rgb: 1, depth: 2 },
+            Pair { rgb: 2, depth: 0 },
+            Pair { rgb: 0, depth: 1 }
+        ]
     );
     // A depth halfway between two RGB goes to the earlier one; the later RGB is left alone.
     let pairs = pair_frames(&[0, 10 * MS], &[5 * MS], 5 * MS);
@@ -258,7 +363,9 @@ fn pairs_never_cross_on_jittered_sequences() {
     // A fixed pseudo-random jitter (LCG) on 200 frames at 10 Hz; depth 0..=30 ms late.
     let mut x: u64 = 12345;
     let mut next = || {
-        x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (x >> 33) % 31
     };
     let rgb: Vec<u64> = (0..200).map(|i| i * 100 * MS + next() * MS).collect();
@@ -277,8 +384,14 @@ fn pairs_never_cross_on_jittered_sequences() {
             let d = depth[i];
             let own = rgb[i].abs_diff(d);
             own <= slop
-                && rgb.iter().enumerate().all(|(j, &r)| j == i || r.abs_diff(d) > own)
-                && depth.iter().enumerate().all(|(j, &e)| j == i || e.abs_diff(rgb[i]) > own)
+                && rgb
+                    .iter()
+                    .enumerate()
+                    .all(|(j, &r)| j == i || r.abs_diff(d) > own)
+                && depth
+                    .iter()
+                    .enumerate()
+                    .all(|(j, &e)| j == i || e.abs_diff(rgb[i]) > own)
         })
         .count();
     assert_eq!(pairs.len(), expected);
