@@ -40,11 +40,24 @@ pub struct BagError {
 }
 
 impl BagError {
+    /// An error whose line is `line` with control characters escaped: topic, type, encoding and
+    /// frame names come from the file and must not break the one-line rule.
     pub fn new(kind: BagErrorKind, line: impl Into<String>) -> BagError {
-        BagError {
-            kind,
-            line: line.into(),
-        }
+        let line: String = line.into();
+        let line = if line.chars().any(char::is_control) {
+            line.chars()
+                .map(|c| {
+                    if c.is_control() {
+                        c.escape_default().to_string()
+                    } else {
+                        c.to_string()
+                    }
+                })
+                .collect()
+        } else {
+            line
+        };
+        BagError { kind, line }
     }
 }
 

@@ -5,7 +5,9 @@ use crate::cdr;
 use crate::error::{BagError, BagErrorKind};
 use crate::messages::RosMessage;
 use crate::write::MESSAGE_ENCODING;
-use std::collections::BTreeMap;
+use mcap::records::Record;
+use mcap::sans_io::LinearReadEvent;
+use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
 /// One recorded message of a kept topic.
@@ -38,6 +40,67 @@ pub struct InputBag {
 
 const MAGIC: &[u8] = b"\x89MCAP0\r\n";
 
+/// Largest decompressed chunk accepted, bytes. rosbag2 writes chunks of 768 KiB (a chunk holds
+/// at least one whole message, so a large image makes a larger one); the cap keeps a chunk
+/// header that declares an absurd size from becoming an allocation of that size.
+pub const MAX_CHUNK_BYTES: u64 = 256 << 20;
+
+/// Whether `e` means the file stops inside its data.
+fn is_truncation(e: &mcap::McapError) -> bool {
+    matches!(
+        e,
+        mcap::McapError::UnexpectedEof
+            | mcap::McapError::UnexpectedEoc
+            | mcap::McapError::BadFooter
+            | mcap::McapError::BadMagic
+    )
+}
+
+fn stream_error(name: &std::path::Display<'_>, count: usize, e: mcap::McapError) -> BagError {
+    if is_truncation(&e) {
+        BagError::new(
+            BagErrorKind::Truncated,
+            format!(
+                "{name}: truncated bag: the file ends in the middle of its data after {count} \
+                 complete messages ({e}); a recording cut off before its summary can be \
+                 repaired with `mcap recover`"
+            ),
+        )
+    } else {
+        BagError::new(
+            BagErrorKind::Malformed,
+            format!("{name}: malformed MCAP bag after {count} messages: {e}"),
+        )
+    }
+}
+
+/// Checks every chunk's declared size before anything is decompressed.
+fn check_chunks(name: &std::path::Display<'_>, bytes: &[u8]) -> Result<(), BagError> {
+    let records = mcap::read::LinearReader::new(bytes).map_err(|e| stream_error(name, 0, e))?;
+    for record in records {
+        match record.map_err(|e| stream_error(name, 0, e))? {
+            mcap::records::Record::Chunk { header, data } => {
+                let declared = header.uncompressed_size;
+                let plain = header.compression.is_empty();
+                if declared > MAX_CHUNK_BYTES || (plain && declared != data.len() as u64) {
+                    return Err(BagError::new(
+                        BagErrorKind::Malformed,
+                        format!(
+                            "{name}: malformed MCAP bag: a chunk declares {declared} bytes \
+                             uncompressed ({} stored, compression '{}'; at most {MAX_CHUNK_BYTES} \
+                             accepted)",
+                            data.len(),
+                            header.compression
+                        ),
+                    ));
+                }
+            }
+            _ => continue,
+        }
+    }
+    Ok(())
+}
+
 impl InputBag {
     /// Reads `path` (at most `limit` bytes) keeping the messages of `keep` topics.
     pub fn open(path: &Path, limit: u64, keep: &[&str]) -> Result<InputBag, BagError> {
@@ -55,61 +118,69 @@ impl InputBag {
                 format!("{name}: not an MCAP bag (no MCAP magic at the start)"),
             ));
         }
-        let stream = mcap::MessageStream::new(&bytes).map_err(|e| {
-            BagError::new(
-                BagErrorKind::Malformed,
-                format!("{name}: not a readable MCAP bag: {e}"),
-            )
-        })?;
+        check_chunks(&name, &bytes)?;
+        // The sans-io reader with a record length limit: mcap's MessageStream (0.26) reads
+        // chunk contents without one, so a corrupt record length inside a chunk would become
+        // an allocation of that length.
+        let limit = (MAX_CHUNK_BYTES as usize).max(bytes.len());
+        let mut reader = mcap::sans_io::LinearReader::new_with_options(
+            mcap::sans_io::LinearReaderOptions::default().with_record_length_limit(limit),
+        );
+        let mut rest: &[u8] = &bytes;
+        let mut schemas: HashMap<u16, String> = HashMap::new();
+        let mut channels: HashMap<u16, mcap::records::Channel> = HashMap::new();
         let mut topics: Vec<TopicInfo> = Vec::new();
         let mut kept: BTreeMap<String, Vec<Recorded>> = BTreeMap::new();
-        for (count, item) in stream.enumerate() {
-            let msg = match item {
-                Ok(m) => m,
-                Err(e) => {
-                    let truncated = matches!(
-                        e,
-                        mcap::McapError::UnexpectedEof
-                            | mcap::McapError::UnexpectedEoc
-                            | mcap::McapError::BadFooter
-                            | mcap::McapError::BadMagic
-                    );
-                    return Err(if truncated {
-                        BagError::new(
-                            BagErrorKind::Truncated,
-                            format!(
-                                "{name}: truncated bag: the file ends in the middle of its data \
-                                 after {count} complete messages ({e}); a recording cut off \
-                                 before its summary can be repaired with `mcap recover`"
-                            ),
-                        )
-                    } else {
-                        BagError::new(
-                            BagErrorKind::Malformed,
-                            format!("{name}: malformed MCAP bag after {count} messages: {e}"),
-                        )
-                    });
+        let mut count = 0usize;
+        while let Some(event) = reader.next_event() {
+            let (data, opcode) = match event.map_err(|e| stream_error(&name, count, e))? {
+                LinearReadEvent::ReadRequest(need) => {
+                    let len = need.min(rest.len());
+                    reader.insert(len).copy_from_slice(&rest[..len]);
+                    reader.notify_read(len);
+                    rest = &rest[len..];
+                    continue;
                 }
+                LinearReadEvent::Record { data, opcode } => (data, opcode),
             };
-            let ch = &msg.channel;
-            let type_name = ch
-                .schema
-                .as_ref()
-                .map(|s| s.name.clone())
-                .unwrap_or_default();
+            let record =
+                mcap::parse_record(opcode, data).map_err(|e| stream_error(&name, count, e))?;
+            let (header, payload) = match record {
+                Record::Schema { header, .. } => {
+                    schemas.insert(header.id, header.name);
+                    continue;
+                }
+                Record::Channel(ch) => {
+                    channels.insert(ch.id, ch);
+                    continue;
+                }
+                Record::Message { header, data } => (header, data),
+                _ => continue,
+            };
+            let Some(ch) = channels.get(&header.channel_id) else {
+                return Err(BagError::new(
+                    BagErrorKind::Malformed,
+                    format!(
+                        "{name}: malformed MCAP bag: message {count} is on channel {}, which no \
+                         Channel record declares",
+                        header.channel_id
+                    ),
+                ));
+            };
+            count += 1;
             match topics.iter_mut().find(|t| t.topic == ch.topic) {
                 Some(t) => t.count += 1,
                 None => topics.push(TopicInfo {
                     topic: ch.topic.clone(),
-                    type_name,
+                    type_name: schemas.get(&ch.schema_id).cloned().unwrap_or_default(),
                     encoding: ch.message_encoding.clone(),
                     count: 1,
                 }),
             }
             if keep.contains(&ch.topic.as_str()) {
                 kept.entry(ch.topic.clone()).or_default().push(Recorded {
-                    log_time: msg.log_time,
-                    data: msg.data.into_owned(),
+                    log_time: header.log_time,
+                    data: payload.into_owned(),
                 });
             }
         }

@@ -155,11 +155,14 @@ fn frame_fn(
     move |f: &PairedFrame| {
         seen.push((
             f.index,
-            f.depth_stamp.to_nanos().unwrap() - f.header.stamp.to_nanos().unwrap(),
+            f.depth_stamp
+                .to_nanos()
+                .unwrap_or(0)
+                .wrapping_sub(f.header.stamp.to_nanos().unwrap_or(0)),
             f.rgb[0],
             f.depth_mm[0],
         ));
-        let g = f.depth_mm[0] * 10;
+        let g = f.depth_mm[0].saturating_mul(10);
         Ok(FrameLayers {
             grid: GridShape {
                 cells_x: 4,
@@ -434,4 +437,52 @@ fn no_pair_within_the_slop_is_an_error() {
     };
     let e = run_err(&dir, &inp, &opts);
     assert_eq!(e.kind, BagErrorKind::NoPairs);
+}
+
+#[test]
+fn corrupted_bags_give_errors_not_panics() {
+    // 300 copies of a valid bag with 1..=8 bytes overwritten at pseudo-random (LCG) places, or
+    // cut at a pseudo-random length: every run returns (an error or a result), none panics,
+    // and a failed one leaves no output.
+    let dir = tmp("corrupt");
+    let inp = dir.join("in.mcap");
+    write_input(&inp, &Input::default());
+    let good = std::fs::read(&inp).unwrap();
+    let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
+    let mut next = move || {
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        x >> 33
+    };
+    let out = dir.join("out.mcap");
+    let mut errors = 0;
+    for case in 0..300 {
+        let mut bytes = good.clone();
+        if case % 5 == 4 {
+            bytes.truncate(next() as usize % good.len());
+        } else {
+            for _ in 0..1 + next() % 8 {
+                let at = next() as usize % bytes.len();
+                bytes[at] = next() as u8;
+            }
+        }
+        std::fs::write(&inp, &bytes).unwrap();
+        let mut seen = Vec::new();
+        let result = run_bag(&inp, &out, &BagOptions::default(), &mut frame_fn(&mut seen));
+        match result {
+            Ok(_) => {
+                std::fs::remove_file(&out).unwrap();
+            }
+            Err(e) => {
+                errors += 1;
+                assert!(!out.exists(), "case {case}: {e}");
+                assert!(!e.line.contains('\n'), "case {case}: {e}");
+            }
+        }
+    }
+    // Most corruptions are detected (chunk CRCs are not checked, so a flipped payload byte
+    // can pass as data).
+    assert!(errors > 50, "{errors} errors in 300 corrupted bags");
+    std::fs::remove_dir_all(&dir).unwrap();
 }
