@@ -45,15 +45,17 @@ const MAGIC: &[u8] = b"\x89MCAP0\r\n";
 /// header that declares an absurd size from becoming an allocation of that size.
 pub const MAX_CHUNK_BYTES: u64 = 256 << 20;
 
-/// Whether `e` means the file stops inside its data.
+/// Whether `e` means the file stops inside its data. A record longer than the rest of the
+/// file (the reader's limit is the file length) but of a plausible size is one cut short.
 fn is_truncation(e: &mcap::McapError) -> bool {
-    matches!(
-        e,
+    match e {
         mcap::McapError::UnexpectedEof
-            | mcap::McapError::UnexpectedEoc
-            | mcap::McapError::BadFooter
-            | mcap::McapError::BadMagic
-    )
+        | mcap::McapError::UnexpectedEoc
+        | mcap::McapError::BadFooter
+        | mcap::McapError::BadMagic => true,
+        mcap::McapError::RecordTooLarge { len, .. } => *len <= MAX_CHUNK_BYTES,
+        _ => false,
+    }
 }
 
 fn stream_error(name: &std::path::Display<'_>, count: usize, e: mcap::McapError) -> BagError {
