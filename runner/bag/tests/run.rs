@@ -358,7 +358,14 @@ fn truncated_bag_is_reported_at_every_cut() {
     std::fs::remove_file(&full).unwrap();
     let inp = dir.join("in.mcap");
     // Cuts inside the data section (the summary starts well after the middle).
-    for cut in [9, 40, 100, bytes.len() / 4, bytes.len() / 3, bytes.len() / 2] {
+    for cut in [
+        9,
+        40,
+        100,
+        bytes.len() / 4,
+        bytes.len() / 3,
+        bytes.len() / 2,
+    ] {
         std::fs::write(&inp, &bytes[..cut]).unwrap();
         let e = run_err(&dir, &inp, &BagOptions::default());
         assert_eq!(e.kind, BagErrorKind::Truncated, "cut at {cut}: {e}");
