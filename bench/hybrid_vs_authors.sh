@@ -21,7 +21,10 @@
 # 5. bench/authors_frame.py: median of AUTHORS_RUNS after one warm-up; start-up separately.
 # 6. OUT_DIR/table.md and OUT_DIR/result.json.
 #
-# Environment: REPEAT (Regolith frames, default 20), AUTHORS_RUNS (default 5), MODELS_DIR.
+# Environment: REPEAT (Regolith frames, default 20), AUTHORS_RUNS (default 5), MODELS_DIR;
+# NATIVE=1 also times hybrid_frame built with -C target-cpu=native (in TARGET/native), the
+# like-for-like row, since onnxruntime picks AVX2/AVX-512 kernels at run time; the core's
+# results are the same bits in every build.
 # Needs: cargo; python3 with bench/requirements.txt (torch only for the export); Debian
 # libgomp1 and libusb-1.0-0 for Open3D's wheel.
 set -euo pipefail
@@ -42,6 +45,12 @@ cargo build -q --release -p regolith-runner --bin regolith --example hybrid_fram
 target=$(cargo metadata --format-version 1 --no-deps | python3 -c 'import json,sys;print(json.load(sys.stdin)["target_directory"])')
 bin=$target/release/regolith
 driver=$target/release/examples/hybrid_frame
+native=${NATIVE:-0}
+if [ "$native" = 1 ]; then
+    log "building hybrid_frame with -C target-cpu=native"
+    RUSTFLAGS="-C target-cpu=native" CARGO_TARGET_DIR=$target/native \
+        cargo build -q --release -p regolith-runner --example hybrid_frame
+fi
 
 # 2. The frame.
 "$bin" run --out "$out/sample" --force --repeat 1 >"$out/sample.log" 2>&1
@@ -58,6 +67,10 @@ regolith_side() { # $1 = label
     log "Regolith ($1): regolith run --repeat $repeat and hybrid_frame; load $(cut -d' ' -f1-3 /proc/loadavg)"
     "$bin" run --out "$out/regolith_$1" --force --repeat "$repeat" "${frame[@]}" >"$out/regolith_$1.log" 2>&1
     "$driver" "${frame[@]}" --repeat "$repeat" --warmup 3 --json "$out/driver_$1.json"
+    if [ "$native" = 1 ]; then
+        "$target/native/release/examples/hybrid_frame" "${frame[@]}" --repeat "$repeat" --warmup 3 \
+            --json "$out/driver_native_$1.json"
+    fi
 }
 
 # 4. The authors' networks.
@@ -132,6 +145,9 @@ if other:
     rows.append(("other Regolith stages: " + ", ".join(sorted(other)), None, sum(other.values())))
 a_total, r_total = authors["timings_ms"]["total"], reg["total"]
 ratio = a_total / r_total
+native = [load(p)["timings_ms"] for p in ("driver_native_before.json", "driver_native_after.json")
+          if os.path.exists(os.path.join(out, p))]
+native = max(native, key=lambda t: t["total"]) if native else None
 fmt = lambda x: "-" if x is None else f"{x:,.2f}"
 rat = lambda a, r: f"{a / r:,.0f}x" if a is not None and r else "-"
 lines = [
@@ -147,9 +163,15 @@ lines = [
 ]
 lines += [f"| {n} | {fmt(a)} | {fmt(r)} | {rat(a, r)} |" for n, a, r in rows]
 lines.append(f"| **whole frame** | **{fmt(a_total)}** | **{fmt(r_total)}** | **{ratio:,.1f}x** |")
+if native:
+    lines.append(f"| appearance network, Regolith built for this CPU (native) | "
+                 f"{fmt(rows[0][1])} | {fmt(native['appearance_network'])} | {rat(rows[0][1], native['appearance_network'])} |")
+    lines.append(f"| whole frame, Regolith built for this CPU (native) | {fmt(a_total)} | {fmt(native['total'])} | "
+                 f"{a_total / native['total']:,.1f}x |")
 lines += [
     "",
-    f"Target >= 100x: {'met' if ratio >= 100 else 'NOT met'} ({ratio:.1f}x).",
+    f"Target >= 100x: {'met' if ratio >= 100 else 'NOT met'} ({ratio:.1f}x"
+    + (f"; {a_total / native['total']:.1f}x built for this CPU" if native else "") + ").",
     f"Not in the authors' whole frame: their appearance node's own pixel-plane projection, "
     f"{authors['timings_ms']['appearance_node_projection']:,.1f} ms (with it: "
     f"{(a_total + authors['timings_ms']['appearance_node_projection']) / r_total:.1f}x).",
@@ -164,7 +186,7 @@ open(os.path.join(out, "table.md"), "w").write(table + "\n")
 json.dump({
     "machine": machine, "ratio_whole_frame": ratio, "target_100x_met": ratio >= 100,
     "regolith_source": source, "regolith_compared": label, "regolith_timings_ms": reg,
-    "regolith_runs": {k: v[1] for k, v in runs.items()}, "regolith_geometry_run_fastest_ms": geometry_run,
+    "regolith_runs": {k: v[1] for k, v in runs.items()}, "regolith_native_timings_ms": native, "regolith_geometry_run_fastest_ms": geometry_run,
     "authors": authors, "authors_process_s": t1 - t0,
     "rows": [{"stage": n, "authors_ms": a, "regolith_ms": r} for n, a, r in rows],
 }, open(os.path.join(out, "result.json"), "w"), indent=1)
