@@ -1,16 +1,18 @@
 #!/usr/bin/env bash
 # Instructions per whole hybrid frame in the core, a repeatable figure: one frame under
 # valgrind's callgrind, counting only the per-frame call (`--toggle-collect` on
-# `process_frame` of runner/examples/hybrid_frame.rs, which makes the core calls of one
-# frame: weights CRC, geometry path, int8 multitask network, appearance costs, c_A,
-# projection, c_H); loading the frame and building the model view are not counted. Prints Ir
-# per frame and the inclusive Ir of each stage function (callgrind_annotate --inclusive=yes --threshold=100).
+# `process_frame` of runner/examples/hybrid_frame.rs, which is one
+# `regolith_core::pipeline::Pipeline::process` call with `regolith run`'s defaults and the
+# shipped multitask model); reading the frame, building the pipeline and allocating are not
+# counted. Prints Ir per frame and the inclusive Ir of each stage function
+# (callgrind_annotate --inclusive=yes); a stage the compiler inlined into
+# `Pipeline::process_observed` is shown as inlined, its Ir counted in the frame's.
 #
 #   bash bench/hybrid_callgrind.sh [OUT_DIR]
 #
-# The frame: the built-in sample (`regolith run` writes it as user files), downscaled by the
-# core to 256x256, or FRAME_DIR=DIR with rgb.png, depth.png, camera.json. Release profile,
-# default target features. Needs valgrind (Debian: apt-get install valgrind).
+# The frame: the built-in simulated frame (`regolith run` writes it as user files), or
+# FRAME_DIR=DIR with rgb.png, depth.png, camera.json. Release profile, default target
+# features. Needs valgrind (Debian: apt-get install valgrind).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-$(mktemp -d /tmp/hybrid_callgrind.XXXXXX)}
@@ -25,7 +27,7 @@ else
     src=$(dirname "$(find "$out/sample" -name camera.json | sort | head -n1)")
 fi
 valgrind --tool=callgrind --callgrind-out-file="$out/callgrind.out" '--toggle-collect=*process_frame*' \
-    "$driver" --rgb "$src/rgb.png" --depth "$src/depth.png" --camera "$src/camera.json" --once \
+    "$driver" --rgb "$src/rgb.png" --depth "$src/depth.png" --camera "$src/camera.json" \
     2>"$out/valgrind.log" | tee "$out/frame.txt"
 callgrind_annotate --inclusive=yes --threshold=100 "$out/callgrind.out" >"$out/annotate.txt" 2>/dev/null
 python3 - "$out/annotate.txt" <<'PY'
@@ -36,28 +38,26 @@ incl = {}
 for m in re.finditer(r"^\s*([\d,]+) \([^)]*\)\s+[^:\s]*:(.+?)(?: \[[^\]]*\])?$", text, re.M):
     name = m.group(2)
     incl[name] = max(incl.get(name, 0), int(m.group(1).replace(",", "")))
-# Stage functions (inclusive). `aggregate` and `fuse_maps` run twice per frame (geometry grid
-# and appearance projection; c_A and c_H): their figure is both calls together.
+# Stage functions (inclusive Ir; a generic function's instances summed under its name).
 stages = [
-    ("weights integrity (CRC)", "regolith_core::model::blob::ModelView::verify_crc"),
-    ("geometry path (all of it)", "regolith_core::geometry::process_depth_observed"),
+    ("Pipeline::process_observed (the frame)", "regolith_core::pipeline::process::<impl regolith_core::pipeline::config::Pipeline>::process_observed"),
+    ("  weights integrity (CRC)", "regolith_core::model::blob::ModelView::verify_crc"),
+    ("  appearance network (int8 multitask UNet-8)", "regolith_core::model::engine::run"),
+    ("    3x3 convolutions", "regolith_core::nn::conv::conv2d"),
+    ("    2x2 transposed convolutions", "regolith_core::nn::upconv::transpose_conv_2x2"),
+    ("    max-pool", "regolith_core::nn::pool::max_pool_2x2"),
+    ("    heads (argmax, confidence)", "regolith_core::nn::head::argmax_confidence"),
     ("  back-projection", "regolith_core::backproject::backproject"),
-    ("  normals", "regolith_core::normals::estimate_normals"),
-    ("  slope", "regolith_core::slope::slopes"),
-    ("  Equation 1", "regolith_core::slope_cost::slope_costs"),
+    ("  normals, slope, Equation 1", "regolith_core::normals::for_each_normal"),
+    ("    eigen-solver", "regolith_core::eigen::smallest_eigenvector"),
     ("  pixel -> cell", "regolith_core::grid::assign_cells"),
-    ("grid aggregation (geometry + appearance projection)", "regolith_core::grid::aggregate"),
-    ("appearance network (int8 multitask UNet-8)", "regolith_core::model::engine::run"),
-    ("  3x3 convolutions", "regolith_core::nn::conv::conv2d"),
-    ("  2x2 transposed convolutions", "regolith_core::nn::upconv::transpose_conv_2x2"),
-    ("  max-pool", "regolith_core::nn::pool::max_pool_2x2"),
-    ("  heads (argmax, confidence)", "regolith_core::nn::head::argmax_confidence"),
-    ("appearance cost per pixel (2 heads)", "regolith_core::appearance_cost::appearance_costs"),
-    ("fusion (c_A per pixel + c_H per cell)", "regolith_core::fusion::fuse_maps"),
+    ("  appearance costs into 3 grids", "regolith_core::grid::aggregate_iter"),
+    ("  slope cost into the geometry grid", "regolith_core::grid::aggregate"),
+    ("  c_H", "regolith_core::fusion::fuse_maps"),
 ]
 def find(fn):
     hits = [v for k, v in incl.items() if k == fn or k.startswith(fn + "<") or k.startswith(fn + "::<")]
-    return max(hits) if hits else None
+    return sum(hits) if hits else None
 print(f"Ir per frame (process_frame): {total:,}")
 w = max(len(s) for s, _ in stages)
 for label, fn in stages:

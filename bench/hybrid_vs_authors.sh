@@ -7,22 +7,21 @@
 #   bash bench/hybrid_vs_authors.sh OUT_DIR
 #
 # 1. Builds `regolith` and the runner example `hybrid_frame` (release).
-# 2. The frame: `regolith run --out OUT_DIR/sample` writes the built-in frame as user files
-#    (rgb.png, depth.png, camera.json); `hybrid_frame --export-working` downscales them with
-#    the core's kernels to the 256x256 working frame both sides then read (OUT_DIR/frame).
-# 3. Regolith: `regolith run` on that frame with `--repeat`; when its summary.json has
-#    `timings_ms.total` (the hybrid run) that is Regolith's frame. Until then `regolith run`
-#    times the geometry half only, and the whole frame comes from `hybrid_frame` (the same
-#    core calls: geometry, multitask int8 network, appearance costs, projection, fusion;
-#    median of REPEAT after warm-up). Run before and after the authors' side; the slower
-#    of the two is the one compared.
+# 2. The frame: `regolith run --out OUT_DIR/sample` writes the built-in simulated frame as
+#    user files (rgb.png, depth.png, camera.json); `hybrid_frame --export-working` writes the
+#    working frame the pipeline reads (256x256, downscaled by the core if larger) into
+#    OUT_DIR/frame, which both sides then read.
+# 3. Regolith: `regolith run` (the hybrid pipeline) on that frame with `--repeat REPEAT`; its
+#    summary.json `timings_ms` (total and one key per stage, the fastest of the repeats).
+#    Run before and after the authors' side; the slower of the two is compared.
 # 4. Two random-weight UNet-64 ONNX (training/export_random.py, seeds 0 and 1; timing only),
 #    cached in MODELS_DIR (default OUT_DIR/models, about 124 MB each).
-# 5. bench/authors_frame.py: median of AUTHORS_RUNS after one warm-up; start-up separately.
+# 5. bench/authors_frame.py: AUTHORS_RUNS frames after one warm-up (fastest compared, as
+#    Regolith's; medians in result.json); start-up separately.
 # 6. OUT_DIR/table.md and OUT_DIR/result.json.
 #
 # Environment: REPEAT (Regolith frames, default 20), AUTHORS_RUNS (default 5), MODELS_DIR;
-# NATIVE=1 also times hybrid_frame built with -C target-cpu=native (in TARGET/native), the
+# NATIVE=1 also times `regolith` built with -C target-cpu=native (in TARGET/native), the
 # like-for-like row, since onnxruntime picks AVX2/AVX-512 kernels at run time; the core's
 # results are the same bits in every build.
 # Needs: cargo; python3 with bench/requirements.txt (torch only for the export); Debian
@@ -47,9 +46,9 @@ bin=$target/release/regolith
 driver=$target/release/examples/hybrid_frame
 native=${NATIVE:-0}
 if [ "$native" = 1 ]; then
-    log "building hybrid_frame with -C target-cpu=native"
+    log "building regolith with -C target-cpu=native"
     RUSTFLAGS="-C target-cpu=native" CARGO_TARGET_DIR=$target/native \
-        cargo build -q --release -p regolith-runner --example hybrid_frame
+        cargo build -q --release -p regolith-runner --bin regolith
 fi
 
 # 2. The frame.
@@ -59,17 +58,17 @@ for f in rgb.png depth.png camera.json; do
     [ -f "$src/$f" ] || { echo "no $f beside the camera file in $out/sample" >&2; exit 1; }
 done
 "$driver" --rgb "$src/rgb.png" --depth "$src/depth.png" --camera "$src/camera.json" \
-    --repeat 1 --warmup 0 --export-working "$out/frame" --json "$out/driver_check.json"
+    --export-working "$out/frame" >&2
 frame=(--rgb "$out/frame/rgb.png" --depth "$out/frame/depth.png" --camera "$out/frame/camera.json")
 log "frame: $src -> $out/frame (256x256 working frame)"
 
 regolith_side() { # $1 = label
-    log "Regolith ($1): regolith run --repeat $repeat and hybrid_frame; load $(cut -d' ' -f1-3 /proc/loadavg)"
-    "$bin" run --out "$out/regolith_$1" --force --repeat "$repeat" "${frame[@]}" >"$out/regolith_$1.log" 2>&1
-    "$driver" "${frame[@]}" --repeat "$repeat" --warmup 3 --json "$out/driver_$1.json"
+    log "Regolith ($1): regolith run --repeat $repeat; load $(cut -d' ' -f1-3 /proc/loadavg)"
+    "$bin" run --out "$out/regolith_$1" --force --quiet --repeat "$repeat" "${frame[@]}" \
+        >"$out/regolith_$1.log" 2>&1
     if [ "$native" = 1 ]; then
-        "$target/native/release/examples/hybrid_frame" "${frame[@]}" --repeat "$repeat" --warmup 3 \
-            --json "$out/driver_native_$1.json"
+        "$target/native/release/regolith" run --out "$out/regolith_native_$1" --force --quiet \
+            --repeat "$repeat" "${frame[@]}" >"$out/regolith_native_$1.log" 2>&1
     fi
 }
 
@@ -99,63 +98,56 @@ import json, os, sys
 out, machine, t0, t1, repeat = sys.argv[1], sys.argv[2], float(sys.argv[3]), float(sys.argv[4]), int(sys.argv[5])
 load = lambda p: json.load(open(os.path.join(out, p)))
 authors = load("authors.json")
+A = authors["fastest_ms"]
 
-# Regolith's whole frame: the hybrid `regolith run` once its summary has timings_ms.total,
-# else the hybrid_frame driver. Of the runs before and after the authors', the slower.
-def regolith(label):
-    s = load(f"regolith_{label}/summary.json")
-    t = s.get("timings_ms", {})
-    if isinstance(t.get("total"), (int, float)):
-        flat = {k: v for k, v in t.items() if isinstance(v, (int, float))}
-        return "regolith run (hybrid pipeline), summary.json timings_ms", flat, s
-    d = load(f"driver_{label}.json")
-    return "runner/examples/hybrid_frame (core calls; `regolith run` times only the geometry half today)", d["timings_ms"], s
+def regolith(name):
+    path = os.path.join(out, name, "summary.json")
+    if not os.path.exists(path):
+        return None
+    t = json.load(open(path)).get("timings_ms", {})
+    if not isinstance(t.get("total"), (int, float)):
+        sys.exit(f"{path}: no timings_ms.total (not a hybrid `regolith run`?)")
+    return {k: v for k, v in t.items() if isinstance(v, (int, float))}
 
-runs = {lab: regolith(lab) for lab in ("before", "after")}
-label = max(runs, key=lambda k: runs[k][1]["total"])
-source, reg, summary = runs[label]
-geometry_run = {lab: r[2].get("timings_ms", {}).get("stages", {}).get("total_ms") for lab, r in runs.items()}
+runs = {lab: regolith(f"regolith_{lab}") for lab in ("before", "after")}
+label = max(runs, key=lambda k: runs[k]["total"])
+reg = runs[label]
+natives = [r for r in (regolith("regolith_native_before"), regolith("regolith_native_after")) if r]
+native = max(natives, key=lambda t: t["total"]) if natives else None
 
-# Comparable stages: (row, authors' stages, Regolith's candidate keys).
+# Comparable stages: (row, the authors' stages, Regolith's stages).
 groups = [
-    ("appearance networks", ["preprocess", "semantic_unet", "roughness_unet"],
-     ["appearance_network", "network", "networks", "appearance_networks", "inference"]),
-    ("appearance cost per pixel (+ c_A)", ["appearance_cost"],
-     ["appearance_cost", "appearance_fusion", "appearance_costs"]),
-    ("depth to points", ["point_cloud"], ["backproject", "backprojection"]),
-    ("normals", ["normals"], ["normals"]),
-    ("slope", ["slope"], ["slope"]),
-    ("Equation 1", ["slope_cost"], ["slope_cost"]),
-    ("geometry grid", ["geometry_grid"], ["assign_cells", "aggregate_geometry", "aggregate", "grid", "geometry_grid"]),
-    ("appearance projection (+ fill)", ["appearance_projection", "appearance_fill"],
-     ["appearance_projection", "projection"]),
-    ("hybrid fusion", ["hybrid_fusion"], ["hybrid_fusion", "fusion"]),
-    ("weights integrity (CRC)", [], ["integrity_crc", "integrity", "crc"]),
+    ("weights integrity (CRC)", [], ["integrity"]),
+    ("appearance networks", ["preprocess", "semantic_unet", "roughness_unet"], ["appearance"]),
+    ("depth to points", ["point_cloud"], ["backproject"]),
+    ("normals, slope, Equation 1", ["normals", "slope", "slope_cost"], ["normals"]),
+    ("appearance costs, pixel -> cell, grids, projection (+ fill)",
+     ["appearance_cost", "geometry_grid", "appearance_projection", "appearance_fill"], ["cells", "aggregate"]),
+    ("hybrid fusion", ["hybrid_fusion"], ["fuse"]),
 ]
-used = set()
-rows = []
-for name, a_keys, r_keys in groups:
-    a = sum(authors["timings_ms"][k] for k in a_keys) if a_keys else None
-    present = [k for k in r_keys if k in reg and k not in used]
+def row(name, a_keys, r_keys, t):
+    a = sum(A[k] for k in a_keys) if a_keys else None
+    present = [k for k in r_keys if k in t]
+    return (name, a, sum(t[k] for k in present) if present else None), present
+rows, used = [], set()
+for g in groups:
+    r, present = row(*g, reg)
+    rows.append(r)
     used.update(present)
-    r = sum(reg[k] for k in present) if present else None
-    rows.append((name, a, r))
 other = {k: v for k, v in reg.items() if k not in used and k != "total"}
 if other:
     rows.append(("other Regolith stages: " + ", ".join(sorted(other)), None, sum(other.values())))
-a_total, r_total = authors["timings_ms"]["total"], reg["total"]
+a_total, r_total = A["total"], reg["total"]
 ratio = a_total / r_total
-native = [load(p)["timings_ms"] for p in ("driver_native_before.json", "driver_native_after.json")
-          if os.path.exists(os.path.join(out, p))]
-native = max(native, key=lambda t: t["total"]) if native else None
 fmt = lambda x: "-" if x is None else f"{x:,.2f}"
 rat = lambda a, r: f"{a / r:,.0f}x" if a is not None and r else "-"
 lines = [
     f"Machine: {machine}. Both sides measured in the same run of bench/hybrid_vs_authors.sh, one "
     f"after the other (Regolith before and after the authors; the slower Regolith run, '{label}', "
-    f"is compared), single thread, 256x256 frame. Median per frame: Regolith of {repeat} frames "
-    f"after 3 warm-up, the authors' of {authors['runs']} after {authors['warmup']}.",
-    f"Regolith: {source}. Authors: bench/authors_frame.py, onnxruntime {authors['versions']['onnxruntime']}, "
+    f"is compared), single thread, the same 256x256 frame. Fastest frame on each side: Regolith "
+    f"of {repeat} (`regolith run --repeat {repeat}`, summary.json timings_ms), the authors' of "
+    f"{authors['runs']} after {authors['warmup']} warm-up (medians in result.json).",
+    f"Authors: bench/authors_frame.py, onnxruntime {authors['versions']['onnxruntime']}, "
     f"Open3D {authors['versions']['open3d']}, two UNet-64 with random weights (timing only).",
     "",
     "| stage | authors ms | Regolith ms | ratio |",
@@ -164,30 +156,30 @@ lines = [
 lines += [f"| {n} | {fmt(a)} | {fmt(r)} | {rat(a, r)} |" for n, a, r in rows]
 lines.append(f"| **whole frame** | **{fmt(a_total)}** | **{fmt(r_total)}** | **{ratio:,.1f}x** |")
 if native:
-    lines.append(f"| appearance network, Regolith built for this CPU (native) | "
-                 f"{fmt(rows[0][1])} | {fmt(native['appearance_network'])} | {rat(rows[0][1], native['appearance_network'])} |")
+    lines.append(f"| appearance networks, Regolith built for this CPU (native) | "
+                 f"{fmt(rows[1][1])} | {fmt(native['appearance'])} | {rat(rows[1][1], native['appearance'])} |")
     lines.append(f"| whole frame, Regolith built for this CPU (native) | {fmt(a_total)} | {fmt(native['total'])} | "
                  f"{a_total / native['total']:,.1f}x |")
 lines += [
     "",
     f"Target >= 100x: {'met' if ratio >= 100 else 'NOT met'} ({ratio:.1f}x"
     + (f"; {a_total / native['total']:.1f}x built for this CPU" if native else "") + ").",
+    "Authors' stages (fastest, ms): " + ", ".join(f"{k} {v:,.1f}" for k, v in A.items() if k != "total") + ".",
     f"Not in the authors' whole frame: their appearance node's own pixel-plane projection, "
-    f"{authors['timings_ms']['appearance_node_projection']:,.1f} ms (with it: "
-    f"{(a_total + authors['timings_ms']['appearance_node_projection']) / r_total:.1f}x).",
+    f"{A['appearance_node_projection']:,.1f} ms (with it: "
+    f"{(a_total + A['appearance_node_projection']) / r_total:.1f}x).",
     "Authors' start-up, not in the frame: " + ", ".join(f"{k} {v:,.0f} ms" for k, v in authors["startup_ms"].items())
     + f"; whole authors' process {t1 - t0:.1f} s.",
-    "Geometry half by `regolith run` on the same frame (fastest of its --repeat): "
-    + ", ".join(f"{k} {v:.2f} ms" for k, v in geometry_run.items() if v is not None) + ".",
+    "Regolith runs: " + ", ".join(f"{k} {v['total']:.1f} ms" for k, v in runs.items())
+    + ("; native: " + ", ".join(f"{t['total']:.1f} ms" for t in natives) if natives else "") + ".",
 ]
 table = "\n".join(lines)
 print(table)
 open(os.path.join(out, "table.md"), "w").write(table + "\n")
 json.dump({
     "machine": machine, "ratio_whole_frame": ratio, "target_100x_met": ratio >= 100,
-    "regolith_source": source, "regolith_compared": label, "regolith_timings_ms": reg,
-    "regolith_runs": {k: v[1] for k, v in runs.items()}, "regolith_native_timings_ms": native, "regolith_geometry_run_fastest_ms": geometry_run,
-    "authors": authors, "authors_process_s": t1 - t0,
+    "regolith_compared": label, "regolith_timings_ms": reg, "regolith_runs": runs,
+    "regolith_native_runs": natives, "authors": authors, "authors_process_s": t1 - t0,
     "rows": [{"stage": n, "authors_ms": a, "regolith_ms": r} for n, a, r in rows],
 }, open(os.path.join(out, "result.json"), "w"), indent=1)
 PY
