@@ -280,6 +280,8 @@ def frame(rgb, depth_mm, intr, cam_to_base, sem, rough):
     pixel_point = np.full(valid.shape, -1, dtype=np.int64)
     pixel_point[valid] = np.arange(int(valid.sum()))
     pixel_point = pixel_point.reshape(depth_mm.shape)
+    if len(pc.points) != int(valid.sum()):
+        sys.exit(f"Open3D kept {len(pc.points)} points, {int(valid.sum())} pixels have valid depth")
     lap("point_cloud")
     n = normals(pc)
     lap("normals")

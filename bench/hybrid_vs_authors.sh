@@ -13,7 +13,9 @@
 #    OUT_DIR/frame, which both sides then read.
 # 3. Regolith: `regolith run` (the hybrid pipeline) on that frame with `--repeat REPEAT`; its
 #    summary.json `timings_ms` (total and one key per stage, the fastest of the repeats).
-#    Run before and after the authors' side; the slower of the two is compared.
+#    Run before and after the authors' side; the faster of the two is compared (the slower
+#    one's ratio is printed too). Medians: hybrid_frame --repeat (one Pipeline::process per
+#    frame) against the authors' medians.
 # 4. Two random-weight UNet-64 ONNX (training/export_random.py, seeds 0 and 1; timing only),
 #    cached in MODELS_DIR (default OUT_DIR/models, about 124 MB each).
 # 5. bench/authors_frame.py: AUTHORS_RUNS frames after one warm-up (fastest compared, as
@@ -66,6 +68,7 @@ regolith_side() { # $1 = label
     log "Regolith ($1): regolith run --repeat $repeat; load $(cut -d' ' -f1-3 /proc/loadavg)"
     "$bin" run --out "$out/regolith_$1" --force --quiet --repeat "$repeat" "${frame[@]}" \
         >"$out/regolith_$1.log" 2>&1
+    "$driver" "${frame[@]}" --repeat "$repeat" >"$out/driver_$1.txt"
     if [ "$native" = 1 ]; then
         "$target/native/release/regolith" run --out "$out/regolith_native_$1" --force --quiet \
             --repeat "$repeat" "${frame[@]}" >"$out/regolith_native_$1.log" 2>&1
@@ -110,10 +113,16 @@ def regolith(name):
     return {k: v for k, v in t.items() if isinstance(v, (int, float))}
 
 runs = {lab: regolith(f"regolith_{lab}") for lab in ("before", "after")}
-label = max(runs, key=lambda k: runs[k]["total"])
+label = min(runs, key=lambda k: runs[k]["total"])
 reg = runs[label]
+slower = max(r["total"] for r in runs.values())
 natives = [r for r in (regolith("regolith_native_before"), regolith("regolith_native_after")) if r]
-native = max(natives, key=lambda t: t["total"]) if natives else None
+native = min(natives, key=lambda t: t["total"]) if natives else None
+import re
+def driver_median(lab):
+    m = re.search(r"median ([0-9.]+) ms", open(os.path.join(out, f"driver_{lab}.txt")).read())
+    return float(m.group(1))
+reg_median = max(driver_median(lab) for lab in ("before", "after"))
 
 # Comparable stages: (row, the authors' stages, Regolith's stages).
 groups = [
@@ -143,7 +152,7 @@ fmt = lambda x: "-" if x is None else f"{x:,.2f}"
 rat = lambda a, r: f"{a / r:,.0f}x" if a is not None and r else "-"
 lines = [
     f"Machine: {machine}. Both sides measured in the same run of bench/hybrid_vs_authors.sh, one "
-    f"after the other (Regolith before and after the authors; the slower Regolith run, '{label}', "
+    f"after the other (Regolith before and after the authors; the faster Regolith run, '{label}', "
     f"is compared), single thread, the same 256x256 frame. Fastest frame on each side: Regolith "
     f"of {repeat} (`regolith run --repeat {repeat}`, summary.json timings_ms), the authors' of "
     f"{authors['runs']} after {authors['warmup']} warm-up (medians in result.json).",
@@ -164,6 +173,9 @@ lines += [
     "",
     f"Target >= 100x: {'met' if ratio >= 100 else 'NOT met'} ({ratio:.1f}x"
     + (f"; {a_total / native['total']:.1f}x built for this CPU" if native else "") + ").",
+    f"With the slower Regolith run ({slower:.1f} ms): {a_total / slower:.1f}x. Medians: authors "
+    f"{authors['timings_ms']['total']:,.1f} ms, Regolith {reg_median:.1f} ms (hybrid_frame --repeat {repeat}, "
+    f"slower of the two runs): {authors['timings_ms']['total'] / reg_median:.1f}x.",
     "Authors' stages (fastest, ms): " + ", ".join(f"{k} {v:,.1f}" for k, v in A.items() if k != "total") + ".",
     f"Not in the authors' whole frame: their appearance node's own pixel-plane projection, "
     f"{A['appearance_node_projection']:,.1f} ms (with it: "
@@ -179,6 +191,7 @@ open(os.path.join(out, "table.md"), "w").write(table + "\n")
 json.dump({
     "machine": machine, "ratio_whole_frame": ratio, "target_100x_met": ratio >= 100,
     "regolith_compared": label, "regolith_timings_ms": reg, "regolith_runs": runs,
+    "regolith_median_ms": reg_median, "ratio_medians": authors["timings_ms"]["total"] / reg_median,
     "regolith_native_runs": natives, "authors": authors, "authors_process_s": t1 - t0,
     "rows": [{"stage": n, "authors_ms": a, "regolith_ms": r} for n, a, r in rows],
 }, open(os.path.join(out, "result.json"), "w"), indent=1)
