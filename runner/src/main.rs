@@ -703,7 +703,7 @@ fn main() -> ExitCode {
             return ExitCode::from(e.exit_code() as u8);
         }
         Err(e) if e.kind() == clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
-            eprintln!("error: no command given: use `regolith run`, `regolith dataset` or `regolith eval` (see regolith --help)");
+            eprintln!("error: no command given: use `regolith run`, `regolith bag`, `regolith sim-bag`, `regolith dataset` or `regolith eval` (see regolith --help)");
             return ExitCode::FAILURE;
         }
         Err(e) => {
