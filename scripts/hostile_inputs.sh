@@ -123,7 +123,7 @@ run_case() {
     rc=$?
     created=no
     if [ -e "$out" ] && [ "$out" != "$S" ] && [ "$out" != "$S/rgb.png" ] &&
-        [ "$out" != "$ONNX" ] && [ "$out" != "$W/ds_label" ]; then created=yes; fi
+        [ "$out" != "$ONNX" ] && [ "$out" != "$W/ds_label" ] && [ "$out" != "$W/small.mcap" ]; then created=yes; fi
     local lines
     lines=$(printf '%s\n' "$err" | grep -c .)
     N=$((N + 1))
@@ -159,6 +159,16 @@ case_ "run --out = the --rgb file" "$S/rgb.png" run "${USER_FRAME[@]}"
 case_ "run --rgb: 100-byte PNG claiming 100000x100000" "$W/o20" run --rgb "$W/huge_header.png" --depth "$S/depth.png" --camera "$S/camera.json"
 case_ "run --depth: zlib-bomb 16-bit PNG (30000x30000)" "$W/o21" run --rgb "$S/rgb.png" --depth "$W/bomb_depth.png" --camera "$S/camera.json"
 case_ "run --rgb /dev/zero" "$W/o22" run --rgb /dev/zero --depth "$S/depth.png" --camera "$S/camera.json"
+"$BIN" sim-bag --frames 2 --render-size 256 --working-size 256 --out "$W/small.mcap" >/dev/null 2>&1 ||
+    { echo "cannot record the small bag" >&2; exit 2; }
+BAG_LEN=$(stat -c %s "$W/small.mcap")
+head -c $((BAG_LEN / 2)) "$W/small.mcap" >"$W/half.mcap"
+head -c 100 /dev/urandom >"$W/noise.mcap"
+case_ "bag /dev/zero" "$W/b1.mcap" bag /dev/zero
+case_ "bag: truncated to half its length" "$W/b2.mcap" bag "$W/half.mcap"
+case_ "bag: 100 random bytes" "$W/b3.mcap" bag "$W/noise.mcap"
+case_ "bag --rgb-topic that the bag lacks" "$W/b4.mcap" bag "$W/small.mcap" --rgb-topic /nope
+case_ "bag --out = the input bag" "$W/small.mcap" bag "$W/small.mcap"
 
 # regolith eval: a dataset whose RGB frame is the 100-byte huge header, one whose label is,
 # and hostile options around a valid 256x256 frame and the committed model.

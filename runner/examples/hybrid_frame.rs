@@ -11,63 +11,28 @@
 //! geometry, the shipped multitask model). A frame wider than 256 px is downscaled first by
 //! the core's integer kernels, as `regolith run` does; `--export-working DIR` writes that
 //! working frame as `rgb.png`, `depth.png`, `camera.json`. Every buffer is allocated once at
-//! the size the pipeline states. Without `--repeat` one frame runs and its counts are
+//! the size the pipeline states (`HybridRun`). Without `--repeat` one frame runs and its counts are
 //! printed; with it, N frames and the median and fastest whole-frame milliseconds.
 
-use regolith_core::backproject::Point;
-use regolith_core::cost::Cost;
 use regolith_core::downscale::DepthRule;
 use regolith_core::geometry::GeometryConfig;
-use regolith_core::grid::{CellAccumulator, GridConfig};
-use regolith_core::normals::{NormalConfig, WindowMoments};
-use regolith_core::pipeline::{
-    FrameIn, FrameReport, GridLayer, Models, Outputs, Pipeline, PipelineConfig, Scratch,
-};
+use regolith_core::grid::GridConfig;
+use regolith_core::normals::NormalConfig;
+use regolith_core::pipeline::{FrameReport, GridLayer, Models, PipelineConfig};
 use regolith_core::slope_cost::SlopeCostParams;
 use regolith_runner::frame_input::{auto_factor, downscale, export_frame, user_frame};
+use regolith_runner::hybrid_run::HybridRun;
 use std::path::PathBuf;
 use std::time::Instant;
-
-/// Every buffer of one frame, at the pipeline's stated sizes.
-struct Buffers {
-    arena: Vec<i8>,
-    rays: Vec<[i64; 3]>,
-    moments: Vec<WindowMoments>,
-    points: Vec<Point>,
-    cells: Vec<CellAccumulator>,
-    labels: Vec<u8>,
-    confidence: Vec<u16>,
-    pixel_slope_cost: Vec<Cost>,
-    pixel_cells: Vec<u32>,
-    grids: Vec<Cost>,
-}
 
 /// The one call callgrind counts.
 #[inline(never)]
 fn process_frame(
-    p: &mut Pipeline<'_>,
-    b: &mut Buffers,
+    run: &mut HybridRun<'_>,
     rgb: &[u8],
     depth: &[u16],
 ) -> Result<FrameReport, String> {
-    p.process(
-        &FrameIn { rgb, depth },
-        &mut Scratch {
-            arena: &mut b.arena,
-            rays: &mut b.rays,
-            moments: &mut b.moments,
-            points: &mut b.points,
-            cells: &mut b.cells,
-        },
-        &mut Outputs {
-            labels: &mut b.labels,
-            confidence: &mut b.confidence,
-            pixel_slope_cost: &mut b.pixel_slope_cost,
-            pixel_cells: &mut b.pixel_cells,
-            grids: &mut b.grids,
-        },
-    )
-    .map_err(|e| format!("frame rejected by the core: {e}"))
+    run.process_untimed(rgb, depth)
 }
 
 struct Args {
@@ -121,22 +86,9 @@ fn main() -> Result<(), String> {
         grid: GridConfig::DEFAULT,
     };
     let cfg = PipelineConfig::new(geometry, Models::Multitask(model.blob));
-    let mut p = Pipeline::new(&cfg).map_err(|e| format!("configuration rejected: {e}"))?;
-    let s = p.sizes();
-    let mut b = Buffers {
-        arena: vec![0; s.arena],
-        rays: vec![[0; 3]; s.rays],
-        moments: vec![WindowMoments::ZERO; s.moments],
-        points: vec![Point::INVALID; s.points],
-        cells: vec![CellAccumulator::default(); s.accumulators],
-        labels: vec![0; s.labels],
-        confidence: vec![0; s.labels],
-        pixel_slope_cost: vec![Cost::UNKNOWN; s.pixel_layers],
-        pixel_cells: vec![0; s.pixel_layers],
-        grids: vec![Cost::UNKNOWN; s.grids],
-    };
+    let mut run = HybridRun::new(&cfg)?;
     let Some(n) = a.repeat else {
-        let r = process_frame(&mut p, &mut b, &frame.rgb, &frame.depth)?;
+        let r = process_frame(&mut run, &frame.rgb, &frame.depth)?;
         println!(
             "one frame {}x{} ({}): {} valid points, {} known normals, {} known hybrid cells",
             frame.width,
@@ -151,7 +103,7 @@ fn main() -> Result<(), String> {
     let mut ms = Vec::with_capacity(n);
     for _ in 0..n {
         let t = Instant::now();
-        process_frame(&mut p, &mut b, &frame.rgb, &frame.depth)?;
+        process_frame(&mut run, &frame.rgb, &frame.depth)?;
         ms.push(t.elapsed().as_secs_f64() * 1e3);
     }
     ms.sort_by(f64::total_cmp);

@@ -58,7 +58,23 @@ fn parse_slop_ms(s: &str) -> Result<f64, String> {
     Ok(v)
 }
 
+/// Whether two paths name one file (the same path, a symlink or a hard link to it).
+fn same_file(a: &std::path::Path, b: &std::path::Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (std::fs::metadata(a), std::fs::metadata(b)) {
+        (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
+        _ => false,
+    }
+}
+
 pub fn bag(args: BagArgs) -> Result<(), String> {
+    // The output replaces its path atomically: never let that path be the input bag.
+    if same_file(&args.input, &args.out) {
+        return Err(format!(
+            "--out {} is the input bag; choose another output file",
+            args.out.display()
+        ));
+    }
     let opts = BagOptions {
         rgb_topic: args.rgb_topic,
         depth_topic: args.depth_topic,

@@ -70,29 +70,46 @@ impl<'m> HybridRun<'m> {
         })
     }
 
+    /// The pipeline and the caller-memory views of every buffer.
+    fn parts(&mut self) -> (&mut Pipeline<'m>, Scratch<'_>, Outputs<'_>) {
+        (
+            &mut self.pipeline,
+            Scratch {
+                arena: &mut self.arena,
+                rays: &mut self.rays,
+                moments: &mut self.moments,
+                points: &mut self.points,
+                cells: &mut self.cells,
+            },
+            Outputs {
+                labels: &mut self.labels,
+                confidence: &mut self.confidence,
+                pixel_slope_cost: &mut self.pixel_slope_cost,
+                pixel_cells: &mut self.pixel_cells,
+                grids: &mut self.grids,
+            },
+        )
+    }
+
+    /// Runs one frame (RGB8 and depth in mm at working resolution), untimed: exactly one
+    /// `Pipeline::process` call (what the instruction-count bench measures).
+    pub fn process_untimed(&mut self, rgb: &[u8], depth: &[u16]) -> Result<FrameReport, String> {
+        let (p, mut scratch, mut out) = self.parts();
+        p.process(&FrameIn { rgb, depth }, &mut scratch, &mut out)
+            .map_err(|e| format!("frame rejected by the core: {e}"))
+    }
+
     /// Runs one frame (RGB8 and depth in mm at working resolution) and times its stages.
     pub fn process(&mut self, rgb: &[u8], depth: &[u16]) -> Result<(FrameReport, StageMs), String> {
         let mut times = StageMs::default();
         let t0 = Instant::now();
         let mut last = t0;
-        let report = self
-            .pipeline
+        let (p, mut scratch, mut out) = self.parts();
+        let report = p
             .process_observed(
                 &FrameIn { rgb, depth },
-                &mut Scratch {
-                    arena: &mut self.arena,
-                    rays: &mut self.rays,
-                    moments: &mut self.moments,
-                    points: &mut self.points,
-                    cells: &mut self.cells,
-                },
-                &mut Outputs {
-                    labels: &mut self.labels,
-                    confidence: &mut self.confidence,
-                    pixel_slope_cost: &mut self.pixel_slope_cost,
-                    pixel_cells: &mut self.pixel_cells,
-                    grids: &mut self.grids,
-                },
+                &mut scratch,
+                &mut out,
                 &mut |stage| {
                     let now = Instant::now();
                     if let Some(i) = Stage::ALL.iter().position(|&s| s == stage) {

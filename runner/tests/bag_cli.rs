@@ -189,3 +189,26 @@ fn wrong_topic_type_and_bad_slop_are_refused() {
     let e = bag_error(sim_bag(), &["--slop-ms=20000"]);
     assert!(e.contains("--slop-ms") && e.contains("10000"), "{e}");
 }
+
+#[test]
+fn the_input_bag_is_never_the_output() {
+    let dir = scratch("same");
+    let input = dir.join("in.mcap");
+    std::fs::copy(sim_bag(), &input).unwrap();
+    let before = std::fs::read(&input).unwrap();
+    let link = dir.join("link.mcap");
+    std::fs::hard_link(&input, &link).unwrap();
+    for out_path in [&input, &link] {
+        let out = regolith()
+            .arg("bag")
+            .arg(&input)
+            .arg("--out")
+            .arg(out_path)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{err}");
+        assert!(err.contains("is the input bag"), "{err}");
+        assert_eq!(std::fs::read(&input).unwrap(), before, "input untouched");
+    }
+}
