@@ -19,6 +19,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 mod bag_command;
+mod paired_frame_run;
+mod ros_command;
 mod sim_bag;
 
 /// Side of the built-in sample frame, pixels.
@@ -163,6 +165,9 @@ enum Command {
     /// Read a rosbag2 (MCAP) camera bag (sensor_msgs/Image RGB and depth, CameraInfo, tf) and
     /// write a bag of nav_msgs/OccupancyGrid cost grids and overlays (runner/bag/README.md).
     Bag(bag_command::BagArgs),
+    /// A live ROS 2 node over DDS (no ROS install): subscribes to camera images, CameraInfo
+    /// and tf, publishes the five nav_msgs/OccupancyGrid cost grids (runner/ros/README.md).
+    Ros(ros_command::RosArgs),
     /// Record a simulated traverse as a rosbag2 (MCAP) camera bag for `regolith bag`.
     SimBag(sim_bag::SimBagArgs),
     /// Runs the geometry path of the sample frame on a thread with a stack of --bytes and
@@ -703,7 +708,7 @@ fn main() -> ExitCode {
             return ExitCode::from(e.exit_code() as u8);
         }
         Err(e) if e.kind() == clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
-            eprintln!("error: no command given: use `regolith run`, `regolith bag`, `regolith sim-bag`, `regolith dataset` or `regolith eval` (see regolith --help)");
+            eprintln!("error: no command given: use `regolith run`, `regolith bag`, `regolith ros`, `regolith sim-bag`, `regolith dataset` or `regolith eval` (see regolith --help)");
             return ExitCode::FAILURE;
         }
         Err(e) => {
@@ -716,6 +721,7 @@ fn main() -> ExitCode {
         Command::Dataset(args) => dataset(args),
         Command::Eval(args) => eval(args),
         Command::Bag(args) => bag_command::bag(args),
+        Command::Ros(args) => ros_command::ros(args),
         Command::SimBag(args) => sim_bag::sim_bag(args),
         cmd => run(cmd),
     };

@@ -28,5 +28,6 @@ pub mod write;
 
 pub use error::{BagError, BagErrorKind};
 pub use run::{
-    run_bag, BagOptions, BagReport, FrameLayers, GridShape, Layer, Overlay, PairedFrame,
+    frame_camera, occupancy_grid, run_bag, stamp_ns, BagOptions, BagReport, FrameLayers, GridShape,
+    Layer, Overlay, PairedFrame,
 };

@@ -164,7 +164,8 @@ pub struct BagReport {
     pub topics: Vec<String>,
 }
 
-fn stamp_ns(h: &Header) -> u64 {
+/// A header stamp in nanoseconds (0 when it is negative or malformed).
+pub fn stamp_ns(h: &Header) -> u64 {
     h.stamp.to_nanos().unwrap_or(0)
 }
 
@@ -176,34 +177,25 @@ fn image_error(bag: &Path, topic: &str, i: usize, e: ImageError) -> BagError {
     BagError::new(kind, format!("{}: {topic}, frame {i}: {e}", bag.display()))
 }
 
-/// The camera of a frame from a CameraInfo (K and size) and the tf chain to `base_link`.
-fn camera_of(
-    bag: &Path,
-    opts: &BagOptions,
+/// The camera of a frame from a CameraInfo (K and size) and the tf chain to `base_link`; on
+/// failure the kind (`NoCameraInfo` or `NoTransform`) and a sentence naming the bad value.
+pub fn frame_camera(
     info: &CameraInfo,
     tf: &TfBuffer,
     frame: &Header,
-) -> Result<HostCamera, BagError> {
+) -> Result<HostCamera, (BagErrorKind, String)> {
     let k = info.k;
     let (fx, fy, cx, cy) = (k[0], k[4], k[2], k[5]);
     if ![fx, fy, cx, cy].iter().all(|v| v.is_finite()) || fx <= 0.0 || fy <= 0.0 {
-        return Err(BagError::new(
+        return Err((
             BagErrorKind::NoCameraInfo,
-            format!(
-                "{}: {}: no usable camera_info: K has fx {fx}, fy {fy}, cx {cx}, cy {cy}",
-                bag.display(),
-                opts.camera_info_topic
-            ),
+            format!("no usable camera_info: K has fx {fx}, fy {fy}, cx {cx}, cy {cy}"),
         ));
     }
     let pose = tf.lookup(&frame.frame_id, stamp_ns(frame)).map_err(|e| {
-        BagError::new(
+        (
             BagErrorKind::NoTransform,
-            format!(
-                "{}: no transform for camera frame '{}': {e}",
-                bag.display(),
-                frame.frame_id
-            ),
+            format!("no transform for camera frame '{}': {e}", frame.frame_id),
         )
     })?;
     Ok(HostCamera {
@@ -214,6 +206,25 @@ fn camera_of(
         cx,
         cy,
         camera_to_base_link: pose,
+    })
+}
+
+/// [`frame_camera`] with the bag (and for camera_info, the topic) named in the error.
+fn camera_of(
+    bag: &Path,
+    opts: &BagOptions,
+    info: &CameraInfo,
+    tf: &TfBuffer,
+    frame: &Header,
+) -> Result<HostCamera, BagError> {
+    frame_camera(info, tf, frame).map_err(|(kind, msg)| {
+        let line = match kind {
+            BagErrorKind::NoCameraInfo => {
+                format!("{}: {}: {msg}", bag.display(), opts.camera_info_topic)
+            }
+            _ => format!("{}: {msg}", bag.display()),
+        };
+        BagError::new(kind, line)
     })
 }
 

@@ -37,6 +37,24 @@ impl TfBuffer {
         self.dynamic.push((stamp, t));
     }
 
+    /// A `/tf` link that replaces any earlier one of the same child: a live node keeps one
+    /// link per child, so its buffer stays bounded by the number of frames in the tree.
+    pub fn set_dynamic(&mut self, t: TransformStamped) {
+        self.dynamic
+            .retain(|(_, d)| d.child_frame_id != t.child_frame_id);
+        self.add_dynamic(t);
+    }
+
+    /// Number of links held (static and dynamic).
+    pub fn len(&self) -> usize {
+        self.statics.len() + self.dynamic.len()
+    }
+
+    /// Whether no link is held.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
     fn link(&self, child: &str, at_ns: u64) -> Option<&TransformStamped> {
         if let Some(s) = self.statics.iter().find(|s| s.child_frame_id == child) {
             return Some(s);

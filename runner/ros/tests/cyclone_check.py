@@ -1,0 +1,263 @@
+"""`regolith ros` against an independent DDS implementation (Eclipse Cyclone DDS, Python).
+
+Run by cyclone_check.sh inside a fresh network namespace. Cyclone plays the camera on
+domain 17 (ROS_DOMAIN_ID): tf_static (reliable, transient local, sent before the node
+starts), CameraInfo, RGB and depth built from the frame `regolith run` wrote
+(WORK/run/sample_input), and subscribes to the five grids. Checked:
+* every good frame (rgb8 + 16UC1, bgr8 + 16UC1, rgb8 + 32FC1) gets a hybrid grid stamped
+  with its RGB stamp, frame base_link, the size, resolution and origin of `regolith run`'s
+  summary.json, and values equal to round(q * 100 / 32768) (-1 for 65535) of
+  WORK/run/hybrid_grid_q15.npy; the other four layers likewise;
+* an unknown encoding, an RGB-depth size mismatch and an unknown camera frame each get one
+  log line from the node, no grid, and the node goes on;
+* SIGINT ends the node with status 0 and its summary line.
+Then a closed-loop rate measurement (next frame when the last grid arrived).
+    cyclone_check.py REGOLITH WORK
+"""
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+from PIL import Image as PILImage
+from cyclonedds.core import Policy, Qos
+from cyclonedds.domain import DomainParticipant
+from cyclonedds.pub import DataWriter
+from cyclonedds.sub import DataReader
+from cyclonedds.topic import Topic
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from rosmsgs import (CameraInfo, Header, Image, OccupancyGrid, Quaternion, TFMessage, Time,
+                     Transform, TransformStamped, Vector3)
+
+DOMAIN = 17
+DEADLINE = time.monotonic() + 100
+LAYERS = ['hybrid', 'semantic', 'roughness', 'appearance', 'geometry']
+failures = []
+
+
+def check(cond, what):
+    if not cond:
+        failures.append(what)
+        print('FAIL:', what, flush=True)
+
+
+def left():
+    return DEADLINE - time.monotonic()
+
+
+def quat_from_matrix(m):
+    """[x, y, z, w] of a rotation matrix (numpy, trace branch with fallbacks)."""
+    tr = np.trace(m)
+    if tr > 0:
+        s = math.sqrt(tr + 1.0) * 2
+        return [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, s / 4]
+    i = int(np.argmax(np.diag(m)))
+    j, k = (i + 1) % 3, (i + 2) % 3
+    s = math.sqrt(1.0 + m[i, i] - m[j, j] - m[k, k]) * 2
+    q = [0.0, 0.0, 0.0, (m[k, j] - m[j, k]) / s]
+    q[i] = s / 4
+    q[j] = (m[j, i] + m[i, j]) / s
+    q[k] = (m[k, i] + m[i, k]) / s
+    return q
+
+
+def main():
+    regolith, work = sys.argv[1], sys.argv[2]
+    run = os.path.join(work, 'run')
+    cam = json.load(open(os.path.join(run, 'sample_input', 'camera.json')))
+    cfg = json.load(open(os.path.join(run, 'summary.json')))['config']['grid']
+    rgb = np.asarray(PILImage.open(os.path.join(run, 'sample_input', 'rgb.png')).convert('RGB'))
+    depth = np.asarray(PILImage.open(os.path.join(run, 'sample_input', 'depth.png'))).astype('<u2')
+    h, w = depth.shape
+    check(rgb.shape == (h, w, 3), 'sample RGB and depth sizes agree')
+    expected = {}
+    for layer in LAYERS:
+        q = np.load(os.path.join(run, f'{layer}_grid_q15.npy')).astype(np.int64)
+        expected[layer] = np.where(q == 0xFFFF, -1, (q * 100 + 16384) // 32768).astype(np.int8)
+
+    dp = DomainParticipant(DOMAIN)
+    rel = Policy.Reliability.Reliable(max_blocking_time=100_000_000)
+    tf_w = DataWriter(dp, Topic(dp, 'rt/tf_static', TFMessage),
+                      qos=Qos(rel, Policy.Durability.TransientLocal, Policy.History.KeepLast(1)))
+    cam_qos = Qos(rel, Policy.History.KeepLast(4))
+    rgb_w = DataWriter(dp, Topic(dp, 'rt/camera/color/image_raw', Image), qos=cam_qos)
+    depth_w = DataWriter(dp, Topic(dp, 'rt/camera/depth/image_raw', Image), qos=cam_qos)
+    info_w = DataWriter(dp, Topic(dp, 'rt/camera/color/camera_info', CameraInfo), qos=cam_qos)
+    grid_r = {layer: DataReader(dp, Topic(dp, f'rt/regolith/{layer}_grid', OccupancyGrid),
+                                qos=Qos(rel, Policy.History.KeepLast(50)))
+              for layer in LAYERS}
+
+    optical = 'camera_color_optical_frame'
+    pose = cam['camera_to_base_link']
+    q = quat_from_matrix(np.array(pose['rotation']['matrix'], dtype=np.float64))
+    t = pose['translation_m']
+    # Sent before the node exists: it must still arrive (transient local).
+    tf_w.write(TFMessage(transforms=[TransformStamped(
+        header=Header(frame_id='base_link'), child_frame_id=optical,
+        transform=Transform(translation=Vector3(*t), rotation=Quaternion(*q)))]))
+
+    log_path = os.path.join(work, 'node.log')
+    log = open(log_path, 'w')
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN))
+    node = subprocess.Popen([regolith, 'ros'], stdout=log, stderr=subprocess.STDOUT, env=env)
+    try:
+        run_checks(node, log_path, rgb, depth, w, h, cam, cfg, expected, rgb_w, depth_w, info_w,
+                   grid_r, optical)
+    finally:
+        if node.poll() is None:
+            node.send_signal(signal.SIGINT)
+            try:
+                node.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                node.kill()
+                node.wait()
+                check(False, 'node ended within 15 s of SIGINT')
+        log.close()
+    text = open(log_path).read()
+    check(node.returncode == 0, f'node exit status 0 after SIGINT (got {node.returncode})')
+    check('stopped:' in text, 'node printed its summary line')
+    print(text[-3000:])
+    print('RESULT', 'ok' if not failures else f'{len(failures)} failure(s)')
+    return 1 if failures else 0
+
+
+def image_msgs(rgb, depth, w, h, stamp, optical, rgb_enc='rgb8', depth_enc='16UC1'):
+    hdr = Header(stamp=Time(stamp // 10**9, stamp % 10**9), frame_id=optical)
+    if rgb_enc == 'bgr8':
+        data = rgb[:, :, ::-1]
+    else:
+        data = rgb
+    rim = Image(header=hdr, height=h, width=w, encoding=rgb_enc, step=3 * w,
+                data=list(np.ascontiguousarray(data).tobytes()))
+    if depth_enc == '32FC1':
+        d = (depth.astype(np.float64) / 1000.0).astype('<f4')
+        dim = Image(header=hdr, height=depth.shape[0], width=depth.shape[1], encoding='32FC1',
+                    step=4 * depth.shape[1], data=list(d.tobytes()))
+    else:
+        dim = Image(header=hdr, height=depth.shape[0], width=depth.shape[1], encoding=depth_enc,
+                    step=2 * depth.shape[1], data=list(depth.astype('<u2').tobytes()))
+    return rim, dim
+
+
+def camera_info(cam, w, h, stamp, optical):
+    k = [cam['fx'], 0.0, cam['cx'], 0.0, cam['fy'], cam['cy'], 0.0, 0.0, 1.0]
+    return CameraInfo(header=Header(stamp=Time(stamp // 10**9, stamp % 10**9), frame_id=optical),
+                      height=h, width=w, distortion_model='plumb_bob', d=[0.0] * 5, k=k,
+                      r=[1.0, 0, 0, 0, 1.0, 0, 0, 0, 1.0], p=k[:3] + [0.0] + k[3:6] + [0.0] + k[6:] + [0.0])
+
+
+def stamp_of(g):
+    return g.header.stamp.sec * 10**9 + g.header.stamp.nanosec
+
+
+def run_checks(node, log_path, rgb, depth, w, h, cam, cfg, expected, rgb_w, depth_w, info_w,
+               grid_r, optical):
+    # Discovery: every writer and reader matched with the node.
+    while left() > 0 and not (all(len(x.get_matched_subscriptions()) for x in (rgb_w, depth_w, info_w))
+                              and all(len(r.get_matched_publications()) for r in grid_r.values())):
+        check(node.poll() is None, 'node running during discovery')
+        if failures:
+            return
+        time.sleep(0.1)
+    check(left() > 0, 'node discovered by Cyclone')
+    received = {layer: {} for layer in LAYERS}
+
+    def collect():
+        for layer, r in grid_r.items():
+            for g in r.take(N=50):
+                received[layer].setdefault(stamp_of(g), []).append(g)
+
+    def send(stamp, **kw):
+        rim, dim = image_msgs(rgb, depth, w, h, stamp, optical, **kw)
+        info_w.write(camera_info(cam, w, h, stamp, optical))
+        rgb_w.write(rim)
+        depth_w.write(dim)
+
+    def good(stamp, **kw):
+        t0 = time.monotonic()
+        for _ in range(5):
+            send(stamp, **kw)
+            end = time.monotonic() + 4
+            while time.monotonic() < end and left() > 0:
+                collect()
+                if all(stamp in received[l] for l in LAYERS):
+                    return time.monotonic() - t0
+                time.sleep(0.005)
+        check(False, f'grids for frame stamp {stamp} ({kw})')
+        return None
+
+    def bad(stamp, needle, **kw):
+        before = open(log_path).read().count(needle)
+        for _ in range(5):
+            send_bad(stamp, **kw)
+            end = time.monotonic() + 3
+            while time.monotonic() < end:
+                if open(log_path).read().count(needle) > before:
+                    return
+                time.sleep(0.05)
+        check(False, f'node logged "{needle}" for stamp {stamp}')
+
+    def send_bad(stamp, kind):
+        rim, dim = image_msgs(rgb, depth, w, h, stamp, optical)
+        if kind == 'encoding':
+            rim.encoding = 'yuv422'
+        elif kind == 'size':
+            dim, _ = (image_msgs(rgb, depth[: h // 2, : w // 2], w, h, stamp, optical)[1], None)
+        elif kind == 'transform':
+            rim.header.frame_id = 'no_such_frame'
+            dim.header.frame_id = 'no_such_frame'
+        info_w.write(camera_info(cam, w, h, stamp, optical))
+        rgb_w.write(rim)
+        depth_w.write(dim)
+
+    s = 10**9
+    good(1 * s)
+    bad(2 * s, 'unknown encoding', kind='encoding')
+    good(3 * s, rgb_enc='bgr8')
+    bad(4 * s, 'wrong size', kind='size')
+    good(5 * s, depth_enc='32FC1')
+    bad(6 * s, 'no transform', kind='transform')
+    good(7 * s)
+    collect()
+    check(node.poll() is None, 'node still running after the bad frames')
+    for stamp in (2 * s, 4 * s, 6 * s):
+        check(all(stamp not in received[l] for l in LAYERS), f'no grid for bad frame {stamp}')
+    for layer in LAYERS:
+        for stamp in (1 * s, 3 * s, 5 * s, 7 * s):
+            for g in received[layer].get(stamp, []):
+                check(g.header.frame_id == 'base_link', f'{layer} {stamp}: frame_id')
+                check((g.info.width, g.info.height) == (cfg['cells_x'], cfg['cells_y']),
+                      f'{layer} {stamp}: size {g.info.width}x{g.info.height}')
+                check(abs(g.info.resolution - cfg['resolution_m']) < 1e-6,
+                      f'{layer} {stamp}: resolution {g.info.resolution}')
+                o = g.info.origin
+                check([o.position.x, o.position.y] == cfg['origin_m'] and o.position.z == 0.0,
+                      f'{layer} {stamp}: origin {o.position}')
+                check((o.orientation.x, o.orientation.y, o.orientation.z, o.orientation.w)
+                      == (0.0, 0.0, 0.0, 1.0), f'{layer} {stamp}: orientation')
+                got = np.array(g.data, dtype=np.int8).reshape(cfg['cells_y'], cfg['cells_x'])
+                diff = int((got != expected[layer]).sum())
+                check(diff == 0, f'{layer} {stamp}: {diff} cells differ from regolith run')
+    print('checked frames:', {l: sorted(k // s for k in received[l]) for l in LAYERS}, flush=True)
+
+    # Closed-loop rate: the next frame as soon as the last one's grids arrived.
+    times = []
+    for i in range(10):
+        if left() < 10:
+            break
+        dt = good((100 + i) * s)
+        if dt is not None:
+            times.append(dt)
+    if times:
+        print(f'closed loop {w}x{h}: {len(times)} frames, {len(times) / sum(times):.2f} frames/s, '
+              f'round trip mean {1e3 * sum(times) / len(times):.1f} ms, max {1e3 * max(times):.1f} ms',
+              flush=True)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,53 @@
+//! `regolith ros`: a live ROS 2 node over DDS (regolith-ros) running the hybrid pipeline on
+//! each RGB-depth pair and publishing the five grids (runner/ros/README.md).
+
+use crate::bag_command::parse_slop_ms;
+use crate::paired_frame_run::PairedFrameRun;
+use regolith_ros::{domain_from_env, run_node, stop_on_signals, NodeConfig};
+
+#[derive(clap::Args)]
+pub struct RosArgs {
+    /// sensor_msgs/Image topic of the colour camera (rgb8 or bgr8).
+    #[arg(long, default_value = "/camera/color/image_raw")]
+    pub rgb_topic: String,
+    /// sensor_msgs/Image topic of depth registered to the colour camera (16UC1 mm or 32FC1 m).
+    #[arg(long, default_value = "/camera/depth/image_raw")]
+    pub depth_topic: String,
+    /// sensor_msgs/CameraInfo topic of the colour camera.
+    #[arg(long, default_value = "/camera/color/camera_info")]
+    pub camera_info_topic: String,
+    /// Largest RGB-depth stamp difference of a pair, milliseconds (0..=10000).
+    #[arg(long, default_value_t = 20.0, value_parser = parse_slop_ms)]
+    pub slop_ms: f64,
+    /// Depth of each bounded queue (DDS reader caches, pairing queues), 1..=64.
+    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u16).range(1..=64))]
+    pub queue: u16,
+}
+
+pub fn ros(args: RosArgs) -> Result<(), String> {
+    let domain_id = domain_from_env(std::env::var("ROS_DOMAIN_ID").ok().as_deref())?;
+    let cfg = NodeConfig {
+        rgb_topic: args.rgb_topic,
+        depth_topic: args.depth_topic,
+        camera_info_topic: args.camera_info_topic,
+        slop_ns: (args.slop_ms * 1e6).round() as u64,
+        queue: usize::from(args.queue),
+        domain_id,
+        ..NodeConfig::default()
+    };
+    let stop = stop_on_signals()?;
+    let mut runner = PairedFrameRun::new()?;
+    eprintln!(
+        "regolith ros: node /regolith_node on domain {domain_id}: {} + {} (slop {} ms) + {}, \
+         /tf_static, /tf -> /regolith/{{hybrid,semantic,roughness,appearance,geometry}}_grid",
+        cfg.rgb_topic, cfg.depth_topic, args.slop_ms, cfg.camera_info_topic
+    );
+    let stats = run_node(
+        &cfg,
+        &stop,
+        &mut |f| runner.run(f, false),
+        &mut |line| eprintln!("regolith ros: {line}"),
+    )?;
+    eprintln!("regolith ros: stopped: {}", stats.line());
+    Ok(())
+}
