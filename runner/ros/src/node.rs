@@ -152,9 +152,8 @@ fn ros_name(topic: &str) -> Result<Name, String> {
 
 /// `pkg/msg/Type` (the message's TYPE_NAME) as ros2-client's type name.
 fn type_name(full: &str) -> MessageTypeName {
-    let mut parts = full.split('/');
-    let pkg = parts.next().unwrap_or_default();
-    let ty = parts.last().unwrap_or_default();
+    let pkg = full.split('/').next().unwrap_or_default();
+    let ty = full.rsplit('/').next().unwrap_or_default();
     MessageTypeName::new(pkg, ty)
 }
 
