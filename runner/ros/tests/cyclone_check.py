@@ -12,7 +12,10 @@ starts), CameraInfo, RGB and depth built from the frame `regolith run` wrote
   log line from the node, no grid, and the node goes on;
 * SIGINT ends the node with status 0 and its summary line.
 Then a closed-loop rate measurement (next frame when the last grid arrived).
-    cyclone_check.py REGOLITH WORK
+    cyclone_check.py REGOLITH WORK [SIDE]
+With SIDE (e.g. 1024), only the rate measurement, on the frame scaled up to SIDE x SIDE
+(nearest neighbour, intrinsics scaled): the node downscales it again, so its grids are not
+compared.
 """
 import json
 import math
@@ -75,6 +78,14 @@ def main():
     depth = np.asarray(PILImage.open(os.path.join(run, 'sample_input', 'depth.png'))).astype('<u2')
     h, w = depth.shape
     check(rgb.shape == (h, w, 3), 'sample RGB and depth sizes agree')
+    bench = int(sys.argv[3]) if len(sys.argv) > 3 else 0
+    if bench:
+        f = bench // w
+        rgb = np.repeat(np.repeat(rgb, f, axis=0), f, axis=1)
+        depth = np.repeat(np.repeat(depth, f, axis=0), f, axis=1)
+        h, w = depth.shape
+        cam = dict(cam, fx=cam['fx'] * f, fy=cam['fy'] * f,
+                   cx=(cam['cx'] + 0.5) * f - 0.5, cy=(cam['cy'] + 0.5) * f - 0.5)
     expected = {}
     for layer in LAYERS:
         q = np.load(os.path.join(run, f'{layer}_grid_q15.npy')).astype(np.int64)
@@ -107,7 +118,7 @@ def main():
     node = subprocess.Popen([regolith, 'ros'], stdout=log, stderr=subprocess.STDOUT, env=env)
     try:
         run_checks(node, log_path, rgb, depth, w, h, cam, cfg, expected, rgb_w, depth_w, info_w,
-                   grid_r, optical)
+                   grid_r, optical, bench)
     finally:
         if node.poll() is None:
             node.send_signal(signal.SIGINT)
@@ -156,7 +167,7 @@ def stamp_of(g):
 
 
 def run_checks(node, log_path, rgb, depth, w, h, cam, cfg, expected, rgb_w, depth_w, info_w,
-               grid_r, optical):
+               grid_r, optical, bench):
     # Discovery: every writer and reader matched with the node.
     while left() > 0 and not (all(len(x.get_matched_subscriptions()) for x in (rgb_w, depth_w, info_w))
                               and all(len(r.get_matched_publications()) for r in grid_r.values())):
@@ -216,6 +227,9 @@ def run_checks(node, log_path, rgb, depth, w, h, cam, cfg, expected, rgb_w, dept
         depth_w.write(dim)
 
     s = 10**9
+    if bench:
+        rate(good, w, h, s)
+        return
     good(1 * s)
     bad(2 * s, 'unknown encoding', kind='encoding')
     good(3 * s, rgb_enc='bgr8')
@@ -245,7 +259,11 @@ def run_checks(node, log_path, rgb, depth, w, h, cam, cfg, expected, rgb_w, dept
                 check(diff == 0, f'{layer} {stamp}: {diff} cells differ from regolith run')
     print('checked frames:', {l: sorted(k // s for k in received[l]) for l in LAYERS}, flush=True)
 
-    # Closed-loop rate: the next frame as soon as the last one's grids arrived.
+    rate(good, w, h, s)
+
+
+def rate(good, w, h, s):
+    """Closed-loop rate: the next frame as soon as the last one's grids arrived."""
     times = []
     for i in range(10):
         if left() < 10:
