@@ -42,12 +42,9 @@ pub fn ros(args: RosArgs) -> Result<(), String> {
          /tf_static, /tf -> /regolith/{{hybrid,semantic,roughness,appearance,geometry}}_grid",
         cfg.rgb_topic, cfg.depth_topic, args.slop_ms, cfg.camera_info_topic
     );
-    let stats = run_node(
-        &cfg,
-        &stop,
-        &mut |f| runner.run(f, false),
-        &mut |line| eprintln!("regolith ros: {line}"),
-    )?;
+    let stats = run_node(&cfg, &stop, &mut |f| runner.run(f, false), &mut |line| {
+        eprintln!("regolith ros: {line}")
+    })?;
     eprintln!("regolith ros: stopped: {}", stats.line());
     Ok(())
 }

@@ -186,7 +186,8 @@ fn decode(
             cfg.camera_info_topic
         ));
     };
-    if (d.width, d.height) != (r.width, r.height) || (info.width, info.height) != (r.width, r.height)
+    if (d.width, d.height) != (r.width, r.height)
+        || (info.width, info.height) != (r.width, r.height)
     {
         return Err(format!(
             "frame of the wrong size: RGB {}x{}, depth {}x{}, camera_info {}x{} (depth must be \
@@ -287,7 +288,11 @@ pub fn run_node(
     for layer in Layer::ALL {
         let topic = layer.topic();
         let t = node
-            .create_topic(&ros_name(&topic)?, type_name(OccupancyGrid::TYPE_NAME), &grid_qos)
+            .create_topic(
+                &ros_name(&topic)?,
+                type_name(OccupancyGrid::TYPE_NAME),
+                &grid_qos,
+            )
             .map_err(|e| format!("{topic}: cannot create the topic: {e:?}"))?;
         let p = node
             .create_publisher::<OccupancyGrid>(&t, Some(grid_qos.clone()))
@@ -334,18 +339,32 @@ pub fn run_node(
                 tf.set_dynamic(t);
             }
         });
-        drain(&info_sub, &cfg.camera_info_topic, log, |m, _| info = Some(m));
+        drain(&info_sub, &cfg.camera_info_topic, log, |m, _| {
+            info = Some(m)
+        });
         drain(&rgb_sub, &cfg.rgb_topic, log, |m, mi| {
             stats.rgb_received += 1;
             stats.dropped_in_dds += gaps.missing(mi.publisher_gid(), mi.sequence_number());
             let s = stamp_ns(&m.header);
-            pairer.push_rgb(s, Received { image: m, at: Instant::now() });
+            pairer.push_rgb(
+                s,
+                Received {
+                    image: m,
+                    at: Instant::now(),
+                },
+            );
         });
         drain(&depth_sub, &cfg.depth_topic, log, |m, mi| {
             stats.depth_received += 1;
             stats.dropped_in_dds += gaps.missing(mi.publisher_gid(), mi.sequence_number());
             let s = stamp_ns(&m.header);
-            pairer.push_depth(s, Received { image: m, at: Instant::now() });
+            pairer.push_depth(
+                s,
+                Received {
+                    image: m,
+                    at: Instant::now(),
+                },
+            );
         });
         while let Some((rgb, depth)) = pairer.next_pair() {
             let index = stats.pairs as usize;
