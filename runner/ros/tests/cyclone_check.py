@@ -10,6 +10,7 @@ starts), CameraInfo, RGB and depth built from the frame `regolith run` wrote
   WORK/run/hybrid_grid_q15.npy; the other four layers likewise;
 * an unknown encoding, an RGB-depth size mismatch and an unknown camera frame each get one
   log line from the node, no grid, and the node goes on;
+* the camera's writers deleted and created again: the next frame still gets its grids;
 * SIGINT ends the node with status 0 and its summary line.
 Then a closed-loop rate measurement (next frame when the last grid arrived).
     cyclone_check.py REGOLITH WORK [SIDE]
@@ -96,9 +97,12 @@ def main():
     tf_w = DataWriter(dp, Topic(dp, 'rt/tf_static', TFMessage),
                       qos=Qos(rel, Policy.Durability.TransientLocal, Policy.History.KeepLast(1)))
     cam_qos = Qos(rel, Policy.History.KeepLast(4))
-    rgb_w = DataWriter(dp, Topic(dp, 'rt/camera/color/image_raw', Image), qos=cam_qos)
-    depth_w = DataWriter(dp, Topic(dp, 'rt/camera/depth/image_raw', Image), qos=cam_qos)
-    info_w = DataWriter(dp, Topic(dp, 'rt/camera/color/camera_info', CameraInfo), qos=cam_qos)
+    topics = {'rgb': Topic(dp, 'rt/camera/color/image_raw', Image),
+              'depth': Topic(dp, 'rt/camera/depth/image_raw', Image),
+              'info': Topic(dp, 'rt/camera/color/camera_info', CameraInfo)}
+
+    def camera_writers():
+        return {k: DataWriter(dp, t, qos=cam_qos) for k, t in topics.items()}
     grid_r = {layer: DataReader(dp, Topic(dp, f'rt/regolith/{layer}_grid', OccupancyGrid),
                                 qos=Qos(rel, Policy.History.KeepLast(50)))
               for layer in LAYERS}
@@ -117,7 +121,7 @@ def main():
     env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN))
     node = subprocess.Popen([regolith, 'ros'], stdout=log, stderr=subprocess.STDOUT, env=env)
     try:
-        run_checks(node, log_path, rgb, depth, w, h, cam, cfg, expected, rgb_w, depth_w, info_w,
+        run_checks(node, log_path, rgb, depth, w, h, cam, cfg, expected, camera_writers,
                    grid_r, optical, bench)
     finally:
         if node.poll() is None:
@@ -166,16 +170,22 @@ def stamp_of(g):
     return g.header.stamp.sec * 10**9 + g.header.stamp.nanosec
 
 
-def run_checks(node, log_path, rgb, depth, w, h, cam, cfg, expected, rgb_w, depth_w, info_w,
+def run_checks(node, log_path, rgb, depth, w, h, cam, cfg, expected, camera_writers,
                grid_r, optical, bench):
-    # Discovery: every writer and reader matched with the node.
-    while left() > 0 and not (all(len(x.get_matched_subscriptions()) for x in (rgb_w, depth_w, info_w))
-                              and all(len(r.get_matched_publications()) for r in grid_r.values())):
-        check(node.poll() is None, 'node running during discovery')
-        if failures:
-            return
-        time.sleep(0.1)
-    check(left() > 0, 'node discovered by Cyclone')
+    wr = camera_writers()
+
+    def discover():
+        """Every writer and reader matched with the node."""
+        while left() > 0 and not (
+                all(len(x.get_matched_subscriptions()) for x in wr.values())
+                and all(len(r.get_matched_publications()) for r in grid_r.values())):
+            check(node.poll() is None, 'node running during discovery')
+            if failures:
+                return
+            time.sleep(0.1)
+        check(left() > 0, 'node discovered by Cyclone')
+
+    discover()
     received = {layer: {} for layer in LAYERS}
 
     def collect():
@@ -185,9 +195,9 @@ def run_checks(node, log_path, rgb, depth, w, h, cam, cfg, expected, rgb_w, dept
 
     def send(stamp, **kw):
         rim, dim = image_msgs(rgb, depth, w, h, stamp, optical, **kw)
-        info_w.write(camera_info(cam, w, h, stamp, optical))
-        rgb_w.write(rim)
-        depth_w.write(dim)
+        wr['info'].write(camera_info(cam, w, h, stamp, optical))
+        wr['rgb'].write(rim)
+        wr['depth'].write(dim)
 
     def good(stamp, **kw):
         t0 = time.monotonic()
@@ -222,9 +232,9 @@ def run_checks(node, log_path, rgb, depth, w, h, cam, cfg, expected, rgb_w, dept
         elif kind == 'transform':
             rim.header.frame_id = 'no_such_frame'
             dim.header.frame_id = 'no_such_frame'
-        info_w.write(camera_info(cam, w, h, stamp, optical))
-        rgb_w.write(rim)
-        depth_w.write(dim)
+        wr['info'].write(camera_info(cam, w, h, stamp, optical))
+        wr['rgb'].write(rim)
+        wr['depth'].write(dim)
 
     s = 10**9
     if bench:
@@ -237,12 +247,22 @@ def run_checks(node, log_path, rgb, depth, w, h, cam, cfg, expected, rgb_w, dept
     good(5 * s, depth_enc='32FC1')
     bad(6 * s, 'no transform', kind='transform')
     good(7 * s)
+    # The camera's writers go away (dds_delete) and come back with new GUIDs and sequence
+    # numbers starting again.
+    for x in wr.values():
+        x.__del__()
+    time.sleep(1.0)
+    check(node.poll() is None, 'node running after its publishers left')
+    wr.clear()
+    wr.update(camera_writers())
+    discover()
+    good(8 * s)
     collect()
     check(node.poll() is None, 'node still running after the bad frames')
     for stamp in (2 * s, 4 * s, 6 * s):
         check(all(stamp not in received[l] for l in LAYERS), f'no grid for bad frame {stamp}')
     for layer in LAYERS:
-        for stamp in (1 * s, 3 * s, 5 * s, 7 * s):
+        for stamp in (1 * s, 3 * s, 5 * s, 7 * s, 8 * s):
             for g in received[layer].get(stamp, []):
                 check(g.header.frame_id == 'base_link', f'{layer} {stamp}: frame_id')
                 check((g.info.width, g.info.height) == (cfg['cells_x'], cfg['cells_y']),
