@@ -10,7 +10,10 @@ use regolith_core::appearance_cost::ReductionTable;
 use regolith_core::downscale::DepthRule;
 use regolith_core::fusion::{UnknownPolicy, Weights};
 use regolith_core::geometry::GeometryConfig;
+use regolith_core::grid::GridConfig;
+use regolith_core::normals::NormalConfig;
 use regolith_core::pipeline::{FrameReport, GridLayer, Models, PipelineConfig};
+use regolith_core::slope_cost::SlopeCostParams;
 use regolith_io::out_dir;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
@@ -37,8 +40,10 @@ pub struct HybridArgs {
     pub out: PathBuf,
     pub source: Source,
     pub downscale: Option<usize>,
-    /// Geometry template (its camera is replaced by each frame's).
-    pub geometry: GeometryConfig,
+    /// Normal window, Equation 1 thresholds and grid (the camera is each frame's).
+    pub normals: NormalConfig,
+    pub slope_cost: SlopeCostParams,
+    pub grid: GridConfig,
     pub w_semantic: f64,
     pub w_appearance: f64,
     pub one_sided: UnknownPolicy,
@@ -154,7 +159,9 @@ fn config<'m>(
     let mut c = PipelineConfig::new(
         GeometryConfig {
             camera: frame.camera,
-            ..a.geometry
+            normals: a.normals,
+            slope_cost: a.slope_cost,
+            grid: a.grid,
         },
         models,
     );

@@ -526,25 +526,13 @@ fn run(cmd: Command) -> Result<(), String> {
                 index: sim_frame,
             },
         };
-        let placeholder = regolith_core::camera::Camera {
-            intrinsics: regolith_core::camera::Intrinsics::from_f64(1, 1, 1.0, 1.0, 0.0, 0.0)
-                .map_err(|e| e.to_string())?,
-            extrinsics: regolith_core::camera::Extrinsics::from_f64(
-                [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
-                [0.0; 3],
-            )
-            .map_err(|e| e.to_string())?,
-        };
         return run_hybrid(HybridArgs {
             out,
             source,
             downscale: factor,
-            geometry: GeometryConfig {
-                camera: placeholder,
-                normals,
-                slope_cost,
-                grid,
-            },
+            normals,
+            slope_cost,
+            grid,
             w_semantic,
             w_appearance,
             one_sided: match one_sided {
