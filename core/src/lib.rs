@@ -48,6 +48,7 @@ pub mod planner;
 pub mod quant;
 pub mod slope;
 pub mod slope_cost;
+pub mod source_veto;
 pub mod wire;
 
 pub use angle::Angle;

@@ -27,6 +27,7 @@ mod play_command;
 mod ros_command;
 mod sim_bag;
 mod sim_command;
+mod sim_record;
 
 /// Side of the built-in sample frame, pixels.
 const SAMPLE_SIDE: usize = 1024;

@@ -16,15 +16,18 @@ use regolith_bag::messages::std_msgs::Header;
 use regolith_bag::messages::tf2_msgs::TFMessage;
 use regolith_bag::qos::Durability;
 use regolith_bag::tf::{transform_stamped, BASE_LINK};
-use regolith_bag::write::write_bag_atomic;
-use regolith_bag::BagOptions;
-use regolith_sim::traverse::{render_pose, traverse_world, TraverseOptions};
+use regolith_bag::write::{write_bag_atomic, BagWriter, Channel};
+use regolith_bag::{BagError, BagErrorKind, BagOptions};
+use regolith_sim::traverse::{render_pose, traverse_world, TraverseFrame, TraverseOptions};
+use std::io::{Seek, Write};
 use std::path::PathBuf;
 
 /// Optical frame of the simulated camera.
 pub const CAMERA_FRAME: &str = "camera_color_optical_frame";
+/// The world frame of a recording (`odom -> base_link` on `/tf`).
+pub const ODOM: &str = "odom";
 /// First stamp of a recording, nanoseconds (2023-11-14).
-const START_NS: u64 = 1_700_000_000_000_000_000;
+pub const START_NS: u64 = 1_700_000_000_000_000_000;
 const FRAME_PERIOD_NS: u64 = 100_000_000;
 const DEPTH_DELAY_NS: u64 = 3_000_000;
 const RECEIVE_DELAY_NS: u64 = 5_000_000;
@@ -53,7 +56,101 @@ pub struct SimBagArgs {
     pub working_size: usize,
 }
 
-fn time(ns: u64) -> Result<Time, String> {
+/// The camera topics of a simulated recording (the input `regolith bag` takes).
+#[derive(Clone, Copy)]
+pub struct CameraChannels {
+    rgb: Channel<Image>,
+    depth: Channel<Image>,
+    info: Channel<CameraInfo>,
+    tf: Channel<TFMessage>,
+    tf_static: Channel<TFMessage>,
+}
+
+impl CameraChannels {
+    /// Adds the topics of [`BagOptions::default`] to `w`.
+    pub fn add<W: Write + Seek>(w: &mut BagWriter<W>) -> Result<CameraChannels, BagError> {
+        let topics = BagOptions::default();
+        Ok(CameraChannels {
+            rgb: w.add_topic::<Image>(&topics.rgb_topic, Durability::Volatile)?,
+            depth: w.add_topic::<Image>(&topics.depth_topic, Durability::Volatile)?,
+            info: w.add_topic::<CameraInfo>(&topics.camera_info_topic, Durability::Volatile)?,
+            tf: w.add_topic::<TFMessage>(&topics.tf_topic, Durability::Volatile)?,
+            tf_static: w
+                .add_topic::<TFMessage>(&topics.tf_static_topic, Durability::TransientLocal)?,
+        })
+    }
+
+    /// Writes one frame stamped `stamp_ns`: `odom -> base_link`, camera_info, RGB, and the
+    /// depth 3 ms later; with `first`, `base_link -> camera` on `/tf_static` before them.
+    pub fn write_frame<W: Write + Seek>(
+        &self,
+        w: &mut BagWriter<W>,
+        stamp_ns: u64,
+        first: bool,
+        f: &TraverseFrame,
+    ) -> Result<(), BagError> {
+        let err = |e: String| BagError::new(BagErrorKind::Process, e);
+        let stamp = time(stamp_ns).map_err(err)?;
+        let depth_stamp = time(stamp_ns + DEPTH_DELAY_NS).map_err(err)?;
+        let cam = f.frame.camera.camera;
+        if first {
+            let t = transform_stamped(BASE_LINK, CAMERA_FRAME, stamp, &f.camera_to_base_link);
+            w.write(
+                self.tf_static,
+                stamp_ns,
+                &TFMessage {
+                    transforms: vec![t],
+                },
+            )?;
+        }
+        let odom = transform_stamped(ODOM, BASE_LINK, stamp, &f.base_link_to_world);
+        let header = Header {
+            stamp,
+            frame_id: CAMERA_FRAME.to_string(),
+        };
+        let (wd, ht) = (f.frame.width as u32, f.frame.height as u32);
+        let info = CameraInfo {
+            header: header.clone(),
+            height: ht,
+            width: wd,
+            distortion_model: "plumb_bob".to_string(),
+            d: vec![0.0; 5],
+            k: [cam.fx, 0.0, cam.cx, 0.0, cam.fy, cam.cy, 0.0, 0.0, 1.0],
+            r: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+            p: [
+                cam.fx, 0.0, cam.cx, 0.0, 0.0, cam.fy, cam.cy, 0.0, 0.0, 0.0, 1.0, 0.0,
+            ],
+            binning_x: 0,
+            binning_y: 0,
+            roi: Default::default(),
+        };
+        let log = stamp_ns + RECEIVE_DELAY_NS;
+        w.write(
+            self.tf,
+            log,
+            &TFMessage {
+                transforms: vec![odom],
+            },
+        )?;
+        w.write(self.info, log, &info)?;
+        w.write(
+            self.rgb,
+            log,
+            &rgb8_image(header.clone(), wd, ht, f.frame.rgb.clone()),
+        )?;
+        let depth_header = Header {
+            stamp: depth_stamp,
+            frame_id: CAMERA_FRAME.to_string(),
+        };
+        w.write(
+            self.depth,
+            log + DEPTH_DELAY_NS,
+            &depth16_image(depth_header, wd, ht, &f.frame.depth_mm),
+        )
+    }
+}
+
+pub fn time(ns: u64) -> Result<Time, String> {
     Time::from_nanos(ns)
         .ok_or_else(|| format!("stamp {ns} ns does not fit builtin_interfaces/Time"))
 }
@@ -71,78 +168,14 @@ pub fn sim_bag(args: SimBagArgs) -> Result<(), String> {
         working_size: args.working_size,
         ..TraverseOptions::default()
     };
-    let topics = BagOptions::default();
     eprintln!("regolith: generating the world of seed {}", args.seed);
     let world = traverse_world(args.seed, &options);
     write_bag_atomic(&args.out, |w| {
-        let rgb_ch = w.add_topic::<Image>(&topics.rgb_topic, Durability::Volatile)?;
-        let depth_ch = w.add_topic::<Image>(&topics.depth_topic, Durability::Volatile)?;
-        let info_ch = w.add_topic::<CameraInfo>(&topics.camera_info_topic, Durability::Volatile)?;
-        let tf_ch = w.add_topic::<TFMessage>(&topics.tf_topic, Durability::Volatile)?;
-        let tf_static_ch =
-            w.add_topic::<TFMessage>(&topics.tf_static_topic, Durability::TransientLocal)?;
-        let err = |e: String| regolith_bag::BagError::new(regolith_bag::BagErrorKind::Process, e);
+        let ch = CameraChannels::add(w)?;
         for i in 0..args.frames {
             let pose = (-8.0 + 0.1 * i as f64, 0.0, 0.5 * i as f64);
             let f = render_pose(&world, i, pose, &options);
-            let stamp_ns = START_NS + i as u64 * FRAME_PERIOD_NS;
-            let stamp = time(stamp_ns).map_err(err)?;
-            let depth_stamp = time(stamp_ns + DEPTH_DELAY_NS).map_err(err)?;
-            let cam = f.frame.camera.camera;
-            if i == 0 {
-                let t = transform_stamped(BASE_LINK, CAMERA_FRAME, stamp, &f.camera_to_base_link);
-                w.write(
-                    tf_static_ch,
-                    stamp_ns,
-                    &TFMessage {
-                        transforms: vec![t],
-                    },
-                )?;
-            }
-            let odom = transform_stamped("odom", BASE_LINK, stamp, &f.base_link_to_world);
-            let header = Header {
-                stamp,
-                frame_id: CAMERA_FRAME.to_string(),
-            };
-            let (wd, ht) = (f.frame.width as u32, f.frame.height as u32);
-            let info = CameraInfo {
-                header: header.clone(),
-                height: ht,
-                width: wd,
-                distortion_model: "plumb_bob".to_string(),
-                d: vec![0.0; 5],
-                k: [cam.fx, 0.0, cam.cx, 0.0, cam.fy, cam.cy, 0.0, 0.0, 1.0],
-                r: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
-                p: [
-                    cam.fx, 0.0, cam.cx, 0.0, 0.0, cam.fy, cam.cy, 0.0, 0.0, 0.0, 1.0, 0.0,
-                ],
-                binning_x: 0,
-                binning_y: 0,
-                roi: Default::default(),
-            };
-            let log = stamp_ns + RECEIVE_DELAY_NS;
-            w.write(
-                tf_ch,
-                log,
-                &TFMessage {
-                    transforms: vec![odom],
-                },
-            )?;
-            w.write(info_ch, log, &info)?;
-            w.write(
-                rgb_ch,
-                log,
-                &rgb8_image(header.clone(), wd, ht, f.frame.rgb.clone()),
-            )?;
-            let depth_header = Header {
-                stamp: depth_stamp,
-                frame_id: CAMERA_FRAME.to_string(),
-            };
-            w.write(
-                depth_ch,
-                log + DEPTH_DELAY_NS,
-                &depth16_image(depth_header, wd, ht, &f.frame.depth_mm),
-            )?;
+            ch.write_frame(w, START_NS + i as u64 * FRAME_PERIOD_NS, i == 0, &f)?;
         }
         Ok(())
     })

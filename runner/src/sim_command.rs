@@ -3,18 +3,26 @@
 //! which joins the scene files of shards into one summary.
 
 use crate::paired_frame_run::embedded_models;
-use regolith_closed_loop::drive::{drive, oracle, oracle_costs, LoopConfig};
+use crate::sim_record::{as_bag_error, Recorder, SimRecording};
+use regolith_bag::write::write_bag_atomic;
+use regolith_closed_loop::calibration;
+use regolith_closed_loop::drive::{
+    drive_observed, oracle, oracle_costs, pose2, LoopConfig, StepRecord, Traverse,
+};
 use regolith_closed_loop::picture::{sequence_picture, traverse_picture};
 use regolith_closed_loop::scenario::draw;
 use regolith_closed_loop::summary::{scene_json, summary};
 use regolith_core::cost::Cost;
+use regolith_core::global_map::GlobalMap;
 use regolith_core::pipeline::GridLayer;
 use regolith_core::planner::PlannerConfig;
+use regolith_core::source_veto::{apply_veto, Veto};
 use regolith_runner::hybrid_run::HybridRun;
 use regolith_runner::pipeline_settings::PipelineSettings;
 use regolith_sim::dataset::{camera_file_of, scene_seed};
 use regolith_sim::traverse::{render_pose, traverse_world, TraverseOptions};
 use serde_json::Value;
+use std::cell::RefCell;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -99,12 +107,62 @@ pub struct SimArgs {
     /// Map: clear views needed before a seen hazard is forgotten.
     #[arg(long, default_value_t = 3)]
     pub hold_frames: u8,
+    /// Veto from c_sem (hybrid and appearance modes), `T` or `T:F`: cells whose Table 1 cost
+    /// reaches T cost at least F (default 1.0: forbidden) whatever the fused cost; `off`.
+    #[arg(long, default_value = "off", value_parser = parse_veto)]
+    pub veto_semantic: VetoArg,
+    /// Veto from c_G (hybrid and geometry modes), `T` or `T:F`: cells whose Equation 1 cost
+    /// reaches T cost at least F (default 1.0: forbidden) whatever the fused cost; `off`.
+    #[arg(long, default_value = "off", value_parser = parse_veto)]
+    pub veto_geometry: VetoArg,
+    /// Record each traverse as a rosbag2 (MCAP) bag, DIR/bags/scene_NNNNN.mcap: the camera
+    /// frames (replayable by `regolith bag`), the grid folded in, the world map and the plan
+    /// per step.
+    #[arg(long)]
+    pub record: bool,
     /// No pictures.
     #[arg(long)]
     pub no_pictures: bool,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+}
+
+/// A veto rule, or none.
+#[derive(Clone, Copy, Debug)]
+pub struct VetoArg(Option<Veto>);
+
+impl VetoArg {
+    fn json(self) -> Value {
+        match self.0 {
+            Some(v) => serde_json::json!({
+                "threshold": v.threshold().0 as f64 / 32768.0,
+                "floor": v.floor().0 as f64 / 32768.0,
+            }),
+            None => Value::Null,
+        }
+    }
+}
+
+/// `off`, `T` (a lethal veto at T) or `T:F` (cost floor F at T), both in (0, 1].
+fn parse_veto(s: &str) -> Result<VetoArg, String> {
+    if s == "off" {
+        return Ok(VetoArg(None));
+    }
+    let bad = || format!("{s}: expected off, T or T:F with T and F costs in (0, 1]");
+    let q = |t: &str| -> Result<Cost, String> {
+        let v: f64 = t.parse().map_err(|_| bad())?;
+        if (0.0..=1.0).contains(&v) {
+            Ok(Cost((v * 32768.0).round() as u16))
+        } else {
+            Err(bad())
+        }
+    };
+    let (t, f) = match s.split_once(':') {
+        Some((t, f)) => (q(t)?, q(f)?),
+        None => (q(s)?, Cost::ONE),
+    };
+    Veto::new(t, f).map(|v| VetoArg(Some(v))).ok_or_else(bad)
 }
 
 fn parse_shard(s: &str) -> Result<(usize, usize), String> {
@@ -220,31 +278,107 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
         let mut run: Option<HybridRun<'static>> = None;
         let mut render_ms = 0.0;
         let layer = args.mode.layer();
-        let mut perceive = |step: usize, pose: (f64, f64, f64)| -> Result<Vec<Cost>, String> {
-            let t0 = Instant::now();
-            let f = render_pose(&world, step, pose, &options);
-            render_ms += t0.elapsed().as_secs_f64() * 1e3;
-            if run.is_none() {
-                let camera = camera_file_of(&f.frame)
-                    .camera
-                    .to_core()
-                    .map_err(|e| format!("simulated camera: {e}"))?;
-                run = Some(HybridRun::new(&settings.config(camera, models))?);
-            }
-            let Some(r) = run.as_mut() else {
-                return Err("no pipeline".into());
-            };
-            r.process_untimed(&f.frame.rgb, &f.frame.depth_mm)?;
-            Ok(r.grid(layer).to_vec())
+        let vetoes: Vec<(GridLayer, Veto)> = [
+            (
+                GridLayer::Semantic,
+                args.veto_semantic.0,
+                args.mode != Mode::Geometry,
+            ),
+            (
+                GridLayer::Geometry,
+                args.veto_geometry.0,
+                args.mode != Mode::Appearance,
+            ),
+        ]
+        .into_iter()
+        .filter_map(|(l, t, used)| t.filter(|_| used).map(|t| (l, t)))
+        .collect();
+        // Every layer folded into its own world map too (newest view wins), for the
+        // calibration histograms.
+        let n_cells = cfg.map.cells();
+        let mut layer_store: Vec<(Vec<Cost>, Vec<u8>)> = GridLayer::ALL
+            .iter()
+            .map(|_| (vec![Cost::UNKNOWN; n_cells], vec![0u8; n_cells]))
+            .collect();
+        let newest = regolith_core::global_map::GlobalMapConfig {
+            hold_frames: 0,
+            ..cfg.map
         };
-        let t = drive(
-            &world,
-            &cfg,
-            &scenario,
-            oracle_path,
-            &SEQUENCE_STEPS,
-            &mut perceive,
-        )?;
+        let mut layer_maps = layer_store
+            .iter_mut()
+            .map(|(c, h)| GlobalMap::new(newest, c, h))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| format!("layer map rejected: {e:?}"))?;
+        let grid = cfg.grid;
+        // The traverse, recorded into `rec` when there is one.
+        let mut go = |rec: Option<&mut dyn Recorder>| -> Result<Traverse, String> {
+            let rec = RefCell::new(rec);
+            let mut perceive = |step: usize, pose: (f64, f64, f64)| -> Result<Vec<Cost>, String> {
+                let t0 = Instant::now();
+                let f = render_pose(&world, step, pose, &options);
+                render_ms += t0.elapsed().as_secs_f64() * 1e3;
+                if let Some(r) = rec.borrow_mut().as_mut() {
+                    r.frame(step, &f)?;
+                }
+                if run.is_none() {
+                    let camera = camera_file_of(&f.frame)
+                        .camera
+                        .to_core()
+                        .map_err(|e| format!("simulated camera: {e}"))?;
+                    run = Some(HybridRun::new(&settings.config(camera, models))?);
+                }
+                let Some(r) = run.as_mut() else {
+                    return Err("no pipeline".into());
+                };
+                r.process_untimed(&f.frame.rgb, &f.frame.depth_mm)?;
+                for (m, &l) in layer_maps.iter_mut().zip(GridLayer::ALL.iter()) {
+                    m.update(&grid, r.grid(l), &pose2(pose))
+                        .map_err(|e| format!("layer map update: {e:?}"))?;
+                }
+                let mut out = r.grid(layer).to_vec();
+                for &(l, t) in &vetoes {
+                    apply_veto(&mut out, r.grid(l), t).map_err(|e| format!("veto: {e:?}"))?;
+                }
+                Ok(out)
+            };
+            let mut observe = |r: &StepRecord<'_>| -> Result<(), String> {
+                match rec.borrow_mut().as_mut() {
+                    Some(w) => w.step(r),
+                    None => Ok(()),
+                }
+            };
+            drive_observed(
+                &world,
+                &cfg,
+                &scenario,
+                oracle_path.clone(),
+                &SEQUENCE_STEPS,
+                &mut perceive,
+                &mut observe,
+            )
+        };
+        let t = if args.record {
+            let bags = args.out.join("bags");
+            std::fs::create_dir_all(&bags).map_err(|e| format!("{}: {e}", bags.display()))?;
+            let mut done = None;
+            write_bag_atomic(&bags.join(format!("scene_{scene:05}.mcap")), |w| {
+                let mut r = SimRecording::new(w, args.mode.name(), cfg.grid, cfg.map)?;
+                done = Some(go(Some(&mut r)).map_err(as_bag_error)?);
+                Ok(())
+            })
+            .map_err(|e| e.to_string())?;
+            done.ok_or("the recording ended without a traverse")?
+        } else {
+            go(None)?
+        };
+        let layers: Vec<(&str, &[Cost])> = GridLayer::ALL
+            .iter()
+            .zip(&layer_maps)
+            .map(|(l, m)| (l.name(), m.costs()))
+            .collect();
+        let histograms = calibration::histograms(&world, &cfg.map, &layers);
+        drop(layers);
+        drop(layer_maps);
         // Perception time as the pipeline alone: the closure also rendered.
         let mut t = t;
         t.perception_ms -= render_ms;
@@ -257,7 +391,9 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
             "cost_weight": args.cost_weight, "lethal": args.lethal, "unknown_cost": args.unknown_cost,
             "inflation_m": args.inflation, "hold_frames": args.hold_frames,
             "render_size": args.render_size, "step_m": cfg.step_m,
+            "veto_semantic": args.veto_semantic.json(), "veto_geometry": args.veto_geometry.json(),
         });
+        v["calibration"] = histograms;
         write_json(&scenes_dir.join(format!("scene_{scene:05}.json")), &v)?;
         if !args.no_pictures {
             traverse_picture(&world, &cfg.map, &scenario, &t)

@@ -2,7 +2,7 @@
 //! pipeline with the shipped models): the files it promises exist and agree with each
 //! other, and two shards merged by `regolith sim-merge` give the one-run summary.
 
-use serde_json::Value;
+use serde_json::{json, Value};
 use std::path::Path;
 use std::process::Command;
 
@@ -99,5 +99,64 @@ fn sim_writes_consistent_results_and_shards_merge_to_the_same_summary() {
         .status()
         .unwrap();
     assert!(!st.success());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn vetoes_are_recorded_checked_and_calibration_counts_the_seen_cells() {
+    let dir = std::env::temp_dir().join(format!("regolith-sim-veto-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    for bad in ["0", "1.5", "-0.2", "NaN", "x", "0.5:0", "0.5:2", "0.5:"] {
+        let st = Command::new(env!("CARGO_BIN_EXE_regolith"))
+            .args([
+                "sim",
+                "--scenes",
+                "1",
+                "--quiet",
+                "--veto-semantic",
+                bad,
+                "--out",
+            ])
+            .arg(dir.join("bad"))
+            .status()
+            .unwrap();
+        assert!(!st.success(), "--veto-semantic {bad} was accepted");
+    }
+    let out = dir.join("veto");
+    sim(
+        &out,
+        &[
+            "--no-pictures",
+            "--veto-semantic",
+            "0.5",
+            "--veto-geometry",
+            "0.75",
+        ],
+    );
+    let s = read(&out.join("summary.json"));
+    let (vs, vg) = (&s["config"]["veto_semantic"], &s["config"]["veto_geometry"]);
+    assert_eq!(
+        (&vs["threshold"], &vs["floor"]),
+        (&json!(0.5), &json!(0.85))
+    );
+    assert_eq!(
+        (&vg["threshold"], &vg["floor"]),
+        (&json!(0.75), &json!(1.0))
+    );
+    // Every layer's world map saw cells; c_sem, c_rough and c_A are known wherever a pixel
+    // lands, c_G only where a normal is known too.
+    let cells = |layer: &str| -> u64 {
+        let d = &s["calibration"][layer];
+        ["soil", "bedrock", "sand", "big_rock", "steep"]
+            .iter()
+            .map(|c| d[c]["cells"].as_u64().unwrap())
+            .sum()
+    };
+    let sem = cells("semantic");
+    assert!(sem > 0);
+    assert_eq!(cells("roughness"), sem);
+    assert_eq!(cells("appearance"), sem);
+    assert!(cells("geometry") > 0 && cells("geometry") <= sem);
+    assert!(cells("hybrid") >= cells("geometry"));
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -57,6 +57,10 @@ const DEFINITIONS: &[(&str, &str)] = &[
         include_str!("../msg/geometry_msgs/Pose.msg"),
     ),
     (
+        "geometry_msgs/PoseStamped",
+        include_str!("../msg/geometry_msgs/PoseStamped.msg"),
+    ),
+    (
         "tf2_msgs/TFMessage",
         include_str!("../msg/tf2_msgs/TFMessage.msg"),
     ),
@@ -64,6 +68,7 @@ const DEFINITIONS: &[(&str, &str)] = &[
         "nav_msgs/OccupancyGrid",
         include_str!("../msg/nav_msgs/OccupancyGrid.msg"),
     ),
+    ("nav_msgs/Path", include_str!("../msg/nav_msgs/Path.msg")),
     (
         "nav_msgs/MapMetaData",
         include_str!("../msg/nav_msgs/MapMetaData.msg"),

@@ -13,6 +13,7 @@ Usage: rosbags_check.py PATH_TO_REGOLITH WORK_DIR
 """
 
 import math
+import json
 import shutil
 import subprocess
 import sys
@@ -246,6 +247,38 @@ def part_b(regolith, work):
     check(all(np.count_nonzero(np.asarray(g.data) >= 0) > 0 for _, _, g in grids), 'sim grids have known cells')
 
 
+def part_c(regolith, work):
+    """`regolith sim --record`: rosbags reads the traverse bag, our nav_msgs/Path schema included."""
+    out = work / 'sim_run'
+    subprocess.run([regolith, 'sim', '--scenes', '1', '--seed', '11', '--render-size', '256',
+                    '--min-distance', '5', '--max-distance', '7', '--quiet', '--no-pictures',
+                    '--record', '--out', str(out)], check=True)
+    frames = json.load(open(out / 'scenes' / 'scene_00000.json'))['frames']
+    msgs = read_all(out / 'bags' / 'scene_00000.mcap')
+    expect = {
+        '/camera/color/image_raw': 'sensor_msgs/msg/Image',
+        '/camera/depth/image_raw': 'sensor_msgs/msg/Image',
+        '/camera/color/camera_info': 'sensor_msgs/msg/CameraInfo',
+        '/tf': 'tf2_msgs/msg/TFMessage',
+        '/tf_static': 'tf2_msgs/msg/TFMessage',
+        '/regolith/hybrid_grid': 'nav_msgs/msg/OccupancyGrid',
+        '/regolith/map': 'nav_msgs/msg/OccupancyGrid',
+        '/regolith/plan': 'nav_msgs/msg/Path',
+    }
+    check({t: m[0][1] for t, m in msgs.items()} == expect, f'sim --record topics {sorted(msgs)}')
+    for t in expect:
+        if t != '/tf_static':
+            check(len(msgs.get(t, [])) == frames, f'{t}: one message per step ({frames})')
+    for (_, _, m), (_, _, p), (_, _, tf) in zip(msgs['/regolith/map'], msgs['/regolith/plan'], msgs['/tf']):
+        check(m.header.frame_id == 'odom' and p.header.frame_id == 'odom', 'map and plan in odom')
+        check((m.info.width, m.info.height) == (400, 400) and abs(m.info.resolution - 0.1) < 1e-7, 'map size')
+        check(m.header.stamp == p.header.stamp == tf.transforms[0].header.stamp, 'map, plan and tf share a stamp')
+        if len(p.poses) > 0:
+            r = tf.transforms[0].transform.translation
+            q = p.poses[0].pose.position
+            check(np.hypot(q.x - r.x, q.y - r.y) <= 0.0708, 'the plan starts at the rover')
+
+
 def main():
     regolith, work = sys.argv[1], Path(sys.argv[2])
     if work.exists():
@@ -253,6 +286,7 @@ def main():
     work.mkdir(parents=True)
     part_a(regolith, work)
     part_b(regolith, work)
+    part_c(regolith, work)
     if failures:
         print(f'0 passed, {len(failures)} failed')
         sys.exit(1)

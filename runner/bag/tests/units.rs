@@ -105,6 +105,21 @@ fn schema_text_follows_the_rosbag2_composition() {
             "std_msgs/Header",
         ]
     );
+    // Path's dependencies sorted byte-wise: geometry_msgs/PoseStamped before std_msgs/Header,
+    // which PoseStamped has already written.
+    let path = full_text("nav_msgs/msg/Path").unwrap();
+    assert!(path.starts_with("# An array of poses that represents a Path"));
+    assert_eq!(
+        separators(&path),
+        [
+            "geometry_msgs/PoseStamped",
+            "geometry_msgs/Pose",
+            "geometry_msgs/Point",
+            "geometry_msgs/Quaternion",
+            "std_msgs/Header",
+            "builtin_interfaces/Time",
+        ]
+    );
     let info = full_text("sensor_msgs/msg/CameraInfo").unwrap();
     assert_eq!(
         separators(&info),

@@ -208,6 +208,16 @@ pub fn plan_on(
     }
 }
 
+/// The core's pose of a simulator pose `(x m, y m, yaw deg)`: mm, and the heading as a
+/// binary angle.
+pub fn pose2((x, y, yaw): (f64, f64, f64)) -> Pose2 {
+    Pose2 {
+        x_mm: (x * 1000.0).round() as i64,
+        y_mm: (y * 1000.0).round() as i64,
+        yaw: Angle((yaw.rem_euclid(360.0) / 360.0 * 4_294_967_296.0).round() as u64 as u32),
+    }
+}
+
 /// The oracle: the same planner on the true costs ([`truth_costs`]), start to goal.
 pub fn oracle(true_costs: &[Cost], cfg: &LoopConfig, s: &Scenario) -> Option<(Vec<u32>, f64)> {
     plan_on(cfg, true_costs, (s.start.0, s.start.1), s.goal).ok()
@@ -216,6 +226,22 @@ pub fn oracle(true_costs: &[Cost], cfg: &LoopConfig, s: &Scenario) -> Option<(Ve
 /// The true costs of `truth` on the map of `cfg`.
 pub fn oracle_costs(truth: &dyn Truth, cfg: &LoopConfig) -> Vec<Cost> {
     truth_costs(truth, &cfg.map)
+}
+
+/// What a step leaves for an observer (e.g. a recording): after the map update and the plan,
+/// before the rover moves.
+#[derive(Debug, Clone, Copy)]
+pub struct StepRecord<'a> {
+    /// Step number (1 = the first frame).
+    pub step: usize,
+    /// The pose the frame was seen from, `(x m, y m, yaw deg)`.
+    pub pose: (f64, f64, f64),
+    /// The robot-centric grid folded in.
+    pub local: &'a [Cost],
+    /// The world map after the update.
+    pub map: &'a [Cost],
+    /// The plan made (map cells, rover first); empty when there was none.
+    pub plan: &'a [u32],
 }
 
 /// Runs one traverse. `perceive(step, (x, y, yaw_deg))` returns the robot-centric grid
@@ -228,6 +254,28 @@ pub fn drive(
     oracle_path: (Vec<u32>, f64),
     snapshot_at: &[usize],
     perceive: &mut dyn FnMut(usize, (f64, f64, f64)) -> Result<Vec<Cost>, String>,
+) -> Result<Traverse, String> {
+    let mut ignore = |_: &StepRecord<'_>| Ok(());
+    drive_observed(
+        truth,
+        cfg,
+        scenario,
+        oracle_path,
+        snapshot_at,
+        perceive,
+        &mut ignore,
+    )
+}
+
+/// [`drive`], calling `observe` once per step (an error from it ends the traverse with it).
+pub fn drive_observed(
+    truth: &dyn Truth,
+    cfg: &LoopConfig,
+    scenario: &Scenario,
+    oracle_path: (Vec<u32>, f64),
+    snapshot_at: &[usize],
+    perceive: &mut dyn FnMut(usize, (f64, f64, f64)) -> Result<Vec<Cost>, String>,
+    observe: &mut dyn FnMut(&StepRecord<'_>) -> Result<(), String>,
 ) -> Result<Traverse, String> {
     let n = cfg.map.cells();
     let mut costs = vec![Cost::UNKNOWN; n];
@@ -253,16 +301,23 @@ pub fn drive(
         let local = perceive(step, (x, y, yaw))?;
         perception_ms += t0.elapsed().as_secs_f64() * 1e3;
         frames += 1;
-        let pose = Pose2 {
-            x_mm: (x * 1000.0).round() as i64,
-            y_mm: (y * 1000.0).round() as i64,
-            yaw: Angle((yaw.rem_euclid(360.0) / 360.0 * 4_294_967_296.0).round() as u64 as u32),
-        };
+        let pose = pose2((x, y, yaw));
         map.update(&cfg.grid, &local, &pose)
             .map_err(|e| format!("map update rejected: {e:?}"))?;
         let t1 = Instant::now();
         let planned = plan_on(cfg, map.costs(), (x, y), scenario.goal);
         planning_ms += t1.elapsed().as_secs_f64() * 1e3;
+        let plan: &[u32] = match &planned {
+            Ok((p, _)) => p,
+            Err(_) => &[],
+        };
+        observe(&StepRecord {
+            step,
+            pose: (x, y, yaw),
+            local: &local,
+            map: map.costs(),
+            plan,
+        })?;
         let path = match planned {
             Ok((p, _)) => p,
             Err(reason) => {

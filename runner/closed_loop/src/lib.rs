@@ -3,12 +3,14 @@
 //! with the core's A* ([`regolith_core::planner`]) and drives a step, until it reaches the
 //! goal, finds no path or runs out of steps. The simulator's ground truth scores it.
 //!
+//! * [`calibration`] histograms each layer's cost per true terrain class;
 //! * [`truth`] holds the hazards (big rock, sand, slope beyond 70 deg) and the oracle's cost map;
 //! * [`scenario`] draws a scene's start and goal;
 //! * [`drive`] runs one traverse with a caller's perception (the CLI passes the pipeline);
 //! * [`summary`] turns scene results into `summary.json` (one run or merged shards alike);
 //! * [`picture`] draws the terrain, the map and the paths.
 
+pub mod calibration;
 pub mod drive;
 pub mod picture;
 pub mod scenario;

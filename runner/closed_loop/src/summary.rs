@@ -102,6 +102,10 @@ pub fn summary(mode: &str, seed: u64, scenes: &[Value]) -> Value {
         let c = ends.get(&e).and_then(Value::as_u64).unwrap_or(0);
         ends.insert(e, json!(c + 1));
     }
+    let mut calibration = json!({});
+    for v in &s {
+        crate::calibration::add(&mut calibration, &v["calibration"]);
+    }
     let rate = |c: usize| if n > 0 { c as f64 / n as f64 } else { 0.0 };
     json!({
         "mode": mode,
@@ -120,6 +124,14 @@ pub fn summary(mode: &str, seed: u64, scenes: &[Value]) -> Value {
         },
         "frames_processed": frames,
         "time_per_frame_ms": { "render": per_frame("render"), "perception": per_frame("perception"), "planning": per_frame("planning") },
-        "per_scene": s.iter().map(|v| (*v).clone()).collect::<Vec<_>>(),
+        "calibration": crate::calibration::describe(&calibration),
+        // Without the histograms: the summary's calibration holds their sum.
+        "per_scene": s.iter().map(|v| {
+            let mut v = (*v).clone();
+            if let Some(o) = v.as_object_mut() {
+                o.remove("calibration");
+            }
+            v
+        }).collect::<Vec<_>>(),
     })
 }

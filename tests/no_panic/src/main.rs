@@ -40,6 +40,7 @@ use regolith_core::fixed;
 use regolith_core::fusion::{fuse, fuse_maps, UnknownPolicy, Weights};
 use regolith_core::geometry::{process_depth, FrameBuffers, GeometryConfig, Scratch};
 use regolith_core::grid::aggregate_iter;
+use regolith_core::source_veto::{apply_veto, Veto};
 use regolith_core::global_map::{GlobalMap, GlobalMapConfig, Pose2};
 use regolith_core::grid::{aggregate, assign_cells, Aggregation, CellAccumulator, GridConfig};
 use regolith_core::model::layout::{entry, HeaderRepr, LayerRepr, TensorRepr};
@@ -1035,7 +1036,8 @@ pub unsafe extern "C" fn np_pipeline(
 }
 
 /// The world map and the planner: map construction and update from a robot-centric grid at
-/// an opaque pose, the traversal field and A* (open list of 64 entries on the stack).
+/// an opaque pose, a source veto, the traversal field and A* (open list of 64 entries on the
+/// stack).
 ///
 /// # Safety
 /// Each pointer holds what the body's SAFETY comment names, outputs not aliased.
@@ -1097,6 +1099,9 @@ pub unsafe extern "C" fn np_map_plan(
             e += map.costs().len() as i32;
         }
         Err(_) => return e + 1,
+    }
+    if let Some(v) = Veto::new(Cost((p >> 8) as u16), Cost((p >> 24) as u16)) {
+        e += code(apply_veto(&mut *costs, local, v));
     }
     let planner = PlannerConfig {
         cost_weight_q8: p as u16,

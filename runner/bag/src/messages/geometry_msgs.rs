@@ -65,9 +65,17 @@ pub struct Pose {
     pub orientation: Quaternion,
 }
 
+/// geometry_msgs/msg/PoseStamped.
+#[derive(Serialize, Deserialize, Clone, Debug, Default, PartialEq)]
+pub struct PoseStamped {
+    pub header: Header,
+    pub pose: Pose,
+}
+
 super::ros_message!(Vector3, "geometry_msgs/msg/Vector3");
 super::ros_message!(Quaternion, "geometry_msgs/msg/Quaternion");
 super::ros_message!(Transform, "geometry_msgs/msg/Transform");
 super::ros_message!(TransformStamped, "geometry_msgs/msg/TransformStamped");
 super::ros_message!(Point, "geometry_msgs/msg/Point");
 super::ros_message!(Pose, "geometry_msgs/msg/Pose");
+super::ros_message!(PoseStamped, "geometry_msgs/msg/PoseStamped");

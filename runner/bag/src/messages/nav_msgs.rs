@@ -1,7 +1,7 @@
-//! nav_msgs: OccupancyGrid, MapMetaData.
+//! nav_msgs: OccupancyGrid, MapMetaData, Path.
 
 use super::builtin_interfaces::Time;
-use super::geometry_msgs::Pose;
+use super::geometry_msgs::{Pose, PoseStamped};
 use super::std_msgs::Header;
 use serde::{Deserialize, Serialize};
 
@@ -26,5 +26,13 @@ pub struct OccupancyGrid {
     pub data: Vec<i8>,
 }
 
+/// nav_msgs/msg/Path: the poses a robot is to follow, in order.
+#[derive(Serialize, Deserialize, Clone, Debug, Default, PartialEq)]
+pub struct Path {
+    pub header: Header,
+    pub poses: Vec<PoseStamped>,
+}
+
+super::ros_message!(Path, "nav_msgs/msg/Path");
 super::ros_message!(MapMetaData, "nav_msgs/msg/MapMetaData");
 super::ros_message!(OccupancyGrid, "nav_msgs/msg/OccupancyGrid");

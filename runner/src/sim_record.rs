@@ -1,0 +1,164 @@
+//! `regolith sim --record`: one traverse as a rosbag2 (MCAP) bag.
+//!
+//! Per step (stamped 1 s apart, from the recording start of `regolith sim-bag`):
+//! - the camera topics of `regolith sim-bag` (RGB, depth, camera_info, `odom -> base_link` on
+//!   `/tf`, `base_link -> camera` once on `/tf_static`), so `regolith bag` can replay the
+//!   rover's own frames;
+//! - `/regolith/<mode>_grid`: the robot-centric grid the rover folded in (after any veto),
+//!   OccupancyGrid in `base_link`;
+//! - `/regolith/map`: the world map after the update, OccupancyGrid in `odom` (the
+//!   simulator's world frame), and `/regolith/plan`: the plan made then, nav_msgs/Path in
+//!   `odom` (empty when there was none).
+
+use crate::sim_bag::{time, CameraChannels, ODOM, START_NS};
+use regolith_bag::messages::geometry_msgs::{Point, Pose, PoseStamped, Quaternion};
+use regolith_bag::messages::nav_msgs::{MapMetaData, OccupancyGrid, Path};
+use regolith_bag::messages::std_msgs::Header;
+use regolith_bag::qos::Durability;
+use regolith_bag::run::occupancy_value;
+use regolith_bag::tf::BASE_LINK;
+use regolith_bag::write::{BagWriter, Channel};
+use regolith_bag::{occupancy_grid, BagError, BagErrorKind, GridShape};
+use regolith_closed_loop::drive::StepRecord;
+use regolith_core::cost::Cost;
+use regolith_core::global_map::GlobalMapConfig;
+use regolith_core::grid::GridConfig;
+use regolith_sim::traverse::TraverseFrame;
+use std::io::{Seek, Write};
+
+/// Time between steps in a recording, ns (1 m steps at 1 m/s).
+const STEP_NS: u64 = 1_000_000_000;
+
+/// An open recording of one traverse.
+pub struct SimRecording<'w, W: Write + Seek> {
+    w: &'w mut BagWriter<W>,
+    camera: CameraChannels,
+    local: Channel<OccupancyGrid>,
+    map: Channel<OccupancyGrid>,
+    plan: Channel<Path>,
+    grid: GridConfig,
+    world: GlobalMapConfig,
+}
+
+fn stamp_of(step: usize) -> u64 {
+    START_NS + step.saturating_sub(1) as u64 * STEP_NS
+}
+
+fn bag_err(e: BagError) -> String {
+    e.to_string()
+}
+
+/// Where a traverse's frames and steps go.
+pub trait Recorder {
+    /// The camera frame of `step`.
+    fn frame(&mut self, step: usize, f: &TraverseFrame) -> Result<(), String>;
+    /// The grid, map and plan of a step.
+    fn step(&mut self, r: &StepRecord<'_>) -> Result<(), String>;
+}
+
+impl<W: Write + Seek> Recorder for SimRecording<'_, W> {
+    fn frame(&mut self, step: usize, f: &TraverseFrame) -> Result<(), String> {
+        self.camera
+            .write_frame(self.w, stamp_of(step), step == 1, f)
+            .map_err(bag_err)
+    }
+
+    fn step(&mut self, r: &StepRecord<'_>) -> Result<(), String> {
+        self.write_step(r)
+    }
+}
+
+impl<'w, W: Write + Seek> SimRecording<'w, W> {
+    /// Adds the topics; `layer` names the grid topic (`hybrid`, `geometry`, `appearance`).
+    pub fn new(
+        w: &'w mut BagWriter<W>,
+        layer: &str,
+        grid: GridConfig,
+        world: GlobalMapConfig,
+    ) -> Result<Self, BagError> {
+        let camera = CameraChannels::add(w)?;
+        let local = w.add_topic(&format!("/regolith/{layer}_grid"), Durability::Volatile)?;
+        let map = w.add_topic("/regolith/map", Durability::Volatile)?;
+        let plan = w.add_topic("/regolith/plan", Durability::Volatile)?;
+        Ok(SimRecording {
+            w,
+            camera,
+            local,
+            map,
+            plan,
+            grid,
+            world,
+        })
+    }
+
+    fn write_step(&mut self, r: &StepRecord<'_>) -> Result<(), String> {
+        let ns = stamp_of(r.step);
+        let stamp = time(ns)?;
+        let header = |frame: &str| Header {
+            stamp,
+            frame_id: frame.to_string(),
+        };
+        let shape = GridShape {
+            cells_x: self.grid.cells_x as u32,
+            cells_y: self.grid.cells_y as u32,
+            resolution_m: self.grid.resolution_mm as f64 / 1000.0,
+        };
+        let raw: Vec<u16> = r.local.iter().map(|c| c.0).collect();
+        let local = occupancy_grid(header(BASE_LINK), &shape, &raw);
+        let m = &self.world;
+        let map = OccupancyGrid {
+            header: header(ODOM),
+            info: MapMetaData {
+                map_load_time: Default::default(),
+                resolution: m.resolution_mm as f32 / 1000.0,
+                width: m.cells_x as u32,
+                height: m.cells_y as u32,
+                origin: Pose {
+                    position: Point {
+                        x: m.origin_x_mm as f64 / 1000.0,
+                        y: m.origin_y_mm as f64 / 1000.0,
+                        z: 0.0,
+                    },
+                    orientation: Quaternion::IDENTITY,
+                },
+            },
+            data: r.map.iter().map(|c: &Cost| occupancy_value(c.0)).collect(),
+        };
+        let poses = r
+            .plan
+            .iter()
+            .map(|&cell| {
+                let (x, y) = m.cell_centre(cell);
+                PoseStamped {
+                    header: header(ODOM),
+                    pose: Pose {
+                        position: Point {
+                            x: x as f64 / 1000.0,
+                            y: y as f64 / 1000.0,
+                            z: 0.0,
+                        },
+                        orientation: Quaternion::IDENTITY,
+                    },
+                }
+            })
+            .collect();
+        let log = ns + 10_000_000;
+        self.w.write(self.local, log, &local).map_err(bag_err)?;
+        self.w.write(self.map, log, &map).map_err(bag_err)?;
+        self.w
+            .write(
+                self.plan,
+                log,
+                &Path {
+                    header: header(ODOM),
+                    poses,
+                },
+            )
+            .map_err(bag_err)
+    }
+}
+
+/// A traverse failure as a bag error (so the bag is not kept).
+pub fn as_bag_error(e: String) -> BagError {
+    BagError::new(BagErrorKind::Process, e)
+}

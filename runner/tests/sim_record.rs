@@ -1,0 +1,113 @@
+//! `regolith sim --record`: the bag of a traverse holds one camera frame, grid, map and plan per
+//! step, and replaying its camera frames through `regolith bag` gives back, cell for cell, the
+//! hybrid grids the rover planned with.
+
+use regolith_bag::messages::nav_msgs::{OccupancyGrid, Path as NavPath};
+use regolith_bag::messages::sensor_msgs::Image;
+use regolith_bag::messages::tf2_msgs::TFMessage;
+use regolith_bag::read::InputBag;
+use serde_json::Value;
+use std::path::Path;
+use std::process::Command;
+
+const LIMIT: u64 = 1 << 30;
+
+fn regolith(args: &[&str], paths: &[&Path]) {
+    let st = Command::new(env!("CARGO_BIN_EXE_regolith"))
+        .args(args)
+        .args(paths)
+        .status()
+        .unwrap();
+    assert!(st.success(), "regolith {args:?} failed");
+}
+
+#[test]
+fn a_recorded_traverse_replays_to_the_grids_the_rover_planned_with() {
+    let dir = std::env::temp_dir().join(format!("regolith-sim-record-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = dir.join("run");
+    regolith(
+        &[
+            "sim",
+            "--scenes",
+            "1",
+            "--seed",
+            "11",
+            "--render-size",
+            "256",
+            "--min-distance",
+            "5",
+            "--max-distance",
+            "7",
+            "--quiet",
+            "--no-pictures",
+            "--record",
+            "--out",
+        ],
+        &[&out],
+    );
+    let scene: Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("scenes/scene_00000.json")).unwrap(),
+    )
+    .unwrap();
+    assert!(
+        scene.get("skipped").is_none(),
+        "scene 0 of seed 11 was skipped"
+    );
+    let frames = scene["frames"].as_u64().unwrap() as usize;
+    assert!(frames > 0);
+    let bag_path = out.join("bags/scene_00000.mcap");
+    let bag = InputBag::open_all(&bag_path, LIMIT).unwrap();
+    let rgb = bag
+        .messages::<Image>("/camera/color/image_raw", "rgb")
+        .unwrap();
+    let depth = bag
+        .messages::<Image>("/camera/depth/image_raw", "depth")
+        .unwrap();
+    let tf = bag.messages::<TFMessage>("/tf", "tf").unwrap();
+    let grids = bag
+        .messages::<OccupancyGrid>("/regolith/hybrid_grid", "grid")
+        .unwrap();
+    let maps = bag
+        .messages::<OccupancyGrid>("/regolith/map", "map")
+        .unwrap();
+    let plans = bag.messages::<NavPath>("/regolith/plan", "plan").unwrap();
+    for n in [
+        rgb.len(),
+        depth.len(),
+        tf.len(),
+        grids.len(),
+        maps.len(),
+        plans.len(),
+    ] {
+        assert_eq!(n, frames);
+    }
+    // Each plan starts in the rover's cell: within a cell diagonal of the recorded pose.
+    for ((_, plan), (_, t)) in plans.iter().zip(&tf) {
+        let Some(first) = plan.poses.first() else {
+            continue;
+        };
+        let p = t.transforms[0].transform.translation;
+        let d = (first.pose.position.x - p.x).hypot(first.pose.position.y - p.y);
+        assert!(d <= 0.0708, "plan starts {d} m from the rover");
+    }
+    // The world map only gains knowledge: a cell once known stays known.
+    for w in maps.windows(2) {
+        let (a, b) = (&w[0].1.data, &w[1].1.data);
+        assert!(a.iter().zip(b).all(|(&x, &y)| x == -1 || y != -1));
+    }
+    // Replay the camera frames through the bag path: the same hybrid grids.
+    let replay = dir.join("replay.mcap");
+    regolith(&["bag", "--out"], &[&replay, &bag_path]);
+    let again = InputBag::open_all(&replay, LIMIT).unwrap();
+    let replayed = again
+        .messages::<OccupancyGrid>("/regolith/hybrid_grid", "grid")
+        .unwrap();
+    assert_eq!(replayed.len(), frames);
+    for ((_, a), (_, b)) in grids.iter().zip(&replayed) {
+        assert_eq!(a.info, b.info);
+        assert_eq!(a.header.stamp, b.header.stamp);
+        assert_eq!(a.data, b.data);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
