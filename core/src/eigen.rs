@@ -54,19 +54,19 @@ fn shift_for(max_abs: u64, limb: u32) -> u32 {
     bit_length(max_abs).saturating_sub(limb)
 }
 
+/// OR of the entries' magnitudes: it has the bit length of their largest magnitude (the
+/// only thing the callers use), at one instruction per entry instead of a compare and a
+/// select.
 #[inline]
-fn max_abs6(m: &Sym3) -> u64 {
-    let mut a = 0u64;
-    for &x in m {
-        a = a.max(x.unsigned_abs());
-    }
-    a
+fn or_abs6(m: &Sym3) -> u64 {
+    let [a, b, c, d, e, f] = m.map(|x| x.unsigned_abs());
+    (a | b) | (c | d) | (e | f)
 }
 
 /// Shifts every entry right so the largest magnitude is below `2^limb`.
 #[inline]
 fn normalise6(m: &mut Sym3, limb: u32) {
-    let s = shift_for(max_abs6(m), limb);
+    let s = shift_for(or_abs6(m), limb);
     if s > 0 {
         for x in m.iter_mut() {
             *x >>= s;
@@ -116,10 +116,8 @@ fn mul_vec(m: &Sym3, v: &[i64; 3]) -> [i64; 3] {
 /// Returns false for the zero vector.
 #[inline]
 fn normalise_vec(v: &mut [i64; 3]) -> bool {
-    let m = v[0]
-        .unsigned_abs()
-        .max(v[1].unsigned_abs())
-        .max(v[2].unsigned_abs());
+    // The OR has the bit length of the largest magnitude.
+    let m = v[0].unsigned_abs() | v[1].unsigned_abs() | v[2].unsigned_abs();
     if m == 0 {
         return false;
     }
@@ -167,7 +165,7 @@ fn same_direction(a: &[i64; 3], b: &[i64; 3]) -> bool {
 fn separated_by(a: &Sym3, v: &[i64; 3], ratio_num: i64, ratio_den: i64) -> bool {
     // Work on b = a * 2^k with entries just below 2^28, so that t^2 below fits in i64 and
     // the integer division for m1 keeps about 28 bits.
-    let k = 28 - bit_length(max_abs6(a)) as i32;
+    let k = 28 - bit_length(or_abs6(a)) as i32;
     let b = a.map(|x| if k >= 0 { x << k } else { x >> -k });
     let w = [v[0] >> 15, v[1] >> 15, v[2] >> 15];
     let bw = mul_vec(&b, &w);
@@ -243,21 +241,18 @@ fn narrow(m: &[i128; 6]) -> Sym3 {
 /// diagonal entry is positive.
 #[inline]
 fn dominant_column(a: &Sym3) -> Option<[i64; 3]> {
-    let mut k = 0;
-    if a[3] > a[0] {
-        k = 1;
+    let [a00, a01, a02, a11, a12, a22] = *a;
+    // Selects in registers (an indexed array went through the stack).
+    let (mut d, mut v) = (a00, [a00, a01, a02]);
+    if a11 > d {
+        (d, v) = (a11, [a01, a11, a12]);
     }
-    if a[5] > [a[0], a[3]][k] {
-        k = 2;
+    if a22 > d {
+        (d, v) = (a22, [a02, a12, a22]);
     }
-    if [a[0], a[3], a[5]][k] <= 0 {
+    if d <= 0 {
         return None;
     }
-    let mut v = match k {
-        0 => [a[0], a[1], a[2]],
-        1 => [a[1], a[3], a[4]],
-        _ => [a[2], a[4], a[5]],
-    };
     if normalise_vec(&mut v) {
         Some(v)
     } else {
@@ -269,11 +264,19 @@ fn dominant_column(a: &Sym3) -> Option<[i64; 3]> {
 /// with its largest component in `[2^29, 2^30)` in magnitude (not unit length, sign not
 /// oriented). `None` when the matrix is degenerate or its smallest eigenvalue is not
 /// separated from the middle one (see the module docs). Any `i64` input is accepted.
+#[inline]
 pub fn smallest_eigenvector(c: &Sym3) -> Option<[i32; 3]> {
     let mut m = *c;
     // Real covariances stay below 2^58; the guard keeps arbitrary input from overflowing.
-    normalise6(&mut m, 62);
-    let a0 = if max_abs6(&m) < 1 << LIMB {
+    let mut top = or_abs6(&m);
+    let s = shift_for(top, 62);
+    if s > 0 {
+        for x in m.iter_mut() {
+            *x >>= s;
+        }
+        top = or_abs6(&m);
+    }
+    let a0 = if top < 1 << LIMB {
         // Small entries: the i64 adjugate is exact (products below 2^60).
         let mut a = adjugate(&m);
         normalise6(&mut a, LIMB);

@@ -262,7 +262,9 @@ impl WindowMoments {
 
 /// The oriented normal of a point set given its moments, or unknown when there are fewer
 /// than `min_neighbours` points or the solver rejects it.
-#[inline]
+// Not inlined: inlined into the walks, the covariance gets vectorised with emulated
+// 64-bit SSE2 multiplies and the solver stays a call (callgrind: +5 % per frame).
+#[inline(never)]
 pub fn normal_from_moments(m: &WindowMoments, min_neighbours: u16) -> Normal {
     if m.count() < min_neighbours as i64 {
         return Normal::UNKNOWN;
@@ -470,11 +472,11 @@ fn walk_fixed<F: FnMut(usize, Normal)>(
     let mut known = 0usize;
     for (v, prow) in points.chunks_exact(width).enumerate() {
         // The row r below enters (none past the bottom); the row r + 1 above leaves.
-        if let Some(entering) = row_at(v + r) {
-            add_row(cols, entering);
-        }
-        if let Some(leaving) = v.checked_sub(r + 1).and_then(row_at) {
-            sub_row(cols, leaving);
+        match (row_at(v + r), v.checked_sub(r + 1).and_then(row_at)) {
+            (Some(entering), Some(leaving)) => swap_row(cols, entering, leaving),
+            (Some(entering), None) => add_row(cols, entering),
+            (None, Some(leaving)) => sub_row(cols, leaving),
+            (None, None) => {}
         }
         let mut win = WindowMoments::ZERO;
         for c in cols.iter().take(r) {
@@ -595,6 +597,17 @@ fn walk_adaptive<F: FnMut(usize, Normal)>(
 fn add_row(cols: &mut [WindowMoments], row: &[Point]) {
     for (c, p) in cols.iter_mut().zip(row.iter()) {
         c.add(&WindowMoments::of_point(p));
+    }
+}
+
+/// `add_row(entering)` then `sub_row(leaving)` in one pass over the columns (each
+/// column's sums are loaded and stored once; the integer result is the same).
+#[inline]
+fn swap_row(cols: &mut [WindowMoments], entering: &[Point], leaving: &[Point]) {
+    for ((c, p), q) in cols.iter_mut().zip(entering.iter()).zip(leaving.iter()) {
+        let mut d = WindowMoments::of_point(p);
+        d.sub(&WindowMoments::of_point(q));
+        c.add(&d);
     }
 }
 

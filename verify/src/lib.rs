@@ -3,5 +3,6 @@
 //!
 //! The proptest suites in `tests/` hold `regolith-core` to these references.
 
+pub mod eigen_oracle;
 pub mod nn_reference;
 pub mod reference;
