@@ -293,6 +293,16 @@ pub fn smallest_eigenvector(c: &Sym3) -> Option<[i32; 3]> {
     if clearly_planar(&a0, &v0, &raw) {
         return Some([v1[0] as i32, v1[1] as i32, v1[2] as i32]);
     }
+    refine(&a0, v0, v1)
+}
+
+/// The rest of [`smallest_eigenvector`] when one power step is not clearly final (about
+/// 6 % of the pixels of a frame). Out of line so that the common path keeps its values in
+/// registers instead of spilling them for this one.
+#[cold]
+#[inline(never)]
+fn refine(a0: &Sym3, v0: [i64; 3], v1: [i64; 3]) -> Option<[i32; 3]> {
+    let a0 = *a0;
     // One power step that moved less than the tolerance. A step shrinks the error by
     // l1/l2 only, so a small move proves a small error only when l1/l2 is well below 1:
     // require l1/l2 <= 1/2 here (error <= the move). The test also rejects a v0 that sits

@@ -483,12 +483,16 @@ fn walk_fixed<F: FnMut(usize, Normal)>(
             win.add(c);
         }
         for (u, p) in prow.iter().enumerate() {
-            if let Some(c) = cols.get(u + r) {
-                win.add(c);
-            }
-            if let Some(c) = u.checked_sub(r + 1).and_then(|k| cols.get(k)) {
-                win.sub(c);
-            }
+            // Zero moments past the borders: both updates are unconditional, so the window
+            // sums stay in registers instead of being stored after each one.
+            let zero = &WindowMoments::ZERO;
+            let entering = cols.get(u + r).unwrap_or(zero);
+            let leaving = u
+                .checked_sub(r + 1)
+                .and_then(|k| cols.get(k))
+                .unwrap_or(zero);
+            win.add(entering);
+            win.sub(leaving);
             let n = if p.is_valid() {
                 normal_from_moments(&win, config.min_neighbours)
             } else {
