@@ -207,8 +207,13 @@ fn clearly_planar(a: &Sym3, v0: &[i64; 3], raw: &[i64; 3]) -> bool {
     if num <= 0 || den <= 0 || tr <= 0 {
         return false;
     }
-    // r = num * 2^15 / den;  129 r >= 128 tr.
-    129 * ((num as i128) << 15) >= 128 * tr as i128 * den as i128
+    // r = num * 2^15 / den;  129 r >= 128 tr, i.e. 129 num 2^8 >= tr den (both sides over
+    // 2^7), in u64 rather than i128 (a library call on 32-bit CPUs): |w| <= 2^15 and
+    // |u| <= 3 * 2^30 give num < 9 * 2^45, so 129 num < 2^57; tr, den < 3 * 2^30 give
+    // tr den < 9 * 2^60 < 2^64. When 129 num >= 2^56 the left side is at least 2^64 and
+    // the test holds.
+    let lhs = 129 * num as u64;
+    lhs >= 1 << 56 || lhs << 8 >= tr as u64 * den as u64
 }
 
 /// Adjugate in `i128` of a symmetric matrix with entries below `2^62` (exact).
