@@ -17,7 +17,7 @@ core_ms=()
 o3d1_ms=()
 o3d2_ms=()
 for round in 1 2 3; do
-  $bin run --out "$out/frame" --repeat 30 >/dev/null 2>&1
+  $bin run --geometry-only --out "$out/frame" --repeat 30 >/dev/null 2>&1
   core_ms+=("$(python3 -c "import json;print(json.load(open('$out/frame/summary.json'))['timings_ms']['stages']['total_ms'])")")
   o3d1_ms+=("$(python3 bench/open3d_normals.py "$out/frame" --runs 3 --threads 1 | python3 -c "import json,sys;print(json.load(sys.stdin)['fastest_ms'])")")
   o3d2_ms+=("$(python3 bench/open3d_normals.py "$out/frame" --runs 3 --threads 2 > "$out/open3d.json"; python3 -c "import json;print(json.load(open('$out/open3d.json'))['fastest_ms'])")")
