@@ -83,6 +83,11 @@ pub enum MapError {
     Coordinate(i64),
     /// `lethal` is not a known cost in `(0, 1]`.
     Lethal(u16),
+    /// A stored cell (given to [`GlobalMap::resume`]) holds no valid cost.
+    StoredCost {
+        /// The first such cell.
+        cell: u32,
+    },
     /// A buffer or the local grid's configuration is wrong.
     Core(Error),
 }
@@ -186,6 +191,34 @@ impl<'a> GlobalMap<'a> {
         })
     }
 
+    /// A map over storage that already holds one (kept from earlier frames, or persisted
+    /// across a restart): nothing is cleared. Costs above 1.0 other than [`Cost::UNKNOWN`]
+    /// are refused ([`MapError::StoredCost`], with the first such cell), and hold counts are
+    /// capped at `hold_frames`.
+    pub fn resume(
+        config: GlobalMapConfig,
+        costs: &'a mut [Cost],
+        hold: &'a mut [u8],
+    ) -> Result<Self, MapError> {
+        config.validate()?;
+        check_len(BufferKind::Cells, config.cells(), costs.len())?;
+        check_len(BufferKind::Scratch, config.cells(), hold.len())?;
+        if let Some(i) = costs
+            .iter()
+            .position(|c| !c.is_known() && *c != Cost::UNKNOWN)
+        {
+            return Err(MapError::StoredCost { cell: i as u32 });
+        }
+        for h in hold.iter_mut() {
+            *h = (*h).min(config.hold_frames);
+        }
+        Ok(GlobalMap {
+            config,
+            costs,
+            hold,
+        })
+    }
+
     /// The configuration.
     pub fn config(&self) -> &GlobalMapConfig {
         &self.config
@@ -220,6 +253,14 @@ impl<'a> GlobalMap<'a> {
         let hy = grid.cells_y as i64 * grid.resolution_mm as i64 / 2;
         let ext_x = shr_round(cos.abs() * hx + sin.abs() * hy, 30) + grid.resolution_mm as i64;
         let ext_y = shr_round(sin.abs() * hx + cos.abs() * hy, 30) + grid.resolution_mm as i64;
+        // Validated at construction; checked again so that no division here can trap.
+        if cfg.resolution_mm == 0 || cfg.cells_x == 0 {
+            return Err(MapError::Size {
+                cells_x: cfg.cells_x,
+                cells_y: cfg.cells_y,
+                resolution_mm: cfg.resolution_mm,
+            });
+        }
         let res = cfg.resolution_mm as i64;
         let col_of = |x: i64| (x - cfg.origin_x_mm).div_euclid(res);
         let row_of = |y: i64| (y - cfg.origin_y_mm).div_euclid(res);

@@ -113,6 +113,7 @@ impl PairedFrameRun {
             grid: shape,
             layers,
             overlays,
+            world: None,
         })
     }
 }

@@ -114,6 +114,7 @@ fn bag_with_params_equals_run_with_the_same_weights_and_differs_from_the_default
                 },
                 layers: Vec::new(),
                 overlays: Vec::new(),
+                world: None,
             })
         },
     )

@@ -96,9 +96,21 @@ fn a_recorded_traverse_replays_to_the_grids_the_rover_planned_with() {
         let (a, b) = (&w[0].1.data, &w[1].1.data);
         assert!(a.iter().zip(b).all(|(&x, &y)| x == -1 || y != -1));
     }
-    // Replay the camera frames through the bag path: the same hybrid grids.
+    // Replay the camera frames through the bag path, the world map fed by the bag's tf on
+    // the rover's map geometry: the same hybrid grids, and the same world map.
     let replay = dir.join("replay.mcap");
-    regolith(&["bag", "--out"], &[&replay, &bag_path]);
+    regolith(
+        &[
+            "bag",
+            "--world-map",
+            "odom",
+            "--world-origin=-20,-20",
+            "--world-size-m",
+            "40",
+            "--out",
+        ],
+        &[&replay, &bag_path],
+    );
     let again = InputBag::open_all(&replay, LIMIT).unwrap();
     let replayed = again
         .messages::<OccupancyGrid>("/regolith/hybrid_grid", "grid")
@@ -108,6 +120,22 @@ fn a_recorded_traverse_replays_to_the_grids_the_rover_planned_with() {
         assert_eq!(a.info, b.info);
         assert_eq!(a.header.stamp, b.header.stamp);
         assert_eq!(a.data, b.data);
+    }
+    let replayed_maps = again
+        .messages::<OccupancyGrid>("/regolith/map", "map")
+        .unwrap();
+    assert_eq!(replayed_maps.len(), frames);
+    for ((_, a), (_, b)) in maps.iter().zip(&replayed_maps) {
+        assert_eq!(a.info, b.info);
+        assert_eq!(a.header, b.header);
+        // The pose comes back through tf's quaternion and f64 translation, so a heading can
+        // round to a neighbouring binary angle: allow a few cells at footprint edges.
+        let differ = a.data.iter().zip(&b.data).filter(|(x, y)| x != y).count();
+        assert!(
+            differ * 1000 <= a.data.len(),
+            "{differ} of {} cells differ",
+            a.data.len()
+        );
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -190,3 +190,42 @@ fn bad_maps_and_poses_are_typed_errors() {
     ));
     assert!(map.costs().iter().all(|c| !c.is_known()));
 }
+
+#[test]
+fn a_resumed_map_keeps_its_cells_and_hold_and_continues_the_rule() {
+    let g = local_cfg(1, 1);
+    let cfg = map_cfg(2);
+    let (mut costs, mut hold) = (vec![Cost(0); 3000], vec![0u8; 3000]);
+    let pose = Pose2 {
+        x_mm: 50,
+        y_mm: 50,
+        yaw: Angle(0),
+    };
+    let cell = cfg.cell_at(50, 50).unwrap() as usize;
+    {
+        let mut map = GlobalMap::new(cfg, &mut costs, &mut hold).unwrap();
+        map.update(&g, &[Cost(30000)], &pose).unwrap(); // a hazard, held for 2 clear views
+    }
+    let mut map = GlobalMap::resume(cfg, &mut costs, &mut hold).unwrap();
+    assert_eq!(map.costs()[cell], Cost(30000));
+    assert_eq!(map.costs()[0], Cost::UNKNOWN); // not cleared
+    map.update(&g, &[Cost(1000)], &pose).unwrap();
+    assert_eq!(map.costs()[cell], Cost(30000)); // the hold survived the resume
+    map.update(&g, &[Cost(1000)], &pose).unwrap();
+    assert_eq!(map.costs()[cell], Cost(1000));
+    drop(map);
+    // Hold counts above the configuration's are capped; invalid stored costs refused.
+    hold[cell] = 200;
+    costs[cell] = Cost(30000);
+    let mut map = GlobalMap::resume(cfg, &mut costs, &mut hold).unwrap();
+    map.update(&g, &[Cost(1000)], &pose).unwrap();
+    map.update(&g, &[Cost(1000)], &pose).unwrap();
+    assert_eq!(map.costs()[cell], Cost(1000));
+    drop(map);
+    costs[7] = Cost(40000);
+    assert_eq!(
+        GlobalMap::resume(cfg, &mut costs, &mut hold).unwrap_err(),
+        MapError::StoredCost { cell: 7 }
+    );
+    assert!(GlobalMap::resume(cfg, &mut costs[..10], &mut hold).is_err());
+}

@@ -29,5 +29,5 @@ pub mod write;
 pub use error::{BagError, BagErrorKind};
 pub use run::{
     frame_camera, occupancy_grid, run_bag, stamp_ns, BagOptions, BagReport, FrameLayers, GridShape,
-    Layer, Overlay, PairedFrame,
+    Layer, Overlay, PairedFrame, WorldGrid,
 };

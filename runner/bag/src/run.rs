@@ -29,6 +29,9 @@ pub struct BagOptions {
     pub slop_ns: u64,
     /// Largest input bag read, bytes.
     pub max_bag_bytes: u64,
+    /// A fixed frame (e.g. `odom`) to give each frame's `base_link` pose in, from tf;
+    /// [`PairedFrame::world_pose`] is `None` without it.
+    pub world_frame: Option<String>,
 }
 
 impl Default for BagOptions {
@@ -41,6 +44,7 @@ impl Default for BagOptions {
             tf_static_topic: "/tf_static".to_string(),
             slop_ns: 20_000_000,
             max_bag_bytes: 4 << 30,
+            world_frame: None,
         }
     }
 }
@@ -62,6 +66,9 @@ pub struct PairedFrame {
     pub depth_mm: Vec<u16>,
     /// Intrinsics from CameraInfo K, size from CameraInfo, pose from tf.
     pub camera: HostCamera,
+    /// `base_link` in [`BagOptions::world_frame`] at the RGB stamp, from tf: `(x m, y m,
+    /// heading deg)`, the heading of `base_link`'s +x projected on the frame's xy plane.
+    pub world_pose: Option<(f64, f64, f64)>,
 }
 
 /// The grid layers a frame function returns.
@@ -99,6 +106,9 @@ impl Layer {
         format!("/regolith/{}_grid", self.name())
     }
 }
+
+/// Topic of the world map ([`FrameLayers::world`]).
+pub const WORLD_MAP_TOPIC: &str = "/regolith/map";
 
 /// Cost of unknown cells in the layers given to [`run_bag`] (the core's `Cost::UNKNOWN`).
 pub const COST_UNKNOWN: u16 = 0xFFFF;
@@ -152,6 +162,59 @@ pub struct FrameLayers {
     /// Q15 costs (`COST_UNKNOWN` = unknown), row-major, row along +y, column along +x.
     pub layers: Vec<(Layer, Vec<u16>)>,
     pub overlays: Vec<Overlay>,
+    /// A world-fixed map to write on `/regolith/map` in [`BagOptions::world_frame`].
+    pub world: Option<WorldGrid>,
+}
+
+/// A world-fixed cost map (e.g. the grids accumulated with the tf poses).
+#[derive(Clone, Debug, PartialEq)]
+pub struct WorldGrid {
+    pub cells_x: u32,
+    pub cells_y: u32,
+    pub resolution_m: f64,
+    /// Corner of cell (0, 0) in the world frame, metres.
+    pub origin_m: [f64; 2],
+    /// Q15 costs (`COST_UNKNOWN` = unknown), row-major, row along +y.
+    pub costs: Vec<u16>,
+}
+
+/// The OccupancyGrid of a world map.
+pub fn world_occupancy_grid(header: Header, g: &WorldGrid) -> OccupancyGrid {
+    OccupancyGrid {
+        header,
+        info: MapMetaData {
+            map_load_time: Time::default(),
+            resolution: g.resolution_m as f32,
+            width: g.cells_x,
+            height: g.cells_y,
+            origin: Pose {
+                position: Point {
+                    x: g.origin_m[0],
+                    y: g.origin_m[1],
+                    z: 0.0,
+                },
+                orientation: Quaternion::IDENTITY,
+            },
+        },
+        data: g.costs.iter().map(|&c| occupancy_value(c)).collect(),
+    }
+}
+
+/// `base_link`'s planar pose in `world_frame` from tf at `at_ns`: the chain `base_link ->
+/// world_frame` maps `p_w = R p_b + t`, so the origin is `t` and `base_link`'s +x is R's first
+/// column.
+pub fn planar_pose(
+    tf: &TfBuffer,
+    world_frame: &str,
+    at_ns: u64,
+) -> Result<(f64, f64, f64), String> {
+    let t = tf.lookup_to(BASE_LINK, world_frame, at_ns)?;
+    let r = t.rotation;
+    Ok((
+        t.translation_m[0],
+        t.translation_m[1],
+        r[1][0].atan2(r[0][0]).to_degrees(),
+    ))
 }
 
 /// What a run did.
@@ -360,6 +423,20 @@ pub fn run_bag(
             ));
         }
         let camera = camera_of(input, opts, info, &tf, &rgb_msg.header)?;
+        let world_pose = match &opts.world_frame {
+            Some(frame) => Some(planar_pose(&tf, frame, stamp_ns(&rgb_msg.header)).map_err(
+                |e| {
+                    BagError::new(
+                        BagErrorKind::NoTransform,
+                        format!(
+                            "{}: pose in '{frame}' of frame {rgb_i}: {e}",
+                            input.display()
+                        ),
+                    )
+                },
+            )?),
+            None => None,
+        };
         Ok(PairedFrame {
             index,
             header: rgb_msg.header.clone(),
@@ -368,6 +445,7 @@ pub fn run_bag(
             rgb: rgb_px,
             depth_mm: depth_px,
             camera,
+            world_pose,
         })
     };
     // Checked before the output file is created.
@@ -376,6 +454,7 @@ pub fn run_bag(
     write_bag_atomic(output, |w| {
         let mut grid_channels = Vec::new();
         let mut overlay_channels: Vec<(String, crate::write::Channel<Image>)> = Vec::new();
+        let mut map_channel: Option<crate::write::Channel<OccupancyGrid>> = None;
         let mut pending = Some(first);
         for (index, pair) in pairs.iter().enumerate() {
             let f = match pending.take() {
@@ -424,6 +503,35 @@ pub fn run_bag(
                     f.log_time,
                     &occupancy_grid(grid_header.clone(), &layers.grid, costs),
                 )?;
+            }
+            if let Some(g) = &layers.world {
+                let frame_id = opts.world_frame.clone().unwrap_or_default();
+                let ch = match map_channel {
+                    Some(ch) => ch,
+                    None => {
+                        let ch =
+                            w.add_topic::<OccupancyGrid>(WORLD_MAP_TOPIC, Durability::Volatile)?;
+                        map_channel = Some(ch);
+                        topics.push(WORLD_MAP_TOPIC.to_string());
+                        ch
+                    }
+                };
+                if g.costs.len() != g.cells_x as usize * g.cells_y as usize {
+                    return Err(BagError::new(
+                        BagErrorKind::Process,
+                        format!(
+                            "frame {index}: world map has {} cells for {}x{}",
+                            g.costs.len(),
+                            g.cells_x,
+                            g.cells_y
+                        ),
+                    ));
+                }
+                let header = Header {
+                    stamp: f.header.stamp,
+                    frame_id,
+                };
+                w.write(ch, f.log_time, &world_occupancy_grid(header, g))?;
             }
             for o in layers.overlays {
                 let topic = format!("/regolith/{}", o.name);

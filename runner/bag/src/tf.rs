@@ -78,6 +78,17 @@ impl TfBuffer {
 
     /// `frame` -> `base_link` at `at_ns`, or a sentence saying which link is missing.
     pub fn lookup(&self, frame: &str, at_ns: u64) -> Result<RigidTransform, String> {
+        self.lookup_to(frame, BASE_LINK, at_ns)
+    }
+
+    /// `frame` -> `target` at `at_ns` (points of `frame` in `target`), walking from `frame`
+    /// up its parents until `target`; or a sentence saying which link is missing.
+    pub fn lookup_to(
+        &self,
+        frame: &str,
+        target: &str,
+        at_ns: u64,
+    ) -> Result<RigidTransform, String> {
         let mut total = RigidTransform {
             rotation: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
             translation_m: [0.0; 3],
@@ -85,12 +96,12 @@ impl TfBuffer {
         let mut current = frame.trim_start_matches('/').to_string();
         let mut chain = vec![current.clone()];
         for _ in 0..MAX_CHAIN {
-            if current == BASE_LINK {
+            if current == target {
                 return Ok(total);
             }
             let Some(link) = self.link(&current, at_ns) else {
                 return Err(format!(
-                    "no transform from '{current}' towards {BASE_LINK} in /tf_static or /tf \
+                    "no transform from '{current}' towards {target} in /tf_static or /tf \
                      (chain so far: {})",
                     chain.join(" -> ")
                 ));

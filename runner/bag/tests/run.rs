@@ -183,6 +183,7 @@ fn frame_fn(
                 height: 1,
                 rgb: vec![f.rgb[0]; 6],
             }],
+            world: None,
         })
     }
 }

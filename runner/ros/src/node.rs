@@ -248,6 +248,7 @@ fn decode(
         rgb: rgb_px,
         depth_mm: depth_px,
         camera,
+        world_pose: None,
     })
 }
 
