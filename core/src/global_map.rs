@@ -172,6 +172,14 @@ pub struct GlobalMap<'a> {
     hold: &'a mut [u8],
 }
 
+/// The configuration is valid and both buffers have one element per cell.
+fn check_storage(config: &GlobalMapConfig, costs: &[Cost], hold: &[u8]) -> Result<(), MapError> {
+    config.validate()?;
+    check_len(BufferKind::Cells, config.cells(), costs.len())?;
+    check_len(BufferKind::Scratch, config.cells(), hold.len())?;
+    Ok(())
+}
+
 impl<'a> GlobalMap<'a> {
     /// A map of unknown cells over `costs` and `hold` (each [`GlobalMapConfig::cells`] long).
     pub fn new(
@@ -179,9 +187,7 @@ impl<'a> GlobalMap<'a> {
         costs: &'a mut [Cost],
         hold: &'a mut [u8],
     ) -> Result<Self, MapError> {
-        config.validate()?;
-        check_len(BufferKind::Cells, config.cells(), costs.len())?;
-        check_len(BufferKind::Scratch, config.cells(), hold.len())?;
+        check_storage(&config, costs, hold)?;
         costs.fill(Cost::UNKNOWN);
         hold.fill(0);
         Ok(GlobalMap {
@@ -200,9 +206,7 @@ impl<'a> GlobalMap<'a> {
         costs: &'a mut [Cost],
         hold: &'a mut [u8],
     ) -> Result<Self, MapError> {
-        config.validate()?;
-        check_len(BufferKind::Cells, config.cells(), costs.len())?;
-        check_len(BufferKind::Scratch, config.cells(), hold.len())?;
+        check_storage(&config, costs, hold)?;
         if let Some(i) = costs
             .iter()
             .position(|c| !c.is_known() && *c != Cost::UNKNOWN)

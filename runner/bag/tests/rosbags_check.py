@@ -212,18 +212,22 @@ def check_layer(msgs, layers, name):
         check(cols.size > 0 and cols.min() >= 50, 'known cells are ahead of base_link (+x)')
 
 
+# What `regolith sim-bag` (and `regolith sim --record`) write for the camera.
+SIM_CAMERA_TOPICS = {
+    '/camera/color/image_raw': 'sensor_msgs/msg/Image',
+    '/camera/depth/image_raw': 'sensor_msgs/msg/Image',
+    '/camera/color/camera_info': 'sensor_msgs/msg/CameraInfo',
+    '/tf': 'tf2_msgs/msg/TFMessage',
+    '/tf_static': 'tf2_msgs/msg/TFMessage',
+}
+
+
 def part_b(regolith, work):
     out = work / 'sim.mcap'
     subprocess.run([regolith, 'sim-bag', '--out', str(out), '--frames', '3', '--render-size', '256',
                     '--working-size', '256'], check=True)
     msgs = read_all(out)
-    expect = {
-        '/camera/color/image_raw': 'sensor_msgs/msg/Image',
-        '/camera/depth/image_raw': 'sensor_msgs/msg/Image',
-        '/camera/color/camera_info': 'sensor_msgs/msg/CameraInfo',
-        '/tf': 'tf2_msgs/msg/TFMessage',
-        '/tf_static': 'tf2_msgs/msg/TFMessage',
-    }
+    expect = dict(SIM_CAMERA_TOPICS)
     check({t: m[0][1] for t, m in msgs.items()} == expect, f'sim-bag topics {sorted(msgs)}')
     rgb = [m for _, _, m in msgs.get('/camera/color/image_raw', [])]
     depth = [m for _, _, m in msgs.get('/camera/depth/image_raw', [])]
@@ -255,12 +259,8 @@ def part_c(regolith, work):
                     '--record', '--out', str(out)], check=True)
     frames = json.load(open(out / 'scenes' / 'scene_00000.json'))['frames']
     msgs = read_all(out / 'bags' / 'scene_00000.mcap')
-    expect = {
-        '/camera/color/image_raw': 'sensor_msgs/msg/Image',
-        '/camera/depth/image_raw': 'sensor_msgs/msg/Image',
-        '/camera/color/camera_info': 'sensor_msgs/msg/CameraInfo',
-        '/tf': 'tf2_msgs/msg/TFMessage',
-        '/tf_static': 'tf2_msgs/msg/TFMessage',
+    expect = dict(SIM_CAMERA_TOPICS)
+    expect |= {
         '/regolith/hybrid_grid': 'nav_msgs/msg/OccupancyGrid',
         '/regolith/map': 'nav_msgs/msg/OccupancyGrid',
         '/regolith/plan': 'nav_msgs/msg/Path',
