@@ -14,6 +14,9 @@ use regolith_closed_loop::scenario::draw;
 use regolith_closed_loop::summary::{scene_json, summary};
 use regolith_core::cost::Cost;
 use regolith_core::global_map::GlobalMap;
+use regolith_core::grid::{
+    aggregate_iter, grid_scratch_len, Aggregation, CellAccumulator, GridConfig,
+};
 use regolith_core::pipeline::GridLayer;
 use regolith_core::planner::PlannerConfig;
 use regolith_core::source_veto::{apply_veto, Veto};
@@ -115,6 +118,11 @@ pub struct SimArgs {
     /// reaches T cost at least F (default 1.0: forbidden) whatever the fused cost; `off`.
     #[arg(long, default_value = "off", value_parser = parse_veto)]
     pub veto_geometry: VetoArg,
+    /// Class veto (hybrid and appearance modes), `CLASS:CONF:SHARE` (e.g. `sand:0.8:0.5`):
+    /// cells where at least SHARE of the pixels are that semantic class (soil, bedrock, sand,
+    /// big_rock) with confidence at least CONF are forbidden; `off`.
+    #[arg(long, default_value = "off", value_parser = parse_class_veto)]
+    pub veto_class: ClassVeto,
     /// Record each traverse as a rosbag2 (MCAP) bag, DIR/bags/scene_NNNNN.mcap: the camera
     /// frames (replayable by `regolith bag`), the grid folded in, the world map and the plan
     /// per step.
@@ -163,6 +171,80 @@ fn parse_veto(s: &str) -> Result<VetoArg, String> {
         None => (q(s)?, Cost::ONE),
     };
     Veto::new(t, f).map(|v| VetoArg(Some(v))).ok_or_else(bad)
+}
+
+/// A class-share veto, or none.
+#[derive(Clone, Copy, Debug)]
+pub struct ClassVeto(Option<(u8, u16, Veto)>);
+
+impl ClassVeto {
+    fn json(self) -> Value {
+        match self.0 {
+            Some((class, conf, v)) => serde_json::json!({
+                "class": CLASS_NAMES[class as usize],
+                "confidence": conf as f64 / 32768.0,
+                "share": v.threshold().0 as f64 / 32768.0,
+            }),
+            None => Value::Null,
+        }
+    }
+}
+
+const CLASS_NAMES: [&str; 4] = ["soil", "bedrock", "sand", "big_rock"];
+
+fn parse_class_veto(s: &str) -> Result<ClassVeto, String> {
+    if s == "off" {
+        return Ok(ClassVeto(None));
+    }
+    let bad = || {
+        format!("{s}: expected off or CLASS:CONF:SHARE (CLASS one of {CLASS_NAMES:?}, CONF and SHARE in (0, 1])")
+    };
+    let parts: Vec<&str> = s.split(':').collect();
+    let [class, conf, share] = parts[..] else {
+        return Err(bad());
+    };
+    let class = CLASS_NAMES
+        .iter()
+        .position(|&c| c == class)
+        .ok_or_else(bad)? as u8;
+    let q = |t: &str| -> Result<Cost, String> {
+        let v: f64 = t.parse().map_err(|_| bad())?;
+        if v > 0.0 && v <= 1.0 {
+            Ok(Cost((v * 32768.0).round().max(1.0) as u16))
+        } else {
+            Err(bad())
+        }
+    };
+    let (conf, share) = (q(conf)?, q(share)?);
+    let v = Veto::lethal(share).ok_or_else(bad)?;
+    Ok(ClassVeto(Some((class, conf.0, v))))
+}
+
+/// Per cell of the last frame, the share of its pixels that are `class` with confidence at
+/// least `conf` (Q15), by the core's mean aggregation of a 0 / 1 per-pixel value.
+fn class_share(
+    run: &HybridRun<'_>,
+    grid: &GridConfig,
+    class: u8,
+    conf: u16,
+) -> Result<Vec<Cost>, String> {
+    let (labels, _, confidence, _) = run.heads();
+    let grid = GridConfig {
+        aggregation: Aggregation::Mean,
+        ..*grid
+    };
+    let mut acc = vec![CellAccumulator::default(); grid_scratch_len(&grid)];
+    let mut out = vec![Cost::UNKNOWN; grid.cells()];
+    let hit = labels.iter().zip(confidence).map(|(&l, &c)| {
+        if l == class && c >= conf {
+            Cost::ONE
+        } else {
+            Cost::ZERO
+        }
+    });
+    aggregate_iter(&grid, &run.pixel_cells, hit, &mut acc, &mut out)
+        .map_err(|e| format!("class share: {e:?}"))?;
+    Ok(out)
 }
 
 fn parse_shard(s: &str) -> Result<(usize, usize), String> {
@@ -339,6 +421,12 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
                 for &(l, t) in &vetoes {
                     apply_veto(&mut out, r.grid(l), t).map_err(|e| format!("veto: {e:?}"))?;
                 }
+                if let (Some((class, conf, v)), true) =
+                    (args.veto_class.0, args.mode != Mode::Geometry)
+                {
+                    let share = class_share(r, &grid, class, conf)?;
+                    apply_veto(&mut out, &share, v).map_err(|e| format!("veto: {e:?}"))?;
+                }
                 Ok(out)
             };
             let mut observe = |r: &StepRecord<'_>| -> Result<(), String> {
@@ -392,6 +480,7 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
             "inflation_m": args.inflation, "hold_frames": args.hold_frames,
             "render_size": args.render_size, "step_m": cfg.step_m,
             "veto_semantic": args.veto_semantic.json(), "veto_geometry": args.veto_geometry.json(),
+            "veto_class": args.veto_class.json(),
         });
         v["calibration"] = histograms;
         write_json(&scenes_dir.join(format!("scene_{scene:05}.json")), &v)?;
