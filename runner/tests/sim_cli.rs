@@ -122,27 +122,55 @@ fn vetoes_are_recorded_checked_and_calibration_counts_the_seen_cells() {
             .unwrap();
         assert!(!st.success(), "--veto-semantic {bad} was accepted");
     }
+    for bad in [
+        "sand",
+        "sand:0.8",
+        "mud:0.8:0.5",
+        "sand:0:0.5",
+        "sand:0.8:1.5",
+        "sand:0.8:0.5:1",
+    ] {
+        let st = Command::new(env!("CARGO_BIN_EXE_regolith"))
+            .args([
+                "sim",
+                "--scenes",
+                "1",
+                "--quiet",
+                "--veto-class",
+                bad,
+                "--out",
+            ])
+            .arg(dir.join("bad"))
+            .status()
+            .unwrap();
+        assert!(!st.success(), "--veto-class {bad} was accepted");
+    }
     let out = dir.join("veto");
     sim(
         &out,
         &[
             "--no-pictures",
             "--veto-semantic",
-            "0.5",
+            "0.5:0.85",
             "--veto-geometry",
             "0.75",
+            "--veto-class",
+            "sand:0.8:0.5",
         ],
     );
     let s = read(&out.join("summary.json"));
     let (vs, vg) = (&s["config"]["veto_semantic"], &s["config"]["veto_geometry"]);
+    // Recorded as the Q15 values used: 0.85 is 27853 / 32768.
     assert_eq!(
         (&vs["threshold"], &vs["floor"]),
-        (&json!(0.5), &json!(0.85))
+        (&json!(0.5), &json!(27853.0 / 32768.0))
     );
     assert_eq!(
         (&vg["threshold"], &vg["floor"]),
         (&json!(0.75), &json!(1.0))
     );
+    let vc = &s["config"]["veto_class"];
+    assert_eq!((&vc["class"], &vc["share"]), (&json!("sand"), &json!(0.5)));
     // Every layer's world map saw cells; c_sem, c_rough and c_A are known wherever a pixel
     // lands, c_G only where a normal is known too.
     let cells = |layer: &str| -> u64 {
