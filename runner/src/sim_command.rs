@@ -120,8 +120,9 @@ pub struct SimArgs {
     pub veto_geometry: VetoArg,
     /// Class veto (hybrid and appearance modes), `CLASS:CONF:SHARE` (e.g. `sand:0.8:0.5`):
     /// cells where at least SHARE of the pixels are that semantic class (soil, bedrock, sand,
-    /// big_rock) with confidence at least CONF are forbidden; `off`.
-    #[arg(long, default_value = "off", value_parser = parse_class_veto)]
+    /// big_rock) with confidence at least CONF are forbidden; `off`. The default was chosen
+    /// by the 50-scene measurement (README "Closed loop (measured)").
+    #[arg(long, default_value = "sand:0.8:0.5", value_parser = parse_class_veto)]
     pub veto_class: ClassVeto,
     /// Record each traverse as a rosbag2 (MCAP) bag, DIR/bags/scene_NNNNN.mcap: the camera
     /// frames (replayable by `regolith bag`), the grid folded in, the world map and the plan
