@@ -106,21 +106,16 @@ fn sim_writes_consistent_results_and_shards_merge_to_the_same_summary() {
 fn vetoes_are_recorded_checked_and_calibration_counts_the_seen_cells() {
     let dir = std::env::temp_dir().join(format!("regolith-sim-veto-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    for bad in ["0", "1.5", "-0.2", "NaN", "x", "0.5:0", "0.5:2", "0.5:"] {
+    let refused = |flag: &str, bad: &str| {
         let st = Command::new(env!("CARGO_BIN_EXE_regolith"))
-            .args([
-                "sim",
-                "--scenes",
-                "1",
-                "--quiet",
-                "--veto-semantic",
-                bad,
-                "--out",
-            ])
+            .args(["sim", "--scenes", "1", "--quiet", flag, bad, "--out"])
             .arg(dir.join("bad"))
             .status()
             .unwrap();
-        assert!(!st.success(), "--veto-semantic {bad} was accepted");
+        assert!(!st.success(), "{flag} {bad} was accepted");
+    };
+    for bad in ["0", "1.5", "-0.2", "NaN", "x", "0.5:0", "0.5:2", "0.5:"] {
+        refused("--veto-semantic", bad);
     }
     for bad in [
         "sand",
@@ -130,20 +125,7 @@ fn vetoes_are_recorded_checked_and_calibration_counts_the_seen_cells() {
         "sand:0.8:1.5",
         "sand:0.8:0.5:1",
     ] {
-        let st = Command::new(env!("CARGO_BIN_EXE_regolith"))
-            .args([
-                "sim",
-                "--scenes",
-                "1",
-                "--quiet",
-                "--veto-class",
-                bad,
-                "--out",
-            ])
-            .arg(dir.join("bad"))
-            .status()
-            .unwrap();
-        assert!(!st.success(), "--veto-class {bad} was accepted");
+        refused("--veto-class", bad);
     }
     let out = dir.join("veto");
     sim(
