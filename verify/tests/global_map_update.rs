@@ -213,7 +213,6 @@ fn a_resumed_map_keeps_its_cells_and_hold_and_continues_the_rule() {
     assert_eq!(map.costs()[cell], Cost(30000)); // the hold survived the resume
     map.update(&g, &[Cost(1000)], &pose).unwrap();
     assert_eq!(map.costs()[cell], Cost(1000));
-    drop(map);
     // Hold counts above the configuration's are capped; invalid stored costs refused.
     hold[cell] = 200;
     costs[cell] = Cost(30000);
@@ -221,7 +220,6 @@ fn a_resumed_map_keeps_its_cells_and_hold_and_continues_the_rule() {
     map.update(&g, &[Cost(1000)], &pose).unwrap();
     map.update(&g, &[Cost(1000)], &pose).unwrap();
     assert_eq!(map.costs()[cell], Cost(1000));
-    drop(map);
     costs[7] = Cost(40000);
     assert_eq!(
         GlobalMap::resume(cfg, &mut costs, &mut hold).unwrap_err(),
