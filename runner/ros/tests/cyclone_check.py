@@ -241,7 +241,9 @@ def run_checks(node, log_path, rgb, depth, w, h, cam, cfg, expected, camera_writ
             end = time.monotonic() + 4
             while time.monotonic() < end and left() > 0:
                 collect()
-                if all(stamp in received[l] for l in LAYERS):
+                # Every topic read (the overlays too, when the node publishes them: they
+                # go out after the grids, and the last frame's were once missed).
+                if all(stamp in received[l] for l in received):
                     return time.monotonic() - t0
                 time.sleep(0.005)
         check(False, f'grids for frame stamp {stamp} ({kw})')
