@@ -140,14 +140,18 @@ impl WorldMap {
         GlobalMap::resume(self.config, &mut self.costs, &mut self.hold)
             .and_then(|mut map| map.update(grid, &local, &pose2(pose)))
             .map_err(|e| format!("world map update: {e:?}"))?;
-        let c = &self.config;
-        Ok(WorldGrid {
-            cells_x: c.cells_x as u32,
-            cells_y: c.cells_y as u32,
-            resolution_m: c.resolution_mm as f64 / 1000.0,
-            origin_m: [c.origin_x_mm as f64 / 1000.0, c.origin_y_mm as f64 / 1000.0],
-            costs: self.costs.iter().map(|c| c.0).collect(),
-        })
+        Ok(world_grid(&self.config, &self.costs))
+    }
+}
+
+/// The bag form of a core world map.
+pub fn world_grid(c: &GlobalMapConfig, costs: &[Cost]) -> WorldGrid {
+    WorldGrid {
+        cells_x: c.cells_x as u32,
+        cells_y: c.cells_y as u32,
+        resolution_m: c.resolution_mm as f64 / 1000.0,
+        origin_m: [c.origin_x_mm as f64 / 1000.0, c.origin_y_mm as f64 / 1000.0],
+        costs: costs.iter().map(|c| c.0).collect(),
     }
 }
 

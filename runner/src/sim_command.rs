@@ -153,20 +153,20 @@ impl VetoArg {
     }
 }
 
+/// A cost in `[0, 1]` as Q15 (rounded), `None` outside (NaN included).
+fn cost_of(v: f64) -> Option<Cost> {
+    (0.0..=1.0)
+        .contains(&v)
+        .then(|| Cost((v * 32768.0).round() as u16))
+}
+
 /// `off`, `T` (a lethal veto at T) or `T:F` (cost floor F at T), both in (0, 1].
 fn parse_veto(s: &str) -> Result<VetoArg, String> {
     if s == "off" {
         return Ok(VetoArg(None));
     }
     let bad = || format!("{s}: expected off, T or T:F with T and F costs in (0, 1]");
-    let q = |t: &str| -> Result<Cost, String> {
-        let v: f64 = t.parse().map_err(|_| bad())?;
-        if (0.0..=1.0).contains(&v) {
-            Ok(Cost((v * 32768.0).round() as u16))
-        } else {
-            Err(bad())
-        }
-    };
+    let q = |t: &str| t.parse().ok().and_then(cost_of).ok_or_else(bad);
     let (t, f) = match s.split_once(':') {
         Some((t, f)) => (q(t)?, q(f)?),
         None => (q(s)?, Cost::ONE),
@@ -208,13 +208,14 @@ fn parse_class_veto(s: &str) -> Result<ClassVeto, String> {
         .iter()
         .position(|&c| c == class)
         .ok_or_else(bad)? as u8;
-    let q = |t: &str| -> Result<Cost, String> {
-        let v: f64 = t.parse().map_err(|_| bad())?;
-        if v > 0.0 && v <= 1.0 {
-            Ok(Cost((v * 32768.0).round().max(1.0) as u16))
-        } else {
-            Err(bad())
-        }
+    // Positive values round up to at least one Q15 step.
+    let q = |t: &str| {
+        t.parse::<f64>()
+            .ok()
+            .filter(|&v| v > 0.0)
+            .and_then(cost_of)
+            .map(|c| Cost(c.0.max(1)))
+            .ok_or_else(bad)
     };
     let (conf, share) = (q(conf)?, q(share)?);
     let v = Veto::lethal(share).ok_or_else(bad)?;
@@ -296,13 +297,8 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
         }
         None => PipelineSettings::DEFAULT,
     };
-    let q15 = |name: &str, v: f64| -> Result<Cost, String> {
-        if (0.0..=1.0).contains(&v) {
-            Ok(Cost((v * 32768.0).round() as u16))
-        } else {
-            Err(format!("--{name} {v} is outside [0, 1]"))
-        }
-    };
+    let q15 =
+        |name: &str, v: f64| cost_of(v).ok_or_else(|| format!("--{name} {v} is outside [0, 1]"));
     if !(0.0..=255.0).contains(&args.cost_weight) {
         return Err(format!(
             "--cost-weight {} is outside [0, 255]",

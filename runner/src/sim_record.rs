@@ -10,17 +10,17 @@
 //!   simulator's world frame), and `/regolith/plan`: the plan made then, nav_msgs/Path in
 //!   `odom` (empty when there was none).
 
+use crate::bag_command::world_grid;
 use crate::sim_bag::{time, CameraChannels, ODOM, START_NS};
 use regolith_bag::messages::geometry_msgs::{Point, Pose, PoseStamped, Quaternion};
-use regolith_bag::messages::nav_msgs::{MapMetaData, OccupancyGrid, Path};
+use regolith_bag::messages::nav_msgs::{OccupancyGrid, Path};
 use regolith_bag::messages::std_msgs::Header;
 use regolith_bag::qos::Durability;
-use regolith_bag::run::occupancy_value;
+use regolith_bag::run::world_occupancy_grid;
 use regolith_bag::tf::BASE_LINK;
 use regolith_bag::write::{BagWriter, Channel};
 use regolith_bag::{occupancy_grid, BagError, BagErrorKind, GridShape};
 use regolith_closed_loop::drive::StepRecord;
-use regolith_core::cost::Cost;
 use regolith_core::global_map::GlobalMapConfig;
 use regolith_core::grid::GridConfig;
 use regolith_sim::traverse::TraverseFrame;
@@ -106,24 +106,7 @@ impl<'w, W: Write + Seek> SimRecording<'w, W> {
         let raw: Vec<u16> = r.local.iter().map(|c| c.0).collect();
         let local = occupancy_grid(header(BASE_LINK), &shape, &raw);
         let m = &self.world;
-        let map = OccupancyGrid {
-            header: header(ODOM),
-            info: MapMetaData {
-                map_load_time: Default::default(),
-                resolution: m.resolution_mm as f32 / 1000.0,
-                width: m.cells_x as u32,
-                height: m.cells_y as u32,
-                origin: Pose {
-                    position: Point {
-                        x: m.origin_x_mm as f64 / 1000.0,
-                        y: m.origin_y_mm as f64 / 1000.0,
-                        z: 0.0,
-                    },
-                    orientation: Quaternion::IDENTITY,
-                },
-            },
-            data: r.map.iter().map(|c: &Cost| occupancy_value(c.0)).collect(),
-        };
+        let map = world_occupancy_grid(header(ODOM), &world_grid(m, r.map));
         let poses = r
             .plan
             .iter()
