@@ -82,6 +82,11 @@ pub struct SimArgs {
     #[arg(long, default_value_t = 1024,
           value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(256..=4096))]
     pub render_size: usize,
+    /// Mast camera tilt below the horizon, degrees (the training set spans 20-35; the image's
+    /// lower edge meets flat ground 1.65 m ahead at 25, 1.15 m at 35).
+    #[arg(long, default_value_t = 25.0,
+          value_parser = parse_tilt)]
+    pub tilt: f64,
     /// Start-goal distance range, metres.
     #[arg(long, default_value_t = 20.0)]
     pub min_distance: f64,
@@ -124,6 +129,11 @@ pub struct SimArgs {
     /// by the 50-scene measurement (README "Closed loop (measured)").
     #[arg(long, default_value = "sand:0.8:0.5", value_parser = parse_class_veto)]
     pub veto_class: ClassVeto,
+    /// Labels the class veto reads: `model` (the semantic head) or `truth` (the simulator's
+    /// labels, confidence 1: an upper bound on what a better segmentation would give; an
+    /// ablation, not a perception mode).
+    #[arg(long, value_enum, default_value_t = VetoLabels::Model)]
+    pub veto_labels: VetoLabels,
     /// Record each traverse as a rosbag2 (MCAP) bag, DIR/bags/scene_NNNNN.mcap: the camera
     /// frames (replayable by `regolith bag`), the grid folded in, the world map and the plan
     /// per step.
@@ -135,6 +145,15 @@ pub struct SimArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+}
+
+/// Where the class veto's labels come from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum VetoLabels {
+    /// The semantic head.
+    Model,
+    /// The simulator's ground truth.
+    Truth,
 }
 
 /// A veto rule, or none.
@@ -223,12 +242,13 @@ fn parse_class_veto(s: &str) -> Result<ClassVeto, String> {
 }
 
 /// Per cell of the last frame, the share of its pixels that are `class` with confidence at
-/// least `conf` (Q15), by the core's mean aggregation of a 0 / 1 per-pixel value.
+/// least `conf` (Q15), by the core's mean aggregation of a 0 / 1 per-pixel value. With
+/// `truth` the simulator's labels stand in for the head's (confidence 1).
 fn class_share(
     run: &HybridRun<'_>,
     grid: &GridConfig,
-    class: u8,
-    conf: u16,
+    (class, conf): (u8, u16),
+    truth: Option<&[u8]>,
 ) -> Result<Vec<Cost>, String> {
     let (labels, _, confidence, _) = run.heads();
     let grid = GridConfig {
@@ -237,16 +257,35 @@ fn class_share(
     };
     let mut acc = vec![CellAccumulator::default(); grid_scratch_len(&grid)];
     let mut out = vec![Cost::UNKNOWN; grid.cells()];
-    let hit = labels.iter().zip(confidence).map(|(&l, &c)| {
-        if l == class && c >= conf {
-            Cost::ONE
-        } else {
-            Cost::ZERO
-        }
-    });
-    aggregate_iter(&grid, &run.pixel_cells, hit, &mut acc, &mut out)
-        .map_err(|e| format!("class share: {e:?}"))?;
+    let hit = |yes: bool| if yes { Cost::ONE } else { Cost::ZERO };
+    let done = match truth {
+        Some(t) => aggregate_iter(
+            &grid,
+            &run.pixel_cells,
+            t.iter().map(|&l| hit(l == class)),
+            &mut acc,
+            &mut out,
+        ),
+        None => aggregate_iter(
+            &grid,
+            &run.pixel_cells,
+            labels
+                .iter()
+                .zip(confidence)
+                .map(|(&l, &c)| hit(l == class && c >= conf)),
+            &mut acc,
+            &mut out,
+        ),
+    };
+    done.map_err(|e| format!("class share: {e:?}"))?;
     Ok(out)
+}
+
+fn parse_tilt(s: &str) -> Result<f64, String> {
+    s.parse::<f64>()
+        .ok()
+        .filter(|t| (0.0..=60.0).contains(t))
+        .ok_or_else(|| format!("{s}: expected a tilt in [0, 60] degrees"))
 }
 
 fn parse_shard(s: &str) -> Result<(usize, usize), String> {
@@ -287,6 +326,7 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
     let options = TraverseOptions {
         render_size: args.render_size,
         working_size: 256,
+        tilt_deg: args.tilt,
         ..TraverseOptions::default()
     };
     let settings = match &args.params {
@@ -421,7 +461,9 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
                 if let (Some((class, conf, v)), true) =
                     (args.veto_class.0, args.mode != Mode::Geometry)
                 {
-                    let share = class_share(r, &grid, class, conf)?;
+                    let truth = (args.veto_labels == VetoLabels::Truth)
+                        .then_some(f.frame.semantic.as_slice());
+                    let share = class_share(r, &grid, (class, conf), truth)?;
                     apply_veto(&mut out, &share, v).map_err(|e| format!("veto: {e:?}"))?;
                 }
                 Ok(out)
@@ -475,9 +517,10 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
             "one_sided": format!("{:?}", settings.one_sided),
             "cost_weight": args.cost_weight, "lethal": args.lethal, "unknown_cost": args.unknown_cost,
             "inflation_m": args.inflation, "hold_frames": args.hold_frames,
-            "render_size": args.render_size, "step_m": cfg.step_m,
+            "render_size": args.render_size, "step_m": cfg.step_m, "tilt_deg": args.tilt,
             "veto_semantic": args.veto_semantic.json(), "veto_geometry": args.veto_geometry.json(),
             "veto_class": args.veto_class.json(),
+            "veto_labels": format!("{:?}", args.veto_labels).to_lowercase(),
         });
         v["calibration"] = histograms;
         write_json(&scenes_dir.join(format!("scene_{scene:05}.json")), &v)?;

@@ -118,6 +118,23 @@ pub struct Snapshot {
     pub driven: Vec<(f64, f64)>,
 }
 
+/// One entry into a hazard, with what the rover's map said there when it drove in: the
+/// diagnosis of a failure (never seen, seen as cheap, or mapped as a hazard and cut through).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Entry {
+    /// Step whose drive entered.
+    pub step: usize,
+    /// Where, metres.
+    pub at: (f64, f64),
+    /// What was entered.
+    pub hazard: Hazard,
+    /// The world map's cost of that cell after the step's update ([`Cost::UNKNOWN`] if never
+    /// seen); `None` off the map.
+    pub map_cost: Option<Cost>,
+    /// The rover's distance from the entry when the step's frame was taken, metres.
+    pub range_m: f64,
+}
+
 /// Everything one traverse produced.
 #[derive(Debug, Clone)]
 pub struct Traverse {
@@ -127,6 +144,8 @@ pub struct Traverse {
     pub frames: usize,
     /// Entries into each hazard type, [`Hazard::ALL`] order.
     pub hazard_entries: [u32; 3],
+    /// Every entry, in driving order (as many as `hazard_entries` counts).
+    pub entries: Vec<Entry>,
     /// Positions driven through, start first.
     pub driven: Vec<(f64, f64)>,
     /// Length driven, metres.
@@ -287,6 +306,7 @@ pub fn drive_observed(
     let mut driven = vec![(x, y)];
     let mut driven_m = 0.0;
     let mut entries = [0u32; 3];
+    let mut entry_log = Vec::new();
     let mut inside = truth.hazard_at(x, y);
     let mut snapshots = Vec::new();
     let (mut perception_ms, mut planning_ms) = (0.0, 0.0);
@@ -334,6 +354,7 @@ pub fn drive_observed(
             });
         }
         // Drive step_m along the plan (cell centres after the rover's own cell).
+        let seen_from = (x, y);
         let mut left = cfg.step_m;
         for &c in path.iter().skip(1) {
             let (cx, cy) = cfg.map.cell_centre(c);
@@ -352,6 +373,17 @@ pub fn drive_observed(
                 if let Some(h) = h {
                     if inside != Some(h) {
                         entries[Hazard::ALL.iter().position(|&a| a == h).unwrap_or(0)] += 1;
+                        let (ex, ey) = (x + ux * f, y + uy * f);
+                        let cell = cfg
+                            .map
+                            .cell_at((ex * 1000.0).round() as i64, (ey * 1000.0).round() as i64);
+                        entry_log.push(Entry {
+                            step,
+                            at: (ex, ey),
+                            hazard: h,
+                            map_cost: cell.map(|c| map.costs()[c as usize]),
+                            range_m: (ex - seen_from.0).hypot(ey - seen_from.1),
+                        });
                     }
                 }
                 inside = h;
@@ -376,6 +408,7 @@ pub fn drive_observed(
         end,
         frames,
         hazard_entries: entries,
+        entries: entry_log,
         driven,
         driven_m,
         oracle: oracle_path.0,

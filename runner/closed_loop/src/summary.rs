@@ -23,6 +23,23 @@ pub fn scene_json(
         .zip(t.hazard_entries)
         .map(|(h, n)| (h.name().to_string(), json!(n)))
         .collect();
+    let entries: Vec<Value> = t
+        .entries
+        .iter()
+        .map(|e| {
+            json!({
+                "step": e.step,
+                "at": [e.at.0, e.at.1],
+                "type": e.hazard.name(),
+                "map_cost": match e.map_cost {
+                    Some(c) if c.is_known() => json!(c.0 as f64 / 32768.0),
+                    Some(_) => json!("unknown"),
+                    None => Value::Null,
+                },
+                "range_m": e.range_m,
+            })
+        })
+        .collect();
     json!({
         "scene": scene,
         "scene_seed": scene_seed,
@@ -36,6 +53,7 @@ pub fn scene_json(
         "frames": t.frames,
         "hazard_entries_total": total,
         "hazard_entries": by_type,
+        "entries": entries,
         "driven_m": t.driven_m,
         "oracle_m": t.oracle_m,
         "path_length_ratio_to_oracle": if reached && t.oracle_m > 0.0 { json!(t.driven_m / t.oracle_m) } else { Value::Null },
@@ -106,6 +124,21 @@ pub fn summary(mode: &str, seed: u64, scenes: &[Value]) -> Value {
     for v in &s {
         crate::calibration::add(&mut calibration, &v["calibration"]);
     }
+    // What the map said where the rover entered: never seen, cheap, costly, or a hazard
+    // (then the drive cut a corner or the inflation was too small).
+    let mut by_map = [0u64; 4];
+    for v in &s {
+        let lethal = v["config"]["lethal"].as_f64().unwrap_or(0.9);
+        for e in v["entries"].as_array().into_iter().flatten() {
+            let k = match e["map_cost"].as_f64() {
+                None => 0,
+                Some(c) if c < 0.5 => 1,
+                Some(c) if c < lethal => 2,
+                Some(_) => 3,
+            };
+            by_map[k] += 1;
+        }
+    }
     let rate = |c: usize| if n > 0 { c as f64 / n as f64 } else { 0.0 };
     json!({
         "mode": mode,
@@ -118,6 +151,9 @@ pub fn summary(mode: &str, seed: u64, scenes: &[Value]) -> Value {
         "hazard_entries_total": sum_u(&|v| v["hazard_entries_total"].as_u64().unwrap_or(0)),
         "hazard_entries": by_type,
         "ends": ends,
+        "entries_by_map": {
+            "unknown": by_map[0], "below_0_5": by_map[1], "below_lethal": by_map[2], "lethal": by_map[3],
+        },
         "path_length_ratio_to_oracle": {
             "median": median(ratios.clone()),
             "per_scene": s.iter().map(|v| v["path_length_ratio_to_oracle"].clone()).collect::<Vec<_>>(),
