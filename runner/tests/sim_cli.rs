@@ -64,6 +64,32 @@ fn sim_writes_consistent_results_and_shards_merge_to_the_same_summary() {
         .map(|v| v["hazard_entries_total"].as_u64().unwrap())
         .sum();
     assert_eq!(s["hazard_entries_total"].as_u64().unwrap(), entries);
+    // The entry log holds one record per counted entry, of the counted type, and the
+    // summary's map-state buckets share them out.
+    let by_map = &s["entries_by_map"];
+    let bucketed: u64 = ["unknown", "below_0_5", "below_lethal", "lethal"]
+        .iter()
+        .map(|k| by_map[k].as_u64().unwrap())
+        .sum();
+    assert_eq!(bucketed, entries);
+    for v in per {
+        let log = v["entries"].as_array().unwrap();
+        assert_eq!(
+            log.len() as u64,
+            v["hazard_entries_total"].as_u64().unwrap()
+        );
+        for t in ["big_rock", "sand", "slope"] {
+            let n = log.iter().filter(|e| e["type"] == t).count() as u64;
+            assert_eq!(n, v["hazard_entries"][t].as_u64().unwrap(), "{t}");
+        }
+        for e in log {
+            assert!(e["step"].as_u64().unwrap() <= v["frames"].as_u64().unwrap());
+            assert!(
+                e["range_m"].as_f64().unwrap() <= 1.0 + 1e-6,
+                "beyond one step"
+            );
+        }
+    }
     for v in per {
         let i = v["scene"].as_u64().unwrap();
         assert!(whole.join(format!("pictures/scene_{i:05}.png")).is_file());
@@ -127,6 +153,10 @@ fn vetoes_are_recorded_checked_and_calibration_counts_the_seen_cells() {
     ] {
         refused("--veto-class", bad);
     }
+    refused("--veto-labels", "oracle");
+    for bad in ["-1", "61", "NaN"] {
+        refused("--tilt", bad);
+    }
     let out = dir.join("veto");
     sim(
         &out,
@@ -138,6 +168,10 @@ fn vetoes_are_recorded_checked_and_calibration_counts_the_seen_cells() {
             "0.75",
             "--veto-class",
             "sand:0.8:0.5",
+            "--veto-labels",
+            "truth",
+            "--tilt",
+            "35",
         ],
     );
     let s = read(&out.join("summary.json"));
@@ -153,6 +187,8 @@ fn vetoes_are_recorded_checked_and_calibration_counts_the_seen_cells() {
     );
     let vc = &s["config"]["veto_class"];
     assert_eq!((&vc["class"], &vc["share"]), (&json!("sand"), &json!(0.5)));
+    assert_eq!(s["config"]["veto_labels"], json!("truth"));
+    assert_eq!(s["config"]["tilt_deg"], json!(35.0));
     // Every layer's world map saw cells; c_sem, c_rough and c_A are known wherever a pixel
     // lands, c_G only where a normal is known too.
     let cells = |layer: &str| -> u64 {

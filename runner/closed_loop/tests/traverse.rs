@@ -192,3 +192,31 @@ fn the_summary_is_the_same_for_any_split_of_the_scenes() {
         reached as f64 / 4.0
     );
 }
+
+#[test]
+fn a_blind_rover_enters_the_wall_and_the_log_says_the_map_never_saw_it() {
+    let truth = Field {
+        wall: true,
+        gap: (99.0, 99.0),
+    };
+    let cfg = LoopConfig::for_bounds(truth.bounds());
+    // Sees nothing: every cell stays unknown, which the planner may cross at its cost.
+    let mut blind = |_: usize, _| Ok(vec![Cost::UNKNOWN; cfg.grid.cells()]);
+    let t = drive(&truth, &cfg, &ACROSS, (Vec::new(), 0.0), &[], &mut blind).unwrap();
+    assert_eq!(t.end, EndReason::Goal);
+    // Straight through the 0.4 m wall: one rock entry, on the wall, logged as unseen.
+    assert_eq!(t.hazard_entries, [1, 0, 0]);
+    assert_eq!(t.entries.len(), 1);
+    let e = t.entries[0];
+    assert_eq!(e.hazard, Hazard::BigRock);
+    assert!((0.0..0.4).contains(&e.at.0) && e.at.1.abs() < 0.2, "{e:?}");
+    assert_eq!(e.map_cost, Some(Cost::UNKNOWN));
+    assert!(e.range_m <= cfg.step_m + 1e-9);
+    // The scene file carries the log.
+    let v = scene_json(0, 0, "hybrid", &ACROSS, &t, 0.0);
+    assert_eq!(v["entries"][0]["type"], "big_rock");
+    assert_eq!(v["entries"][0]["map_cost"], "unknown");
+    // The perfect sensor of the other tests enters nothing, so it logs nothing.
+    let seen = run(&truth, &ACROSS);
+    assert!(seen.entries.is_empty());
+}
