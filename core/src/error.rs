@@ -113,6 +113,13 @@ pub enum ConfigError {
     Downscale(Bound),
     /// The hybrid pipeline's CRC re-check period is zero.
     Integrity(Bound),
+    /// The class veto's class is not a class of the semantic table.
+    ClassVeto {
+        /// The veto's class.
+        class: u8,
+        /// Classes of the semantic table.
+        classes: u16,
+    },
     /// The downscale factor does not divide the image size.
     DownscaleDivides {
         /// The factor.
@@ -255,6 +262,10 @@ impl core::fmt::Display for ConfigError {
             ConfigError::Activation { min, max } => write!(
                 f,
                 "activation range [{min}, {max}]: need -128 <= min <= max <= 127"
+            ),
+            ConfigError::ClassVeto { class, classes } => write!(
+                f,
+                "class veto class {class} is not one of the semantic table's {classes} classes"
             ),
             ConfigError::KernelSize(k) => write!(
                 f,

@@ -30,6 +30,7 @@ pub mod appearance_cost;
 pub mod backproject;
 pub mod camera;
 pub mod checksum;
+pub mod class_veto;
 pub mod cost;
 pub mod crc32;
 pub mod downscale;

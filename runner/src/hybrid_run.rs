@@ -25,6 +25,7 @@ pub struct HybridRun<'m> {
     /// Points in `base_link` of the last frame.
     pub points: Vec<Point>,
     cells: Vec<CellAccumulator>,
+    shares: Vec<Cost>,
     /// Semantic class then roughness level per pixel.
     pub labels: Vec<u8>,
     /// Q15 confidences, same layout.
@@ -62,6 +63,7 @@ impl<'m> HybridRun<'m> {
             moments: vec![WindowMoments::ZERO; s.moments],
             points: vec![Point::INVALID; s.points],
             cells: vec![CellAccumulator::default(); s.accumulators],
+            shares: vec![Cost::UNKNOWN; s.shares],
             labels: vec![0; s.labels],
             confidence: vec![0; s.labels],
             pixel_slope_cost: vec![Cost::UNKNOWN; s.pixel_layers],
@@ -80,6 +82,7 @@ impl<'m> HybridRun<'m> {
                 moments: &mut self.moments,
                 points: &mut self.points,
                 cells: &mut self.cells,
+                shares: &mut self.shares,
             },
             Outputs {
                 labels: &mut self.labels,

@@ -138,6 +138,7 @@ fn frame(n: usize) -> Result<String, String> {
     let mut moments = vec![WindowMoments::ZERO; s.moments];
     let mut points = vec![Point::INVALID; s.points];
     let mut acc = vec![CellAccumulator::default(); s.accumulators];
+    let mut shares = vec![Cost::UNKNOWN; s.shares];
     let mut labels = vec![0u8; s.labels];
     let mut confidence = vec![0u16; s.labels];
     let mut slope_cost = vec![Cost::ZERO; s.pixel_layers];
@@ -155,6 +156,7 @@ fn frame(n: usize) -> Result<String, String> {
                 moments: &mut moments,
                 points: &mut points,
                 cells: &mut acc,
+                shares: &mut shares,
             },
             &mut Outputs {
                 labels: &mut labels,

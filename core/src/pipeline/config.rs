@@ -3,6 +3,7 @@
 use super::error::{Mismatch, ModelSlot, PipelineError};
 use super::memory::Sizes;
 use crate::appearance_cost::ReductionTable;
+use crate::class_veto::ClassVeto;
 use crate::error::{Bound, ConfigError, Error};
 use crate::fusion::{UnknownPolicy, Weights};
 use crate::geometry::GeometryConfig;
@@ -58,11 +59,14 @@ pub struct PipelineConfig<'m> {
     pub models: Models<'m>,
     /// Re-check the blobs' CRC every this many frames, `1..`.
     pub integrity_period: u32,
+    /// Forbid cells of the appearance and hybrid maps by the semantic head's class and
+    /// confidence ([`crate::class_veto`]); `None` (the default) is the paper's map.
+    pub class_veto: Option<ClassVeto>,
 }
 
 impl<'m> PipelineConfig<'m> {
     /// The paper's defaults (Tables 1-2, the weights above, strict one-sided rule, CRC every
-    /// frame) around a geometry configuration and the models.
+    /// frame, no class veto) around a geometry configuration and the models.
     pub fn new(geometry: GeometryConfig, models: Models<'m>) -> Self {
         PipelineConfig {
             geometry,
@@ -73,6 +77,7 @@ impl<'m> PipelineConfig<'m> {
             one_sided: UnknownPolicy::Strict,
             models,
             integrity_period: INTEGRITY_PERIOD,
+            class_veto: None,
         }
     }
 }
@@ -103,6 +108,7 @@ pub struct Pipeline<'m> {
     pub(super) one_sided: UnknownPolicy,
     pub(super) nets: Nets<'m>,
     pub(super) integrity_period: u32,
+    pub(super) class_veto: Option<ClassVeto>,
     /// Frames until the next CRC check (0: check on the next frame).
     pub(super) until_check: u32,
     pub(super) sizes: Sizes,
@@ -116,6 +122,16 @@ impl<'m> Pipeline<'m> {
         if config.integrity_period == 0 {
             let b = Bound::new("integrity period (frames)", 0.0, 1.0, u32::MAX as f64);
             return Err(Error::Config(ConfigError::Integrity(b)).into());
+        }
+        if let Some(v) = config.class_veto {
+            let classes = config.semantic.classes();
+            if v.class() as usize >= classes {
+                let e = ConfigError::ClassVeto {
+                    class: v.class(),
+                    classes: classes as u16,
+                };
+                return Err(Error::Config(e).into());
+            }
         }
         let w = config.geometry.camera.intrinsics.width;
         let h = config.geometry.camera.intrinsics.height;
@@ -190,6 +206,7 @@ impl<'m> Pipeline<'m> {
             one_sided: config.one_sided,
             nets,
             integrity_period: config.integrity_period,
+            class_veto: config.class_veto,
             until_check: 0,
             sizes,
         })
@@ -198,6 +215,11 @@ impl<'m> Pipeline<'m> {
     /// Element counts of every buffer [`Pipeline::process`] takes.
     pub fn sizes(&self) -> Sizes {
         self.sizes
+    }
+
+    /// The class veto, if any.
+    pub fn class_veto(&self) -> Option<ClassVeto> {
+        self.class_veto
     }
 
     /// The geometry configuration (camera, grid, ...).

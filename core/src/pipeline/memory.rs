@@ -28,6 +28,9 @@ pub struct Sizes {
     pub points: usize,
     /// `Scratch::cells` ([`CellAccumulator`]): one per cell.
     pub accumulators: usize,
+    /// `Scratch::shares` ([`Cost`]): one per cell (the class veto's share; needed even when
+    /// no veto is configured, so the buffers do not depend on the configuration).
+    pub shares: usize,
     /// `Outputs::labels` (`u8`) and `Outputs::confidence` (`u16`): two per pixel.
     pub labels: usize,
     /// `Outputs::pixel_slope_cost` ([`Cost`]) and `Outputs::pixel_cells` (`u32`).
@@ -61,6 +64,7 @@ impl Sizes {
             moments: normals_scratch_len(g.camera.intrinsics.width as usize, &g.normals),
             points: pixels,
             accumulators: grid_scratch_len(&g.grid),
+            shares: cells,
             labels: times(pixels, 2, "pixels")?,
             pixel_layers: pixels,
             grids: times(cells, GRID_LAYERS, "grid cells")?,
@@ -83,6 +87,7 @@ impl Sizes {
             b(self.moments, size_of::<WindowMoments>())?,
             b(self.points, size_of::<Point>())?,
             b(self.accumulators, size_of::<CellAccumulator>())?,
+            b(self.shares, size_of::<Cost>())?,
         ])?;
         let outputs = sum(&[
             b(self.labels, size_of::<u8>() + size_of::<u16>())?,
@@ -106,7 +111,8 @@ impl Sizes {
 pub struct MemoryPlan {
     /// The model arena (the larger of two networks' when two run in turn).
     pub arena: usize,
-    /// Geometry and grid scratch (rays, column moments, points, cell accumulators).
+    /// Geometry and grid scratch (rays, column moments, points, cell accumulators, class
+    /// veto shares).
     pub scratch: usize,
     /// Outputs: per-pixel labels, confidences, slope cost and cell table, and the grids.
     pub outputs: usize,

@@ -9,6 +9,7 @@
 //! points --grid--------> pixel -> cell table
 //! every per-pixel cost --the same table, mean or max--> its grid
 //! grids c_A, c_G --w_A, w_G, one-sided rule--> c_H                         (per cell, Q15)
+//! class, confidence --class veto (optional)--> share --lethal--> c_A, c_H (per cell)
 //! ```
 //!
 //! Configured once ([`PipelineConfig`] -> [`Pipeline::new`], which validates everything the
@@ -29,6 +30,10 @@
 //! where a point with a known normal lands. A cell seen by one side only follows
 //! [`PipelineConfig::one_sided`] ([`UnknownPolicy`]): `Strict` (the default) leaves c_H
 //! unknown there, `UseKnown` takes the known side's cost alone. Never 0 (free).
+//!
+//! The class veto ([`PipelineConfig::class_veto`], [`crate::class_veto`]; off by default,
+//! which is the paper's map): cells where at least a share of the pixels are one semantic
+//! class at a least confidence cost 1.0 in c_A and c_H; c_sem, c_rough and c_G are untouched.
 //!
 //! Weights integrity: every [`PipelineConfig::integrity_period`] frames (1 = every frame,
 //! the first frame included) the CRC-32 of each model blob is recomputed before the network

@@ -7,11 +7,14 @@ use crate::backproject::{backproject, Point, RayTerm};
 use crate::cost::Cost;
 use crate::error::{check_len, check_scratch, BufferKind, Error};
 use crate::fusion::{fuse, fuse_maps, UnknownPolicy};
-use crate::grid::{aggregate, aggregate_iter, assign_cells, CellAccumulator};
+use crate::grid::{
+    aggregate, aggregate_iter, assign_cells, Aggregation, CellAccumulator, GridConfig,
+};
 use crate::model::{run, Input, ModelError, ModelView};
 use crate::normals::{for_each_normal, DepthView, WindowMoments};
 use crate::slope::slope_of;
 use crate::slope_cost::slope_cost;
+use crate::source_veto::apply_veto;
 
 /// Number of grid layers in [`Outputs::grids`].
 pub const GRID_LAYERS: usize = 5;
@@ -81,6 +84,8 @@ pub struct Scratch<'a> {
     pub points: &'a mut [Point],
     /// Grid accumulators, `Sizes::accumulators`.
     pub cells: &'a mut [CellAccumulator],
+    /// The class veto's share per cell, `Sizes::shares` (valid after a frame with a veto).
+    pub shares: &'a mut [Cost],
 }
 
 /// A frame's outputs, each exactly the length [`super::Sizes`] states.
@@ -114,7 +119,7 @@ pub enum Stage {
     Cells,
     /// The four projected grids.
     Aggregate,
-    /// c_H.
+    /// c_H, then the class veto on c_A and c_H when one is configured.
     Fuse,
 }
 
@@ -263,6 +268,7 @@ impl Pipeline<'_> {
         let moments = scratch_part(scratch.moments, z.moments)?;
         let points = scratch_part(scratch.points, z.points)?;
         let acc = scratch_part(scratch.cells, z.accumulators)?;
+        let shares = scratch_part(scratch.shares, z.shares)?;
 
         let integrity_checked = self.until_check == 0;
         if integrity_checked {
@@ -377,17 +383,29 @@ impl Pipeline<'_> {
         let app = sem()
             .zip(rough())
             .map(|(a, b)| fuse(a, b, aw, UnknownPolicy::Strict));
-        let known_cells = [
-            aggregate_iter(&g.grid, cells, sem(), acc, g_sem)?,
-            aggregate_iter(&g.grid, cells, rough(), acc, g_rough)?,
-            aggregate_iter(&g.grid, cells, app, acc, g_app)?,
-            aggregate(&g.grid, cells, out.pixel_slope_cost, acc, g_geo)?,
-            {
-                done(Stage::Aggregate);
-                fuse_maps(g_app, g_geo, &self.hybrid_weights, self.one_sided, g_hyb)?;
-                g_hyb.iter().filter(|c| c.is_known()).count()
-            },
-        ];
+        let k_sem = aggregate_iter(&g.grid, cells, sem(), acc, g_sem)?;
+        let k_rough = aggregate_iter(&g.grid, cells, rough(), acc, g_rough)?;
+        aggregate_iter(&g.grid, cells, app, acc, g_app)?;
+        let k_geo = aggregate(&g.grid, cells, out.pixel_slope_cost, acc, g_geo)?;
+        done(Stage::Aggregate);
+        fuse_maps(g_app, g_geo, &self.hybrid_weights, self.one_sided, g_hyb)?;
+        if let Some(v) = self.class_veto {
+            // Table 1 makes sand a cost, and a cost threshold cannot tell sand from
+            // uncertain soil; the head's class and confidence can (README "Closed loop
+            // (measured)"). The share is a mean whatever the grid's rule: it is a fraction of
+            // the cell's pixels. c_sem, c_rough and c_G stay the sources' own maps.
+            let mean = GridConfig {
+                aggregation: Aggregation::Mean,
+                ..g.grid
+            };
+            let hits = ls.iter().zip(cs).map(|(&l, &q)| v.hit(l, q));
+            aggregate_iter(&mean, cells, hits, acc, shares)?;
+            apply_veto(g_app, shares, v.veto())?;
+            apply_veto(g_hyb, shares, v.veto())?;
+        }
+        // Counted after the veto: a lethal share makes an unknown fused cell known.
+        let known = |grid: &[Cost]| grid.iter().filter(|c| c.is_known()).count();
+        let known_cells = [k_sem, k_rough, known(g_app), k_geo, known(g_hyb)];
         done(Stage::Fuse);
         Ok(FrameReport {
             integrity_checked,
