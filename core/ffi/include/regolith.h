@@ -16,6 +16,9 @@
 // Entries of a reduction table (classes per head, at most).
 #define REGOLITH_MAX_CLASSES 256
 
+// `RegolithConfig::class_veto_class`: no class veto.
+#define REGOLITH_CLASS_VETO_OFF 65535
+
 // 64-bit words of `RegolithPipeline`.
 #define REGOLITH_PIPELINE_WORDS 256
 
@@ -205,6 +208,15 @@ typedef struct RegolithConfig {
   uint32_t one_sided;
   // Re-check the blobs' CRC-32 every this many frames (1 = every frame), >= 1.
   uint32_t integrity_period;
+  // The class veto's semantic class (< `semantic_classes`), or `REGOLITH_CLASS_VETO_OFF`
+  // (the default: the paper's map). Cells where at least `class_veto_share_q15` of the
+  // pixels are this class at confidence >= `class_veto_confidence_q15` cost 1.0 in c_A
+  // and c_H.
+  uint16_t class_veto_class;
+  // The least head confidence of a hit, Q15, 1..=32768 (when the veto is on).
+  uint16_t class_veto_confidence_q15;
+  // The least share of hits that forbids a cell, Q15, 1..=32768 (when the veto is on).
+  uint16_t class_veto_share_q15;
   // A `RegolithModels` value.
   uint32_t models;
   // The multitask model (`REGOLITH_MODELS_MULTITASK`).
@@ -355,7 +367,9 @@ extern "C" {
 // Fills `*config` with the paper's defaults: Tables 1 and 2, w_S / w_R = 0.7 / 0.3,
 // w_A / w_G = 0.5 / 0.5, t_soft = 30 deg, t = 70 deg, 5x5 normal window with 13
 // neighbours, 100 x 100 cells of 100 mm with mean aggregation, the strict one-sided rule,
-// the CRC checked every frame, a multitask model. The camera is zero (invalid) and the
+// the CRC checked every frame, no class veto (`REGOLITH_CLASS_VETO_OFF`, the core's
+// default; `regolith sim` and the host runner default to sand at 0.8 / 0.5), a multitask
+// model. The camera is zero (invalid) and the
 // blobs are NULL: set them before use.
 //
 // # Safety

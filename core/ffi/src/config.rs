@@ -10,6 +10,7 @@ use crate::boundary::{region, slice};
 use crate::status::{Fault, RegolithBufferKind, RegolithStatus};
 use regolith_core::appearance_cost::{ReductionTable, MAX_CLASSES};
 use regolith_core::camera::{Camera, Extrinsics, Intrinsics};
+use regolith_core::class_veto::ClassVeto;
 use regolith_core::fusion::Weights;
 use regolith_core::geometry::GeometryConfig;
 use regolith_core::grid::{Aggregation, GridConfig};
@@ -127,6 +128,15 @@ pub struct RegolithConfig {
     pub one_sided: u32,
     /// Re-check the blobs' CRC-32 every this many frames (1 = every frame), >= 1.
     pub integrity_period: u32,
+    /// The class veto's semantic class (< `semantic_classes`), or `REGOLITH_CLASS_VETO_OFF`
+    /// (the default: the paper's map). Cells where at least `class_veto_share_q15` of the
+    /// pixels are this class at confidence >= `class_veto_confidence_q15` cost 1.0 in c_A
+    /// and c_H.
+    pub class_veto_class: u16,
+    /// The least head confidence of a hit, Q15, 1..=32768 (when the veto is on).
+    pub class_veto_confidence_q15: u16,
+    /// The least share of hits that forbids a cell, Q15, 1..=32768 (when the veto is on).
+    pub class_veto_share_q15: u16,
     /// A `RegolithModels` value.
     pub models: u32,
     /// The multitask model (`REGOLITH_MODELS_MULTITASK`).
@@ -136,6 +146,9 @@ pub struct RegolithConfig {
     /// The roughness model (`REGOLITH_MODELS_TWO_NETS`).
     pub roughness_model: RegolithBlob,
 }
+
+/// `RegolithConfig::class_veto_class`: no class veto.
+pub const REGOLITH_CLASS_VETO_OFF: u16 = 0xFFFF;
 
 const NO_BLOB: RegolithBlob = RegolithBlob {
     data: core::ptr::null(),
@@ -188,6 +201,9 @@ impl RegolithConfig {
             w_g_q15: HYBRID_WEIGHTS.second(),
             one_sided: RegolithOneSided::Strict as u32,
             integrity_period: INTEGRITY_PERIOD,
+            class_veto_class: REGOLITH_CLASS_VETO_OFF,
+            class_veto_confidence_q15: 0,
+            class_veto_share_q15: 0,
             models: RegolithModels::Multitask as u32,
             multitask_model: NO_BLOB,
             semantic_model: NO_BLOB,
@@ -199,7 +215,9 @@ impl RegolithConfig {
 /// Fills `*config` with the paper's defaults: Tables 1 and 2, w_S / w_R = 0.7 / 0.3,
 /// w_A / w_G = 0.5 / 0.5, t_soft = 30 deg, t = 70 deg, 5x5 normal window with 13
 /// neighbours, 100 x 100 cells of 100 mm with mean aggregation, the strict one-sided rule,
-/// the CRC checked every frame, a multitask model. The camera is zero (invalid) and the
+/// the CRC checked every frame, no class veto (`REGOLITH_CLASS_VETO_OFF`, the core's
+/// default; `regolith sim` and the host runner default to sand at 0.8 / 0.5), a multitask
+/// model. The camera is zero (invalid) and the
 /// blobs are NULL: set them before use.
 ///
 /// # Safety
@@ -310,6 +328,20 @@ pub(crate) unsafe fn to_core<'m>(c: &RegolithConfig) -> Result<PipelineConfig<'m
             aggregation,
         },
     };
+    let class_veto = match c.class_veto_class {
+        REGOLITH_CLASS_VETO_OFF => None,
+        class => {
+            let class = u8::try_from(class).map_err(|_| {
+                field("class_veto_class is above 255 and not REGOLITH_CLASS_VETO_OFF")
+            })?;
+            let share = regolith_core::cost::Cost(c.class_veto_share_q15);
+            Some(
+                ClassVeto::new(class, c.class_veto_confidence_q15, share).ok_or(field(
+                    "class_veto_confidence_q15 or class_veto_share_q15 is outside 1..=32768",
+                ))?,
+            )
+        }
+    };
     let too_many = "a class count is above REGOLITH_MAX_CLASSES";
     Ok(PipelineConfig {
         geometry,
@@ -320,5 +352,6 @@ pub(crate) unsafe fn to_core<'m>(c: &RegolithConfig) -> Result<PipelineConfig<'m
         one_sided,
         models,
         integrity_period: c.integrity_period,
+        class_veto,
     })
 }

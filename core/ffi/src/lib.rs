@@ -55,7 +55,7 @@ mod status;
 
 pub use config::{
     regolith_config_default, RegolithAggregation, RegolithBlob, RegolithConfig, RegolithModels,
-    RegolithOneSided, REGOLITH_MAX_CLASSES,
+    RegolithOneSided, REGOLITH_CLASS_VETO_OFF, REGOLITH_MAX_CLASSES,
 };
 pub use handle::{
     regolith_pipeline_init, regolith_pipeline_release, RegolithPipeline, REGOLITH_PIPELINE_WORDS,

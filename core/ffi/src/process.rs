@@ -171,7 +171,7 @@ unsafe fn run(
     }
     let s = inner.pipeline.sizes();
     let base = b.scratch.cast::<u8>();
-    // SAFETY (the five parts): `base` is the scratch region checked above (non-null,
+    // SAFETY (the six parts): `base` is the scratch region checked above (non-null,
     // 8-aligned as a `u64` pointer, `scratch.bytes >= layout.total`); the layout places
     // each part at an 8-aligned offset, in order and without overlap, ending by
     // `layout.total`.
@@ -184,6 +184,8 @@ unsafe fn run(
         cells: unsafe { part::<CellAccumulator>(base, layout.cells, s.accumulators) },
         // SAFETY: see above.
         points: unsafe { part::<Point>(base, layout.points, s.points) },
+        // SAFETY: see above.
+        shares: unsafe { part::<Cost>(base, layout.shares, s.shares) },
         // SAFETY: see above.
         arena: unsafe { part::<i8>(base, layout.arena, s.arena) },
     };

@@ -1,7 +1,7 @@
 //! Every buffer's size, and the one scratch block's layout.
 //!
-//! The core's scratch is five typed buffers (model arena, ray terms, column moments, points,
-//! cell accumulators) whose element types are Rust's. The C caller gives one block of
+//! The core's scratch is six typed buffers (model arena, ray terms, column moments, points,
+//! cell accumulators, class veto shares) whose element types are Rust's. The C caller gives one block of
 //! `scratch_bytes` aligned to `REGOLITH_SCRATCH_ALIGN`; this module cuts it, largest
 //! alignment first, so each part starts aligned.
 
@@ -77,6 +77,7 @@ pub(crate) struct ScratchLayout {
     pub rays: usize,
     pub cells: usize,
     pub points: usize,
+    pub shares: usize,
     pub arena: usize,
     pub total: usize,
 }
@@ -92,12 +93,14 @@ impl ScratchLayout {
         let (rays, end) = next(end, s.rays, size_of::<RayTerm>(), 8)?;
         let (cells, end) = next(end, s.accumulators, size_of::<CellAccumulator>(), 8)?;
         let (points, end) = next(end, s.points, size_of::<Point>(), 8)?;
+        let (shares, end) = next(end, s.shares, size_of::<Cost>(), 8)?;
         let (arena, total) = next(end, s.arena, 1, 8)?;
         Some(ScratchLayout {
             moments,
             rays,
             cells,
             points,
+            shares,
             arena,
             total,
         })

@@ -3,6 +3,9 @@
 //! refusal at the pointer boundary gives its status without touching the outputs.
 
 use regolith_core::appearance_cost::ReductionTable;
+use regolith_core::class_veto::ClassVeto;
+use regolith_core::cost::Cost;
+use regolith_core::pipeline::GridLayer;
 use regolith_core::pipeline::{Models, Pipeline};
 use regolith_ffi::*;
 use regolith_tests::pipeline::{camera, config, frame, run, PipelineRun, MODEL};
@@ -223,6 +226,49 @@ fn outputs_equal_the_core_pipeline_two_nets_and_the_integrity_period() {
     assert_eq!(checked, [1, 0, 1, 0]);
 }
 
+/// Turns the C configuration's class veto on.
+fn on(c: &mut RegolithConfig, class: u16, confidence: u16, share: u16) {
+    c.class_veto_class = class;
+    c.class_veto_confidence_q15 = confidence;
+    c.class_veto_share_q15 = share;
+}
+
+#[test]
+fn the_class_veto_is_off_by_default_and_maps_to_the_core() {
+    let (rgb, depth) = frame();
+    let c = c_config(MODEL);
+    // Off by default, as the core's PipelineConfig::new.
+    assert_eq!(c.class_veto_class, REGOLITH_CLASS_VETO_OFF);
+    assert_eq!(config().class_veto, None);
+    let off = run(&config(), &rgb, &depth).expect("core runs");
+    // Sand (class 2) at any confidence in any share: the golden frame has sand pixels.
+    let mut core = config();
+    core.class_veto = ClassVeto::new(2, 1, Cost(1));
+    let want = run(&core, &rgb, &depth).expect("core runs");
+    let mut c = c;
+    on(&mut c, 2, 1, 1);
+    let s = sizes(&c);
+    let mut b = Bufs::new(&s);
+    let mut p = new_pipeline();
+    assert_eq!(init(&c, &mut p).0, RegolithStatus::Ok);
+    let (st, r, d) = process(&mut p, &c_frame(&rgb, &depth), &b.c());
+    assert_eq!(st, RegolithStatus::Ok, "{}", message(&d));
+    b.same_as(&want);
+    assert!(r
+        .known_cells
+        .iter()
+        .zip(want.report.known_cells)
+        .all(|(&a, b)| a as usize == b));
+    // The veto changed the map (so the mapping above is tested), c_A's cells only raised.
+    let a = GridLayer::Appearance.index() * want.cells;
+    let (on_a, off_a) = (&want.grids[a..][..want.cells], &off.grids[a..][..off.cells]);
+    assert!(on_a != off_a);
+    assert!(on_a
+        .iter()
+        .zip(off_a)
+        .all(|(x, y)| x == y || *x == Cost::ONE));
+}
+
 #[test]
 fn sizes_are_the_core_memory_plan() {
     let c = c_config(MODEL);
@@ -243,8 +289,9 @@ fn sizes_are_the_core_memory_plan() {
         + s.grids_bytes;
     assert_eq!(outputs, m.outputs);
     // The scratch block holds the core's scratch and arena, plus at most 7 bytes of
-    // alignment padding per part.
-    assert!(s.scratch_bytes >= m.scratch + m.arena && s.scratch_bytes <= m.scratch + m.arena + 35);
+    // alignment padding per part (six parts).
+    assert!(s.scratch_bytes >= m.scratch + m.arena && s.scratch_bytes <= m.scratch + m.arena + 42);
+    assert_eq!(z.shares, z.cells);
     assert_eq!(s.total_working_bytes, s.scratch_bytes + outputs);
 }
 
@@ -253,7 +300,7 @@ fn config_fields_and_values_are_checked() {
     let mut p = new_pipeline();
     let good = c_config(MODEL);
     type Edit = fn(&mut RegolithConfig);
-    let cases: [(Edit, RegolithStatus); 9] = [
+    let cases: [(Edit, RegolithStatus); 14] = [
         (|c| c.models = 2, RegolithStatus::ConfigField),
         (|c| c.one_sided = 9, RegolithStatus::ConfigField),
         (|c| c.grid_aggregation = 2, RegolithStatus::ConfigField),
@@ -262,6 +309,13 @@ fn config_fields_and_values_are_checked() {
         (|c| c.t_soft_deg = 80.0, RegolithStatus::Config),
         (|c| c.integrity_period = 0, RegolithStatus::Config),
         (|c| c.rotation_q30[0] = 1 << 29, RegolithStatus::Config),
+        // The class veto: a class beyond the table (the core's check), beyond u8, and
+        // confidence or share outside 1..=32768.
+        (|c| on(c, 4, 26214, 16384), RegolithStatus::Config),
+        (|c| on(c, 256, 26214, 16384), RegolithStatus::ConfigField),
+        (|c| on(c, 2, 0, 16384), RegolithStatus::ConfigField),
+        (|c| on(c, 2, 26214, 0), RegolithStatus::ConfigField),
+        (|c| on(c, 2, 26214, 32769), RegolithStatus::ConfigField),
         (
             |c| c.multitask_model.data = null(),
             RegolithStatus::NullPointer,

@@ -225,14 +225,18 @@ static void golden_config(RegolithConfig *c, const uint8_t *model, size_t model_
 }
 
 int main(int argc, char **argv) {
-    static RegolithPipeline pipeline, never_initialised;
+    static RegolithPipeline pipeline, never_initialised, vetoed;
     RegolithConfig cfg;
     RegolithSizes sizes;
     RegolithErrorDetail err;
     RegolithReport report;
     RegolithFrame frame;
     RegolithStatus st;
-    buffers x;
+    buffers x, y;
+    RegolithConfig vcfg;
+    size_t i, counts[256] = {0}, changed = 0;
+    unsigned char *has_class;
+    uint16_t top = 0;
     uint8_t *rgb;
     uint16_t *depth_store, *depth;
     uint8_t *model;
@@ -286,6 +290,48 @@ int main(int argc, char **argv) {
     printf("%s\n", line);
     CHECK(strcmp(line, argv[2]) == 0, "digest differs from the Rust golden line:\n  got  %s\n  want %s",
           line, argv[2]);
+
+    /* 1b. The class veto on the frame's most frequent semantic class (in the grid), any
+     * confidence, any share (Q15 1): every cell holding a pixel of that class costs 1.0 in
+     * c_A and c_H, every other cell and every other layer is unchanged. The expectation
+     * comes from the veto-off outputs above, not from the library's veto. */
+    for (i = 0; i < sizes.pixels; i++)
+        if (x.cells[i] != 0xFFFFFFFFu) counts[x.labels[i]]++;
+    for (i = 1; i < 256; i++)
+        if (counts[i] > counts[top]) top = (uint16_t)i;
+    has_class = calloc(sizes.cells, 1);
+    if (!has_class) return 2;
+    for (i = 0; i < sizes.pixels; i++)
+        if (x.cells[i] != 0xFFFFFFFFu && x.labels[i] == top) has_class[x.cells[i]] = 1;
+    CHECK(cfg.class_veto_class == REGOLITH_CLASS_VETO_OFF, "default veto %u", cfg.class_veto_class);
+    vcfg = cfg;
+    vcfg.class_veto_class = top;
+    vcfg.class_veto_confidence_q15 = 1;
+    vcfg.class_veto_share_q15 = 1;
+    alloc_buffers(&y, &sizes);
+    st = regolith_pipeline_init(&vcfg, &vetoed, &err);
+    CHECK(st == REGOLITH_STATUS_OK, "veto init: %d %s", (int)st, err.message);
+    st = regolith_process(&vetoed, &frame, &y.b, &report, &err);
+    CHECK(st == REGOLITH_STATUS_OK, "veto process: %d %s", (int)st, err.message);
+    for (i = 0; i < REGOLITH_GRID_LAYERS * sizes.cells; i++) {
+        size_t layer = i / sizes.cells, c = i % sizes.cells;
+        int vetoed_layer = layer == 2 || layer == 4; /* c_A, c_H */
+        uint16_t want = (vetoed_layer && has_class[c]) ? 32768 : x.grids[i];
+        CHECK(y.grids[i] == want, "veto: layer %zu cell %zu: %u, want %u", layer, c,
+              (unsigned)y.grids[i], (unsigned)want);
+        changed += y.grids[i] != x.grids[i];
+    }
+    CHECK(changed > 0, "the class veto changed no cell");
+    printf("class veto on class %u: %zu cells raised to 1.0\n", (unsigned)top, changed);
+    regolith_pipeline_release(&vetoed);
+    vcfg.class_veto_class = 4;
+    st = regolith_pipeline_init(&vcfg, &vetoed, &err);
+    CHECK(st == REGOLITH_STATUS_CONFIG, "veto class 4: status %d", (int)st);
+    vcfg.class_veto_class = top;
+    vcfg.class_veto_share_q15 = 0;
+    st = regolith_pipeline_init(&vcfg, &vetoed, &err);
+    CHECK(st == REGOLITH_STATUS_CONFIG_FIELD, "veto share 0: status %d", (int)st);
+    free(has_class);
 
     /* 2. A wrong buffer length is refused, naming the buffer and both lengths. */
     x.b.labels_len = sizes.labels_len - 1;
