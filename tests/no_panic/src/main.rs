@@ -32,6 +32,7 @@ use regolith_core::appearance_cost::{appearance_costs, cost_of, label_costs, Red
 use regolith_core::backproject::{backproject, backproject_pixel, Point, RayTerm};
 use regolith_core::camera::{Camera, Extrinsics, Intrinsics};
 use regolith_core::checksum::Fnv1a;
+use regolith_core::class_veto::ClassVeto;
 use regolith_core::cost::Cost;
 use regolith_core::crc32::{crc32, Crc32};
 use regolith_core::downscale::{downscale_depth, downscale_rgb, DepthRule};
@@ -39,9 +40,8 @@ use regolith_core::eigen::smallest_eigenvector;
 use regolith_core::fixed;
 use regolith_core::fusion::{fuse, fuse_maps, UnknownPolicy, Weights};
 use regolith_core::geometry::{process_depth, FrameBuffers, GeometryConfig, Scratch};
-use regolith_core::grid::aggregate_iter;
-use regolith_core::source_veto::{apply_veto, Veto};
 use regolith_core::global_map::{GlobalMap, GlobalMapConfig, Pose2};
+use regolith_core::grid::aggregate_iter;
 use regolith_core::grid::{aggregate, assign_cells, Aggregation, CellAccumulator, GridConfig};
 use regolith_core::model::layout::{entry, HeaderRepr, LayerRepr, TensorRepr};
 use regolith_core::model::{run, HeadInfo, HeadTask, Input, ModelView, Op};
@@ -56,15 +56,16 @@ use regolith_core::normals::{
     estimate_normals, normal_from_moments, DepthView, Normal, NormalConfig,
 };
 use regolith_core::normals::{for_each_normal, WindowMoments};
-use regolith_core::planner::astar::{plan, OpenList};
-use regolith_core::planner::traversal::build_field;
-use regolith_core::planner::PlannerConfig;
 use regolith_core::pipeline::{
     FrameIn, Models, Outputs, Pipeline, PipelineConfig, Scratch as PScratch,
 };
+use regolith_core::planner::astar::{plan, OpenList};
+use regolith_core::planner::traversal::build_field;
+use regolith_core::planner::PlannerConfig;
 use regolith_core::quant;
 use regolith_core::slope::{slope_of, slopes};
 use regolith_core::slope_cost::{slope_cost, slope_costs, SlopeCostParams};
+use regolith_core::source_veto::{apply_veto, Veto};
 use regolith_core::wire;
 
 #[cfg(not(feature = "report"))]
@@ -275,7 +276,7 @@ pub unsafe extern "C" fn np_validate(
         return -1;
     };
     let c = camera_of(cam);
-let n = normal_config_of(normals);
+    let n = normal_config_of(normals);
     code(c.validate())
         + code(c.intrinsics.validate())
         + code(c.extrinsics.validate())
@@ -391,7 +392,7 @@ pub unsafe extern "C" fn np_geometry_stages(
     };
     let camera = camera_of(cam);
     let grid = grid_of(grid);
-let nc = normal_config_of(normals);
+    let nc = normal_config_of(normals);
     let Ok(p) = SlopeCostParams::new(Angle(t_soft), Angle(t)) else {
         return -2;
     };
@@ -893,8 +894,9 @@ pub unsafe extern "C" fn np_checksums(bytes: *const c_void, n: usize, split: usi
     (crc32(b) as u64) ^ ((c.finish() as u64) << 32) ^ f.finish()
 }
 
-/// The hybrid pipeline: configuration from raw values (one or two model blobs), its sizes
-/// and memory plan, and one frame on caller buffers; plus the two geometry helpers it uses.
+/// The hybrid pipeline: configuration from raw values (one or two model blobs, a class veto
+/// from raw class / confidence / share, invalid ones included), its sizes and memory plan,
+/// and one frame on caller buffers; plus the two geometry helpers it uses.
 ///
 /// # Safety
 /// Each pointer holds what the body's SAFETY comment names, outputs not aliased.
@@ -911,7 +913,7 @@ pub unsafe extern "C" fn np_pipeline(
     frames: u32,
 ) -> i32 {
     // SAFETY: C contract: `cam` 15 i32, `grid` 4 u32, `params` 8 u32, `blobs` and
-    // `blob_lens` 2 entries, `frame` 2 (rgb, depth), `bufs` 10 and `lens` 12 entries.
+    // `blob_lens` 2 entries, `frame` 2 (rgb, depth), `bufs` 11 and `lens` 13 entries.
     let (cam, grid, pr, bl, bn, fr, b, l) = unsafe {
         (
             slice::<i32>(cam, 15),
@@ -920,8 +922,8 @@ pub unsafe extern "C" fn np_pipeline(
             slice::<*const c_void>(blobs.cast(), 2),
             slice::<usize>(blob_lens.cast(), 2),
             slice::<*const c_void>(frame.cast(), 2),
-            slice::<*mut c_void>(bufs.cast(), 10),
-            slice::<usize>(lens.cast(), 12),
+            slice::<*mut c_void>(bufs.cast(), 11),
+            slice::<usize>(lens.cast(), 13),
         )
     };
     let (Ok(cam), Ok(grid), Ok(pr), Ok(bl), Ok(bn), Ok(fr), Ok(b), Ok(l)) = (
@@ -931,8 +933,8 @@ pub unsafe extern "C" fn np_pipeline(
         <&[*const c_void; 2]>::try_from(bl),
         <&[usize; 2]>::try_from(bn),
         <&[*const c_void; 2]>::try_from(fr),
-        <&[*mut c_void; 10]>::try_from(b),
-        <&[usize; 12]>::try_from(l),
+        <&[*mut c_void; 11]>::try_from(b),
+        <&[usize; 13]>::try_from(l),
     ) else {
         return -1;
     };
@@ -964,6 +966,16 @@ pub unsafe extern "C" fn np_pipeline(
         UnknownPolicy::UseKnown
     };
     config.integrity_period = pr[6];
+    // pr[7]: bit 31 on, class in bits 24..31, confidence and share Q15 in 12 bits each
+    // (scaled by 9, so 0 and values above 1.0 are reachable).
+    config.class_veto = if pr[7] >> 31 == 1 {
+        let class = (pr[7] >> 24) as u8 & 0x7F;
+        let conf = ((pr[7] >> 12) & 0xFFF) as u16 * 9;
+        let share = (pr[7] & 0xFFF) as u16 * 9;
+        ClassVeto::new(class, conf, Cost(share))
+    } else {
+        None
+    };
     let mut p = match Pipeline::new(&config) {
         Ok(p) => p,
         Err(_) => return -3,
@@ -971,11 +983,11 @@ pub unsafe extern "C" fn np_pipeline(
     let sizes = p.sizes();
     let mut e = code(sizes.memory());
     // SAFETY: C contract: buffer i holds lens[i] elements of its type, none overlapping;
-    // the frame's rgb holds lens[10] bytes and its depth lens[11] values.
-    let (rgb, depth, arena, rays, moments, points, acc, labels, conf, slope, cells, grids) = unsafe {
+    // the frame's rgb holds lens[11] bytes and its depth lens[12] values.
+    let (rgb, depth, arena, rays, moments, points, acc, labels, conf, slope, cells, grids, shares) = unsafe {
         (
-            slice::<u8>(fr[0], l[10]),
-            slice::<u16>(fr[1], l[11]),
+            slice::<u8>(fr[0], l[11]),
+            slice::<u16>(fr[1], l[12]),
             slice_mut::<i8>(b[0], l[0]),
             slice_mut::<RayTerm>(b[1], l[1]),
             slice_mut::<WindowMoments>(b[2], l[2]),
@@ -986,6 +998,7 @@ pub unsafe extern "C" fn np_pipeline(
             slice_mut::<Cost>(b[7], l[7]),
             slice_mut::<u32>(b[8], l[8]),
             slice_mut::<Cost>(b[9], l[9]),
+            slice_mut::<Cost>(b[10], l[10]),
         )
     };
     for _ in 0..frames {
@@ -997,6 +1010,7 @@ pub unsafe extern "C" fn np_pipeline(
                 moments: &mut *moments,
                 points: &mut *points,
                 cells: &mut *acc,
+                shares: &mut *shares,
             },
             &mut Outputs {
                 labels: &mut *labels,
