@@ -13,11 +13,14 @@ use proptest::prelude::*;
 use regolith_core::appearance_cost::{appearance_costs, ReductionTable};
 use regolith_core::backproject::Point;
 use regolith_core::camera::{Camera, Extrinsics, Intrinsics};
+use regolith_core::class_veto::ClassVeto;
 use regolith_core::cost::Cost;
 use regolith_core::error::{BufferKind, Error};
 use regolith_core::fusion::{fuse_maps, UnknownPolicy, Weights};
 use regolith_core::geometry::{process_depth, FrameBuffers, GeometryConfig, Scratch as GScratch};
-use regolith_core::grid::{aggregate, Aggregation, CellAccumulator, GridConfig};
+use regolith_core::grid::{
+    aggregate, aggregate_iter, Aggregation, CellAccumulator, GridConfig, NO_CELL,
+};
 use regolith_core::model::layout::HeadRepr;
 use regolith_core::model::{run, HeadTask, Input, ModelView};
 use regolith_core::normals::{Normal, NormalConfig, WindowMoments};
@@ -26,6 +29,7 @@ use regolith_core::pipeline::{
     PipelineError, Scratch, Sizes,
 };
 use regolith_core::slope_cost::SlopeCostParams;
+use regolith_core::source_veto::apply_veto;
 use regolith_quant::blob_writer::{write, GraphDesc, LayerDesc, PlanOptions};
 use regolith_verify::nn_reference::exp_table_q30;
 
@@ -75,6 +79,7 @@ struct Bufs {
     moments: Vec<WindowMoments>,
     points: Vec<Point>,
     cells: Vec<CellAccumulator>,
+    shares: Vec<Cost>,
     labels: Vec<u8>,
     confidence: Vec<u16>,
     slope: Vec<Cost>,
@@ -90,6 +95,7 @@ impl Bufs {
             moments: vec![WindowMoments::ZERO; s.moments],
             points: vec![Point::INVALID; s.points],
             cells: vec![CellAccumulator::default(); s.accumulators],
+            shares: vec![Cost::UNKNOWN; s.shares],
             labels: vec![0; s.labels],
             confidence: vec![0; s.labels],
             slope: vec![Cost::ZERO; s.pixel_layers],
@@ -112,6 +118,7 @@ impl Bufs {
                 moments: &mut self.moments,
                 points: &mut self.points,
                 cells: &mut self.cells,
+                shares: &mut self.shares,
             },
             &mut Outputs {
                 labels: &mut self.labels,
@@ -213,7 +220,50 @@ fn staged(
     let (a, rest) = grids.split_at_mut(3 * m);
     let (geo, hyb) = rest.split_at_mut(m);
     fuse_maps(&a[2 * m..], geo, &cfg.hybrid_weights, cfg.one_sided, hyb).unwrap();
+    if let Some(v) = cfg.class_veto {
+        for (c, lethal) in class_veto_reference(&labels[..n], &conf[..n], &cells, m, v)
+            .into_iter()
+            .enumerate()
+        {
+            if lethal {
+                grids[2 * m + c] = Cost::ONE;
+                grids[4 * m + c] = Cost::ONE;
+            }
+        }
+    }
     (labels, conf, costs, cells, grids)
+}
+
+/// The class veto in f64, per cell: forbidden where the share of the cell's pixels that are
+/// `v`'s class at confidence >= its confidence, `hits / pixels` as a real, reaches the share.
+/// The core keeps the share as a Q15 cost (rounded half up), so the real is rounded to Q15
+/// before the compare; a cell no pixel reaches is never forbidden.
+fn class_veto_reference(
+    labels: &[u8],
+    conf: &[u16],
+    cells: &[u32],
+    m: usize,
+    v: ClassVeto,
+) -> Vec<bool> {
+    let mut pixels = vec![0u32; m];
+    let mut hits = vec![0u32; m];
+    for ((&l, &q), &c) in labels.iter().zip(conf).zip(cells) {
+        if c == NO_CELL {
+            continue;
+        }
+        pixels[c as usize] += 1;
+        if l == v.class() && q as f64 / 32768.0 >= v.confidence() as f64 / 32768.0 {
+            hits[c as usize] += 1;
+        }
+    }
+    pixels
+        .iter()
+        .zip(&hits)
+        .map(|(&p, &h)| {
+            let share = h as f64 / p as f64;
+            p > 0 && (share * 32768.0 + 0.5).floor() >= v.share().0 as f64
+        })
+        .collect()
 }
 
 /// A depth frame: a tilted plane with bumps, holes and far returns.
@@ -249,6 +299,8 @@ proptest! {
         ws in 0u16..=32768, wa in 0u16..=32768, use_known in any::<bool>(),
         max in any::<bool>(), cells_x in 1u16..40, cells_y in 1u16..40, res in 50u16..800,
         radius in 1u8..4,
+        // Mostly on, at confidences the random heads reach (their top-class softmax).
+        veto in proptest::option::weighted(0.75, (0u8..4, 1u16..=20000, 1u16..=32768)),
     ) {
         let (w, h) = (wq * 4, hq * 4);
         let rgb = rgb_frame(w, h, seed);
@@ -270,6 +322,7 @@ proptest! {
         cfg.appearance_weights = Weights::from_q15(ws);
         cfg.hybrid_weights = Weights::from_q15(wa);
         cfg.one_sided = if use_known { UnknownPolicy::UseKnown } else { UnknownPolicy::Strict };
+        cfg.class_veto = veto.and_then(|(c, q, s)| ClassVeto::new(c, q, Cost(s)));
         let mut p = Pipeline::new(&cfg).unwrap();
         let mut b = Bufs::new(&p.sizes());
         let report = b.process(&mut p, &rgb, &depth).unwrap();
@@ -290,8 +343,9 @@ proptest! {
             prop_assert_eq!(report.semantic_pixels[k as usize], count(&labels[..n]));
             prop_assert_eq!(report.roughness_pixels[k as usize], count(&labels[n..]));
         }
-        // A one-sided cell is never free by accident: strict leaves it unknown.
-        if !use_known {
+        // A one-sided cell is never free by accident: strict leaves it unknown (unless the
+        // class veto forbids it).
+        if !use_known && cfg.class_veto.is_none() {
             for c in 0..m {
                 let (a, g) = (grids[2 * m + c], grids[3 * m + c]);
                 prop_assert_eq!(grids[4 * m + c].is_known(), a.is_known() && g.is_known());
@@ -431,7 +485,7 @@ fn every_wrong_buffer_is_named_before_anything_runs() {
         BufferKind::Depth
     );
     type Spoil = fn(&mut Bufs);
-    let cases: [(Spoil, BufferKind); 7] = [
+    let cases: [(Spoil, BufferKind); 8] = [
         (|b| b.labels.push(0), BufferKind::Classes),
         (
             |b| {
@@ -459,6 +513,12 @@ fn every_wrong_buffer_is_named_before_anything_runs() {
             },
             BufferKind::Scratch,
         ),
+        (
+            |b| {
+                b.shares.pop();
+            },
+            BufferKind::Scratch,
+        ),
     ];
     for (spoil, kind) in cases {
         let mut b = Bufs::new(&s);
@@ -478,6 +538,7 @@ fn every_wrong_buffer_is_named_before_anything_runs() {
     let mut roomy = Bufs::new(&s);
     roomy.arena.resize(s.arena + 100, 7);
     roomy.points.resize(s.points + 3, Point::INVALID);
+    roomy.shares.resize(s.shares + 5, Cost(9));
     roomy.process(&mut p, &rgb, &depth).unwrap();
     assert_eq!(roomy.grids, exact.grids);
 }
@@ -493,7 +554,8 @@ fn memory_plan_is_the_byte_size_of_the_stated_buffers() {
     let scratch = size_of_val(&b.rays[..])
         + size_of_val(&b.moments[..])
         + size_of_val(&b.points[..])
-        + size_of_val(&b.cells[..]);
+        + size_of_val(&b.cells[..])
+        + size_of_val(&b.shares[..]);
     let outputs = size_of_val(&b.labels[..])
         + size_of_val(&b.confidence[..])
         + size_of_val(&b.slope[..])
@@ -504,4 +566,54 @@ fn memory_plan_is_the_byte_size_of_the_stated_buffers() {
     assert_eq!(m.outputs, outputs);
     assert_eq!(m.total_working, m.arena + scratch + outputs);
     assert_eq!(m.input, 12 * 8 * 5);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    /// The core's veto stages (per-pixel hit, mean aggregation, lethal veto) on random
+    /// labels, confidences, cells and fused costs against the f64 reference.
+    #[test]
+    fn class_veto_equals_the_f64_reference(
+        pixels in proptest::collection::vec((0u8..4, 0u16..=32768, 0u32..7), 1..200),
+        fused in proptest::collection::vec(prop_oneof![0u16..=32768, Just(0xFFFFu16)], 6),
+        class in 0u8..4, confidence in 1u16..=32768, share in 1u16..=32768,
+        max in any::<bool>(), at_pixel in any::<bool>(), at_cell in any::<bool>(),
+        pick in any::<proptest::sample::Index>(),
+    ) {
+        let m = 6;
+        // Half the cases put a threshold exactly on a value that occurs: a pixel's
+        // confidence, or cell 0's share of hits rounded to Q15 (the boundaries).
+        let confidence = if at_pixel { pick.get(&pixels).1.max(1) } else { confidence };
+        let share = if at_cell {
+            let v = ClassVeto::new(class, confidence, Cost::ONE).unwrap();
+            let in0 = pixels.iter().filter(|p| p.2 == 0);
+            let (n, h) = in0.fold((0u32, 0u32), |(n, h), p| (n + 1, h + (v.hit(p.0, p.1) == Cost::ONE) as u32));
+            if n == 0 { share } else { (((65536 * h + n) / (2 * n)) as u16).max(1) }
+        } else {
+            share
+        };
+        let v = ClassVeto::new(class, confidence, Cost(share)).unwrap();
+        // Cell 6 stands for a pixel outside the grid.
+        let cells: Vec<u32> = pixels.iter().map(|p| if p.2 == 6 { NO_CELL } else { p.2 }).collect();
+        let labels: Vec<u8> = pixels.iter().map(|p| p.0).collect();
+        let conf: Vec<u16> = pixels.iter().map(|p| p.1).collect();
+        // The share is a mean whatever the grid's rule (the pipeline copies the grid config).
+        let grid = GridConfig {
+            cells_x: 3, cells_y: 2, resolution_mm: 100,
+            aggregation: if max { Aggregation::Max } else { Aggregation::Mean },
+        };
+        let mean = GridConfig { aggregation: Aggregation::Mean, ..grid };
+        let mut acc = vec![CellAccumulator::default(); m];
+        let mut shares = vec![Cost::ZERO; m];
+        let hits = labels.iter().zip(&conf).map(|(&l, &q)| v.hit(l, q));
+        aggregate_iter(&mean, &cells, hits, &mut acc, &mut shares).unwrap();
+        let mut out: Vec<Cost> = fused.iter().map(|&c| Cost(c)).collect();
+        apply_veto(&mut out, &shares, v.veto()).unwrap();
+        let want = class_veto_reference(&labels, &conf, &cells, m, v);
+        for c in 0..m {
+            let expected = if want[c] { Cost::ONE } else { Cost(fused[c]) };
+            prop_assert_eq!(out[c], expected, "cell {}", c);
+        }
+    }
 }
