@@ -161,6 +161,12 @@ enum Command {
         #[arg(long, default_value_t = 1,
               value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
         integrity_period: u32,
+        /// Class veto on c_A and c_H, `CLASS:CONF:SHARE` (CLASS soil, bedrock, sand or
+        /// big_rock; CONF, SHARE in (0, 1]): cells where at least SHARE of the pixels are
+        /// CLASS at head confidence >= CONF cost 1.0. `off` gives the paper's map; the default
+        /// is the one the closed-loop measurement chose (README "Closed loop (measured)").
+        #[arg(long, default_value = "sand:0.8:0.5", value_parser = options::parse_class_veto)]
+        class_veto: options::ClassVetoArg,
         /// Built-in simulated frame: its index in the held-out simulated set.
         #[arg(long, default_value_t = 0,
               value_parser = RangedU64ValueParser::<usize>::new().range(0..=9999))]
@@ -532,6 +538,7 @@ fn run(cmd: Command, explicit: &[String]) -> Result<(), String> {
         w_appearance,
         one_sided,
         integrity_period,
+        class_veto,
         sim_frame,
         quiet,
         params,
@@ -644,6 +651,11 @@ fn run(cmd: Command, explicit: &[String]) -> Result<(), String> {
             given("integrity_period"),
             integrity_period,
             fv.and_then(|v| v.integrity_period),
+        ),
+        class_veto: pick(
+            given("class_veto"),
+            class_veto.0,
+            file.as_ref().map(|p| p.pipeline.class_veto),
         ),
     };
     if !geometry_only {

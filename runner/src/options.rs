@@ -4,6 +4,8 @@
 
 use regolith_core::backproject::MAX_COORD_MM;
 use regolith_core::camera::MAX_DIMENSION;
+use regolith_core::class_veto::ClassVeto;
+use regolith_core::cost::Cost;
 use regolith_core::downscale::MAX_FACTOR;
 use regolith_core::grid::{Aggregation, GridConfig, MAX_CELLS};
 use regolith_core::normals::{NormalConfig, MAX_RADIUS};
@@ -402,4 +404,50 @@ mod tests {
         assert_eq!(one_line("error: a\nb"), "error: a b");
         assert!(one_line("plain").starts_with("error: plain"));
     }
+}
+
+/// Names of the semantic classes, in the head's (and Table 1's) order.
+pub const CLASS_NAMES: [&str; 4] = ["soil", "bedrock", "sand", "big_rock"];
+
+/// A class veto, or none (`off`): the value of `--class-veto` and sim's `--veto-class`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ClassVetoArg(pub Option<ClassVeto>);
+
+/// A fraction in `(0, 1]` as Q15, rounded, at least one step (so a positive value never
+/// becomes the refused 0).
+pub fn fraction_q15(v: f64) -> Option<u16> {
+    (v > 0.0 && v <= 1.0).then(|| ((v * 32768.0).round() as u16).max(1))
+}
+
+/// `--class-veto` / `--veto-class`: `off` or `CLASS:CONF:SHARE` (e.g. `sand:0.8:0.5`), CLASS
+/// one of [`CLASS_NAMES`], CONF and SHARE in `(0, 1]`.
+pub fn parse_class_veto(s: &str) -> Result<ClassVetoArg, String> {
+    if s == "off" {
+        return Ok(ClassVetoArg(None));
+    }
+    let bad = || {
+        format!("{s}: expected off or CLASS:CONF:SHARE (CLASS one of {CLASS_NAMES:?}, CONF and SHARE in (0, 1])")
+    };
+    let parts: Vec<&str> = s.split(':').collect();
+    let [class, conf, share] = parts[..] else {
+        return Err(bad());
+    };
+    let class = class_of(class).ok_or_else(bad)?;
+    let q = |t: &str| t.parse::<f64>().ok().and_then(fraction_q15).ok_or_else(bad);
+    let (conf, share) = (q(conf)?, q(share)?);
+    ClassVeto::new(class, conf, Cost(share))
+        .map(|v| ClassVetoArg(Some(v)))
+        .ok_or_else(bad)
+}
+
+/// The index of a class name of [`CLASS_NAMES`].
+pub fn class_of(name: &str) -> Option<u8> {
+    CLASS_NAMES.iter().position(|&c| c == name).map(|i| i as u8)
+}
+
+/// The name of a semantic class (`class N` beyond [`CLASS_NAMES`]).
+pub fn class_name(class: u8) -> String {
+    CLASS_NAMES
+        .get(class as usize)
+        .map_or_else(|| format!("class {class}"), |n| n.to_string())
 }

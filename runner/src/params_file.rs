@@ -13,13 +13,16 @@
 //! precedence class, an unknown key, a value of the wrong type or out of range is an error
 //! naming the key, the value and its line. Every value goes through the core's own
 //! constructors (`SlopeCostParams::from_degrees`, `Weights::from_first`,
-//! `ReductionTable::from_reals`, `GridConfig::validate`, `NormalConfig::validate`).
+//! `ReductionTable::from_reals`, `GridConfig::validate`, `NormalConfig::validate`,
+//! `ClassVeto::new`).
 
 mod yaml_tree;
 
 use crate::options;
 use crate::pipeline_settings::PipelineSettings;
 use regolith_core::appearance_cost::ReductionTable;
+use regolith_core::class_veto::ClassVeto;
+use regolith_core::cost::Cost;
 use regolith_core::fusion::{UnknownPolicy, Weights};
 use regolith_core::grid::{Aggregation, GridConfig};
 use regolith_core::normals::MAX_RADIUS;
@@ -47,7 +50,7 @@ pub const MAX_QUEUE: u16 = 64;
 const MAX_TOPIC_LEN: usize = 256;
 
 /// Every parameter the file may set, with what it takes.
-pub const PARAMETERS: [(&str, &str); 22] = [
+pub const PARAMETERS: [(&str, &str); 25] = [
     (
         "slope_cost.t_soft_deg",
         "Equation 1 soft threshold, degrees",
@@ -82,6 +85,18 @@ pub const PARAMETERS: [(&str, &str); 22] = [
     ),
     ("reduction.roughness", "Table 2: LV0, LV1, LV2, LV3"),
     ("integrity_period", "CRC re-check period, frames"),
+    (
+        "class_veto.class",
+        "class veto: soil, bedrock, sand, big_rock or off",
+    ),
+    (
+        "class_veto.confidence",
+        "class veto: least head confidence of a hit, (0, 1]",
+    ),
+    (
+        "class_veto.share",
+        "class veto: least share of hits that forbids a cell, (0, 1]",
+    ),
     ("rgb_topic", "sensor_msgs/Image colour topic"),
     ("depth_topic", "sensor_msgs/Image depth topic"),
     ("camera_info_topic", "sensor_msgs/CameraInfo topic"),
@@ -136,6 +151,10 @@ pub struct ParamValues {
     pub semantic: Option<ReductionTable>,
     pub roughness: Option<ReductionTable>,
     pub integrity_period: Option<u32>,
+    /// `Some(None)`: `class_veto.class: off`.
+    pub veto_class: Option<Option<u8>>,
+    pub veto_confidence: Option<f64>,
+    pub veto_share: Option<f64>,
     pub rgb_topic: Option<String>,
     pub depth_topic: Option<String>,
     pub camera_info_topic: Option<String>,
@@ -343,6 +362,15 @@ fn table(key: &str, v: &Value, names: &str) -> Result<ReductionTable, String> {
     ReductionTable::from_reals(&reals).map_err(|e| format!("{}: {reals:?}: {e}", at(key, *line)))
 }
 
+/// A real in `(0, 1]` (a class veto's confidence or share).
+fn fraction(key: &str, v: &Value) -> Result<f64, String> {
+    let s = scalar(key, v, "a number")?;
+    let x = real(key, s)?;
+    options::fraction_q15(x)
+        .map(|_| x)
+        .ok_or_else(|| format!("{}: {x:?} is not in (0, 1]", at(key, s.line)))
+}
+
 /// Stores one key's value after its own checks.
 fn set(p: &mut ParamValues, key: &str, v: &Value) -> Result<(), String> {
     match key {
@@ -393,6 +421,21 @@ fn set(p: &mut ParamValues, key: &str, v: &Value) -> Result<(), String> {
         "integrity_period" => {
             p.integrity_period = Some(int_in(key, v, 1, MAX_INTEGRITY_PERIOD as i64)? as u32)
         }
+        "class_veto.class" => {
+            let (t, line) = string(key, v)?;
+            p.veto_class = Some(match t.as_str() {
+                "off" => None,
+                name => Some(options::class_of(name).ok_or_else(|| {
+                    format!(
+                        "{}: {t:?}: allowed {}, off",
+                        at(key, line),
+                        options::CLASS_NAMES.join(", ")
+                    )
+                })?),
+            })
+        }
+        "class_veto.confidence" => p.veto_confidence = Some(fraction(key, v)?),
+        "class_veto.share" => p.veto_share = Some(fraction(key, v)?),
         "rgb_topic" => p.rgb_topic = Some(topic(key, v)?),
         "depth_topic" => p.depth_topic = Some(topic(key, v)?),
         "camera_info_topic" => p.camera_info_topic = Some(topic(key, v)?),
@@ -482,6 +525,7 @@ pub fn resolve(p: &ParamValues) -> Result<(PipelineSettings, NodeParams), String
         hybrid_weights: weights(p.w_appearance, d.hybrid_weights, "weights.appearance")?,
         one_sided: p.one_sided.unwrap_or(d.one_sided),
         integrity_period: p.integrity_period.unwrap_or(d.integrity_period),
+        class_veto: class_veto(p, d.class_veto)?,
     };
     let n = NodeParams::default();
     let node = NodeParams {
@@ -492,6 +536,40 @@ pub fn resolve(p: &ParamValues) -> Result<(PipelineSettings, NodeParams), String
         queue: p.queue.unwrap_or(n.queue),
     };
     Ok((pipeline, node))
+}
+
+/// The class veto from the `class_veto.*` keys, each unset one from `default` (confidence
+/// and share are ignored under `class_veto.class: off`; with the default off, a file that
+/// turns the veto on names all three).
+fn class_veto(p: &ParamValues, default: Option<ClassVeto>) -> Result<Option<ClassVeto>, String> {
+    let class = match p.veto_class {
+        Some(c) => c,
+        None if p.veto_confidence.is_none() && p.veto_share.is_none() => return Ok(default),
+        None => default.map(ClassVeto::class),
+    };
+    let Some(class) = class else {
+        return Ok(None);
+    };
+    let q15 = |v: Option<f64>, d: Option<u16>, key: &str| {
+        v.and_then(options::fraction_q15)
+            .or(d)
+            .ok_or_else(|| format!("{key}: needed with class_veto.class (no default)"))
+    };
+    let conf = q15(
+        p.veto_confidence,
+        default.map(ClassVeto::confidence),
+        "class_veto.confidence",
+    )?;
+    let share = q15(
+        p.veto_share,
+        default.map(|v| v.share().0),
+        "class_veto.share",
+    )?;
+    ClassVeto::new(class, conf, Cost(share))
+        .map(Some)
+        .ok_or_else(|| {
+            format!("class_veto: confidence {conf} and share {share} (Q15) must be in 1..=32768")
+        })
 }
 
 /// The command-line value if the flag was given, else the file's (if a file was given), else

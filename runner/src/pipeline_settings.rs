@@ -1,10 +1,12 @@
 //! The hybrid pipeline's settings apart from the camera and the models (normals, Equation 1
-//! thresholds, grid, Tables 1-2, weights, one-sided rule, CRC period), held in the core's own
+//! thresholds, grid, Tables 1-2, weights, one-sided rule, CRC period, class veto), held in the core's own
 //! validated types, so `regolith run` flags, a `--params` file and the bag / ros commands
 //! configure the pipeline the same way.
 
 use regolith_core::appearance_cost::ReductionTable;
 use regolith_core::camera::Camera;
+use regolith_core::class_veto::ClassVeto;
+use regolith_core::cost::Cost;
 use regolith_core::fusion::{UnknownPolicy, Weights};
 use regolith_core::geometry::GeometryConfig;
 use regolith_core::grid::GridConfig;
@@ -28,10 +30,20 @@ pub struct PipelineSettings {
     pub hybrid_weights: Weights,
     pub one_sided: UnknownPolicy,
     pub integrity_period: u32,
+    /// The core's class veto on c_A and c_H ([`regolith_core::class_veto`]); `None` gives
+    /// the paper's map.
+    pub class_veto: Option<ClassVeto>,
 }
 
+/// The host's default class veto: sand at confidence 0.8 (Q15 26214) in half a cell's pixels
+/// (Q15 16384), the default the 50-scene closed-loop measurement chose (README "Closed loop
+/// (measured)"). The core's own default ([`PipelineConfig::new`]) is none.
+pub const DEFAULT_CLASS_VETO: Option<ClassVeto> = ClassVeto::new(2, 26214, Cost(16384));
+
 impl PipelineSettings {
-    /// The core's defaults, the same as [`PipelineConfig::new`] gives.
+    /// The core's defaults, the same as [`PipelineConfig::new`] gives, except the class veto:
+    /// [`DEFAULT_CLASS_VETO`] (sand:0.8:0.5, the measured default; `None` is the paper's
+    /// map).
     pub const DEFAULT: PipelineSettings = PipelineSettings {
         normals: NormalConfig::DEFAULT,
         slope_cost: SlopeCostParams::DEFAULT,
@@ -42,6 +54,7 @@ impl PipelineSettings {
         hybrid_weights: pipeline::HYBRID_WEIGHTS,
         one_sided: UnknownPolicy::Strict,
         integrity_period: pipeline::INTEGRITY_PERIOD,
+        class_veto: DEFAULT_CLASS_VETO,
     };
 
     /// The pipeline configuration for a frame's `camera` and the `models`.
@@ -61,6 +74,7 @@ impl PipelineSettings {
         c.hybrid_weights = self.hybrid_weights;
         c.one_sided = self.one_sided;
         c.integrity_period = self.integrity_period;
+        c.class_veto = self.class_veto;
         c
     }
 }

@@ -21,6 +21,7 @@ use regolith_core::pipeline::GridLayer;
 use regolith_core::planner::PlannerConfig;
 use regolith_core::source_veto::{apply_veto, Veto};
 use regolith_runner::hybrid_run::HybridRun;
+use regolith_runner::options::{class_name, parse_class_veto, ClassVetoArg};
 use regolith_runner::pipeline_settings::PipelineSettings;
 use regolith_sim::dataset::{camera_file_of, scene_seed};
 use regolith_sim::traverse::{render_pose, traverse_world, TraverseOptions};
@@ -123,12 +124,13 @@ pub struct SimArgs {
     /// reaches T cost at least F (default 1.0: forbidden) whatever the fused cost; `off`.
     #[arg(long, default_value = "off", value_parser = parse_veto)]
     pub veto_geometry: VetoArg,
-    /// Class veto (hybrid and appearance modes), `CLASS:CONF:SHARE` (e.g. `sand:0.8:0.5`):
+    /// Class veto (the pipeline's, on c_A and c_H), `CLASS:CONF:SHARE` (e.g. `sand:0.8:0.5`):
     /// cells where at least SHARE of the pixels are that semantic class (soil, bedrock, sand,
-    /// big_rock) with confidence at least CONF are forbidden; `off`. The default was chosen
-    /// by the 50-scene measurement (README "Closed loop (measured)").
+    /// big_rock) with confidence at least CONF are forbidden; `off`. It sets the pipeline's
+    /// class veto, over a --params file's `class_veto`. The default was chosen by the
+    /// 50-scene measurement (README "Closed loop (measured)").
     #[arg(long, default_value = "sand:0.8:0.5", value_parser = parse_class_veto)]
-    pub veto_class: ClassVeto,
+    pub veto_class: ClassVetoArg,
     /// Labels the class veto reads: `model` (the semantic head) or `truth` (the simulator's
     /// labels, confidence 1: an upper bound on what a better segmentation would give; an
     /// ablation, not a perception mode).
@@ -193,64 +195,28 @@ fn parse_veto(s: &str) -> Result<VetoArg, String> {
     Veto::new(t, f).map(|v| VetoArg(Some(v))).ok_or_else(bad)
 }
 
-/// A class-share veto, or none.
-#[derive(Clone, Copy, Debug)]
-pub struct ClassVeto(Option<(u8, u16, Veto)>);
-
-impl ClassVeto {
-    fn json(self) -> Value {
-        match self.0 {
-            Some((class, conf, v)) => serde_json::json!({
-                "class": CLASS_NAMES[class as usize],
-                "confidence": conf as f64 / 32768.0,
-                "share": v.threshold().0 as f64 / 32768.0,
-            }),
-            None => Value::Null,
-        }
+/// The `veto_class` entry of a scene's "config".
+fn class_veto_json(v: ClassVetoArg) -> Value {
+    match v.0 {
+        Some(v) => serde_json::json!({
+            "class": class_name(v.class()),
+            "confidence": v.confidence() as f64 / 32768.0,
+            "share": v.share().0 as f64 / 32768.0,
+        }),
+        None => Value::Null,
     }
 }
 
-const CLASS_NAMES: [&str; 4] = ["soil", "bedrock", "sand", "big_rock"];
-
-fn parse_class_veto(s: &str) -> Result<ClassVeto, String> {
-    if s == "off" {
-        return Ok(ClassVeto(None));
-    }
-    let bad = || {
-        format!("{s}: expected off or CLASS:CONF:SHARE (CLASS one of {CLASS_NAMES:?}, CONF and SHARE in (0, 1])")
-    };
-    let parts: Vec<&str> = s.split(':').collect();
-    let [class, conf, share] = parts[..] else {
-        return Err(bad());
-    };
-    let class = CLASS_NAMES
-        .iter()
-        .position(|&c| c == class)
-        .ok_or_else(bad)? as u8;
-    // Positive values round up to at least one Q15 step.
-    let q = |t: &str| {
-        t.parse::<f64>()
-            .ok()
-            .filter(|&v| v > 0.0)
-            .and_then(cost_of)
-            .map(|c| Cost(c.0.max(1)))
-            .ok_or_else(bad)
-    };
-    let (conf, share) = (q(conf)?, q(share)?);
-    let v = Veto::lethal(share).ok_or_else(bad)?;
-    Ok(ClassVeto(Some((class, conf.0, v))))
-}
-
-/// Per cell of the last frame, the share of its pixels that are `class` with confidence at
-/// least `conf` (Q15), by the core's mean aggregation of a 0 / 1 per-pixel value. With
-/// `truth` the simulator's labels stand in for the head's (confidence 1).
+/// Per cell of the last frame, the share of its pixels whose simulator label (`truth`) is
+/// `class`, by the core's mean aggregation of a 0 / 1 per-pixel value: the class veto of
+/// `--veto-labels truth` (confidence 1). With the head's labels the core applies the veto
+/// itself (`PipelineSettings::class_veto`).
 fn class_share(
     run: &HybridRun<'_>,
     grid: &GridConfig,
-    (class, conf): (u8, u16),
-    truth: Option<&[u8]>,
+    class: u8,
+    truth: &[u8],
 ) -> Result<Vec<Cost>, String> {
-    let (labels, _, confidence, _) = run.heads();
     let grid = GridConfig {
         aggregation: Aggregation::Mean,
         ..*grid
@@ -258,26 +224,14 @@ fn class_share(
     let mut acc = vec![CellAccumulator::default(); grid_scratch_len(&grid)];
     let mut out = vec![Cost::UNKNOWN; grid.cells()];
     let hit = |yes: bool| if yes { Cost::ONE } else { Cost::ZERO };
-    let done = match truth {
-        Some(t) => aggregate_iter(
-            &grid,
-            &run.pixel_cells,
-            t.iter().map(|&l| hit(l == class)),
-            &mut acc,
-            &mut out,
-        ),
-        None => aggregate_iter(
-            &grid,
-            &run.pixel_cells,
-            labels
-                .iter()
-                .zip(confidence)
-                .map(|(&l, &c)| hit(l == class && c >= conf)),
-            &mut acc,
-            &mut out,
-        ),
-    };
-    done.map_err(|e| format!("class share: {e:?}"))?;
+    aggregate_iter(
+        &grid,
+        &run.pixel_cells,
+        truth.iter().map(|&l| hit(l == class)),
+        &mut acc,
+        &mut out,
+    )
+    .map_err(|e| format!("class share: {e:?}"))?;
     Ok(out)
 }
 
@@ -329,13 +283,23 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
         tilt_deg: args.tilt,
         ..TraverseOptions::default()
     };
-    let settings = match &args.params {
+    let mut settings = match &args.params {
         Some(p) => {
             let params = regolith_runner::params_file::load(p)?;
             regolith_runner::params_file::note_skipped(&params, Some(p));
             params.pipeline
         }
         None => PipelineSettings::DEFAULT,
+    };
+    // The head's labels: the core applies the veto (to c_A and c_H, as every front end).
+    // The simulator's: the sim computes the share below, and the core must not apply it too.
+    settings.class_veto = match args.veto_labels {
+        VetoLabels::Model => args.veto_class.0,
+        VetoLabels::Truth => None,
+    };
+    let truth_veto = match args.veto_labels {
+        VetoLabels::Model => None,
+        VetoLabels::Truth => args.veto_class.0,
     };
     let q15 =
         |name: &str, v: f64| cost_of(v).ok_or_else(|| format!("--{name} {v} is outside [0, 1]"));
@@ -458,13 +422,9 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
                 for &(l, t) in &vetoes {
                     apply_veto(&mut out, r.grid(l), t).map_err(|e| format!("veto: {e:?}"))?;
                 }
-                if let (Some((class, conf, v)), true) =
-                    (args.veto_class.0, args.mode != Mode::Geometry)
-                {
-                    let truth = (args.veto_labels == VetoLabels::Truth)
-                        .then_some(f.frame.semantic.as_slice());
-                    let share = class_share(r, &grid, (class, conf), truth)?;
-                    apply_veto(&mut out, &share, v).map_err(|e| format!("veto: {e:?}"))?;
+                if let (Some(v), true) = (truth_veto, args.mode != Mode::Geometry) {
+                    let share = class_share(r, &grid, v.class(), &f.frame.semantic)?;
+                    apply_veto(&mut out, &share, v.veto()).map_err(|e| format!("veto: {e:?}"))?;
                 }
                 Ok(out)
             };
@@ -519,7 +479,7 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
             "inflation_m": args.inflation, "hold_frames": args.hold_frames,
             "render_size": args.render_size, "step_m": cfg.step_m, "tilt_deg": args.tilt,
             "veto_semantic": args.veto_semantic.json(), "veto_geometry": args.veto_geometry.json(),
-            "veto_class": args.veto_class.json(),
+            "veto_class": class_veto_json(args.veto_class),
             "veto_labels": format!("{:?}", args.veto_labels).to_lowercase(),
         });
         v["calibration"] = histograms;

@@ -1,7 +1,8 @@
 //! `regolith run` on the hybrid pipeline: the default run on the built-in simulated frame
 //! with the embedded model writes every promised file; its .npy layers obey the fusion
 //! equations with the weights summary.json states; the same frame given as user files gives
-//! the same bits, and so does each frame of a folder run; errors are one line.
+//! the same bits, and so does each frame of a folder run; `--class-veto` forbids exactly the
+//! cells its class reaches in c_A and c_H; errors are one line.
 
 use regolith_io::npy::read_npy;
 use serde_json::Value;
@@ -44,8 +45,10 @@ fn fused(a: u16, b: u16, w1: f64) -> u16 {
 #[test]
 fn default_run_writes_the_hybrid_map_and_its_layers_agree() {
     let out = fresh("default");
+    // The fusion equations hold on the fused map; the class veto (on by default) is
+    // checked on its own below.
     let o = regolith()
-        .args(["run", "--repeat", "1", "--out"])
+        .args(["run", "--repeat", "1", "--class-veto", "off", "--out"])
         .arg(&out)
         .output()
         .unwrap();
@@ -114,7 +117,7 @@ fn default_run_writes_the_hybrid_map_and_its_layers_agree() {
     let user = fresh("user");
     let i = out.join("sample_input");
     let o = regolith()
-        .args(["run", "--repeat", "1", "--out"])
+        .args(["run", "--repeat", "1", "--class-veto", "off", "--out"])
         .arg(&user)
         .arg("--rgb")
         .arg(i.join("rgb.png"))
@@ -229,4 +232,107 @@ fn errors_are_one_line_naming_the_problem() {
     );
     assert!(e.contains("multitask model"), "{e}");
     let _ = std::fs::remove_dir_all(bad);
+}
+
+fn u32s(path: &Path) -> Vec<u32> {
+    let a = read_npy(path, 1 << 30).unwrap();
+    assert_eq!(a.descr, "<u4", "{}", path.display());
+    a.data
+        .chunks_exact(4)
+        .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        .collect()
+}
+
+#[test]
+fn the_class_veto_forbids_exactly_the_cells_its_class_reaches() {
+    let off = fresh("veto-off");
+    let run = |dir: &Path, veto: &str| {
+        let o = regolith()
+            .args([
+                "run",
+                "--repeat",
+                "1",
+                "--quiet",
+                "--class-veto",
+                veto,
+                "--out",
+            ])
+            .arg(dir)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    run(&off, "off");
+    assert_eq!(summary(&off)["config"]["class_veto"], Value::Null);
+    // The most frequent class of the frame, at any confidence and share (one Q15 step):
+    // every cell one of its pixels reaches is forbidden.
+    let labels = read_npy(&off.join("semantic_class.npy"), 1 << 30).unwrap();
+    assert_eq!(labels.descr, "|u1");
+    let labels = &labels.data;
+    let cells = u32s(&off.join("pixel_cells.npy"));
+    let names = ["soil", "bedrock", "sand", "big_rock"];
+    let count = |k: u8| {
+        (labels.iter().zip(&cells))
+            .filter(|&(&l, &c)| l == k && c != u32::MAX)
+            .count()
+    };
+    let top = (0..4u8).max_by_key(|&k| count(k)).unwrap();
+    let mut reached = vec![false; 100 * 100];
+    for (&l, &c) in labels.iter().zip(&cells) {
+        if l == top && c != u32::MAX {
+            reached[c as usize] = true;
+        }
+    }
+    let on = fresh("veto-on");
+    let step = 1.0 / 32768.0;
+    run(&on, &format!("{}:{step}:{step}", names[top as usize]));
+    let v = &summary(&on)["config"]["class_veto"];
+    assert_eq!(v["class"], names[top as usize]);
+    assert_eq!(
+        (v["confidence"].as_f64(), v["share"].as_f64()),
+        (Some(step), Some(step))
+    );
+    for layer in ["semantic", "roughness", "geometry"] {
+        let name = format!("{layer}_grid_q15.npy");
+        assert_eq!(u16s(&on.join(&name)), u16s(&off.join(&name)), "{layer}");
+    }
+    let mut raised = 0;
+    for layer in ["appearance", "hybrid"] {
+        let name = format!("{layer}_grid_q15.npy");
+        let (a, b) = (u16s(&off.join(&name)).1, u16s(&on.join(&name)).1);
+        for c in 0..a.len() {
+            let want = if reached[c] { 32768 } else { a[c] };
+            assert_eq!(b[c], want, "{layer} cell {c}");
+            raised += (b[c] != a[c]) as usize;
+        }
+    }
+    assert!(raised > 0, "the veto changed nothing");
+    // The default is sand at 0.8 in half a cell.
+    let d = fresh("veto-default");
+    run(&d, "sand:0.8:0.5");
+    let o = fresh("veto-default-implicit");
+    let st = regolith()
+        .args(["run", "--repeat", "1", "--quiet", "--out"])
+        .arg(&o)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    assert_eq!(
+        summary(&o)["config"]["class_veto"],
+        summary(&d)["config"]["class_veto"]
+    );
+    assert_eq!(
+        std::fs::read(o.join("hybrid_grid_q15.npy")).unwrap(),
+        std::fs::read(d.join("hybrid_grid_q15.npy")).unwrap()
+    );
+    let bad = regolith()
+        .args(["run", "--class-veto", "mud:0.8:0.5", "--out"])
+        .arg(fresh("veto-bad"))
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("mud:0.8:0.5"));
+    for dir in [off, on, d, o] {
+        let _ = std::fs::remove_dir_all(dir);
+    }
 }

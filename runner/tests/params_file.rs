@@ -3,12 +3,15 @@
 //! defaults file is compared with the core's constants.
 
 use regolith_core::appearance_cost::ReductionTable;
+use regolith_core::class_veto::ClassVeto;
+use regolith_core::cost::Cost;
 use regolith_core::fusion::{UnknownPolicy, Weights};
 use regolith_core::grid::{Aggregation, GridConfig};
 use regolith_core::normals::NormalConfig;
 use regolith_core::pipeline::{APPEARANCE_WEIGHTS, HYBRID_WEIGHTS, INTEGRITY_PERIOD};
 use regolith_core::slope_cost::SlopeCostParams;
 use regolith_runner::params_file::{load, parse, Params};
+use regolith_runner::pipeline_settings::DEFAULT_CLASS_VETO;
 use std::path::Path;
 
 fn ok(text: &str) -> Params {
@@ -44,6 +47,9 @@ fn shipped_file_is_exactly_the_built_in_defaults() {
     assert_eq!(s.hybrid_weights, HYBRID_WEIGHTS);
     assert_eq!(s.one_sided, UnknownPolicy::Strict);
     assert_eq!(s.integrity_period, INTEGRITY_PERIOD);
+    // The host's class veto default: sand (class 2), 0.8 and 0.5 in Q15.
+    assert_eq!(s.class_veto, ClassVeto::new(2, 26214, Cost(16384)));
+    assert_eq!(s.class_veto, DEFAULT_CLASS_VETO);
     let n = regolith_ros::NodeConfig::default();
     assert_eq!(p.node.rgb_topic, n.rgb_topic);
     assert_eq!(p.node.depth_topic, n.depth_topic);
@@ -69,6 +75,9 @@ fn shipped_file_is_exactly_the_built_in_defaults() {
         v.semantic.is_some(),
         v.roughness.is_some(),
         v.integrity_period.is_some(),
+        v.veto_class.is_some(),
+        v.veto_confidence.is_some(),
+        v.veto_share.is_some(),
         v.rgb_topic.is_some(),
         v.depth_topic.is_some(),
         v.camera_info_topic.is_some(),
@@ -415,4 +424,51 @@ fn an_oversized_or_missing_file_is_refused_before_parsing() {
         "{e}"
     );
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn the_class_veto_keys_set_turn_off_and_refuse() {
+    let node = |body: &str| format!("regolith_node:\n  ros__parameters:\n{body}");
+    // Silent file: the host default.
+    assert_eq!(
+        ok(&node("    queue: 4\n")).pipeline.class_veto,
+        DEFAULT_CLASS_VETO
+    );
+    // All three, nested: rounded to Q15 (0.6 -> 19661, 0.25 -> 8192).
+    let p = ok(&node(
+        "    class_veto:\n      class: bedrock\n      confidence: 0.6\n      share: 0.25\n",
+    ));
+    assert_eq!(p.pipeline.class_veto, ClassVeto::new(1, 19661, Cost(8192)));
+    // One key, dotted: the others from the default (sand, 0.8).
+    let p = ok(&node("    class_veto.share: 1\n"));
+    assert_eq!(p.pipeline.class_veto, ClassVeto::new(2, 26214, Cost::ONE));
+    let p = ok(&node("    class_veto.class: big_rock\n"));
+    assert_eq!(p.pipeline.class_veto, ClassVeto::new(3, 26214, Cost(16384)));
+    // Off: the paper's map.
+    assert_eq!(
+        ok(&node("    class_veto.class: off\n")).pipeline.class_veto,
+        None
+    );
+    // A tiny positive value is one Q15 step, never the refused 0.
+    let p = ok(&node("    class_veto.confidence: 0.000001\n"));
+    assert_eq!(p.pipeline.class_veto, ClassVeto::new(2, 1, Cost(16384)));
+    // Mistakes name the key and the value.
+    refused(
+        &node("    class_veto.class: mud\n"),
+        &["class_veto.class", "\"mud\"", "sand", "off", "line 3"],
+    );
+    refused(
+        &node("    class_veto.class: 2\n"),
+        &["class_veto.class", "not a string"],
+    );
+    for bad in ["0", "1.5", "-0.2", ".nan"] {
+        refused(
+            &node(&format!("    class_veto.confidence: {bad}\n")),
+            &["class_veto.confidence", "line 3"],
+        );
+        refused(
+            &node(&format!("    class_veto.share: {bad}\n")),
+            &["class_veto.share", "line 3"],
+        );
+    }
 }

@@ -1,6 +1,6 @@
 //! `regolith sim --record`: the bag of a traverse holds one camera frame, grid, map and plan per
 //! step, and replaying its camera frames through `regolith bag` gives back, cell for cell, the
-//! hybrid grids the rover planned with (no vetoes), and its tf gives back the rover's world map.
+//! hybrid grids the rover planned with (the class veto included), and its tf gives back the rover's world map.
 
 use regolith_bag::messages::nav_msgs::{OccupancyGrid, Path as NavPath};
 use regolith_bag::messages::sensor_msgs::Image;
@@ -42,10 +42,9 @@ fn a_recorded_traverse_replays_to_the_grids_the_rover_planned_with() {
             "--quiet",
             "--no-pictures",
             "--record",
-            // Without vetoes the grid folded in is the pipeline's hybrid grid, which is
+            // The default class veto is the pipeline's own (PipelineSettings::DEFAULT, as
+            // `regolith bag` uses): the grid folded in is the pipeline's hybrid grid, which is
             // what `regolith bag` writes and folds.
-            "--veto-class",
-            "off",
             "--out",
         ],
         &[&out],

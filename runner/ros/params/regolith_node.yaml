@@ -28,6 +28,10 @@ regolith_node:
       semantic: [0.8, 0.7, 0.5, 0.0]     # Table 1: soil, bedrock, sand, big rock
       roughness: [0.85, 0.6, 0.4, 0.1]   # Table 2: LV0, LV1, LV2, LV3
     integrity_period: 1    # re-check the model blobs' CRC every this many frames, 1..=1000000
+    class_veto:            # cells where >= share of the pixels are class at confidence >= confidence cost 1.0 in c_A and c_H
+      class: sand          # soil, bedrock, sand, big_rock, or off (the paper's map); the measured default (README)
+      confidence: 0.8      # least head confidence of a hit, (0, 1] (rounded to Q15)
+      share: 0.5           # least share of a cell's pixels that are hits, (0, 1] (rounded to Q15)
     # The node's own (regolith ros; regolith bag uses the topics and slop_ms; flags override):
     rgb_topic: /camera/color/image_raw           # sensor_msgs/Image, rgb8 or bgr8
     depth_topic: /camera/depth/image_raw         # sensor_msgs/Image, 16UC1 mm or 32FC1 m
