@@ -83,9 +83,11 @@ pub struct SimArgs {
     #[arg(long, default_value_t = 1024,
           value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(256..=4096))]
     pub render_size: usize,
-    /// Mast camera tilt below the horizon, degrees (the training set spans 20-35; the image's
-    /// lower edge meets flat ground 1.65 m ahead at 25, 1.15 m at 35).
-    #[arg(long, default_value_t = 25.0,
+    /// Mast camera tilt below the horizon, degrees (the training set spans 20-35). The image's
+    /// lower edge meets flat ground 1.15 m ahead at 35 (1.65 m at 25, where cells 1-1.65 m
+    /// ahead of the start are never seen); the default was chosen by the 50-scene
+    /// measurement (README "Closed loop (measured)").
+    #[arg(long, default_value_t = 35.0,
           value_parser = parse_tilt)]
     pub tilt: f64,
     /// Start-goal distance range, metres.
