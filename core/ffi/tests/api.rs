@@ -161,17 +161,22 @@ fn init(c: &RegolithConfig, p: &mut RegolithPipeline) -> (RegolithStatus, Regoli
     (st, d)
 }
 
+/// A pipeline of `c` through the interface, one frame, which must succeed: its buffers and
+/// report.
+fn run_one(c: &RegolithConfig, rgb: &[u8], depth: &[u16]) -> (Bufs, RegolithReport) {
+    let mut b = Bufs::new(&sizes(c));
+    let mut p = new_pipeline();
+    assert_eq!(init(c, &mut p).0, RegolithStatus::Ok);
+    let (st, r, d) = process(&mut p, &c_frame(rgb, depth), &b.c());
+    assert_eq!(st, RegolithStatus::Ok, "{}", message(&d));
+    (b, r)
+}
+
 #[test]
 fn outputs_equal_the_core_pipeline_multitask() {
     let (rgb, depth) = frame();
     let want = run(&config(), &rgb, &depth).expect("core runs");
-    let c = c_config(MODEL);
-    let s = sizes(&c);
-    let mut b = Bufs::new(&s);
-    let mut p = new_pipeline();
-    assert_eq!(init(&c, &mut p).0, RegolithStatus::Ok);
-    let (st, r, d) = process(&mut p, &c_frame(&rgb, &depth), &b.c());
-    assert_eq!(st, RegolithStatus::Ok, "{}", message(&d));
+    let (b, r) = run_one(&c_config(MODEL), &rgb, &depth);
     b.same_as(&want);
     let w = &want.report;
     assert_eq!(r.integrity_checked, 1);
@@ -247,12 +252,7 @@ fn the_class_veto_is_off_by_default_and_maps_to_the_core() {
     let want = run(&core, &rgb, &depth).expect("core runs");
     let mut c = c;
     on(&mut c, 2, 1, 1);
-    let s = sizes(&c);
-    let mut b = Bufs::new(&s);
-    let mut p = new_pipeline();
-    assert_eq!(init(&c, &mut p).0, RegolithStatus::Ok);
-    let (st, r, d) = process(&mut p, &c_frame(&rgb, &depth), &b.c());
-    assert_eq!(st, RegolithStatus::Ok, "{}", message(&d));
+    let (b, r) = run_one(&c, &rgb, &depth);
     b.same_as(&want);
     assert!(r
         .known_cells
