@@ -164,10 +164,7 @@ fn config_json(c: &PipelineConfig<'_>, names: &[String]) -> Value {
         "reduction_tables": {"semantic": table(&c.semantic), "roughness": table(&c.roughness)},
         "one_sided": match c.one_sided { UnknownPolicy::Strict => "strict", UnknownPolicy::UseKnown => "use-known" },
         "integrity_period_frames": c.integrity_period,
-        "class_veto": c.class_veto.map(|v| json!({
-            "class": crate::options::class_name(v.class()),
-            "confidence": q(v.confidence()), "share": q(v.share().0),
-        })),
+        "class_veto": crate::options::class_veto_json(c.class_veto),
         "grid": {
             "cells_x": g.grid.cells_x, "cells_y": g.grid.cells_y,
             "resolution_m": g.grid.resolution_mm as f64 / 1000.0,

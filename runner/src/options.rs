@@ -451,3 +451,16 @@ pub fn class_name(class: u8) -> String {
         .get(class as usize)
         .map_or_else(|| format!("class {class}"), |n| n.to_string())
 }
+
+/// A class veto in a report's configuration: class name, confidence and share as reals;
+/// `null` when off.
+pub fn class_veto_json(v: Option<ClassVeto>) -> serde_json::Value {
+    match v {
+        Some(v) => serde_json::json!({
+            "class": class_name(v.class()),
+            "confidence": v.confidence() as f64 / 32768.0,
+            "share": v.share().0 as f64 / 32768.0,
+        }),
+        None => serde_json::Value::Null,
+    }
+}

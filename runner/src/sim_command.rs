@@ -12,6 +12,7 @@ use regolith_closed_loop::drive::{
 use regolith_closed_loop::picture::{sequence_picture, traverse_picture};
 use regolith_closed_loop::scenario::draw;
 use regolith_closed_loop::summary::{scene_json, summary};
+use regolith_core::class_veto::ClassVeto;
 use regolith_core::cost::Cost;
 use regolith_core::global_map::GlobalMap;
 use regolith_core::grid::{
@@ -21,7 +22,7 @@ use regolith_core::pipeline::GridLayer;
 use regolith_core::planner::PlannerConfig;
 use regolith_core::source_veto::{apply_veto, Veto};
 use regolith_runner::hybrid_run::HybridRun;
-use regolith_runner::options::{class_name, parse_class_veto, ClassVetoArg};
+use regolith_runner::options::{class_veto_json, parse_class_veto, ClassVetoArg};
 use regolith_runner::pipeline_settings::PipelineSettings;
 use regolith_sim::dataset::{camera_file_of, scene_seed};
 use regolith_sim::traverse::{render_pose, traverse_world, TraverseOptions};
@@ -197,26 +198,14 @@ fn parse_veto(s: &str) -> Result<VetoArg, String> {
     Veto::new(t, f).map(|v| VetoArg(Some(v))).ok_or_else(bad)
 }
 
-/// The `veto_class` entry of a scene's "config".
-fn class_veto_json(v: ClassVetoArg) -> Value {
-    match v.0 {
-        Some(v) => serde_json::json!({
-            "class": class_name(v.class()),
-            "confidence": v.confidence() as f64 / 32768.0,
-            "share": v.share().0 as f64 / 32768.0,
-        }),
-        None => Value::Null,
-    }
-}
-
 /// Per cell of the last frame, the share of its pixels whose simulator label (`truth`) is
-/// `class`, by the core's mean aggregation of a 0 / 1 per-pixel value: the class veto of
+/// the veto's class, by the core's mean aggregation of a 0 / 1 per-pixel value: the class veto of
 /// `--veto-labels truth` (confidence 1). With the head's labels the core applies the veto
 /// itself (`PipelineSettings::class_veto`).
 fn class_share(
     run: &HybridRun<'_>,
     grid: &GridConfig,
-    class: u8,
+    veto: ClassVeto,
     truth: &[u8],
 ) -> Result<Vec<Cost>, String> {
     let grid = GridConfig {
@@ -225,11 +214,11 @@ fn class_share(
     };
     let mut acc = vec![CellAccumulator::default(); grid_scratch_len(&grid)];
     let mut out = vec![Cost::UNKNOWN; grid.cells()];
-    let hit = |yes: bool| if yes { Cost::ONE } else { Cost::ZERO };
+    // A true label is a hit at confidence 1.0.
     aggregate_iter(
         &grid,
         &run.pixel_cells,
-        truth.iter().map(|&l| hit(l == class)),
+        truth.iter().map(|&l| veto.hit(l, Cost::ONE.0)),
         &mut acc,
         &mut out,
     )
@@ -425,7 +414,7 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
                     apply_veto(&mut out, r.grid(l), t).map_err(|e| format!("veto: {e:?}"))?;
                 }
                 if let (Some(v), true) = (truth_veto, args.mode != Mode::Geometry) {
-                    let share = class_share(r, &grid, v.class(), &f.frame.semantic)?;
+                    let share = class_share(r, &grid, v, &f.frame.semantic)?;
                     apply_veto(&mut out, &share, v.veto()).map_err(|e| format!("veto: {e:?}"))?;
                 }
                 Ok(out)
@@ -481,7 +470,7 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
             "inflation_m": args.inflation, "hold_frames": args.hold_frames,
             "render_size": args.render_size, "step_m": cfg.step_m, "tilt_deg": args.tilt,
             "veto_semantic": args.veto_semantic.json(), "veto_geometry": args.veto_geometry.json(),
-            "veto_class": class_veto_json(args.veto_class),
+            "veto_class": class_veto_json(args.veto_class.0),
             "veto_labels": format!("{:?}", args.veto_labels).to_lowercase(),
         });
         v["calibration"] = histograms;

@@ -142,9 +142,7 @@ pub struct Traverse {
     pub end: EndReason,
     /// Frames perceived (= steps).
     pub frames: usize,
-    /// Entries into each hazard type, [`Hazard::ALL`] order.
-    pub hazard_entries: [u32; 3],
-    /// Every entry, in driving order (as many as `hazard_entries` counts).
+    /// Every entry into a hazard, in driving order.
     pub entries: Vec<Entry>,
     /// Positions driven through, start first.
     pub driven: Vec<(f64, f64)>,
@@ -162,6 +160,13 @@ pub struct Traverse {
     pub perception_ms: f64,
     /// Planning time, all steps.
     pub planning_ms: f64,
+}
+
+impl Traverse {
+    /// Entries into each hazard type, [`Hazard::ALL`] order (counted from the log).
+    pub fn hazard_entries(&self) -> [u32; 3] {
+        Hazard::ALL.map(|h| self.entries.iter().filter(|e| e.hazard == h).count() as u32)
+    }
 }
 
 /// A* between two world points on `costs`; `None` when blocked. Returns the cells and the
@@ -305,8 +310,7 @@ pub fn drive_observed(
     let (mut x, mut y, mut yaw) = scenario.start;
     let mut driven = vec![(x, y)];
     let mut driven_m = 0.0;
-    let mut entries = [0u32; 3];
-    let mut entry_log = Vec::new();
+    let mut entries = Vec::new();
     let mut inside = truth.hazard_at(x, y);
     let mut snapshots = Vec::new();
     let (mut perception_ms, mut planning_ms) = (0.0, 0.0);
@@ -372,12 +376,11 @@ pub fn drive_observed(
                 let h = truth.hazard_at(x + ux * f, y + uy * f);
                 if let Some(h) = h {
                     if inside != Some(h) {
-                        entries[Hazard::ALL.iter().position(|&a| a == h).unwrap_or(0)] += 1;
                         let (ex, ey) = (x + ux * f, y + uy * f);
                         let cell = cfg
                             .map
                             .cell_at((ex * 1000.0).round() as i64, (ey * 1000.0).round() as i64);
-                        entry_log.push(Entry {
+                        entries.push(Entry {
                             step,
                             at: (ex, ey),
                             hazard: h,
@@ -407,8 +410,7 @@ pub fn drive_observed(
     Ok(Traverse {
         end,
         frames,
-        hazard_entries: entries,
-        entries: entry_log,
+        entries,
         driven,
         driven_m,
         oracle: oracle_path.0,

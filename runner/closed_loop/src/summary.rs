@@ -17,10 +17,11 @@ pub fn scene_json(
     render_ms: f64,
 ) -> Value {
     let reached = t.end == EndReason::Goal;
-    let total: u32 = t.hazard_entries.iter().sum();
+    let counts = t.hazard_entries();
+    let total: u32 = counts.iter().sum();
     let by_type: serde_json::Map<String, Value> = Hazard::ALL
         .iter()
-        .zip(t.hazard_entries)
+        .zip(counts)
         .map(|(h, n)| (h.name().to_string(), json!(n)))
         .collect();
     let entries: Vec<Value> = t

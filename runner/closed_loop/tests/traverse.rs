@@ -86,7 +86,7 @@ fn open_ground_reaches_the_goal_on_a_near_straight_line() {
         &ACROSS,
     );
     assert_eq!(t.end, EndReason::Goal);
-    assert_eq!(t.hazard_entries, [0, 0, 0]);
+    assert_eq!(t.hazard_entries(), [0, 0, 0]);
     assert!(t.driven_m < 12.0 * 1.05, "driven {} m", t.driven_m);
     assert!((t.oracle_m - 12.0).abs() < 0.2, "oracle {} m", t.oracle_m);
     assert_eq!(t.snapshots.len(), 1);
@@ -102,7 +102,7 @@ fn a_wall_of_rocks_stops_the_rover_before_it() {
         &ACROSS,
     );
     assert_eq!(t.end, EndReason::NoPath);
-    assert_eq!(t.hazard_entries, [0, 0, 0]);
+    assert_eq!(t.hazard_entries(), [0, 0, 0]);
     let last = *t.driven.last().unwrap();
     assert!(last.0 < -0.3, "stopped at {last:?}");
     // It saw the wall: the map holds lethal cells along x = 0.
@@ -129,7 +129,7 @@ fn a_gap_in_the_wall_is_found_and_taken() {
         t.end,
         t.driven.last()
     );
-    assert_eq!(t.hazard_entries, [0, 0, 0]);
+    assert_eq!(t.hazard_entries(), [0, 0, 0]);
     // It crossed x = 0 inside the gap.
     let crossing = t
         .driven
@@ -205,7 +205,7 @@ fn a_blind_rover_enters_the_wall_and_the_log_says_the_map_never_saw_it() {
     let t = drive(&truth, &cfg, &ACROSS, (Vec::new(), 0.0), &[], &mut blind).unwrap();
     assert_eq!(t.end, EndReason::Goal);
     // Straight through the 0.4 m wall: one rock entry, on the wall, logged as unseen.
-    assert_eq!(t.hazard_entries, [1, 0, 0]);
+    assert_eq!(t.hazard_entries(), [1, 0, 0]);
     assert_eq!(t.entries.len(), 1);
     let e = t.entries[0];
     assert_eq!(e.hazard, Hazard::BigRock);
