@@ -23,6 +23,11 @@
 //!   plans through, so newer views are nearer and finer).
 //!
 //! No time decay: the terrain does not move, and a cell changes only when seen again.
+//!
+//! A secondary view ([`GlobalMap::fill_unknown`], e.g. a body-mounted hazard camera whose
+//! images are outside the appearance models' training views) is folded by the same rule
+//! into never-seen cells only: it fills the primary camera's blind spots and never
+//! overrides what the primary camera saw.
 
 use crate::angle::Angle;
 use crate::cost::Cost;
@@ -241,6 +246,27 @@ impl<'a> GlobalMap<'a> {
         local: &[Cost],
         pose: &Pose2,
     ) -> Result<UpdateStats, MapError> {
+        self.fold(grid, local, pose, false)
+    }
+
+    /// As [`GlobalMap::update`], writing only cells that are still [`Cost::UNKNOWN`] (a
+    /// secondary view: see the module docs). `cells_observed` counts the cells it filled.
+    pub fn fill_unknown(
+        &mut self,
+        grid: &GridConfig,
+        local: &[Cost],
+        pose: &Pose2,
+    ) -> Result<UpdateStats, MapError> {
+        self.fold(grid, local, pose, true)
+    }
+
+    fn fold(
+        &mut self,
+        grid: &GridConfig,
+        local: &[Cost],
+        pose: &Pose2,
+        only_unknown: bool,
+    ) -> Result<UpdateStats, MapError> {
         grid.validate().map_err(Error::Config)?;
         check_len(BufferKind::Cells, grid.cells(), local.len())?;
         for c in [pose.x_mm, pose.y_mm] {
@@ -292,11 +318,14 @@ impl<'a> GlobalMap<'a> {
                 if !o.is_known() {
                     continue;
                 }
-                stats.cells_observed += 1;
                 let i = cell as usize;
                 let (Some(cost), Some(held)) = (self.costs.get_mut(i), self.hold.get_mut(i)) else {
                     continue;
                 };
+                if only_unknown && cost.is_known() {
+                    continue;
+                }
+                stats.cells_observed += 1;
                 if o.0 >= lethal {
                     *cost = o;
                     *held = cfg.hold_frames;

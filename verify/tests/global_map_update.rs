@@ -227,3 +227,75 @@ fn a_resumed_map_keeps_its_cells_and_hold_and_continues_the_rule() {
     );
     assert!(GlobalMap::resume(cfg, &mut costs[..10], &mut hold).is_err());
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 100, ..ProptestConfig::default() })]
+
+    /// A secondary view fills exactly the never-seen cells: each takes what a primary update
+    /// of an empty map would give it, and every cell seen before keeps its cost and hold.
+    #[test]
+    fn fill_unknown_writes_only_never_seen_cells(
+        x in -2500i64..2500, y in -1500i64..1500, yaw in any::<u32>(),
+        seen in proptest::collection::vec(any::<bool>(), 3000),
+        c in 0u16..=32768,
+    ) {
+        let g = local_cfg(20, 20);
+        let local: Vec<Cost> = (0..g.cells() as u16).map(|i| Cost((i * 97 + c) % 32769)).collect();
+        let cfg = map_cfg(2);
+        let pose = Pose2 { x_mm: x, y_mm: y, yaw: Angle(yaw) };
+        // What a primary update gives an empty map.
+        let (mut fresh, mut fresh_hold) = (vec![Cost(0); 3000], vec![0u8; 3000]);
+        let mut want = GlobalMap::new(cfg, &mut fresh, &mut fresh_hold).unwrap();
+        want.update(&g, &local, &pose).unwrap();
+        // A map where the `seen` cells hold a lethal cost (held) from an earlier view.
+        let before: Vec<Cost> =
+            seen.iter().map(|&s| if s { Cost(30000) } else { Cost::UNKNOWN }).collect();
+        let hold_before: Vec<u8> = seen.iter().map(|&s| if s { 2 } else { 0 }).collect();
+        let (mut costs, mut hold) = (before.clone(), hold_before.clone());
+        let mut map = GlobalMap::resume(cfg, &mut costs, &mut hold).unwrap();
+        let stats = map.fill_unknown(&g, &local, &pose).unwrap();
+        let mut filled = 0;
+        for (i, &s) in seen.iter().enumerate() {
+            if s {
+                prop_assert_eq!(map.costs()[i], Cost(30000), "cell {}", i);
+            } else {
+                prop_assert_eq!(map.costs()[i], want.costs()[i], "cell {}", i);
+                filled += want.costs()[i].is_known() as u32;
+            }
+        }
+        prop_assert_eq!(stats.cells_observed, filled);
+        for (i, &s) in seen.iter().enumerate() {
+            if s {
+                prop_assert_eq!(hold[i], 2, "hold of cell {}", i);
+            }
+        }
+    }
+}
+
+#[test]
+fn a_filled_hazard_is_held_and_a_primary_view_then_rules_the_cell() {
+    let g = local_cfg(1, 1);
+    let (mut costs, mut hold) = (vec![Cost(0); 3000], vec![0u8; 3000]);
+    let cfg = map_cfg(2);
+    let mut map = GlobalMap::new(cfg, &mut costs, &mut hold).unwrap();
+    let pose = Pose2 {
+        x_mm: 50,
+        y_mm: 50,
+        yaw: Angle(0),
+    };
+    let cell = cfg.cell_at(50, 50).unwrap() as usize;
+    let fill = |map: &mut GlobalMap, c: Cost| {
+        map.fill_unknown(&g, &[c], &pose).unwrap();
+        map.costs()[cell]
+    };
+    let see = |map: &mut GlobalMap, c: Cost| {
+        map.update(&g, &[c], &pose).unwrap();
+        map.costs()[cell]
+    };
+    assert_eq!(fill(&mut map, Cost::UNKNOWN), Cost::UNKNOWN);
+    assert_eq!(fill(&mut map, Cost(30000)), Cost(30000)); // a never-seen cell takes it
+    assert_eq!(fill(&mut map, Cost(1000)), Cost(30000)); // known now: fill is ignored
+    assert_eq!(see(&mut map, Cost(1000)), Cost(30000)); // held like any hazard: 1 of 2
+    assert_eq!(see(&mut map, Cost(1000)), Cost(1000)); // the primary view clears it
+    assert_eq!(fill(&mut map, Cost(32768)), Cost(1000)); // and fill never overrides it
+}
