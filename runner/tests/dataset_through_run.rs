@@ -22,7 +22,10 @@ use regolith_runner::geometry_run::GeometryRun;
 use regolith_sim::dataset::{
     generate_dataset, inverse_frequency_weights, split_scenes, DatasetOptions, Split,
 };
-use regolith_sim::traverse::{render_traverse_in, traverse_world, TraverseOptions};
+use regolith_sim::traverse::{
+    render_hazcam, render_pose, render_traverse_in, traverse_world, HazcamOptions, TraverseFrame,
+    TraverseOptions,
+};
 use serde_json::Value;
 
 fn pool(n: usize) -> rayon::ThreadPool {
@@ -554,6 +557,62 @@ fn traverse_renders_poses_in_one_world() {
         }
     }
     assert_ne!(a[0].frame.rgb, a[2].frame.rgb);
+}
+
+/// Forward distances (base_link x, metres) of the valid pixels of a frame's centre column.
+fn centre_column_reach(f: &TraverseFrame) -> Vec<f64> {
+    let w = &f.frame;
+    let cam = &w.camera;
+    let u = w.width / 2;
+    (0..w.height)
+        .filter_map(|v| {
+            let d = w.depth_mm[v * w.width + u];
+            (d > 0).then(|| {
+                let z = d as f64 / 1000.0;
+                let p = [
+                    (u as f64 - cam.cx) / cam.fx * z,
+                    (v as f64 - cam.cy) / cam.fy * z,
+                    z,
+                ];
+                f.camera_to_base_link.apply(p)[0]
+            })
+        })
+        .collect()
+}
+
+#[test]
+fn hazcam_sees_the_ground_the_mast_camera_starts_beyond_and_drops_far_depth() {
+    let o = TraverseOptions {
+        render_size: 128,
+        working_size: 64,
+        tilt_deg: 35.0,
+        world_size_m: 12.0,
+        ..TraverseOptions::default()
+    };
+    let h = HazcamOptions {
+        render_size: 128,
+        working_size: 64,
+        ..HazcamOptions::default()
+    };
+    let world = traverse_world(5, &o);
+    let pose = (-3.0, 0.0, 0.0);
+    let mast = render_pose(&world, 0, pose, &o);
+    let haz = render_hazcam(&world, 0, pose, &o, &h);
+    let near = |f: &TraverseFrame| centre_column_reach(f).into_iter().fold(f64::MAX, f64::min);
+    // The mast's image meets the ground about 1.65 m ahead of the rover centre; the hazcam's
+    // from its own foot (0.6 m), so the rover's next metre is in view.
+    assert!(near(&mast) > 1.4, "mast nearest {}", near(&mast));
+    assert!(near(&haz) < 0.9, "hazcam nearest {}", near(&haz));
+    let max_mm = (h.max_range_m * 1000.0) as u16;
+    let w = &haz.frame;
+    assert!(w.depth_mm.iter().all(|&d| d <= max_mm));
+    assert!(w.depth_mm.iter().filter(|&&d| d > 0).count() > 64 * 64 / 4);
+    for j in 0..64 * 64 {
+        assert_eq!(w.semantic[j] == 255, w.depth_mm[j] == 0);
+    }
+    // The hazcam's mounting, not the mast's.
+    let t = haz.camera_to_base_link.translation_m;
+    assert_eq!(t, [h.forward_m, 0.0, h.height_m]);
 }
 
 #[test]

@@ -65,10 +65,11 @@ impl SimCamera {
         y: f64,
         yaw_deg: f64,
     ) -> SimCamera {
-        Self::mast_at_z(
+        Self::mounted_at_z(
             width,
             height,
             hfov_deg,
+            MAST_FORWARD_M,
             mast_height_m,
             tilt_deg,
             x,
@@ -93,10 +94,11 @@ impl SimCamera {
         yaw_deg: f64,
     ) -> SimCamera {
         let z = world.height_at(x, y);
-        Self::mast_at_z(
+        Self::mounted_at_z(
             width,
             height,
             hfov_deg,
+            MAST_FORWARD_M,
             mast_height_m,
             tilt_deg,
             x,
@@ -106,11 +108,34 @@ impl SimCamera {
         )
     }
 
+    /// A camera mounted `forward_m` ahead of the rover centre and `height_m` above the
+    /// ground on the centre line, pitched down `tilt_deg` (e.g. a body-mounted hazard
+    /// camera), the rover standing on `world`. Otherwise as [`SimCamera::mast`].
     #[allow(clippy::too_many_arguments)]
-    fn mast_at_z(
+    pub fn mounted_on(
+        world: &World,
         width: usize,
         height: usize,
         hfov_deg: f64,
+        forward_m: f64,
+        height_m: f64,
+        tilt_deg: f64,
+        x: f64,
+        y: f64,
+        yaw_deg: f64,
+    ) -> SimCamera {
+        let z = world.height_at(x, y);
+        Self::mounted_at_z(
+            width, height, hfov_deg, forward_m, height_m, tilt_deg, x, y, z, yaw_deg,
+        )
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn mounted_at_z(
+        width: usize,
+        height: usize,
+        hfov_deg: f64,
+        forward_m: f64,
         mast_height_m: f64,
         tilt_deg: f64,
         x: f64,
@@ -119,10 +144,10 @@ impl SimCamera {
         yaw_deg: f64,
     ) -> SimCamera {
         let f = (width as f64 / 2.0) / (hfov_deg.to_radians() / 2.0).tan();
-        // Camera at `(MAST_FORWARD_M, 0, mast_height_m)` in the level `base_link`, pitched down.
+        // Camera at `(forward_m, 0, mast_height_m)` in the level `base_link`, pitched down.
         let cb = RigidTransform {
             rotation: mast_tilt_rotation(tilt_deg),
-            translation_m: [MAST_FORWARD_M, 0.0, mast_height_m],
+            translation_m: [forward_m, 0.0, mast_height_m],
         };
         let yaw = yaw_deg.to_radians();
         let (s, c) = yaw.sin_cos();

@@ -107,12 +107,99 @@ pub fn render_pose(
         pose.1,
         pose.2,
     );
+    render_camera(world, index, pose, &cam, options, options.working_size)
+}
+
+/// A body-mounted hazard camera: it sees the ground just ahead of the rover that the mast
+/// camera's image starts beyond (1.15 m past the mast at tilt 35), and beside it, where a
+/// turn drives. Stereo hazard cameras have a short baseline, so their depth is used only to
+/// [`HazcamOptions::max_range_m`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct HazcamOptions {
+    /// Render resolution, square (default 512).
+    pub render_size: usize,
+    /// Working resolution, square, dividing `render_size` (default 256).
+    pub working_size: usize,
+    /// Horizontal (= vertical) field of view, degrees (default 90).
+    pub hfov_deg: f64,
+    /// Mounting ahead of the rover centre, metres (default 0.6: the front of the body).
+    pub forward_m: f64,
+    /// Height above the ground, metres (default 0.8).
+    pub height_m: f64,
+    /// Downward tilt, degrees (default 45: the image's lower edge looks straight down, so
+    /// the ground is seen from the camera's foot on).
+    pub tilt_deg: f64,
+    /// Depth beyond this planar range is dropped (no return), metres (default 3).
+    pub max_range_m: f64,
+}
+
+impl Default for HazcamOptions {
+    fn default() -> Self {
+        HazcamOptions {
+            render_size: 512,
+            working_size: 256,
+            hfov_deg: 90.0,
+            forward_m: 0.6,
+            height_m: 0.8,
+            tilt_deg: 45.0,
+            max_range_m: 3.0,
+        }
+    }
+}
+
+/// Renders the hazard camera `hazcam` at one pose in `world` (light, render and roughness
+/// options from `options`). Pixels beyond `hazcam.max_range_m` have depth 0 and no labels.
+///
+/// # Panics
+/// If `hazcam.working_size` does not divide `hazcam.render_size` with a factor 1..=16.
+pub fn render_hazcam(
+    world: &World,
+    index: usize,
+    pose: (f64, f64, f64),
+    options: &TraverseOptions,
+    hazcam: &HazcamOptions,
+) -> TraverseFrame {
+    let n = hazcam.render_size;
+    let cam = SimCamera::mounted_on(
+        world,
+        n,
+        n,
+        hazcam.hfov_deg,
+        hazcam.forward_m,
+        hazcam.height_m,
+        hazcam.tilt_deg,
+        pose.0,
+        pose.1,
+        pose.2,
+    );
+    let mut f = render_camera(world, index, pose, &cam, options, hazcam.working_size);
+    let max_mm = (hazcam.max_range_m * 1000.0).round();
+    let w = &mut f.frame;
+    for i in 0..w.depth_mm.len() {
+        if w.depth_mm[i] as f64 > max_mm {
+            w.depth_mm[i] = 0;
+            w.semantic[i] = 255;
+            w.roughness[i] = 255;
+            w.slope_deg[i] = f32::NAN;
+        }
+    }
+    f
+}
+
+fn render_camera(
+    world: &World,
+    index: usize,
+    pose: (f64, f64, f64),
+    cam: &SimCamera,
+    options: &TraverseOptions,
+    working_size: usize,
+) -> TraverseFrame {
     let frame = render_working(
         world,
-        &cam,
+        cam,
         &options.lighting,
         &options.render,
-        options.working_size,
+        working_size,
         &options.roughness,
     )
     .unwrap_or_else(|e| panic!("traverse options: {e}"));
