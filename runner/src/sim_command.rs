@@ -7,7 +7,7 @@ use crate::sim_record::{as_bag_error, Recorder, SimRecording};
 use regolith_bag::write::write_bag_atomic;
 use regolith_closed_loop::calibration;
 use regolith_closed_loop::drive::{
-    drive_observed, oracle, oracle_costs, pose2, LoopConfig, StepRecord, Traverse,
+    drive_observed, oracle, oracle_costs, pose2, LoopConfig, StepRecord, Traverse, Views,
 };
 use regolith_closed_loop::picture::{sequence_picture, traverse_picture};
 use regolith_closed_loop::scenario::draw;
@@ -25,7 +25,9 @@ use regolith_runner::hybrid_run::HybridRun;
 use regolith_runner::options::{class_veto_json, parse_class_veto, ClassVetoArg};
 use regolith_runner::pipeline_settings::PipelineSettings;
 use regolith_sim::dataset::{camera_file_of, scene_seed};
-use regolith_sim::traverse::{render_pose, traverse_world, TraverseOptions};
+use regolith_sim::traverse::{
+    render_hazcam, render_pose, traverse_world, HazcamOptions, TraverseFrame, TraverseOptions,
+};
 use serde_json::Value;
 use std::cell::RefCell;
 use std::path::{Path, PathBuf};
@@ -100,6 +102,14 @@ pub struct SimArgs {
     /// Step budget as a multiple of the straight distance (in 1 m steps), plus 10.
     #[arg(long, default_value_t = 3.0)]
     pub budget_factor: f64,
+    /// While the goal is mapped blocked, approach the open cell nearest it within this many
+    /// metres, re-imaging it, before giving up (0: give up at once).
+    #[arg(long, default_value_t = 2.0)]
+    pub goal_approach: f64,
+    /// Look before a turn: when the plan leaves the heading by more than this many degrees,
+    /// the rover turns in place and takes a frame before driving (180: never).
+    #[arg(long, default_value_t = 45.0)]
+    pub turn_look: f64,
     /// ROS 2 parameter file for the pipeline (weights, aggregation, tables; runner/ros/params/
     /// regolith_node.yaml shows every key).
     #[arg(long)]
@@ -139,6 +149,12 @@ pub struct SimArgs {
     /// ablation, not a perception mode).
     #[arg(long, value_enum, default_value_t = VetoLabels::Model)]
     pub veto_labels: VetoLabels,
+    /// Body-mounted hazard camera (`on`: 90 deg field of view, 0.8 m high, 0.6 m ahead,
+    /// tilted 45 deg, depth used to 3 m, rendered at --render-size) run through its own
+    /// pipeline every step; its grid fills only map cells never seen before (the mast
+    /// camera's view always rules); `off`: the mast camera alone.
+    #[arg(long, value_enum, default_value_t = Hazcam::On)]
+    pub hazcam: Hazcam,
     /// Record each traverse as a rosbag2 (MCAP) bag, DIR/bags/scene_NNNNN.mcap: the camera
     /// frames (replayable by `regolith bag`), the grid folded in, the world map and the plan
     /// per step.
@@ -150,6 +166,15 @@ pub struct SimArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+}
+
+/// Whether the rover has a hazard camera.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Hazcam {
+    /// Mast and hazard camera.
+    On,
+    /// The mast camera alone.
+    Off,
 }
 
 /// Where the class veto's labels come from.
@@ -196,6 +221,28 @@ fn parse_veto(s: &str) -> Result<VetoArg, String> {
         None => (q(s)?, Cost::ONE),
     };
     Veto::new(t, f).map(|v| VetoArg(Some(v))).ok_or_else(bad)
+}
+
+/// Runs `frame` through the pipeline in `slot`, building it on the first frame from the
+/// frame's camera.
+fn see<'s>(
+    slot: &'s mut Option<HybridRun<'static>>,
+    frame: &TraverseFrame,
+    settings: &PipelineSettings,
+    models: regolith_core::pipeline::Models<'static>,
+) -> Result<&'s HybridRun<'static>, String> {
+    if slot.is_none() {
+        let camera = camera_file_of(&frame.frame)
+            .camera
+            .to_core()
+            .map_err(|e| format!("simulated camera: {e}"))?;
+        *slot = Some(HybridRun::new(&settings.config(camera, models))?);
+    }
+    let Some(r) = slot.as_mut() else {
+        return Err("no pipeline".into());
+    };
+    r.process_untimed(&frame.frame.rgb, &frame.frame.depth_mm)?;
+    Ok(r)
 }
 
 /// Per cell of the last frame, the share of its pixels whose simulator label (`truth`) is
@@ -300,6 +347,18 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
             args.cost_weight
         ));
     }
+    if !(0.0..=180.0).contains(&args.turn_look) {
+        return Err(format!(
+            "--turn-look {} is outside [0, 180] degrees",
+            args.turn_look
+        ));
+    }
+    if !(0.0..=10.0).contains(&args.goal_approach) {
+        return Err(format!(
+            "--goal-approach {} is outside [0, 10] m",
+            args.goal_approach
+        ));
+    }
     if !(0.0..=6.4).contains(&args.inflation) {
         return Err(format!(
             "--inflation {} is outside [0, 6.4] m",
@@ -322,6 +381,8 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
         let world = traverse_world(ss, &options);
         let mut cfg = LoopConfig::for_bounds(world.bounds());
         cfg.budget_factor = args.budget_factor;
+        cfg.goal_approach_m = args.goal_approach;
+        cfg.turn_look_deg = args.turn_look;
         cfg.grid = settings.grid;
         cfg.planner = PlannerConfig {
             inflation_cells: (args.inflation * 1000.0 / cfg.map.resolution_mm as f64).round()
@@ -349,7 +410,14 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
             bar.inc(1);
             continue;
         };
+        // One pipeline per camera (each has its own intrinsics and mounting), built on the
+        // first frame from the camera the simulator rendered.
         let mut run: Option<HybridRun<'static>> = None;
+        let mut haz_run: Option<HybridRun<'static>> = None;
+        let hazcam = (args.hazcam == Hazcam::On).then(|| HazcamOptions {
+            render_size: args.render_size,
+            ..HazcamOptions::default()
+        });
         let mut render_ms = 0.0;
         let layer = args.mode.layer();
         let vetoes: Vec<(GridLayer, Veto)> = [
@@ -387,37 +455,53 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
         // The traverse, recorded into `rec` when there is one.
         let mut go = |rec: Option<&mut dyn Recorder>| -> Result<Traverse, String> {
             let rec = RefCell::new(rec);
-            let mut perceive = |step: usize, pose: (f64, f64, f64)| -> Result<Vec<Cost>, String> {
+            let mut perceive = |step: usize, pose: (f64, f64, f64)| -> Result<Views, String> {
                 let t0 = Instant::now();
                 let f = render_pose(&world, step, pose, &options);
+                let h = hazcam
+                    .as_ref()
+                    .map(|h| render_hazcam(&world, step, pose, &options, h));
                 render_ms += t0.elapsed().as_secs_f64() * 1e3;
                 if let Some(r) = rec.borrow_mut().as_mut() {
                     r.frame(step, &f)?;
                 }
-                if run.is_none() {
-                    let camera = camera_file_of(&f.frame)
-                        .camera
-                        .to_core()
-                        .map_err(|e| format!("simulated camera: {e}"))?;
-                    run = Some(HybridRun::new(&settings.config(camera, models))?);
+                // Per camera: its layers and the planned grid (the mode's layer, vetoed).
+                let mut views = Vec::new();
+                for (frame, slot) in [(Some(&f), &mut run), (h.as_ref(), &mut haz_run)] {
+                    let Some(frame) = frame else { continue };
+                    let r = see(slot, frame, &settings, models)?;
+                    let mut out = r.grid(layer).to_vec();
+                    for &(l, t) in &vetoes {
+                        apply_veto(&mut out, r.grid(l), t).map_err(|e| format!("veto: {e:?}"))?;
+                    }
+                    if let (Some(v), true) = (truth_veto, args.mode != Mode::Geometry) {
+                        let share = class_share(r, &grid, v, &frame.frame.semantic)?;
+                        apply_veto(&mut out, &share, v.veto())
+                            .map_err(|e| format!("veto: {e:?}"))?;
+                    }
+                    let layers: Vec<Vec<Cost>> =
+                        GridLayer::ALL.iter().map(|&l| r.grid(l).to_vec()).collect();
+                    views.push((out, layers));
                 }
-                let Some(r) = run.as_mut() else {
-                    return Err("no pipeline".into());
+                // The mast's grid is the primary view; the hazard camera's only fills cells
+                // the map has never seen (its images are outside the models' training views).
+                let mut views = views.into_iter();
+                let Some((out, layers)) = views.next() else {
+                    return Err("no camera".into());
                 };
-                r.process_untimed(&f.frame.rgb, &f.frame.depth_mm)?;
-                for (m, &l) in layer_maps.iter_mut().zip(GridLayer::ALL.iter()) {
-                    m.update(&grid, r.grid(l), &pose2(pose))
+                let fill = views.next();
+                for (i, m) in layer_maps.iter_mut().enumerate() {
+                    m.update(&grid, &layers[i], &pose2(pose))
                         .map_err(|e| format!("layer map update: {e:?}"))?;
+                    if let Some((_, ls)) = &fill {
+                        m.fill_unknown(&grid, &ls[i], &pose2(pose))
+                            .map_err(|e| format!("layer map fill: {e:?}"))?;
+                    }
                 }
-                let mut out = r.grid(layer).to_vec();
-                for &(l, t) in &vetoes {
-                    apply_veto(&mut out, r.grid(l), t).map_err(|e| format!("veto: {e:?}"))?;
-                }
-                if let (Some(v), true) = (truth_veto, args.mode != Mode::Geometry) {
-                    let share = class_share(r, &grid, v, &f.frame.semantic)?;
-                    apply_veto(&mut out, &share, v.veto()).map_err(|e| format!("veto: {e:?}"))?;
-                }
-                Ok(out)
+                Ok(Views {
+                    primary: out,
+                    fill: fill.map(|(o, _)| o),
+                })
             };
             let mut observe = |r: &StepRecord<'_>| -> Result<(), String> {
                 match rec.borrow_mut().as_mut() {
@@ -468,10 +552,15 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
             "one_sided": format!("{:?}", settings.one_sided),
             "cost_weight": args.cost_weight, "lethal": args.lethal, "unknown_cost": args.unknown_cost,
             "inflation_m": args.inflation, "hold_frames": args.hold_frames,
+            "goal_approach_m": args.goal_approach, "turn_look_deg": args.turn_look,
             "render_size": args.render_size, "step_m": cfg.step_m, "tilt_deg": args.tilt,
             "veto_semantic": args.veto_semantic.json(), "veto_geometry": args.veto_geometry.json(),
             "veto_class": class_veto_json(args.veto_class.0),
             "veto_labels": format!("{:?}", args.veto_labels).to_lowercase(),
+            "hazcam": hazcam.as_ref().map(|h| serde_json::json!({
+                "hfov_deg": h.hfov_deg, "forward_m": h.forward_m, "height_m": h.height_m,
+                "tilt_deg": h.tilt_deg, "max_range_m": h.max_range_m,
+                "render_size": h.render_size, "working_size": h.working_size})),
         });
         v["calibration"] = histograms;
         write_json(&scenes_dir.join(format!("scene_{scene:05}.json")), &v)?;

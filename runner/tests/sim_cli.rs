@@ -59,6 +59,8 @@ fn sim_writes_consistent_results_and_shards_merge_to_the_same_summary() {
     let frames: u64 = per.iter().map(|v| v["frames"].as_u64().unwrap()).sum();
     assert_eq!(s["frames_processed"].as_u64().unwrap(), frames);
     assert!(frames > 0);
+    // The default rover has the hazard camera.
+    assert_eq!(s["config"]["hazcam"]["hfov_deg"], json!(90.0));
     let entries: u64 = per
         .iter()
         .map(|v| v["hazard_entries_total"].as_u64().unwrap())
@@ -157,6 +159,10 @@ fn vetoes_are_recorded_checked_and_calibration_counts_the_seen_cells() {
     for bad in ["-1", "61", "NaN"] {
         refused("--tilt", bad);
     }
+    for bad in ["-1", "11", "NaN"] {
+        refused("--goal-approach", bad);
+    }
+    refused("--hazcam", "maybe");
     let out = dir.join("veto");
     sim(
         &out,
@@ -172,6 +178,10 @@ fn vetoes_are_recorded_checked_and_calibration_counts_the_seen_cells() {
             "truth",
             "--tilt",
             "35",
+            "--hazcam",
+            "off",
+            "--goal-approach",
+            "1.5",
         ],
     );
     let s = read(&out.join("summary.json"));
@@ -189,6 +199,8 @@ fn vetoes_are_recorded_checked_and_calibration_counts_the_seen_cells() {
     assert_eq!((&vc["class"], &vc["share"]), (&json!("sand"), &json!(0.5)));
     assert_eq!(s["config"]["veto_labels"], json!("truth"));
     assert_eq!(s["config"]["tilt_deg"], json!(35.0));
+    assert_eq!(s["config"]["hazcam"], Value::Null);
+    assert_eq!(s["config"]["goal_approach_m"], json!(1.5));
     // Every layer's world map saw cells; c_sem, c_rough and c_A are known wherever a pixel
     // lands, c_G only where a normal is known too.
     let cells = |layer: &str| -> u64 {

@@ -38,6 +38,15 @@ pub struct LoopConfig {
     pub goal_tolerance_m: f64,
     /// Step budget: this many times the straight distance in steps, plus 10.
     pub budget_factor: f64,
+    /// Goal approach: while the goal cell is mapped blocked, the rover drives toward the
+    /// open cell nearest the goal within this distance of it (re-imaging the goal on the
+    /// way, so a hazard mapped there by mistake can clear); the run ends `GoalBlocked` only
+    /// when no such cell is left or the rover stands on it. 0: end at once.
+    pub goal_approach_m: f64,
+    /// Look before a turn: when the plan leaves the rover's heading by more than this many
+    /// degrees, the step turns the rover in place to face it (the next frame sees where it
+    /// will drive) instead of driving; never twice in a row. 180 or more: never.
+    pub turn_look_deg: f64,
     /// The robot-centric grid the perception returns.
     pub grid: GridConfig,
     /// World map (its hold rule and lethal threshold).
@@ -47,7 +56,8 @@ pub struct LoopConfig {
 }
 
 impl LoopConfig {
-    /// 1 m steps, 0.5 m tolerance, budget 3x, the default local grid, a map covering
+    /// 1 m steps, 0.5 m tolerance, budget 3x, goal approach 2 m, look before turns over 45 deg
+    /// (half the hazard camera's field of view), the default local grid, a map covering
     /// `bounds` at 0.1 m, hazards held for 3 clear views, lethal 0.9, k = 10, unknown 0.5,
     /// inflation 0.3 m (the rover's half-width at 0.1 m cells: 3 cells).
     pub fn for_bounds(bounds: (f64, f64, f64, f64)) -> LoopConfig {
@@ -62,6 +72,8 @@ impl LoopConfig {
             step_m: 1.0,
             goal_tolerance_m: 0.5,
             budget_factor: 3.0,
+            goal_approach_m: 2.0,
+            turn_look_deg: 45.0,
             grid: GridConfig::DEFAULT,
             map: GlobalMapConfig {
                 cells_x: cells(x0, x1),
@@ -135,6 +147,26 @@ pub struct Entry {
     pub range_m: f64,
 }
 
+/// What one step perceives: the primary camera's robot-centric grid and, optionally, a
+/// secondary camera's (e.g. a hazard camera), folded into never-seen map cells only
+/// ([`GlobalMap::fill_unknown`]). Both laid out as [`LoopConfig::grid`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Views {
+    /// The primary view (folded by the map's update rule).
+    pub primary: Vec<Cost>,
+    /// The secondary view, if any.
+    pub fill: Option<Vec<Cost>>,
+}
+
+impl From<Vec<Cost>> for Views {
+    fn from(primary: Vec<Cost>) -> Views {
+        Views {
+            primary,
+            fill: None,
+        }
+    }
+}
+
 /// Everything one traverse produced.
 #[derive(Debug, Clone)]
 pub struct Traverse {
@@ -142,6 +174,8 @@ pub struct Traverse {
     pub end: EndReason,
     /// Frames perceived (= steps).
     pub frames: usize,
+    /// Steps that turned in place to look before a turn ([`LoopConfig::turn_look_deg`]).
+    pub turns_in_place: usize,
     /// Every entry into a hazard, in driving order.
     pub entries: Vec<Entry>,
     /// Positions driven through, start first.
@@ -232,6 +266,81 @@ pub fn plan_on(
     }
 }
 
+/// The open cell (not blocked on `costs` after inflation) nearest `goal` within
+/// `radius_m` of it, as world metres (its centre); `None` when every cell there is blocked.
+/// Ties go to the lower cell index.
+pub fn approach_target(
+    cfg: &LoopConfig,
+    costs: &[Cost],
+    goal: (f64, f64),
+    radius_m: f64,
+) -> Option<(f64, f64)> {
+    let m = &cfg.map;
+    let mut field = vec![0u16; m.cells()];
+    build_field(&cfg.planner, m.cells_x, m.cells_y, costs, &mut field).ok()?;
+    let res = m.resolution_mm as f64 / 1000.0;
+    let reach = (radius_m / res).ceil() as i64;
+    let g = m.cell_at(
+        (goal.0 * 1000.0).round() as i64,
+        (goal.1 * 1000.0).round() as i64,
+    )?;
+    let (gc, gr) = (g as i64 % m.cells_x as i64, g as i64 / m.cells_x as i64);
+    let mut best: Option<(f64, u32)> = None;
+    for r in (gr - reach).max(0)..=(gr + reach).min(m.cells_y as i64 - 1) {
+        for c in (gc - reach).max(0)..=(gc + reach).min(m.cells_x as i64 - 1) {
+            let cell = (r * m.cells_x as i64 + c) as u32;
+            if field[cell as usize] == BLOCKED {
+                continue;
+            }
+            let (cx, cy) = m.cell_centre(cell);
+            let d = (cx as f64 / 1000.0 - goal.0).hypot(cy as f64 / 1000.0 - goal.1);
+            if d <= radius_m && best.is_none_or(|(bd, _)| d < bd) {
+                best = Some((d, cell));
+            }
+        }
+    }
+    best.map(|(_, cell)| {
+        let (cx, cy) = m.cell_centre(cell);
+        (cx as f64 / 1000.0, cy as f64 / 1000.0)
+    })
+}
+
+/// The plan of a step whose goal is mapped blocked ([`LoopConfig::goal_approach_m`]): to
+/// the open cell nearest the goal; once there, stand and re-image (a plan of the rover's cell
+/// alone) for up to the map's `hold_frames` steps, since that is how many clear views a
+/// hazard mapped there by mistake needs to be forgotten; then `GoalBlocked`.
+fn approach(
+    cfg: &LoopConfig,
+    costs: &[Cost],
+    at: (f64, f64),
+    goal: (f64, f64),
+    stalled: &mut u8,
+) -> Result<(Vec<u32>, f64), EndReason> {
+    let target =
+        approach_target(cfg, costs, goal, cfg.goal_approach_m).ok_or(EndReason::GoalBlocked)?;
+    let res = cfg.map.resolution_mm as f64 / 1000.0;
+    if (target.0 - at.0).hypot(target.1 - at.1) > res {
+        *stalled = 0;
+        // No way there either: the goal stays the reason (a full open list is reported).
+        return plan_on(cfg, costs, at, target).map_err(|e| match e {
+            EndReason::OpenListFull => e,
+            _ => EndReason::GoalBlocked,
+        });
+    }
+    *stalled = stalled.saturating_add(1);
+    if *stalled > cfg.map.hold_frames {
+        return Err(EndReason::GoalBlocked);
+    }
+    let m = &cfg.map;
+    let here = m
+        .cell_at(
+            (at.0 * 1000.0).round() as i64,
+            (at.1 * 1000.0).round() as i64,
+        )
+        .ok_or(EndReason::NoPath)?;
+    Ok((vec![here], 0.0))
+}
+
 /// The core's pose of a simulator pose `(x m, y m, yaw deg)`: mm, and the heading as a
 /// binary angle.
 pub fn pose2((x, y, yaw): (f64, f64, f64)) -> Pose2 {
@@ -268,8 +377,8 @@ pub struct StepRecord<'a> {
     pub plan: &'a [u32],
 }
 
-/// Runs one traverse. `perceive(step, (x, y, yaw_deg))` returns the robot-centric grid
-/// (laid out as `cfg.grid`) of the frame seen at that pose. `snapshot_at` lists steps
+/// Runs one traverse. `perceive(step, (x, y, yaw_deg))` returns the robot-centric grids
+/// ([`Views`]) of the frames seen at that pose. `snapshot_at` lists steps
 /// whose map and plan are kept. The oracle path is passed in (see [`oracle`]).
 pub fn drive(
     truth: &dyn Truth,
@@ -277,7 +386,7 @@ pub fn drive(
     scenario: &Scenario,
     oracle_path: (Vec<u32>, f64),
     snapshot_at: &[usize],
-    perceive: &mut dyn FnMut(usize, (f64, f64, f64)) -> Result<Vec<Cost>, String>,
+    perceive: &mut dyn FnMut(usize, (f64, f64, f64)) -> Result<Views, String>,
 ) -> Result<Traverse, String> {
     let mut ignore = |_: &StepRecord<'_>| Ok(());
     drive_observed(
@@ -298,7 +407,7 @@ pub fn drive_observed(
     scenario: &Scenario,
     oracle_path: (Vec<u32>, f64),
     snapshot_at: &[usize],
-    perceive: &mut dyn FnMut(usize, (f64, f64, f64)) -> Result<Vec<Cost>, String>,
+    perceive: &mut dyn FnMut(usize, (f64, f64, f64)) -> Result<Views, String>,
     observe: &mut dyn FnMut(&StepRecord<'_>) -> Result<(), String>,
 ) -> Result<Traverse, String> {
     let n = cfg.map.cells();
@@ -316,20 +425,34 @@ pub fn drive_observed(
     let (mut perception_ms, mut planning_ms) = (0.0, 0.0);
     let mut frames = 0;
     let mut end = EndReason::Budget;
+    // Steps spent standing at the goal approach's end, re-imaging a goal mapped blocked.
+    let mut stalled = 0u8;
+    // Whether the last step turned in place, and how many did.
+    let (mut turned, mut turns) = (false, 0usize);
     for step in 1..=budget {
         if (scenario.goal.0 - x).hypot(scenario.goal.1 - y) <= cfg.goal_tolerance_m {
             end = EndReason::Goal;
             break;
         }
         let t0 = Instant::now();
-        let local = perceive(step, (x, y, yaw))?;
+        let views = perceive(step, (x, y, yaw))?;
         perception_ms += t0.elapsed().as_secs_f64() * 1e3;
         frames += 1;
         let pose = pose2((x, y, yaw));
-        map.update(&cfg.grid, &local, &pose)
+        map.update(&cfg.grid, &views.primary, &pose)
             .map_err(|e| format!("map update rejected: {e:?}"))?;
+        if let Some(fill) = &views.fill {
+            map.fill_unknown(&cfg.grid, fill, &pose)
+                .map_err(|e| format!("map fill rejected: {e:?}"))?;
+        }
+        let local = views.primary;
         let t1 = Instant::now();
-        let planned = plan_on(cfg, map.costs(), (x, y), scenario.goal);
+        let mut planned = plan_on(cfg, map.costs(), (x, y), scenario.goal);
+        if matches!(planned, Err(EndReason::GoalBlocked)) && cfg.goal_approach_m > 0.0 {
+            planned = approach(cfg, map.costs(), (x, y), scenario.goal, &mut stalled);
+        } else {
+            stalled = 0;
+        }
         planning_ms += t1.elapsed().as_secs_f64() * 1e3;
         let plan: &[u32] = match &planned {
             Ok((p, _)) => p,
@@ -357,6 +480,28 @@ pub fn drive_observed(
                 driven: driven.clone(),
             });
         }
+        // Look before a turn: face where the plan goes (its first cell half a metre or more
+        // away) and see it from here first.
+        let ahead = path
+            .iter()
+            .skip(1)
+            .map(|&c| cfg.map.cell_centre(c))
+            .find(|&(cx, cy)| (cx as f64 / 1000.0 - x).hypot(cy as f64 / 1000.0 - y) >= 0.5);
+        if let (Some((cx, cy)), false) = (ahead, turned) {
+            let heading = (cy as f64 / 1000.0 - y)
+                .atan2(cx as f64 / 1000.0 - x)
+                .to_degrees();
+            // The turn, wrapped to [-180, 180).
+            let turn = (heading - yaw + 180.0).rem_euclid(360.0) - 180.0;
+            if turn.abs() > cfg.turn_look_deg {
+                yaw = heading;
+                turned = true;
+                turns += 1;
+                driven.push((x, y));
+                continue;
+            }
+        }
+        turned = false;
         // Drive step_m along the plan (cell centres after the rover's own cell).
         let seen_from = (x, y);
         let mut left = cfg.step_m;
@@ -410,6 +555,7 @@ pub fn drive_observed(
     Ok(Traverse {
         end,
         frames,
+        turns_in_place: turns,
         entries,
         driven,
         driven_m,

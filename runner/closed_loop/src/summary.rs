@@ -52,6 +52,7 @@ pub fn scene_json(
         "reached": reached,
         "success": reached && total == 0,
         "frames": t.frames,
+        "turns_in_place": t.turns_in_place,
         "hazard_entries_total": total,
         "hazard_entries": by_type,
         "entries": entries,

@@ -2,24 +2,29 @@
 //! the goal on open ground, refuses to drive through a wall of rocks, takes the gap in a
 //! wall, and its summary does not depend on how the scenes were split.
 
-use regolith_closed_loop::drive::{drive, oracle, oracle_costs, EndReason, LoopConfig};
+use regolith_closed_loop::drive::{drive, oracle, oracle_costs, EndReason, LoopConfig, Views};
 use regolith_closed_loop::scenario::{draw, Scenario};
 use regolith_closed_loop::summary::{scene_json, summary};
 use regolith_closed_loop::truth::{Hazard, Truth};
 use regolith_core::cost::Cost;
 use serde_json::Value;
 
-/// Flat soil with an optional rock wall at 0 <= x < 0.4, except a gap `gap.0 <= y < gap.1`.
+/// Flat soil with an optional rock wall at 0 <= x < 0.4, except a gap `gap.0 <= y < gap.1`,
+/// and an optional rock disc (centre, radius).
 struct Field {
     wall: bool,
     gap: (f64, f64),
+    disc: Option<((f64, f64), f64)>,
 }
 
 impl Truth for Field {
     fn hazard_at(&self, x: f64, y: f64) -> Option<Hazard> {
         let in_wall =
             self.wall && (0.0..0.4).contains(&x) && !(self.gap.0..self.gap.1).contains(&y);
-        in_wall.then_some(Hazard::BigRock)
+        let in_disc = self
+            .disc
+            .is_some_and(|((cx, cy), r)| (x - cx).hypot(y - cy) < r);
+        (in_wall || in_disc).then_some(Hazard::BigRock)
     }
     fn slope_deg_at(&self, _: f64, _: f64) -> f64 {
         0.0
@@ -67,7 +72,7 @@ fn perceive(truth: &Field, cfg: &LoopConfig, pose: (f64, f64, f64)) -> Vec<Cost>
 fn run(truth: &Field, s: &Scenario) -> regolith_closed_loop::drive::Traverse {
     let cfg = LoopConfig::for_bounds(truth.bounds());
     let o = oracle(&oracle_costs(truth, &cfg), &cfg, s).unwrap_or((Vec::new(), 0.0));
-    let mut p = |_: usize, pose| Ok(perceive(truth, &cfg, pose));
+    let mut p = |_: usize, pose| Ok(perceive(truth, &cfg, pose).into());
     drive(truth, &cfg, s, o, &[5], &mut p).unwrap()
 }
 
@@ -82,6 +87,7 @@ fn open_ground_reaches_the_goal_on_a_near_straight_line() {
         &Field {
             wall: false,
             gap: (0.0, 0.0),
+            disc: None,
         },
         &ACROSS,
     );
@@ -98,6 +104,7 @@ fn a_wall_of_rocks_stops_the_rover_before_it() {
         &Field {
             wall: true,
             gap: (99.0, 99.0),
+            disc: None,
         },
         &ACROSS,
     );
@@ -120,6 +127,7 @@ fn a_gap_in_the_wall_is_found_and_taken() {
     let truth = Field {
         wall: true,
         gap: (3.0, 5.0),
+        disc: None,
     };
     let t = run(&truth, &ACROSS);
     assert_eq!(
@@ -148,6 +156,7 @@ fn draws_are_deterministic_in_range_and_on_safe_ground() {
     let truth = Field {
         wall: true,
         gap: (3.0, 5.0),
+        disc: None,
     };
     for seed in 0..20u64 {
         let a = draw(&truth, seed, 0, 5.0, 9.0).unwrap();
@@ -163,6 +172,7 @@ fn the_summary_is_the_same_for_any_split_of_the_scenes() {
     let truth = Field {
         wall: true,
         gap: (3.0, 5.0),
+        disc: None,
     };
     let cfg = LoopConfig::for_bounds(truth.bounds());
     let costs = oracle_costs(&truth, &cfg);
@@ -170,7 +180,7 @@ fn the_summary_is_the_same_for_any_split_of_the_scenes() {
         .map(|i| {
             let s = draw(&truth, i, 0, 5.0, 9.0).unwrap();
             let o = oracle(&costs, &cfg, &s).unwrap();
-            let mut p = |_: usize, pose| Ok(perceive(&truth, &cfg, pose));
+            let mut p = |_: usize, pose| Ok(perceive(&truth, &cfg, pose).into());
             let t = drive(&truth, &cfg, &s, o, &[], &mut p).unwrap();
             scene_json(i as usize, i, "hybrid", &s, &t, 0.0)
         })
@@ -198,10 +208,11 @@ fn a_blind_rover_enters_the_wall_and_the_log_says_the_map_never_saw_it() {
     let truth = Field {
         wall: true,
         gap: (99.0, 99.0),
+        disc: None,
     };
     let cfg = LoopConfig::for_bounds(truth.bounds());
     // Sees nothing: every cell stays unknown, which the planner may cross at its cost.
-    let mut blind = |_: usize, _| Ok(vec![Cost::UNKNOWN; cfg.grid.cells()]);
+    let mut blind = |_: usize, _| Ok(vec![Cost::UNKNOWN; cfg.grid.cells()].into());
     let t = drive(&truth, &cfg, &ACROSS, (Vec::new(), 0.0), &[], &mut blind).unwrap();
     assert_eq!(t.end, EndReason::Goal);
     // Straight through the 0.4 m wall: one rock entry, on the wall, logged as unseen.
@@ -219,4 +230,164 @@ fn a_blind_rover_enters_the_wall_and_the_log_says_the_map_never_saw_it() {
     // The perfect sensor of the other tests enters nothing, so it logs nothing.
     let seen = run(&truth, &ACROSS);
     assert!(seen.entries.is_empty());
+}
+
+/// The rover's goal seen as a rock from afar (a false positive that clears, as the real head's
+/// do, once the goal is within 5 m): without the goal approach the run ends at the first
+/// frame that sees it; with it the rover keeps driving, re-images the goal and reaches it.
+#[test]
+fn a_goal_mapped_blocked_by_mistake_is_approached_and_reached() {
+    let truth = Field {
+        wall: false,
+        gap: (0.0, 0.0),
+        disc: None,
+    };
+    let phantom = Field {
+        wall: false,
+        gap: (0.0, 0.0),
+        disc: Some((ACROSS.goal, 0.3)),
+    };
+    let cfg = LoopConfig::for_bounds(truth.bounds());
+    let o = oracle(&oracle_costs(&truth, &cfg), &cfg, &ACROSS).unwrap();
+    let far = |p: (f64, f64, f64)| (p.0 - ACROSS.goal.0).hypot(p.1 - ACROSS.goal.1) > 5.0;
+    let mut seen = |_: usize, p: (f64, f64, f64)| {
+        Ok(perceive(if far(p) { &phantom } else { &truth }, &cfg, p).into())
+    };
+    let no_approach = LoopConfig {
+        goal_approach_m: 0.0,
+        ..cfg
+    };
+    let stop = drive(&truth, &no_approach, &ACROSS, o.clone(), &[], &mut seen).unwrap();
+    assert_eq!(stop.end, EndReason::GoalBlocked);
+    // It stopped at the first frame that saw the phantom (the sensor reaches 8 m).
+    let last = *stop.driven.last().unwrap();
+    assert!((last.0 - ACROSS.goal.0).hypot(last.1 - ACROSS.goal.1) > 5.0);
+    let mut seen = |_: usize, p: (f64, f64, f64)| {
+        Ok(perceive(if far(p) { &phantom } else { &truth }, &cfg, p).into())
+    };
+    let t = drive(&truth, &cfg, &ACROSS, o, &[], &mut seen).unwrap();
+    assert_eq!(t.end, EndReason::Goal, "ended at {:?}", t.driven.last());
+    assert!(t.frames > 5);
+    assert!(t.entries.is_empty());
+}
+
+/// A goal inside a real rock: the rover drives to the open cell nearest it, re-images for the
+/// map's hold count, and ends `GoalBlocked` there without entering the rock.
+#[test]
+fn a_goal_inside_a_rock_is_approached_and_given_up_without_an_entry() {
+    let truth = Field {
+        wall: false,
+        gap: (0.0, 0.0),
+        disc: Some((ACROSS.goal, 0.6)),
+    };
+    let cfg = LoopConfig::for_bounds(truth.bounds());
+    let mut p = |_: usize, pose| Ok(perceive(&truth, &cfg, pose).into());
+    let t = drive(&truth, &cfg, &ACROSS, (Vec::new(), 0.0), &[], &mut p).unwrap();
+    assert_eq!(t.end, EndReason::GoalBlocked);
+    assert!(t.entries.is_empty(), "{:?}", t.entries);
+    let last = *t.driven.last().unwrap();
+    let d = (last.0 - ACROSS.goal.0).hypot(last.1 - ACROSS.goal.1);
+    // Outside the rock and its inflation, within the approach radius.
+    assert!(
+        d > 0.6 && d <= cfg.goal_approach_m + 0.1,
+        "ended {d} m from the goal"
+    );
+    // It stood and re-imaged before giving up: the last hold_frames + 1 frames add no
+    // distance.
+    let k = cfg.map.hold_frames as usize;
+    let tail = &t.driven[t.driven.len() - 1 - k..];
+    assert!(tail.iter().all(|&q| q == last), "{tail:?}");
+}
+
+/// A rover whose primary camera sees nothing but whose secondary view (a perfect hazard
+/// camera, 0.5-2 m all round) fills the never-seen cells: it stops before the wall instead of
+/// entering it as the blind rover does.
+#[test]
+fn a_secondary_view_fills_the_blind_map_and_keeps_the_rover_out_of_the_wall() {
+    let truth = Field {
+        wall: true,
+        gap: (99.0, 99.0),
+        disc: None,
+    };
+    let cfg = LoopConfig::for_bounds(truth.bounds());
+    let g = cfg.grid;
+    let res = g.resolution_mm as f64 / 1000.0;
+    let near = |pose: (f64, f64, f64)| -> Vec<Cost> {
+        let (s, c) = pose.2.to_radians().sin_cos();
+        let mut out = vec![Cost::UNKNOWN; g.cells()];
+        for row in 0..g.cells_y as usize {
+            for col in 0..g.cells_x as usize {
+                let lx = (col as f64 + 0.5) * res - g.cells_x as f64 * res / 2.0;
+                let ly = (row as f64 + 0.5) * res - g.cells_y as f64 * res / 2.0;
+                if !(0.5..=2.0).contains(&lx.hypot(ly)) {
+                    continue;
+                }
+                let (wx, wy) = (pose.0 + c * lx - s * ly, pose.1 + s * lx + c * ly);
+                let rock = (-2..=2).any(|j| {
+                    (-2..=2).any(|i| {
+                        truth
+                            .hazard_at(wx + i as f64 * 0.02, wy + j as f64 * 0.02)
+                            .is_some()
+                    })
+                });
+                out[row * g.cells_x as usize + col] = if rock { Cost::ONE } else { Cost(3277) };
+            }
+        }
+        out
+    };
+    let mut p = |_: usize, pose| {
+        Ok(Views {
+            primary: vec![Cost::UNKNOWN; g.cells()],
+            fill: Some(near(pose)),
+        })
+    };
+    let t = drive(&truth, &cfg, &ACROSS, (Vec::new(), 0.0), &[], &mut p).unwrap();
+    assert!(t.entries.is_empty(), "{:?}", t.entries);
+    assert_eq!(t.end, EndReason::NoPath);
+    let last = *t.driven.last().unwrap();
+    assert!(last.0 < -0.3, "stopped at {last:?}");
+}
+
+/// A rover set down facing away from its goal turns in place and looks before it drives
+/// (one turn, never two in a row); with the rule off it drives off at once, blind.
+#[test]
+fn a_rover_facing_away_from_the_goal_looks_before_it_turns() {
+    let truth = Field {
+        wall: false,
+        gap: (0.0, 0.0),
+        disc: None,
+    };
+    let away = Scenario {
+        start: (-6.0, 0.0, 180.0),
+        goal: (6.0, 0.0),
+    };
+    let cfg = LoopConfig::for_bounds(truth.bounds());
+    let mut poses = Vec::new();
+    let mut p = |_: usize, pose: (f64, f64, f64)| {
+        poses.push(pose);
+        Ok(perceive(&truth, &cfg, pose).into())
+    };
+    let t = drive(&truth, &cfg, &away, (Vec::new(), 0.0), &[], &mut p).unwrap();
+    assert_eq!(t.end, EndReason::Goal);
+    assert!(t.turns_in_place >= 1);
+    // The first step turned on the spot; the second frame faces the goal (the heading of
+    // the plan's first cell half a metre out).
+    assert_eq!(t.driven[1], t.driven[0]);
+    assert!(
+        poses[1].2.abs() < 30.0,
+        "second frame heading {}",
+        poses[1].2
+    );
+    // Never two turns in a row: every turn step is followed by a step that moves.
+    for w in t.driven.windows(3) {
+        assert!(!(w[0] == w[1] && w[1] == w[2]), "{w:?}");
+    }
+    let off = LoopConfig {
+        turn_look_deg: 180.0,
+        ..cfg
+    };
+    let mut p = |_: usize, pose| Ok(perceive(&truth, &off, pose).into());
+    let blind = drive(&truth, &off, &away, (Vec::new(), 0.0), &[], &mut p).unwrap();
+    assert_eq!(blind.turns_in_place, 0);
+    assert_ne!(blind.driven[1], blind.driven[0]);
 }
