@@ -104,18 +104,25 @@ fn a_quarter_turn_puts_forward_on_world_left() {
     assert_eq!(map.costs().iter().filter(|c| c.is_known()).count(), 3);
 }
 
-#[test]
-fn update_rule_unknown_keeps_newest_wins_and_hazards_are_held() {
-    let g = local_cfg(1, 1);
-    let (mut costs, mut hold) = (vec![Cost(0); 3000], vec![0u8; 3000]);
-    let cfg = map_cfg(2);
-    let mut map = GlobalMap::new(cfg, &mut costs, &mut hold).unwrap();
+/// A 1 x 1 local grid seen at (50, 50) mm, heading 0, and the one world cell it covers.
+fn one_cell() -> (GridConfig, Pose2, usize) {
     let pose = Pose2 {
         x_mm: 50,
         y_mm: 50,
         yaw: Angle(0),
     };
-    let cell = cfg.cell_at(50, 50).unwrap() as usize;
+    (
+        local_cfg(1, 1),
+        pose,
+        map_cfg(2).cell_at(50, 50).unwrap() as usize,
+    )
+}
+
+#[test]
+fn update_rule_unknown_keeps_newest_wins_and_hazards_are_held() {
+    let (g, pose, cell) = one_cell();
+    let (mut costs, mut hold) = (vec![Cost(0); 3000], vec![0u8; 3000]);
+    let mut map = GlobalMap::new(map_cfg(2), &mut costs, &mut hold).unwrap();
     let see = |map: &mut GlobalMap, c: Cost| {
         map.update(&g, &[c], &pose).unwrap();
         map.costs()[cell]
@@ -274,16 +281,9 @@ proptest! {
 
 #[test]
 fn a_filled_hazard_is_held_and_a_primary_view_then_rules_the_cell() {
-    let g = local_cfg(1, 1);
+    let (g, pose, cell) = one_cell();
     let (mut costs, mut hold) = (vec![Cost(0); 3000], vec![0u8; 3000]);
-    let cfg = map_cfg(2);
-    let mut map = GlobalMap::new(cfg, &mut costs, &mut hold).unwrap();
-    let pose = Pose2 {
-        x_mm: 50,
-        y_mm: 50,
-        yaw: Angle(0),
-    };
-    let cell = cfg.cell_at(50, 50).unwrap() as usize;
+    let mut map = GlobalMap::new(map_cfg(2), &mut costs, &mut hold).unwrap();
     let fill = |map: &mut GlobalMap, c: Cost| {
         map.fill_unknown(&g, &[c], &pose).unwrap();
         map.costs()[cell]

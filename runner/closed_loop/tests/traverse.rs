@@ -41,9 +41,14 @@ impl Truth for Field {
     }
 }
 
-/// A perfect camera: cells 1-8 m ahead within +-22.5 deg get the true cost (rock 1.0,
-/// soil 0.1), everything else unknown.
-fn perceive(truth: &Field, cfg: &LoopConfig, pose: (f64, f64, f64)) -> Vec<Cost> {
+/// A perfect sensor: the local cells at `(lx, ly)` (metres, base_link) that `sees` keeps get
+/// the true cost (rock 1.0, soil 0.1), everything else unknown.
+fn sense(
+    truth: &Field,
+    cfg: &LoopConfig,
+    pose: (f64, f64, f64),
+    sees: &dyn Fn(f64, f64) -> bool,
+) -> Vec<Cost> {
     let g = cfg.grid;
     let res = g.resolution_mm as f64 / 1000.0;
     let (s, c) = pose.2.to_radians().sin_cos();
@@ -52,7 +57,7 @@ fn perceive(truth: &Field, cfg: &LoopConfig, pose: (f64, f64, f64)) -> Vec<Cost>
         for col in 0..g.cells_x as usize {
             let lx = (col as f64 + 0.5) * res - g.cells_x as f64 * res / 2.0;
             let ly = (row as f64 + 0.5) * res - g.cells_y as f64 * res / 2.0;
-            if !(1.0..=8.0).contains(&lx) || ly.abs() > lx * 22.5f64.to_radians().tan() {
+            if !sees(lx, ly) {
                 continue;
             }
             let (wx, wy) = (pose.0 + c * lx - s * ly, pose.1 + s * lx + c * ly);
@@ -67,6 +72,13 @@ fn perceive(truth: &Field, cfg: &LoopConfig, pose: (f64, f64, f64)) -> Vec<Cost>
         }
     }
     out
+}
+
+/// A perfect forward camera: cells 1-8 m ahead within +-22.5 deg.
+fn perceive(truth: &Field, cfg: &LoopConfig, pose: (f64, f64, f64)) -> Vec<Cost> {
+    sense(truth, cfg, pose, &|lx, ly| {
+        (1.0..=8.0).contains(&lx) && ly.abs() <= lx * 22.5f64.to_radians().tan()
+    })
 }
 
 fn run(truth: &Field, s: &Scenario) -> regolith_closed_loop::drive::Traverse {
@@ -311,29 +323,10 @@ fn a_secondary_view_fills_the_blind_map_and_keeps_the_rover_out_of_the_wall() {
     };
     let cfg = LoopConfig::for_bounds(truth.bounds());
     let g = cfg.grid;
-    let res = g.resolution_mm as f64 / 1000.0;
-    let near = |pose: (f64, f64, f64)| -> Vec<Cost> {
-        let (s, c) = pose.2.to_radians().sin_cos();
-        let mut out = vec![Cost::UNKNOWN; g.cells()];
-        for row in 0..g.cells_y as usize {
-            for col in 0..g.cells_x as usize {
-                let lx = (col as f64 + 0.5) * res - g.cells_x as f64 * res / 2.0;
-                let ly = (row as f64 + 0.5) * res - g.cells_y as f64 * res / 2.0;
-                if !(0.5..=2.0).contains(&lx.hypot(ly)) {
-                    continue;
-                }
-                let (wx, wy) = (pose.0 + c * lx - s * ly, pose.1 + s * lx + c * ly);
-                let rock = (-2..=2).any(|j| {
-                    (-2..=2).any(|i| {
-                        truth
-                            .hazard_at(wx + i as f64 * 0.02, wy + j as f64 * 0.02)
-                            .is_some()
-                    })
-                });
-                out[row * g.cells_x as usize + col] = if rock { Cost::ONE } else { Cost(3277) };
-            }
-        }
-        out
+    let near = |pose: (f64, f64, f64)| {
+        sense(&truth, &cfg, pose, &|lx, ly| {
+            (0.5..=2.0).contains(&lx.hypot(ly))
+        })
     };
     let mut p = |_: usize, pose| {
         Ok(Views {

@@ -93,8 +93,8 @@ impl SimCamera {
         y: f64,
         yaw_deg: f64,
     ) -> SimCamera {
-        let z = world.height_at(x, y);
-        Self::mounted_at_z(
+        Self::mounted_on(
+            world,
             width,
             height,
             hfov_deg,
@@ -103,7 +103,6 @@ impl SimCamera {
             tilt_deg,
             x,
             y,
-            z,
             yaw_deg,
         )
     }
