@@ -149,12 +149,20 @@ pub struct SimArgs {
     /// ablation, not a perception mode).
     #[arg(long, value_enum, default_value_t = VetoLabels::Model)]
     pub veto_labels: VetoLabels,
-    /// Body-mounted hazard camera (`on`: 90 deg field of view, 0.8 m high, 0.6 m ahead,
-    /// tilted 45 deg, depth used to 3 m, rendered at --render-size) run through its own
-    /// pipeline every step; its grid fills only map cells never seen before (the mast
-    /// camera's view always rules); `off`: the mast camera alone.
-    #[arg(long, value_enum, default_value_t = Hazcam::On)]
+    /// A second, body-mounted hazard camera (`--hazcam-mount`; default 90 deg field of view,
+    /// 0.8 m high, 0.6 m ahead, tilted 45 deg, depth used to 3 m, rendered at --render-size)
+    /// run through its own pipeline every step, its grid filling only map cells never seen
+    /// before (the mast camera's view always rules): `on` every such cell, `hazards` only
+    /// those it prices at or above --unknown-cost. Default `off`: with the shipped models
+    /// (trained on mast views) both made traverses worse in the measurement (README "Closed
+    /// loop (measured)").
+    #[arg(long, value_enum, default_value_t = Hazcam::Off)]
     pub hazcam: Hazcam,
+    /// The hazard camera's mounting and optics, `HEIGHT:FORWARD:TILT:FOV:RANGE` (metres,
+    /// metres, degrees, degrees, metres); e.g. `1.8:0.5:55:45:4` is the mast camera looking
+    /// down.
+    #[arg(long, default_value = "0.8:0.6:45:90:3", value_parser = parse_hazcam_mount)]
+    pub hazcam_mount: HazcamMount,
     /// Record each traverse as a rosbag2 (MCAP) bag, DIR/bags/scene_NNNNN.mcap: the camera
     /// frames (replayable by `regolith bag`), the grid folded in, the world map and the plan
     /// per step.
@@ -168,11 +176,53 @@ pub struct SimArgs {
     pub quiet: bool,
 }
 
-/// Whether the rover has a hazard camera.
+/// A hazard camera's mounting and optics.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HazcamMount {
+    height_m: f64,
+    forward_m: f64,
+    tilt_deg: f64,
+    hfov_deg: f64,
+    max_range_m: f64,
+}
+
+fn parse_hazcam_mount(s: &str) -> Result<HazcamMount, String> {
+    let bad = || {
+        format!(
+            "{s}: expected HEIGHT:FORWARD:TILT:FOV:RANGE (height 0.1-5 m, forward -2-2 m, \
+             tilt 0-90 deg, field of view 10-150 deg, range 0.5-20 m)"
+        )
+    };
+    let v: Vec<f64> = s
+        .split(':')
+        .map(|t| t.parse::<f64>().map_err(|_| bad()))
+        .collect::<Result<_, _>>()?;
+    let [h, f, t, fov, r] = v[..] else {
+        return Err(bad());
+    };
+    let ok = (0.1..=5.0).contains(&h)
+        && (-2.0..=2.0).contains(&f)
+        && (0.0..=90.0).contains(&t)
+        && (10.0..=150.0).contains(&fov)
+        && (0.5..=20.0).contains(&r);
+    ok.then_some(HazcamMount {
+        height_m: h,
+        forward_m: f,
+        tilt_deg: t,
+        hfov_deg: fov,
+        max_range_m: r,
+    })
+    .ok_or_else(bad)
+}
+
+/// Whether the rover has a hazard camera, and what of its view the map takes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Hazcam {
-    /// Mast and hazard camera.
+    /// Its grid fills every never-seen cell it sees.
     On,
+    /// Only its evidence of hazards: never-seen cells it prices at or above the planner's
+    /// unknown cost (cells it prices cheaper stay unknown).
+    Hazards,
     /// The mast camera alone.
     Off,
 }
@@ -414,8 +464,14 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
         // first frame from the camera the simulator rendered.
         let mut run: Option<HybridRun<'static>> = None;
         let mut haz_run: Option<HybridRun<'static>> = None;
-        let hazcam = (args.hazcam == Hazcam::On).then(|| HazcamOptions {
+        let m = args.hazcam_mount;
+        let hazcam = (args.hazcam != Hazcam::Off).then(|| HazcamOptions {
             render_size: args.render_size,
+            height_m: m.height_m,
+            forward_m: m.forward_m,
+            tilt_deg: m.tilt_deg,
+            hfov_deg: m.hfov_deg,
+            max_range_m: m.max_range_m,
             ..HazcamOptions::default()
         });
         let mut render_ms = 0.0;
@@ -489,7 +545,16 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
                 let Some((out, layers)) = views.next() else {
                     return Err("no camera".into());
                 };
-                let fill = views.next();
+                let mut fill = views.next();
+                if let (Some((o, _)), Hazcam::Hazards) = (fill.as_mut(), args.hazcam) {
+                    // Never make a never-seen cell look cheaper than unknown.
+                    for c in o
+                        .iter_mut()
+                        .filter(|c| c.is_known() && c.0 < planner.unknown_cost.0)
+                    {
+                        *c = Cost::UNKNOWN;
+                    }
+                }
                 for (i, m) in layer_maps.iter_mut().enumerate() {
                     m.update(&grid, &layers[i], &pose2(pose))
                         .map_err(|e| format!("layer map update: {e:?}"))?;
@@ -558,6 +623,7 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
             "veto_class": class_veto_json(args.veto_class.0),
             "veto_labels": format!("{:?}", args.veto_labels).to_lowercase(),
             "hazcam": hazcam.as_ref().map(|h| serde_json::json!({
+                "fill": format!("{:?}", args.hazcam).to_lowercase(),
                 "hfov_deg": h.hfov_deg, "forward_m": h.forward_m, "height_m": h.height_m,
                 "tilt_deg": h.tilt_deg, "max_range_m": h.max_range_m,
                 "render_size": h.render_size, "working_size": h.working_size})),

@@ -59,8 +59,8 @@ fn sim_writes_consistent_results_and_shards_merge_to_the_same_summary() {
     let frames: u64 = per.iter().map(|v| v["frames"].as_u64().unwrap()).sum();
     assert_eq!(s["frames_processed"].as_u64().unwrap(), frames);
     assert!(frames > 0);
-    // The default rover has the hazard camera.
-    assert_eq!(s["config"]["hazcam"]["hfov_deg"], json!(90.0));
+    // The default rover has the mast camera alone.
+    assert_eq!(s["config"]["hazcam"], Value::Null);
     let entries: u64 = per
         .iter()
         .map(|v| v["hazard_entries_total"].as_u64().unwrap())
@@ -163,6 +163,15 @@ fn vetoes_are_recorded_checked_and_calibration_counts_the_seen_cells() {
         refused("--goal-approach", bad);
     }
     refused("--hazcam", "maybe");
+    for bad in [
+        "0.8:0.6:45:90",
+        "0.8:0.6:45:90:3:1",
+        "0:0.6:45:90:3",
+        "0.8:0.6:95:90:3",
+        "x",
+    ] {
+        refused("--hazcam-mount", bad);
+    }
     let out = dir.join("veto");
     sim(
         &out,
@@ -179,7 +188,9 @@ fn vetoes_are_recorded_checked_and_calibration_counts_the_seen_cells() {
             "--tilt",
             "35",
             "--hazcam",
-            "off",
+            "hazards",
+            "--hazcam-mount",
+            "1.8:0.5:55:45:4",
             "--goal-approach",
             "1.5",
         ],
@@ -199,7 +210,15 @@ fn vetoes_are_recorded_checked_and_calibration_counts_the_seen_cells() {
     assert_eq!((&vc["class"], &vc["share"]), (&json!("sand"), &json!(0.5)));
     assert_eq!(s["config"]["veto_labels"], json!("truth"));
     assert_eq!(s["config"]["tilt_deg"], json!(35.0));
-    assert_eq!(s["config"]["hazcam"], Value::Null);
+    let h = &s["config"]["hazcam"];
+    assert_eq!(
+        (&h["fill"], &h["height_m"]),
+        (&json!("hazards"), &json!(1.8))
+    );
+    assert_eq!(
+        (&h["tilt_deg"], &h["max_range_m"]),
+        (&json!(55.0), &json!(4.0))
+    );
     assert_eq!(s["config"]["goal_approach_m"], json!(1.5));
     // Every layer's world map saw cells; c_sem, c_rough and c_A are known wherever a pixel
     // lands, c_G only where a normal is known too.

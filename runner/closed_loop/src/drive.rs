@@ -29,6 +29,10 @@ pub const OPEN_CAPACITY: usize = 1 << 20;
 /// stack (a `Box::new` of it would build 24 MiB on the stack first in a debug build).
 static OPEN: Mutex<OpenList<OPEN_CAPACITY>> = Mutex::new(OpenList::new());
 
+/// Most turns in place in a row ([`LoopConfig::turn_look_deg`]): a look that shows a hazard
+/// can turn the plan again, and a quarter turn each way covers the sides.
+pub const MAX_LOOKS: u8 = 3;
+
 /// Parameters of a traverse.
 #[derive(Debug, Clone, Copy)]
 pub struct LoopConfig {
@@ -45,7 +49,8 @@ pub struct LoopConfig {
     pub goal_approach_m: f64,
     /// Look before a turn: when the plan leaves the rover's heading by more than this many
     /// degrees, the step turns the rover in place to face it (the next frame sees where it
-    /// will drive) instead of driving; never twice in a row. 180 or more: never.
+    /// will drive) instead of driving; at most [`MAX_LOOKS`] such steps in a row (then it
+    /// drives: no dithering between two directions). 180 or more: never.
     pub turn_look_deg: f64,
     /// The robot-centric grid the perception returns.
     pub grid: GridConfig,
@@ -427,8 +432,8 @@ pub fn drive_observed(
     let mut end = EndReason::Budget;
     // Steps spent standing at the goal approach's end, re-imaging a goal mapped blocked.
     let mut stalled = 0u8;
-    // Whether the last step turned in place, and how many did.
-    let (mut turned, mut turns) = (false, 0usize);
+    // Turns in place in a row, and in all.
+    let (mut looks, mut turns) = (0u8, 0usize);
     for step in 1..=budget {
         if (scenario.goal.0 - x).hypot(scenario.goal.1 - y) <= cfg.goal_tolerance_m {
             end = EndReason::Goal;
@@ -487,7 +492,7 @@ pub fn drive_observed(
             .skip(1)
             .map(|&c| cfg.map.cell_centre(c))
             .find(|&(cx, cy)| (cx as f64 / 1000.0 - x).hypot(cy as f64 / 1000.0 - y) >= 0.5);
-        if let (Some((cx, cy)), false) = (ahead, turned) {
+        if let (Some((cx, cy)), true) = (ahead, looks < MAX_LOOKS) {
             let heading = (cy as f64 / 1000.0 - y)
                 .atan2(cx as f64 / 1000.0 - x)
                 .to_degrees();
@@ -495,13 +500,13 @@ pub fn drive_observed(
             let turn = (heading - yaw + 180.0).rem_euclid(360.0) - 180.0;
             if turn.abs() > cfg.turn_look_deg {
                 yaw = heading;
-                turned = true;
+                looks += 1;
                 turns += 1;
                 driven.push((x, y));
                 continue;
             }
         }
-        turned = false;
+        looks = 0;
         // Drive step_m along the plan (cell centres after the rover's own cell).
         let seen_from = (x, y);
         let mut left = cfg.step_m;

@@ -2,7 +2,9 @@
 //! the goal on open ground, refuses to drive through a wall of rocks, takes the gap in a
 //! wall, and its summary does not depend on how the scenes were split.
 
-use regolith_closed_loop::drive::{drive, oracle, oracle_costs, EndReason, LoopConfig, Views};
+use regolith_closed_loop::drive::{
+    drive, oracle, oracle_costs, EndReason, LoopConfig, Views, MAX_LOOKS,
+};
 use regolith_closed_loop::scenario::{draw, Scenario};
 use regolith_closed_loop::summary::{scene_json, summary};
 use regolith_closed_loop::truth::{Hazard, Truth};
@@ -342,7 +344,7 @@ fn a_secondary_view_fills_the_blind_map_and_keeps_the_rover_out_of_the_wall() {
 }
 
 /// A rover set down facing away from its goal turns in place and looks before it drives
-/// (one turn, never two in a row); with the rule off it drives off at once, blind.
+/// (never more than MAX_LOOKS turns in a row); with the rule off it drives off at once, blind.
 #[test]
 fn a_rover_facing_away_from_the_goal_looks_before_it_turns() {
     let truth = Field {
@@ -371,9 +373,10 @@ fn a_rover_facing_away_from_the_goal_looks_before_it_turns() {
         "second frame heading {}",
         poses[1].2
     );
-    // Never two turns in a row: every turn step is followed by a step that moves.
-    for w in t.driven.windows(3) {
-        assert!(!(w[0] == w[1] && w[1] == w[2]), "{w:?}");
+    // Never more than MAX_LOOKS turns in a row.
+    let k = MAX_LOOKS as usize + 2;
+    for w in t.driven.windows(k) {
+        assert!(w.iter().any(|&q| q != w[0]), "{w:?}");
     }
     let off = LoopConfig {
         turn_look_deg: 180.0,
