@@ -107,8 +107,10 @@ pub struct SimArgs {
     #[arg(long, default_value_t = 2.0)]
     pub goal_approach: f64,
     /// Look before a turn: when the plan leaves the heading by more than this many degrees,
-    /// the rover turns in place and takes a frame before driving (180: never).
-    #[arg(long, default_value_t = 45.0)]
+    /// the rover turns in place and takes a frame before driving, up to 3 times in a row
+    /// (180: never, the default; 45 gained nothing in the measurement, README "Closed loop
+    /// (measured)").
+    #[arg(long, default_value_t = 180.0)]
     pub turn_look: f64,
     /// ROS 2 parameter file for the pipeline (weights, aggregation, tables; runner/ros/params/
     /// regolith_node.yaml shows every key).

@@ -61,8 +61,9 @@ pub struct LoopConfig {
 }
 
 impl LoopConfig {
-    /// 1 m steps, 0.5 m tolerance, budget 3x, goal approach 2 m, look before turns over 45 deg
-    /// (half the hazard camera's field of view), the default local grid, a map covering
+    /// 1 m steps, 0.5 m tolerance, budget 3x, goal approach 2 m, no look before turns (it
+    /// gained nothing in the measurement: the ground within 1.65 m stays unseen after a
+    /// turn in place), the default local grid, a map covering
     /// `bounds` at 0.1 m, hazards held for 3 clear views, lethal 0.9, k = 10, unknown 0.5,
     /// inflation 0.3 m (the rover's half-width at 0.1 m cells: 3 cells).
     pub fn for_bounds(bounds: (f64, f64, f64, f64)) -> LoopConfig {
@@ -78,7 +79,7 @@ impl LoopConfig {
             goal_tolerance_m: 0.5,
             budget_factor: 3.0,
             goal_approach_m: 2.0,
-            turn_look_deg: 45.0,
+            turn_look_deg: 180.0,
             grid: GridConfig::DEFAULT,
             map: GlobalMapConfig {
                 cells_x: cells(x0, x1),

@@ -344,7 +344,8 @@ fn a_secondary_view_fills_the_blind_map_and_keeps_the_rover_out_of_the_wall() {
 }
 
 /// A rover set down facing away from its goal turns in place and looks before it drives
-/// (never more than MAX_LOOKS turns in a row); with the rule off it drives off at once, blind.
+/// (never more than MAX_LOOKS turns in a row); with the rule off (the default) it drives off
+/// at once, blind.
 #[test]
 fn a_rover_facing_away_from_the_goal_looks_before_it_turns() {
     let truth = Field {
@@ -356,7 +357,10 @@ fn a_rover_facing_away_from_the_goal_looks_before_it_turns() {
         start: (-6.0, 0.0, 180.0),
         goal: (6.0, 0.0),
     };
-    let cfg = LoopConfig::for_bounds(truth.bounds());
+    let cfg = LoopConfig {
+        turn_look_deg: 45.0,
+        ..LoopConfig::for_bounds(truth.bounds())
+    };
     let mut poses = Vec::new();
     let mut p = |_: usize, pose: (f64, f64, f64)| {
         poses.push(pose);
@@ -378,10 +382,7 @@ fn a_rover_facing_away_from_the_goal_looks_before_it_turns() {
     for w in t.driven.windows(k) {
         assert!(w.iter().any(|&q| q != w[0]), "{w:?}");
     }
-    let off = LoopConfig {
-        turn_look_deg: 180.0,
-        ..cfg
-    };
+    let off = LoopConfig::for_bounds(truth.bounds());
     let mut p = |_: usize, pose| Ok(perceive(&truth, &off, pose).into());
     let blind = drive(&truth, &off, &away, (Vec::new(), 0.0), &[], &mut p).unwrap();
     assert_eq!(blind.turns_in_place, 0);
