@@ -19,6 +19,30 @@ struct Field {
     disc: Option<((f64, f64), f64)>,
 }
 
+impl Field {
+    /// Open ground.
+    const OPEN: Field = Field {
+        wall: false,
+        gap: (0.0, 0.0),
+        disc: None,
+    };
+    /// The wall with a gap (`(99.0, 99.0)`: none).
+    fn wall(gap: (f64, f64)) -> Field {
+        Field {
+            wall: true,
+            gap,
+            ..Field::OPEN
+        }
+    }
+    /// Open ground with one rock disc.
+    fn disc(centre: (f64, f64), r: f64) -> Field {
+        Field {
+            disc: Some((centre, r)),
+            ..Field::OPEN
+        }
+    }
+}
+
 impl Truth for Field {
     fn hazard_at(&self, x: f64, y: f64) -> Option<Hazard> {
         let in_wall =
@@ -97,14 +121,7 @@ const ACROSS: Scenario = Scenario {
 
 #[test]
 fn open_ground_reaches_the_goal_on_a_near_straight_line() {
-    let t = run(
-        &Field {
-            wall: false,
-            gap: (0.0, 0.0),
-            disc: None,
-        },
-        &ACROSS,
-    );
+    let t = run(&Field::OPEN, &ACROSS);
     assert_eq!(t.end, EndReason::Goal);
     assert_eq!(t.hazard_entries(), [0, 0, 0]);
     assert!(t.driven_m < 12.0 * 1.05, "driven {} m", t.driven_m);
@@ -114,14 +131,7 @@ fn open_ground_reaches_the_goal_on_a_near_straight_line() {
 
 #[test]
 fn a_wall_of_rocks_stops_the_rover_before_it() {
-    let t = run(
-        &Field {
-            wall: true,
-            gap: (99.0, 99.0),
-            disc: None,
-        },
-        &ACROSS,
-    );
+    let t = run(&Field::wall((99.0, 99.0)), &ACROSS);
     assert_eq!(t.end, EndReason::NoPath);
     assert_eq!(t.hazard_entries(), [0, 0, 0]);
     let last = *t.driven.last().unwrap();
@@ -138,11 +148,7 @@ fn a_wall_of_rocks_stops_the_rover_before_it() {
 
 #[test]
 fn a_gap_in_the_wall_is_found_and_taken() {
-    let truth = Field {
-        wall: true,
-        gap: (3.0, 5.0),
-        disc: None,
-    };
+    let truth = Field::wall((3.0, 5.0));
     let t = run(&truth, &ACROSS);
     assert_eq!(
         t.end,
@@ -167,11 +173,7 @@ fn a_gap_in_the_wall_is_found_and_taken() {
 
 #[test]
 fn draws_are_deterministic_in_range_and_on_safe_ground() {
-    let truth = Field {
-        wall: true,
-        gap: (3.0, 5.0),
-        disc: None,
-    };
+    let truth = Field::wall((3.0, 5.0));
     for seed in 0..20u64 {
         let a = draw(&truth, seed, 0, 5.0, 9.0).unwrap();
         assert_eq!(Some(a), draw(&truth, seed, 0, 5.0, 9.0));
@@ -183,11 +185,7 @@ fn draws_are_deterministic_in_range_and_on_safe_ground() {
 
 #[test]
 fn the_summary_is_the_same_for_any_split_of_the_scenes() {
-    let truth = Field {
-        wall: true,
-        gap: (3.0, 5.0),
-        disc: None,
-    };
+    let truth = Field::wall((3.0, 5.0));
     let cfg = LoopConfig::for_bounds(truth.bounds());
     let costs = oracle_costs(&truth, &cfg);
     let scenes: Vec<Value> = (0..4)
@@ -219,11 +217,7 @@ fn the_summary_is_the_same_for_any_split_of_the_scenes() {
 
 #[test]
 fn a_blind_rover_enters_the_wall_and_the_log_says_the_map_never_saw_it() {
-    let truth = Field {
-        wall: true,
-        gap: (99.0, 99.0),
-        disc: None,
-    };
+    let truth = Field::wall((99.0, 99.0));
     let cfg = LoopConfig::for_bounds(truth.bounds());
     // Sees nothing: every cell stays unknown, which the planner may cross at its cost.
     let mut blind = |_: usize, _| Ok(vec![Cost::UNKNOWN; cfg.grid.cells()].into());
@@ -251,16 +245,8 @@ fn a_blind_rover_enters_the_wall_and_the_log_says_the_map_never_saw_it() {
 /// frame that sees it; with it the rover keeps driving, re-images the goal and reaches it.
 #[test]
 fn a_goal_mapped_blocked_by_mistake_is_approached_and_reached() {
-    let truth = Field {
-        wall: false,
-        gap: (0.0, 0.0),
-        disc: None,
-    };
-    let phantom = Field {
-        wall: false,
-        gap: (0.0, 0.0),
-        disc: Some((ACROSS.goal, 0.3)),
-    };
+    let truth = Field::OPEN;
+    let phantom = Field::disc(ACROSS.goal, 0.3);
     let cfg = LoopConfig::for_bounds(truth.bounds());
     let o = oracle(&oracle_costs(&truth, &cfg), &cfg, &ACROSS).unwrap();
     let far = |p: (f64, f64, f64)| (p.0 - ACROSS.goal.0).hypot(p.1 - ACROSS.goal.1) > 5.0;
@@ -289,11 +275,7 @@ fn a_goal_mapped_blocked_by_mistake_is_approached_and_reached() {
 /// map's hold count, and ends `GoalBlocked` there without entering the rock.
 #[test]
 fn a_goal_inside_a_rock_is_approached_and_given_up_without_an_entry() {
-    let truth = Field {
-        wall: false,
-        gap: (0.0, 0.0),
-        disc: Some((ACROSS.goal, 0.6)),
-    };
+    let truth = Field::disc(ACROSS.goal, 0.6);
     let cfg = LoopConfig::for_bounds(truth.bounds());
     let mut p = |_: usize, pose| Ok(perceive(&truth, &cfg, pose).into());
     let t = drive(&truth, &cfg, &ACROSS, (Vec::new(), 0.0), &[], &mut p).unwrap();
@@ -318,11 +300,7 @@ fn a_goal_inside_a_rock_is_approached_and_given_up_without_an_entry() {
 /// entering it as the blind rover does.
 #[test]
 fn a_secondary_view_fills_the_blind_map_and_keeps_the_rover_out_of_the_wall() {
-    let truth = Field {
-        wall: true,
-        gap: (99.0, 99.0),
-        disc: None,
-    };
+    let truth = Field::wall((99.0, 99.0));
     let cfg = LoopConfig::for_bounds(truth.bounds());
     let g = cfg.grid;
     let near = |pose: (f64, f64, f64)| {
@@ -348,11 +326,7 @@ fn a_secondary_view_fills_the_blind_map_and_keeps_the_rover_out_of_the_wall() {
 /// at once, blind.
 #[test]
 fn a_rover_facing_away_from_the_goal_looks_before_it_turns() {
-    let truth = Field {
-        wall: false,
-        gap: (0.0, 0.0),
-        disc: None,
-    };
+    let truth = Field::OPEN;
     let away = Scenario {
         start: (-6.0, 0.0, 180.0),
         goal: (6.0, 0.0),
