@@ -247,7 +247,10 @@ proptest! {
         c in 0u16..=32768,
     ) {
         let g = local_cfg(20, 20);
-        let local: Vec<Cost> = (0..g.cells() as u16).map(|i| Cost((i * 97 + c) % 32769)).collect();
+        // Every cost 0..=1.0 appears, in u32 so that no step overflows (debug builds check).
+        let local: Vec<Cost> = (0..g.cells() as u32)
+            .map(|i| Cost(((i * 97 + c as u32) % 32769) as u16))
+            .collect();
         let cfg = map_cfg(2);
         let pose = Pose2 { x_mm: x, y_mm: y, yaw: Angle(yaw) };
         // What a primary update gives an empty map.
