@@ -164,7 +164,7 @@ pub struct SimArgs {
     /// metres, degrees, degrees, metres); e.g. `1.8:0.5:55:45:4` is the mast camera looking
     /// down.
     #[arg(long, default_value = "0.8:0.6:45:90:3", value_parser = parse_hazcam_mount)]
-    pub hazcam_mount: HazcamMount,
+    pub hazcam_mount: HazcamOptions,
     /// Record each traverse as a rosbag2 (MCAP) bag, DIR/bags/scene_NNNNN.mcap: the camera
     /// frames (replayable by `regolith bag`), the grid folded in, the world map and the plan
     /// per step.
@@ -178,17 +178,8 @@ pub struct SimArgs {
     pub quiet: bool,
 }
 
-/// A hazard camera's mounting and optics.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct HazcamMount {
-    height_m: f64,
-    forward_m: f64,
-    tilt_deg: f64,
-    hfov_deg: f64,
-    max_range_m: f64,
-}
-
-fn parse_hazcam_mount(s: &str) -> Result<HazcamMount, String> {
+/// A hazard camera's mounting and optics (the render and working sizes are the defaults).
+fn parse_hazcam_mount(s: &str) -> Result<HazcamOptions, String> {
     let bad = || {
         format!(
             "{s}: expected HEIGHT:FORWARD:TILT:FOV:RANGE (height 0.1-5 m, forward -2-2 m, \
@@ -207,12 +198,13 @@ fn parse_hazcam_mount(s: &str) -> Result<HazcamMount, String> {
         && (0.0..=90.0).contains(&t)
         && (10.0..=150.0).contains(&fov)
         && (0.5..=20.0).contains(&r);
-    ok.then_some(HazcamMount {
+    ok.then(|| HazcamOptions {
         height_m: h,
         forward_m: f,
         tilt_deg: t,
         hfov_deg: fov,
         max_range_m: r,
+        ..HazcamOptions::default()
     })
     .ok_or_else(bad)
 }
@@ -466,15 +458,9 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
         // first frame from the camera the simulator rendered.
         let mut run: Option<HybridRun<'static>> = None;
         let mut haz_run: Option<HybridRun<'static>> = None;
-        let m = args.hazcam_mount;
         let hazcam = (args.hazcam != Hazcam::Off).then(|| HazcamOptions {
             render_size: args.render_size,
-            height_m: m.height_m,
-            forward_m: m.forward_m,
-            tilt_deg: m.tilt_deg,
-            hfov_deg: m.hfov_deg,
-            max_range_m: m.max_range_m,
-            ..HazcamOptions::default()
+            ..args.hazcam_mount.clone()
         });
         let mut render_ms = 0.0;
         let layer = args.mode.layer();
@@ -523,9 +509,19 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
                 if let Some(r) = rec.borrow_mut().as_mut() {
                     r.frame(step, &f)?;
                 }
-                // Per camera: its layers and the planned grid (the mode's layer, vetoed).
-                let mut views = Vec::new();
-                for (frame, slot) in [(Some(&f), &mut run), (h.as_ref(), &mut haz_run)] {
+                // The mast's grid is the primary view (the map's update rule); the hazard
+                // camera's only fills cells the map has never seen (its images are outside the
+                // models' training views). Each camera's layers go to the calibration maps
+                // the same way.
+                let mut views = Views {
+                    primary: Vec::new(),
+                    fill: None,
+                };
+                let cameras = [
+                    (Some(&f), &mut run, true),
+                    (h.as_ref(), &mut haz_run, false),
+                ];
+                for (frame, slot, primary) in cameras {
                     let Some(frame) = frame else { continue };
                     let r = see(slot, frame, &settings, models)?;
                     let mut out = r.grid(layer).to_vec();
@@ -537,38 +533,30 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
                         apply_veto(&mut out, &share, v.veto())
                             .map_err(|e| format!("veto: {e:?}"))?;
                     }
-                    let layers: Vec<Vec<Cost>> =
-                        GridLayer::ALL.iter().map(|&l| r.grid(l).to_vec()).collect();
-                    views.push((out, layers));
-                }
-                // The mast's grid is the primary view; the hazard camera's only fills cells
-                // the map has never seen (its images are outside the models' training views).
-                let mut views = views.into_iter();
-                let Some((out, layers)) = views.next() else {
-                    return Err("no camera".into());
-                };
-                let mut fill = views.next();
-                if let (Some((o, _)), Hazcam::Hazards) = (fill.as_mut(), args.hazcam) {
-                    // Never make a never-seen cell look cheaper than unknown.
-                    for c in o
-                        .iter_mut()
-                        .filter(|c| c.is_known() && c.0 < planner.unknown_cost.0)
-                    {
-                        *c = Cost::UNKNOWN;
+                    for (m, &l) in layer_maps.iter_mut().zip(GridLayer::ALL.iter()) {
+                        let folded = if primary {
+                            m.update(&grid, r.grid(l), &pose2(pose))
+                        } else {
+                            m.fill_unknown(&grid, r.grid(l), &pose2(pose))
+                        };
+                        folded.map_err(|e| format!("layer map: {e:?}"))?;
                     }
-                }
-                for (i, m) in layer_maps.iter_mut().enumerate() {
-                    m.update(&grid, &layers[i], &pose2(pose))
-                        .map_err(|e| format!("layer map update: {e:?}"))?;
-                    if let Some((_, ls)) = &fill {
-                        m.fill_unknown(&grid, &ls[i], &pose2(pose))
-                            .map_err(|e| format!("layer map fill: {e:?}"))?;
+                    if primary {
+                        views.primary = out;
+                        continue;
                     }
+                    if args.hazcam == Hazcam::Hazards {
+                        // Never make a never-seen cell look cheaper than unknown.
+                        for c in out
+                            .iter_mut()
+                            .filter(|c| c.is_known() && c.0 < planner.unknown_cost.0)
+                        {
+                            *c = Cost::UNKNOWN;
+                        }
+                    }
+                    views.fill = Some(out);
                 }
-                Ok(Views {
-                    primary: out,
-                    fill: fill.map(|(o, _)| o),
-                })
+                Ok(views)
             };
             let mut observe = |r: &StepRecord<'_>| -> Result<(), String> {
                 match rec.borrow_mut().as_mut() {
