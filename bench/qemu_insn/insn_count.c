@@ -6,7 +6,12 @@
  * the `out=PATH` argument or else to stderr, as one line `insns N`. With `rvv=on` (RISC-V
  * guests) a second counter takes the RISC-V vector instructions of each block (OP-V except
  * vsetvl/vsetvli/vsetivli, and the vector loads and stores), written as `vector_insns N`,
- * so that a cost model can price them apart from the scalar ones.
+ * so that a cost model can price them apart from the scalar ones. With `blocks=PATH` it
+ * also writes one line `VADDR N_INSNS EXECUTIONS BYTES` (hex address; BYTES, hex, the first
+ * instruction's bytes in memory order, so a reader can find where a position-independent
+ * binary was loaded) per translated block to
+ * PATH, a profile that `bench/qemu_insn/by_symbol.py` sums per function of the guest
+ * binary (where a kernel spends its instructions, for targets without perf or callgrind).
  *
  *   cc -shared -fPIC -O2 -fvisibility=hidden -o libinsn_count.so insn_count.c
  *   qemu-ppc -cpu 750 -plugin ./libinsn_count.so,out=count.txt ./program
@@ -26,6 +31,7 @@
 #include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #define EXPORT __attribute__((visibility("default")))
@@ -62,6 +68,7 @@ void qemu_plugin_register_vcpu_tb_trans_cb(qemu_plugin_id_t id, qemu_plugin_vcpu
 void qemu_plugin_register_vcpu_tb_exec_inline(struct qemu_plugin_tb *tb, enum qemu_plugin_op op,
                                               void *ptr, uint64_t imm);
 size_t qemu_plugin_tb_n_insns(const struct qemu_plugin_tb *tb);
+uint64_t qemu_plugin_tb_vaddr(const struct qemu_plugin_tb *tb);
 struct qemu_plugin_insn *qemu_plugin_tb_get_insn(const struct qemu_plugin_tb *tb, size_t idx);
 const void *qemu_plugin_insn_data(const struct qemu_plugin_insn *insn);
 size_t qemu_plugin_insn_size(const struct qemu_plugin_insn *insn);
@@ -74,6 +81,42 @@ static uint64_t insns;
 static uint64_t vector_insns;
 static bool rvv;
 static char out_path[4096];
+static char blocks_path[4096];
+
+/* One translated block of the profile; its count is bumped inline like the total. */
+struct block {
+    uint64_t vaddr;
+    uint8_t first[4];
+    size_t first_len;
+    uint64_t n_insns;
+    uint64_t executions;
+};
+static struct block **blocks;
+static size_t n_blocks, cap_blocks;
+
+/* A new profile entry, or NULL when memory runs out (the profile is then incomplete and
+ * says so at exit; the total count is unaffected). */
+static struct block *new_block(uint64_t vaddr, uint64_t n)
+{
+    if (n_blocks == cap_blocks) {
+        size_t cap = cap_blocks ? 2 * cap_blocks : 4096;
+        struct block **grown = realloc(blocks, cap * sizeof *grown);
+        if (!grown) {
+            return NULL;
+        }
+        blocks = grown;
+        cap_blocks = cap;
+    }
+    struct block *b = calloc(1, sizeof *b);
+    if (!b) {
+        return NULL;
+    }
+    b->vaddr = vaddr;
+    b->n_insns = n;
+    blocks[n_blocks++] = b;
+    return b;
+}
+static bool blocks_lost;
 
 /*
  * Whether a 32-bit RISC-V instruction is a vector instruction (RVV 1.0 encoding): major
@@ -98,6 +141,21 @@ static void tb_trans(qemu_plugin_id_t id, struct qemu_plugin_tb *tb)
     (void)id;
     size_t n = qemu_plugin_tb_n_insns(tb);
     qemu_plugin_register_vcpu_tb_exec_inline(tb, QEMU_PLUGIN_INLINE_ADD_U64, &insns, n);
+    if (blocks_path[0]) {
+        struct block *b = new_block(qemu_plugin_tb_vaddr(tb), n);
+        if (b && n) {
+            const struct qemu_plugin_insn *first = qemu_plugin_tb_get_insn(tb, 0);
+            size_t len = qemu_plugin_insn_size(first);
+            b->first_len = len < sizeof b->first ? len : sizeof b->first;
+            memcpy(b->first, qemu_plugin_insn_data(first), b->first_len);
+        }
+        if (b) {
+            qemu_plugin_register_vcpu_tb_exec_inline(tb, QEMU_PLUGIN_INLINE_ADD_U64,
+                                                     &b->executions, 1);
+        } else {
+            blocks_lost = true;
+        }
+    }
     if (!rvv) {
         return;
     }
@@ -128,6 +186,28 @@ static void at_exit(qemu_plugin_id_t id, void *userdata)
     if (f) {
         fclose(f);
     }
+    if (blocks_path[0]) {
+        FILE *p = fopen(blocks_path, "w");
+        if (!p) {
+            fprintf(stderr, "insn_count: cannot write %s\n", blocks_path);
+            return;
+        }
+        for (size_t i = 0; i < n_blocks; i++) {
+            const struct block *b = blocks[i];
+            if (b->executions) {
+                fprintf(p, "%llx %llu %llu ", (unsigned long long)b->vaddr,
+                        (unsigned long long)b->n_insns, (unsigned long long)b->executions);
+                for (size_t j = 0; j < b->first_len; j++) {
+                    fprintf(p, "%02x", b->first[j]);
+                }
+                fprintf(p, "%s\n", b->first_len ? "" : "-");
+            }
+        }
+        if (blocks_lost) {
+            fprintf(p, "# incomplete: out of memory for the profile\n");
+        }
+        fclose(p);
+    }
 }
 
 EXPORT int qemu_plugin_install(qemu_plugin_id_t id, const qemu_info_t *info, int argc, char **argv)
@@ -139,10 +219,12 @@ EXPORT int qemu_plugin_install(qemu_plugin_id_t id, const qemu_info_t *info, int
     for (int i = 0; i < argc; i++) {
         if (strncmp(argv[i], "out=", 4) == 0 && strlen(argv[i] + 4) < sizeof out_path) {
             strcpy(out_path, argv[i] + 4);
+        } else if (strncmp(argv[i], "blocks=", 7) == 0 && strlen(argv[i] + 7) < sizeof blocks_path) {
+            strcpy(blocks_path, argv[i] + 7);
         } else if (strcmp(argv[i], "rvv=on") == 0) {
             rvv = true;
         } else {
-            fprintf(stderr, "insn_count: unknown argument %s (out=PATH, rvv=on)\n", argv[i]);
+            fprintf(stderr, "insn_count: unknown argument %s (out=PATH, blocks=PATH, rvv=on)\n", argv[i]);
             return 1;
         }
     }
