@@ -14,10 +14,14 @@ mod common;
 use common::run;
 use regolith_core::nn::concat::{concat_channels, copy_channels};
 use regolith_core::nn::conv::{conv2d, conv2d_macs, Conv2d};
-use regolith_core::nn::conv_tiled::{conv2d_packed, conv2d_packed_portable, PackedConv2d};
+use regolith_core::nn::conv_tiled::{
+    conv2d_packed, conv2d_packed_lanes, conv2d_packed_portable, PackedConv2d,
+};
 use regolith_core::nn::panel::{pack_conv_weights, packed_len};
 use regolith_core::nn::pool::max_pool_2x2;
-use regolith_core::nn::upconv::{transpose_conv_2x2, transpose_conv_2x2_macs, TransposeConv2x2};
+use regolith_core::nn::upconv::{
+    transpose_conv_2x2, transpose_conv_2x2_macs, transpose_conv_2x2_portable, TransposeConv2x2,
+};
 use regolith_core::nn::{ChannelRequant, I32s, Layout, Shape, TensorMut, TensorRef};
 use regolith_verify::nn_reference::{
     concat_ref, conv2d_ref, from_window, max_pool_2x2_ref, to_window, transpose_conv_2x2_ref,
@@ -329,9 +333,10 @@ fn run_conv(c: ConvCase) -> TestCaseResult {
     };
     type Path =
         fn(&PackedConv2d<'_>, TensorRef<'_>, TensorMut<'_>) -> Result<(), regolith_core::Error>;
-    let paths: [(&str, Path); 2] = [
+    let paths: [(&str, Path); 3] = [
         ("conv2d_packed", conv2d_packed),
         ("conv2d_packed_portable", conv2d_packed_portable),
+        ("conv2d_packed_lanes", conv2d_packed_lanes),
     ];
     for (name, path) in paths {
         let mut got: Vec<i8> = (0..h * w * out_stride).map(fill).collect();
@@ -494,22 +499,32 @@ fn run_upconv(c: ConvCase) -> TestCaseResult {
         (i as i8).wrapping_mul(29)
     });
     let out_stride = c.out_c + c.out_win.0;
-    let mut out_buf: Vec<i8> = (0..4 * h * w * out_stride).map(fill).collect();
-    transpose_conv_2x2(
-        &up,
-        TensorRef {
-            data: &in_buf,
-            layout: Layout::window(Shape::new(h, w, cin), in_stride, c.in_win.1),
-            zero_point: c.input.zp,
-        },
-        TensorMut {
-            data: &mut out_buf,
-            layout: Layout::window(Shape::new(2 * h, 2 * w, c.out_c), out_stride, c.out_win.1),
-            zero_point: c.out_zp,
-        },
-    )
-    .map_err(|e| TestCaseError::fail(format!("transpose_conv_2x2 returned {e:?}")))?;
-    check_output(&out_buf, &reference, out_stride, c.out_win.1)
+    type Path =
+        fn(&TransposeConv2x2<'_>, TensorRef<'_>, TensorMut<'_>) -> Result<(), regolith_core::Error>;
+    let paths: [(&str, Path); 2] = [
+        ("transpose_conv_2x2", transpose_conv_2x2),
+        ("transpose_conv_2x2_portable", transpose_conv_2x2_portable),
+    ];
+    for (name, path) in paths {
+        let mut out_buf: Vec<i8> = (0..4 * h * w * out_stride).map(fill).collect();
+        path(
+            &up,
+            TensorRef {
+                data: &in_buf,
+                layout: Layout::window(Shape::new(h, w, cin), in_stride, c.in_win.1),
+                zero_point: c.input.zp,
+            },
+            TensorMut {
+                data: &mut out_buf,
+                layout: Layout::window(Shape::new(2 * h, 2 * w, c.out_c), out_stride, c.out_win.1),
+                zero_point: c.out_zp,
+            },
+        )
+        .map_err(|e| TestCaseError::fail(format!("{name} returned {e:?}")))?;
+        check_output(&out_buf, &reference, out_stride, c.out_win.1)
+            .map_err(|e| TestCaseError::fail(format!("{name}: {e}")))?;
+    }
+    Ok(())
 }
 
 #[test]

@@ -3,7 +3,9 @@
 //! not in the core, because it needs heap buffers.
 
 use regolith_core::nn::conv::{conv2d, Conv2d};
-use regolith_core::nn::conv_tiled::{conv2d_packed, conv2d_packed_portable, PackedConv2d};
+use regolith_core::nn::conv_tiled::{
+    conv2d_packed, conv2d_packed_lanes, conv2d_packed_portable, PackedConv2d,
+};
 use regolith_core::nn::panel::{pack_conv_weights, packed_len};
 use regolith_core::nn::requant::ChannelRequant;
 use regolith_core::nn::tensor::{I32s, Layout, Shape, TensorMut, TensorRef};
@@ -80,7 +82,7 @@ fn packed_paths_equal_reference() {
             weights: &packed,
             requant: rq,
         };
-        for path in [conv2d_packed, conv2d_packed_portable] {
+        for path in [conv2d_packed, conv2d_packed_portable, conv2d_packed_lanes] {
             let mut got = vec![0x55i8; h * w * so];
             path(&pconv, input, out(&mut got, ol)).unwrap();
             assert_eq!(

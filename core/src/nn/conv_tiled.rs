@@ -23,9 +23,12 @@
 //! `cfg(target_feature = "avx2")` (e.g. `-C target-cpu=x86-64-v3` or `native`) the tile is
 //! `Wide256`, `wide::i16x16::dot` = one `vpmaddwd` ymm for all 8 channels of a tap pair;
 //! otherwise on x86-64 and AArch64 `Wide`, two `wide::i16x8::dot` (`pmaddwd` in the SSE2
-//! baseline, `smull` + `addp` on NEON); elsewhere ([`conv2d_packed_portable`] on any target)
-//! plain `i32` code, which LLVM auto-vectorises where it can (RVV). All give the oracle's bits
-//! (property tests). Not done: AVX-512 VNNI (`vpdpwssd` / `vpdpbusd`) and AArch64 `sdot`:
+//! baseline, `smull` + `addp` on NEON); on RISC-V with the vector extension
+//! (`cfg(regolith_rvv)`, set by `build.rs` for `+v`) `Lanes`, plain `i32` code in one pass of 8 channels that
+//! LLVM auto-vectorises ([`conv2d_packed_lanes`] on any target); elsewhere (PowerPC,
+//! RISC-V without vectors, Cortex-M; [`conv2d_packed_portable`] on any target) `Scalar`,
+//! plain `i32` code in passes of 2 channels sized for 32 integer registers. All give the
+//! oracle's bits (property tests). Not done: AVX-512 VNNI (`vpdpwssd` / `vpdpbusd`) and AArch64 `sdot`:
 //! `wide` 0.7 has no such operation, and the `core::arch` intrinsics (safe to call from
 //! code compiled with the feature only since Rust 1.87, AVX-512 ones stable since 1.89)
 //! are newer than the core's declared rust-version 1.85; with `-C target-cpu=native` on an
@@ -90,18 +93,33 @@ pub fn conv2d_packed(
         not(all(target_arch = "x86_64", target_feature = "avx2"))
     ))]
     return run::<Wide>(conv, input, output);
-    #[cfg(not(any(target_arch = "x86_64", target_arch = "aarch64")))]
+    #[cfg(all(
+        not(any(target_arch = "x86_64", target_arch = "aarch64")),
+        regolith_rvv
+    ))]
+    return run::<Lanes>(conv, input, output);
+    #[cfg(not(any(target_arch = "x86_64", target_arch = "aarch64", regolith_rvv)))]
     return run::<Scalar>(conv, input, output);
 }
 
 /// [`conv2d_packed`] with the portable integer tile on every target (what targets without
-/// a vector path run): the same bits, for tests across paths.
+/// a vector unit run): the same bits, for tests across paths.
 pub fn conv2d_packed_portable(
     conv: &PackedConv2d<'_>,
     input: TensorRef<'_>,
     output: TensorMut<'_>,
 ) -> Result<(), Error> {
     run::<Scalar>(conv, input, output)
+}
+
+/// [`conv2d_packed`] with the integer tile written for auto-vectorisers (what RISC-V with
+/// the vector extension runs) on every target: the same bits, for tests across paths.
+pub fn conv2d_packed_lanes(
+    conv: &PackedConv2d<'_>,
+    input: TensorRef<'_>,
+    output: TensorMut<'_>,
+) -> Result<(), Error> {
+    run::<Lanes>(conv, input, output)
 }
 
 fn run<M: PairMac>(
@@ -222,7 +240,7 @@ fn tiled<M: PairMac>(
                 let panel = c.w.get(b * bb..(b + 1) * bb)?;
                 let mut p = 0;
                 while p + MR <= s {
-                    let acc = tile4::<M>(&buf, rp, c, p, panel)?;
+                    let acc = M::tile(&buf, rp, c, p, panel)?;
                     for (q, a) in acc.iter().enumerate() {
                         let ob = (oy * c.wd + sx + p + q) * ol.stride + ol.offset + oc0;
                         params.store(a, out.get_mut(ob..ob + nq)?);
@@ -301,7 +319,7 @@ fn fill(
 
 /// The multiply-accumulate of one tap pair into one pixel's [`NR`] channel sums: the
 /// only part that differs between the portable and the vector path.
-pub(crate) trait PairMac {
+trait PairMac {
     /// One tap pair's [`NR`] x [`KR`] weights, ready to multiply.
     type W: Copy;
     /// One pixel's [`NR`] sums.
@@ -311,10 +329,51 @@ pub(crate) trait PairMac {
     /// `a[n] += x[0] * w[n][0] + x[1] * w[n][1]`, exact.
     fn mac(a: &mut Self::A, x: [i16; 2], w: &Self::W);
     fn finish(a: Self::A) -> [i32; NR];
+    /// The sums of one [`MR`] x [`NR`] tile ([`tile4`] unless a path has its own).
+    #[inline(always)]
+    fn tile(
+        buf: &[[i16; 2]; ROW_PAIRS],
+        rp: usize,
+        c: &Ctx<'_>,
+        p0: usize,
+        panel: &[i8],
+    ) -> Option<[[i32; NR]; MR]>
+    where
+        Self: Sized,
+    {
+        tile4::<Self>(buf, rp, c, p0, panel)
+    }
 }
 
-/// Plain integer code (every target; what PowerPC, RISC-V and Cortex-M run).
-pub(crate) struct Scalar;
+/// Plain integer code, one pass of [`NR`] lanes per tile: the shape LLVM's vectoriser
+/// turns into vector code (RISC-V with the vector extension, `cfg(regolith_rvv)`, see `build.rs`).
+/// Without a vector unit its 32 sums spill (6.5 instructions per MAC on PowerPC 750).
+struct Lanes;
+
+impl PairMac for Lanes {
+    type W = [i32; NR * KR];
+    type A = [i32; NR];
+    #[inline(always)]
+    fn weights(w: &[i8]) -> Self::W {
+        Scalar::weights(w)
+    }
+    #[inline(always)]
+    fn zero() -> Self::A {
+        [0; NR]
+    }
+    #[inline(always)]
+    fn mac(a: &mut Self::A, x: [i16; 2], w: &Self::W) {
+        Scalar::mac(a, x, w)
+    }
+    #[inline(always)]
+    fn finish(a: Self::A) -> [i32; NR] {
+        a
+    }
+}
+
+/// Plain integer code for CPUs without a vector unit (PowerPC, RISC-V without `v`,
+/// Cortex-M): [`tile4_passes`], sized for 32 integer registers.
+struct Scalar;
 
 impl PairMac for Scalar {
     type W = [i32; NR * KR];
@@ -338,6 +397,16 @@ impl PairMac for Scalar {
     fn finish(a: Self::A) -> [i32; NR] {
         a
     }
+    #[inline(always)]
+    fn tile(
+        buf: &[[i16; 2]; ROW_PAIRS],
+        rp: usize,
+        c: &Ctx<'_>,
+        p0: usize,
+        panel: &[i8],
+    ) -> Option<[[i32; NR]; MR]> {
+        tile4_passes(buf, rp, c, p0, panel)
+    }
 }
 
 /// `wide`'s 128-bit vectors (a safe API over `core::arch`, chosen at compile time): a tap
@@ -347,7 +416,7 @@ impl PairMac for Scalar {
     any(target_arch = "x86_64", target_arch = "aarch64"),
     not(all(target_arch = "x86_64", target_feature = "avx2"))
 ))]
-pub(crate) struct Wide;
+struct Wide;
 
 #[cfg(all(
     any(target_arch = "x86_64", target_arch = "aarch64"),
@@ -389,7 +458,7 @@ impl PairMac for Wide {
 /// one `i16x16::dot` (`vpmaddwd` ymm), half the instructions of `Wide`; the weights are
 /// sign-extended by `vpmovsxbw`.
 #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
-pub(crate) struct Wide256;
+struct Wide256;
 
 #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
 impl PairMac for Wide256 {
@@ -449,6 +518,65 @@ fn tile4<M: PairMac>(
         }
     }
     Some(acc.map(M::finish))
+}
+
+/// Channels of one pass of [`tile4_passes`].
+const PASS: usize = 2;
+
+/// [`tile4`] for plain integer code: the [`NR`] channels in passes of [`PASS`], each over
+/// all taps, one tap of the pair at a time, so that a pass's `MR x PASS` = 8 sums, its 2
+/// weights and 4 inputs and the pointers stay in the integer registers of PowerPC and
+/// RISC-V. Measured under QEMU (UNet-8, `bench/flight_cpu.sh` and the plugin's block
+/// profile; instructions per MAC of the whole network, transposed convolutions still on
+/// the vectoriser's path): one pass of 8 channels spilled its 32 sums (6.52 on PowerPC 750,
+/// 6.39 on RV64GC); passes of 4 channels still spilled (5.89 and 5.57: LLVM's scheduler
+/// hoists the 16 multiplies above their adds); both taps of a pair in one loop body, 2
+/// channels, spilled on PowerPC (4.91, RV64GC 4.94); passes of 2, one tap at a time, give
+/// PowerPC a 26-instruction loop for 8 MACs (4.50, RV64GC 5.24). Each weight is loaded
+/// once per 4 pixels and each input once per 2 channels, from the strip buffer in L1.
+#[inline(always)]
+fn tile4_passes(
+    buf: &[[i16; 2]; ROW_PAIRS],
+    rp: usize,
+    c: &Ctx<'_>,
+    p0: usize,
+    panel: &[i8],
+) -> Option<[[i32; NR]; MR]> {
+    let mut out = [[0i32; NR]; MR];
+    let half = c.half;
+    let row_bytes = half * NR * KR;
+    let st = c.cp2;
+    for h in 0..NR / PASS {
+        let mut acc = [[0i32; PASS]; MR];
+        for ky in 0..c.k {
+            let wrow = panel.get(ky * row_bytes..(ky + 1) * row_bytes)?;
+            let o = ky * rp + p0 * st;
+            let x0 = buf.get(o..o + half)?;
+            let x1 = buf.get(o + st..o + st + half)?;
+            let x2 = buf.get(o + 2 * st..o + 2 * st + half)?;
+            let x3 = buf.get(o + 3 * st..o + 3 * st + half)?;
+            for r in 0..KR {
+                let pixels = x0.iter().zip(x1).zip(x2).zip(x3);
+                for (wv, (((a, b), cc), d)) in wrow.chunks_exact(NR * KR).zip(pixels) {
+                    let w: [i32; PASS] = core::array::from_fn(|n| {
+                        wv.get(KR * (h * PASS + n) + r).copied().unwrap_or(0) as i32
+                    });
+                    for (s, x) in acc.iter_mut().zip([a[r], b[r], cc[r], d[r]]) {
+                        let x = x as i32;
+                        for (s, w) in s.iter_mut().zip(w) {
+                            *s = s.wrapping_add(x * w);
+                        }
+                    }
+                }
+            }
+        }
+        for (o, a) in out.iter_mut().zip(acc) {
+            if let Some(o) = o.get_mut(h * PASS..(h + 1) * PASS) {
+                o.copy_from_slice(&a);
+            }
+        }
+    }
+    Some(out)
 }
 
 /// [`tile4`] for one pixel (a strip's last `< MR` columns).

@@ -34,10 +34,37 @@ pub fn transpose_conv_2x2_macs(input: Shape, out_channels: usize) -> u64 {
 ///
 /// Either tensor may be a channel window ([`crate::nn::Layout`]). Errors as
 /// [`crate::nn::conv2d`]; nothing is written on error.
+///
+/// Paths, chosen at compile time: on x86-64, AArch64 and RISC-V with vectors, dot products
+/// over contiguous input channels, 8 output channels per input pixel, shaped for the
+/// vectoriser; elsewhere (PowerPC, RISC-V without vectors, Cortex-M) [`passes`]. Same bits
+/// (property tests run both on any target: [`transpose_conv_2x2_portable`]).
 pub fn transpose_conv_2x2(
     up: &TransposeConv2x2<'_>,
     input: TensorRef<'_>,
     output: TensorMut<'_>,
+) -> Result<(), Error> {
+    #[cfg(not(any(target_arch = "x86_64", target_arch = "aarch64", regolith_rvv)))]
+    return checked(up, input, output, true);
+    #[cfg(any(target_arch = "x86_64", target_arch = "aarch64", regolith_rvv))]
+    return checked(up, input, output, false);
+}
+
+/// [`transpose_conv_2x2`] through the path of CPUs without a vector unit ([`passes`]) on
+/// every target: the same bits, for tests across paths.
+pub fn transpose_conv_2x2_portable(
+    up: &TransposeConv2x2<'_>,
+    input: TensorRef<'_>,
+    output: TensorMut<'_>,
+) -> Result<(), Error> {
+    checked(up, input, output, true)
+}
+
+fn checked(
+    up: &TransposeConv2x2<'_>,
+    input: TensorRef<'_>,
+    output: TensorMut<'_>,
+    scalar: bool,
 ) -> Result<(), Error> {
     input.check(BufferKind::NnInput)?;
     output.check(BufferKind::NnOutput)?;
@@ -59,6 +86,12 @@ pub fn transpose_conv_2x2(
     // Every slice below is taken with `get`: the checks above make each one fit, and a miss
     // (which they rule out) ends the call with a typed error instead of a panic.
     let miss = || Error::from(ConfigError::TensorShape);
+    if scalar {
+        while oc + PASS <= cout {
+            passes(up, x, il, oc, out, ol, output.zero_point, zp).ok_or_else(miss)?;
+            oc += PASS;
+        }
+    }
     while oc + TILE_CHANNELS <= cout {
         up_channels::<TILE_CHANNELS>(up, x, il, oc, out, ol, output.zero_point, zp)
             .ok_or_else(miss)?;
@@ -115,6 +148,85 @@ fn up_channels<const Q: usize>(
                     params.store(&acc[0], out.get_mut(ob..ob + Q)?);
                     ix += 1;
                 }
+            }
+        }
+    }
+    Some(())
+}
+
+/// Output channels of one call of [`passes`].
+const PASS: usize = 2;
+/// Input pixels of one [`passes`] tile.
+const PASS_PIXELS: usize = 4;
+
+/// Output channels `oc0..oc0 + PASS` of every output pixel for CPUs without a vector unit:
+/// per kernel tap, tiles of [`PASS_PIXELS`] input pixels x [`PASS`] channels keep their 8
+/// sums in registers over the input channels, each weight loaded once per 4 pixels and
+/// each input once per 2 channels (the vectoriser's 8-channel single-pixel dot products
+/// spill on PowerPC: about 16 instructions per MAC there).
+///
+/// The input is read raw: `sum (x - zp) w = sum x w - zp sum w`, exact in wrapping `i32`
+/// (an identity of integers modulo 2^32), with `sum w` per channel and tap computed once.
+#[allow(clippy::too_many_arguments)]
+fn passes(
+    up: &TransposeConv2x2<'_>,
+    x: &[i8],
+    il: Layout,
+    oc0: usize,
+    out: &mut [i8],
+    ol: Layout,
+    zp_out: i32,
+    zp: i16,
+) -> Option<()> {
+    let params = LaneRequant::<PASS>::from_channels(&up.requant, oc0, zp_out);
+    let is = il.shape;
+    let (w, cin) = (is.width, is.channels);
+    let per_out = 4 * cin;
+    let ow = 2 * w;
+    let wt = up.weights;
+    for tap in 0..4 {
+        let (ky, kx) = (tap / 2, tap % 2);
+        let w0 = wt.get(oc0 * per_out + tap * cin..oc0 * per_out + (tap + 1) * cin)?;
+        let w1 = wt.get((oc0 + 1) * per_out + tap * cin..(oc0 + 1) * per_out + (tap + 1) * cin)?;
+        let sum = |ws: &[i8]| ws.iter().fold(0i32, |a, &v| a.wrapping_add(v as i32));
+        let base = [
+            (zp as i32).wrapping_mul(sum(w0)).wrapping_neg(),
+            (zp as i32).wrapping_mul(sum(w1)).wrapping_neg(),
+        ];
+        for iy in 0..is.height {
+            let oy = 2 * iy + ky;
+            let px = |ix: usize| -> Option<&[i8]> {
+                let at = (iy * w + ix) * il.stride + il.offset;
+                x.get(at..at + cin)
+            };
+            let mut ix = 0;
+            while ix + PASS_PIXELS <= w {
+                let (x0, x1, x2, x3) = (px(ix)?, px(ix + 1)?, px(ix + 2)?, px(ix + 3)?);
+                let mut acc = [base; PASS_PIXELS];
+                let pixels = x0.iter().zip(x1).zip(x2).zip(x3);
+                for ((&a, &b), (((&p, &q), &r), &t)) in w0.iter().zip(w1).zip(pixels) {
+                    let (a, b) = (a as i32, b as i32);
+                    for (s, v) in acc.iter_mut().zip([p, q, r, t]) {
+                        let v = v as i32;
+                        s[0] = s[0].wrapping_add(v * a);
+                        s[1] = s[1].wrapping_add(v * b);
+                    }
+                }
+                for (p, a) in acc.iter().enumerate() {
+                    let ob = (oy * ow + 2 * (ix + p) + kx) * ol.stride + ol.offset + oc0;
+                    params.store(a, out.get_mut(ob..ob + PASS)?);
+                }
+                ix += PASS_PIXELS;
+            }
+            while ix < w {
+                let mut a = base;
+                for ((&u, &v), &p) in w0.iter().zip(w1).zip(px(ix)?) {
+                    a[0] = a[0].wrapping_add(p as i32 * u as i32);
+                    a[1] = a[1].wrapping_add(p as i32 * v as i32);
+                }
+                let ob = (oy * ow + 2 * ix + kx) * ol.stride + ol.offset + oc0;
+                params.store(&a, out.get_mut(ob..ob + PASS)?);
+                ix += 1;
             }
         }
     }

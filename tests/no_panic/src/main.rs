@@ -45,7 +45,9 @@ use regolith_core::grid::aggregate_iter;
 use regolith_core::grid::{aggregate, assign_cells, Aggregation, CellAccumulator, GridConfig};
 use regolith_core::model::layout::{entry, HeaderRepr, LayerRepr, TensorRepr};
 use regolith_core::model::{run, HeadInfo, HeadTask, Input, ModelView, Op};
-use regolith_core::nn::conv_tiled::{conv2d_packed, conv2d_packed_portable, PackedConv2d};
+use regolith_core::nn::conv_tiled::{
+    conv2d_packed, conv2d_packed_lanes, conv2d_packed_portable, PackedConv2d,
+};
 use regolith_core::nn::head::{argmax_confidence, check_exp_table, classify_pixel};
 use regolith_core::nn::panel::pack_conv_weights;
 use regolith_core::nn::{
@@ -726,7 +728,7 @@ pub unsafe extern "C" fn np_nn(
         zero_point: zp >> 16,
     };
     let rq = requant_of(p, cout, act);
-    match op & 7 {
+    match op & 15 {
         0 => code(conv2d(
             &Conv2d {
                 kernel_size: (op >> 8) as usize,
@@ -753,6 +755,15 @@ pub unsafe extern "C" fn np_nn(
             to.data,
         )),
         6 => code(conv2d_packed_portable(
+            &PackedConv2d {
+                kernel_size: (op >> 8) as usize,
+                weights: w,
+                requant: rq,
+            },
+            ta,
+            to,
+        )),
+        8 => code(conv2d_packed_lanes(
             &PackedConv2d {
                 kernel_size: (op >> 8) as usize,
                 weights: w,
