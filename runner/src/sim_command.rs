@@ -141,11 +141,12 @@ pub struct SimArgs {
     pub veto_geometry: VetoArg,
     /// Class veto (the pipeline's, on c_A and c_H), `CLASS:CONF:SHARE` (e.g. `sand:0.8:0.5`):
     /// cells where at least SHARE of the pixels are that semantic class (soil, bedrock, sand,
-    /// big_rock) with confidence at least CONF are forbidden; `off`. It sets the pipeline's
-    /// class veto, over a --params file's `class_veto`. The default was chosen by the
-    /// 50-scene measurement (README "Closed loop (measured)").
-    #[arg(long, default_value = "sand:0.8:0.5", value_parser = parse_class_veto)]
-    pub veto_class: ClassVetoArg,
+    /// big_rock) with confidence at least CONF are forbidden; `off`. Given, it sets the
+    /// pipeline's class veto over a --params file's `class_veto`; not given, the file's
+    /// (if it has one) or else `sand:0.8:0.5`, the default chosen by the 50-scene
+    /// measurement (README "Closed loop (measured)").
+    #[arg(long, value_parser = parse_class_veto)]
+    pub veto_class: Option<ClassVetoArg>,
     /// Labels the class veto reads: `model` (the semantic head) or `truth` (the simulator's
     /// labels, confidence 1: an upper bound on what a better segmentation would give; an
     /// ablation, not a perception mode).
@@ -373,15 +374,17 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
         }
         None => PipelineSettings::DEFAULT,
     };
+    // The flag over the params file over the default (`PipelineSettings::DEFAULT`).
+    let class_veto = args.veto_class.map_or(settings.class_veto, |v| v.0);
     // The head's labels: the core applies the veto (to c_A and c_H, as every front end).
     // The simulator's: the sim computes the share below, and the core must not apply it too.
     settings.class_veto = match args.veto_labels {
-        VetoLabels::Model => args.veto_class.0,
+        VetoLabels::Model => class_veto,
         VetoLabels::Truth => None,
     };
     let truth_veto = match args.veto_labels {
         VetoLabels::Model => None,
-        VetoLabels::Truth => args.veto_class.0,
+        VetoLabels::Truth => class_veto,
     };
     let q15 =
         |name: &str, v: f64| cost_of(v).ok_or_else(|| format!("--{name} {v} is outside [0, 1]"));
@@ -610,7 +613,7 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
             "goal_approach_m": args.goal_approach, "turn_look_deg": args.turn_look,
             "render_size": args.render_size, "step_m": cfg.step_m, "tilt_deg": args.tilt,
             "veto_semantic": args.veto_semantic.json(), "veto_geometry": args.veto_geometry.json(),
-            "veto_class": class_veto_json(args.veto_class.0),
+            "veto_class": class_veto_json(class_veto),
             "veto_labels": format!("{:?}", args.veto_labels).to_lowercase(),
             "hazcam": hazcam.as_ref().map(|h| serde_json::json!({
                 "fill": format!("{:?}", args.hazcam).to_lowercase(),

@@ -237,3 +237,55 @@ fn vetoes_are_recorded_checked_and_calibration_counts_the_seen_cells() {
     assert!(cells("hybrid") >= cells("geometry"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The class veto: a params file's `class_veto` holds unless `--veto-class` is given, and
+/// with neither the measured default (`sand:0.8:0.5`) is used. One short scene each.
+#[test]
+fn veto_class_flag_overrides_the_params_file_only_when_given() {
+    let dir = std::env::temp_dir().join(format!("regolith-sim-vc-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let params = dir.join("p.yaml");
+    std::fs::write(
+        &params,
+        "regolith_node:\n  ros__parameters:\n    class_veto:\n      class: big_rock\n      confidence: 0.6\n      share: 0.25\n",
+    )
+    .unwrap();
+    let recorded = |name: &str, extra: &[&str]| -> Value {
+        let out = dir.join(name);
+        let st = Command::new(env!("CARGO_BIN_EXE_regolith"))
+            .args([
+                "sim",
+                "--scenes",
+                "1",
+                "--seed",
+                "11",
+                "--render-size",
+                "256",
+            ])
+            .args(["--min-distance", "5", "--max-distance", "7"])
+            .args(["--no-pictures", "--quiet", "--out"])
+            .arg(&out)
+            .args(extra)
+            .status()
+            .unwrap();
+        assert!(st.success(), "{name}");
+        read(&out.join("summary.json"))["config"]["veto_class"].clone()
+    };
+    let p = params.to_str().unwrap();
+    let file = recorded("file", &["--params", p]);
+    assert_eq!(
+        (&file["class"], &file["share"]),
+        (&json!("big_rock"), &json!(0.25))
+    );
+    assert_eq!(
+        recorded("flag", &["--params", p, "--veto-class", "off"]),
+        Value::Null
+    );
+    let default = recorded("default", &[]);
+    assert_eq!(
+        (&default["class"], &default["share"]),
+        (&json!("sand"), &json!(0.5))
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
