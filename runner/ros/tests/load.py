@@ -26,12 +26,19 @@ from cyclonedds._clayer import ddspy_write
 # Faster than any CPU pipeline so far (about 150 ms a frame here): the node must drop.
 FLOOD_HZ = float(os.environ.get('FLOOD_HZ', 50))
 FLOOD_S = float(os.environ.get('FLOOD_S', 6))
-# Memory: RustDDS keeps up to 64 samples per topic in its topic cache (its default
-# resource limit; ros2-client 0.12's QosProfile cannot set another), so the node's peak may
-# grow by about 64 frames' images; allowed: twice that plus 32 MiB (decoding, fragments
-# being reassembled, allocator). And it must level off: growth over the flood's second half
-# at most a third of the first half's (queueing every frame would grow linearly).
+# Memory, from RustDDS 0.15's constants (ros2-client 0.12's QosProfile cannot set others):
+# - each subscribed topic's cache keeps up to 64 samples (its default resource limit,
+#   collected on every sample over 64 KiB), so the readers may hold 64 frames' images;
+#   allowed twice that (fragments being reassembled, decoded copies);
+# - a writer cleans its history every 6 s (`cache_cleaning_period`), whatever its KeepLast
+#   depth, so each publisher may hold up to 6 s of what the node published (grids and
+#   overlays: measured 20 s floods at 256x256 levelled off 49 MiB up without overlays and
+#   87 MiB with them, the difference being 6 s of the two overlays at the publish rate);
+# - plus 32 MiB (allocator, pipeline, start-up of threads).
+# And it must level off: growth over the flood's second half well under the first half's
+# (queueing every frame would grow linearly).
 CACHE_SAMPLES = 64
+WRITER_CLEAN_S = 6.0
 
 LINE = re.compile(
     r'(\d+) RGB, (\d+) depth received; (\d+) pairs, (\d+) published, (\d+) bad frames; '
@@ -222,7 +229,18 @@ class Peer:
         self.check(self.good(after_stamp) is not None, 'a normal frame after the flood')
         pending.append(dict(before=before, sent=SENT[0] - sent_before, frames=n, hz=hz, dt=dt,
                             got=len(arrived), mem0=mem0, mem1=mem1, side=self.w,
-                            rss=self.rss, frame_bytes=sum(len(self.pre[k].buf) for k in self.pre)))
+                            rss=self.rss, frame_bytes=sum(len(self.pre[k].buf) for k in self.pre),
+                            out_bytes=self.published_bytes()))
+
+    def published_bytes(self):
+        """Data bytes the node publishes per frame: one message of every layer received
+        (grids, and overlays where the node makes them)."""
+        total = 0
+        for msgs in self.received.values():
+            last = next((ms[-1] for ms in msgs.values() if ms), None)
+            if last is not None:
+                total += len(last.data)
+        return total
 
     def __repr__(self):
         return f'Peer({self.w}x{self.h})'
@@ -239,7 +257,10 @@ def finish(text, check):
         d = {k: end[k] - b[k] for k in FIELDS[:8]}
         received = d['rgb'] + d['depth']
         grow = p['mem1']['VmHWM'] - p['mem0']['VmHWM']
-        bound = 2 * CACHE_SAMPLES * p['frame_bytes'] / 2**20 + 32
+        rate = d['published'] / max(p['dt'], 1e-3)
+        readers = 2 * CACHE_SAMPLES * p['frame_bytes'] / 2**20
+        writers = WRITER_CLEAN_S * rate * p['out_bytes'] / 2**20
+        bound = readers + writers + 32
         rss = p['rss']
         mid = len(rss) // 2
         first, second = rss[mid] - rss[0], rss[-1] - rss[mid]
@@ -248,8 +269,8 @@ def finish(text, check):
               f"{received} images received, {d['pairs']} pairs, {d['published']} published "
               f"({p['got']} flood frames' grids seen here), {d['bad']} bad, dropped "
               f"{d['dds']} in DDS + {d['unpaired']} unpaired, {d['waiting']} waiting; "
-              f"VmHWM {p['mem0']['VmHWM']:.0f} -> {p['mem1']['VmHWM']:.0f} MiB, VmRSS "
-              f"{p['mem0']['VmRSS']:.0f} -> {p['mem1']['VmRSS']:.0f} MiB", flush=True)
+              f"VmHWM {p['mem0']['VmHWM']:.0f} -> {p['mem1']['VmHWM']:.0f} MiB (bound +{bound:.0f}), "
+              f"VmRSS {p['mem0']['VmRSS']:.0f} -> {p['mem1']['VmRSS']:.0f} MiB", flush=True)
         check(p['sent'] == received + d['dds'],
               f"images sent {p['sent']} == received {received} + dropped in DDS {d['dds']}")
         check(received == 2 * d['pairs'] + d['unpaired'] + d['waiting'],
@@ -262,7 +283,9 @@ def finish(text, check):
         check(0 < d['published'] < p['frames'],
               f"some but not all flood frames published ({d['published']} of {p['frames']})")
         check(p['got'] <= d['published'], 'no more flood grids seen than the node published')
-        check(grow <= bound, f'VmHWM grew {grow:.0f} MiB in the flood (bound {bound:.0f} MiB)')
+        check(grow <= bound, f'VmHWM grew {grow:.0f} MiB in the flood (bound {bound:.0f} MiB: '
+              f'readers {readers:.0f}, writers {writers:.0f} ({rate:.1f} frames/s x '
+              f'{p["out_bytes"] / 2**20:.2f} MiB x {WRITER_CLEAN_S:g} s), 32 more)')
         # Decelerating growth: RustDDS's topic cache still fills during a 6 s flood (on an
         # idle machine the node takes every sample, so the cache fills more slowly: seen
         # +41 then +14 MiB), while a queue without bound grows as fast in both halves. The
