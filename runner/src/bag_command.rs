@@ -12,12 +12,8 @@
 //! `/regolith/map` (OccupancyGrid in FRAME): the pose input for recorded data.
 
 use crate::paired_frame_run::PairedFrameRun;
-use regolith_bag::{run_bag, BagOptions, FrameLayers, Layer, PairedFrame, WorldGrid};
-use regolith_closed_loop::drive::pose2;
-use regolith_core::cost::Cost;
-use regolith_core::global_map::{GlobalMap, GlobalMapConfig};
-use regolith_core::grid::GridConfig;
-use regolith_core::planner::PlannerConfig;
+use crate::world_map_fold::{fold_world, WorldMap, WorldMapArgs};
+use regolith_bag::{run_bag, BagOptions, FrameLayers, PairedFrame};
 use regolith_runner::options::parse_slop_ms;
 use regolith_runner::params_file::{self, CameraTopics};
 use std::path::PathBuf;
@@ -49,110 +45,11 @@ pub struct BagArgs {
     /// topic and slop flags given here override it.
     #[arg(long, value_name = "FILE.yaml")]
     pub params: Option<PathBuf>,
-    /// Fixed tf frame (e.g. odom) to accumulate a world map in from each frame's pose; written
-    /// on /regolith/map.
-    #[arg(long, value_name = "FRAME")]
-    pub world_map: Option<String>,
-    /// World map: lower-left corner `X,Y` in the frame, metres (default: the map centred on the
-    /// first frame's pose).
-    #[arg(long, value_name = "X,Y", allow_hyphen_values = true, value_parser = parse_xy)]
-    pub world_origin: Option<(f64, f64)>,
-    /// World map side, metres (square, at the grid's resolution).
-    #[arg(long, default_value_t = 40.0)]
-    pub world_size_m: f64,
-    /// World map: clear views before a seen hazard (cost >= 0.9) is forgotten.
-    #[arg(long, default_value_t = 3)]
-    pub world_hold_frames: u8,
+    #[command(flatten)]
+    pub world: WorldMapArgs,
     /// Ids of the flags given on the command line (filled in by main).
     #[arg(skip)]
     pub explicit: Vec<String>,
-}
-
-fn parse_xy(s: &str) -> Result<(f64, f64), String> {
-    let bad = || format!("{s}: expected X,Y in metres");
-    let (x, y) = s.split_once(',').ok_or_else(bad)?;
-    let (x, y): (f64, f64) = (
-        x.trim().parse().map_err(|_| bad())?,
-        y.trim().parse().map_err(|_| bad())?,
-    );
-    if x.is_finite() && y.is_finite() && x.abs() <= 1e6 && y.abs() <= 1e6 {
-        Ok((x, y))
-    } else {
-        Err(bad())
-    }
-}
-
-/// The `--world-*` flags.
-struct WorldArgs {
-    world_size_m: f64,
-    world_origin: Option<(f64, f64)>,
-    world_hold_frames: u8,
-}
-
-/// The world map of `--world-map`: the core map over owned storage, set up at the first frame.
-struct WorldMap {
-    config: GlobalMapConfig,
-    costs: Vec<Cost>,
-    hold: Vec<u8>,
-}
-
-impl WorldMap {
-    fn new(args: &WorldArgs, grid: &GridConfig, first: (f64, f64)) -> Result<WorldMap, String> {
-        let res = grid.resolution_mm;
-        if !(args.world_size_m.is_finite() && args.world_size_m > 0.0 && args.world_size_m <= 409.6)
-        {
-            return Err(format!(
-                "--world-size-m {} is outside (0, 409.6]",
-                args.world_size_m
-            ));
-        }
-        let cells = (args.world_size_m * 1000.0 / res as f64).ceil() as u16;
-        let (ox, oy) = args.world_origin.unwrap_or((
-            first.0 - args.world_size_m / 2.0,
-            first.1 - args.world_size_m / 2.0,
-        ));
-        let config = GlobalMapConfig {
-            cells_x: cells,
-            cells_y: cells,
-            resolution_mm: res,
-            origin_x_mm: (ox * 1000.0).round() as i64,
-            origin_y_mm: (oy * 1000.0).round() as i64,
-            lethal: PlannerConfig::DEFAULT.lethal,
-            hold_frames: args.world_hold_frames,
-        };
-        config.validate().map_err(|e| format!("world map: {e:?}"))?;
-        let n = config.cells();
-        Ok(WorldMap {
-            config,
-            costs: vec![Cost::UNKNOWN; n],
-            hold: vec![0; n],
-        })
-    }
-
-    /// Folds `local` seen at `pose` and returns the map after it.
-    fn fold(
-        &mut self,
-        grid: &GridConfig,
-        local: &[u16],
-        pose: (f64, f64, f64),
-    ) -> Result<WorldGrid, String> {
-        let local: Vec<Cost> = local.iter().map(|&c| Cost(c)).collect();
-        GlobalMap::resume(self.config, &mut self.costs, &mut self.hold)
-            .and_then(|mut map| map.update(grid, &local, &pose2(pose)))
-            .map_err(|e| format!("world map update: {e:?}"))?;
-        Ok(world_grid(&self.config, &self.costs))
-    }
-}
-
-/// The bag form of a core world map.
-pub fn world_grid(c: &GlobalMapConfig, costs: &[Cost]) -> WorldGrid {
-    WorldGrid {
-        cells_x: c.cells_x as u32,
-        cells_y: c.cells_y as u32,
-        resolution_m: c.resolution_mm as f64 / 1000.0,
-        origin_m: [c.origin_x_mm as f64 / 1000.0, c.origin_y_mm as f64 / 1000.0],
-        costs: costs.iter().map(|c| c.0).collect(),
-    }
 }
 
 /// Whether two paths name one file (the same path, a symlink or a hard link to it).
@@ -176,11 +73,6 @@ pub fn bag(args: BagArgs) -> Result<(), String> {
     if let Some(p) = &params {
         params_file::note_skipped(p, args.params.as_deref());
     }
-    let world_args = WorldArgs {
-        world_size_m: args.world_size_m,
-        world_origin: args.world_origin,
-        world_hold_frames: args.world_hold_frames,
-    };
     let given = |id: &str| args.explicit.iter().any(|e| e == id);
     let node = params.as_ref().map(|p| &p.node);
     let topics = params_file::camera_topics(
@@ -199,7 +91,7 @@ pub fn bag(args: BagArgs) -> Result<(), String> {
         depth_topic: topics.depth,
         camera_info_topic: topics.camera_info,
         slop_ns: (slop_ms * 1e6).round() as u64,
-        world_frame: args.world_map.clone(),
+        world_frame: args.world.world_map.clone(),
         ..BagOptions::default()
     };
     if let Some(dir) = &args.layers_dir {
@@ -212,24 +104,7 @@ pub fn bag(args: BagArgs) -> Result<(), String> {
     let mut world: Option<WorldMap> = None;
     let mut process = |f: &PairedFrame| -> Result<FrameLayers, String> {
         let mut out = runner.run(f, true)?;
-        if let Some(pose) = f.world_pose {
-            if world.is_none() {
-                world = Some(WorldMap::new(
-                    &world_args,
-                    &settings.grid,
-                    (pose.0, pose.1),
-                )?);
-            }
-            let hybrid = out
-                .layers
-                .iter()
-                .find(|(l, _)| *l == Layer::Hybrid)
-                .map(|(_, v)| v.clone())
-                .ok_or("no hybrid layer")?;
-            if let Some(m) = world.as_mut() {
-                out.world = Some(m.fold(&settings.grid, &hybrid, pose)?);
-            }
-        }
+        fold_world(&mut world, &args.world, &settings.grid, f, &mut out)?;
         if let Some(dir) = &layers_dir {
             let shape = out.grid;
             for (layer, values) in &out.layers {

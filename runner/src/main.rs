@@ -28,6 +28,7 @@ mod ros_command;
 mod sim_bag;
 mod sim_command;
 mod sim_record;
+mod world_map_fold;
 
 /// Side of the built-in sample frame, pixels.
 const SAMPLE_SIDE: usize = 1024;

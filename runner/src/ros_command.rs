@@ -2,6 +2,7 @@
 //! each RGB-depth pair and publishing the five grids (runner/ros/README.md).
 
 use crate::paired_frame_run::PairedFrameRun;
+use crate::world_map_fold::{fold_world, WorldMap, WorldMapArgs};
 use regolith_ros::{domain_from_env, run_node, stop_on_signals, NodeConfig};
 use regolith_runner::options::parse_slop_ms;
 use regolith_runner::params_file::{self, pick, CameraTopics};
@@ -40,6 +41,10 @@ pub struct RosArgs {
     /// 0: only at exit.
     #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(0..=86400))]
     pub stats_secs: u32,
+    /// The world map (`--world-map odom`): each frame's hybrid grid folded in at its
+    /// base_link pose from /tf at the RGB stamp, published on /regolith/map.
+    #[command(flatten)]
+    pub world: WorldMapArgs,
 }
 
 pub fn ros(args: RosArgs) -> Result<(), String> {
@@ -69,19 +74,31 @@ pub fn ros(args: RosArgs) -> Result<(), String> {
         queue: usize::from(pick(given("queue"), args.queue, node.map(|n| n.queue))),
         domain_id,
         overlays: args.overlays,
+        world_frame: args.world.world_map.clone(),
         stats_every: (args.stats_secs > 0)
             .then(|| std::time::Duration::from_secs(u64::from(args.stats_secs))),
         ..NodeConfig::default()
     };
     let overlays = cfg.overlays;
     let stop = stop_on_signals()?;
-    let mut runner = PairedFrameRun::new(params.as_ref().map(|p| p.pipeline).unwrap_or_default())?;
+    let settings = params.as_ref().map(|p| p.pipeline).unwrap_or_default();
+    let mut runner = PairedFrameRun::new(settings)?;
+    let mut world: Option<WorldMap> = None;
     eprintln!(
         "regolith ros: node /regolith_node on domain {domain_id}: {} + {} (slop {} ms) + {}, \
          /tf_static, /tf -> /regolith/{{hybrid,semantic,roughness,appearance,geometry}}_grid",
         cfg.rgb_topic, cfg.depth_topic, slop_ms, cfg.camera_info_topic
     );
-    let stats = run_node(&cfg, &stop, &mut |f| runner.run(f, overlays), &mut |line| {
+    args.world.check()?;
+    if let Some(w) = &cfg.world_frame {
+        eprintln!("regolith ros: world map in '{w}' -> /regolith/map");
+    }
+    let mut frame = |f: &regolith_bag::PairedFrame| {
+        let mut out = runner.run(f, overlays)?;
+        fold_world(&mut world, &args.world, &settings.grid, f, &mut out)?;
+        Ok(out)
+    };
+    let stats = run_node(&cfg, &stop, &mut frame, &mut |line| {
         eprintln!("regolith ros: {line}")
     })?;
     eprintln!("regolith ros: stopped: {}", stats.line());

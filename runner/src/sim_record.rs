@@ -10,8 +10,8 @@
 //!   simulator's world frame), and `/regolith/plan`: the plan made then, nav_msgs/Path in
 //!   `odom` (empty when there was none).
 
-use crate::bag_command::world_grid;
 use crate::sim_bag::{time, CameraChannels, ODOM, START_NS};
+use crate::world_map_fold::world_grid;
 use regolith_bag::messages::geometry_msgs::{Point, Pose, PoseStamped, Quaternion};
 use regolith_bag::messages::nav_msgs::{OccupancyGrid, Path};
 use regolith_bag::messages::std_msgs::Header;

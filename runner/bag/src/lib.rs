@@ -28,6 +28,6 @@ pub mod write;
 
 pub use error::{BagError, BagErrorKind};
 pub use run::{
-    frame_camera, occupancy_grid, run_bag, stamp_ns, BagOptions, BagReport, FrameLayers, GridShape,
-    Layer, Overlay, PairedFrame, WorldGrid,
+    frame_camera, occupancy_grid, planar_pose, run_bag, stamp_ns, world_occupancy_grid, BagOptions,
+    BagReport, FrameLayers, GridShape, Layer, Overlay, PairedFrame, WorldGrid, WORLD_MAP_TOPIC,
 };

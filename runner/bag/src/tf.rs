@@ -37,12 +37,35 @@ impl TfBuffer {
         self.dynamic.push((stamp, t));
     }
 
-    /// A `/tf` link that replaces any earlier one of the same child: a live node keeps one
-    /// link per child, so its buffer stays bounded by the number of frames in the tree.
-    pub fn set_dynamic(&mut self, t: TransformStamped) {
-        self.dynamic
-            .retain(|(_, d)| d.child_frame_id != t.child_frame_id);
+    /// A `/tf` link kept with at most `keep` (at least 1) links of its child, the older
+    /// stamps dropped first: a live node's buffer stays bounded by `keep` times the frames
+    /// in the tree, and a frame's pose is still looked up at its own stamp (the last link
+    /// at or before it) while the rover moves.
+    pub fn push_dynamic(&mut self, t: TransformStamped, keep: usize) {
+        let child = t.child_frame_id.clone();
         self.add_dynamic(t);
+        let keep = keep.max(1);
+        let mut held = self
+            .dynamic
+            .iter()
+            .filter(|(_, d)| d.child_frame_id == child)
+            .count();
+        while held > keep {
+            let oldest = self
+                .dynamic
+                .iter()
+                .enumerate()
+                .filter(|(_, (_, d))| d.child_frame_id == child)
+                .min_by_key(|(_, (stamp, _))| *stamp)
+                .map(|(i, _)| i);
+            match oldest {
+                Some(i) => {
+                    self.dynamic.remove(i);
+                    held -= 1;
+                }
+                None => break,
+            }
+        }
     }
 
     /// Number of links held (static and dynamic).

@@ -321,6 +321,56 @@ fn tf_chain_composes_links_up_to_base_link() {
     assert!(tf.lookup("base_link", 0).unwrap().apply([1.0, 2.0, 3.0]) == [1.0, 2.0, 3.0]);
 }
 
+/// A live node's /tf buffer: `push_dynamic` keeps the newest `keep` links of each child
+/// (whatever order they arrive in), other children untouched, and a lookup still takes the
+/// last link at or before the stamp among those kept.
+#[test]
+fn tf_push_dynamic_keeps_the_newest_links_per_child() {
+    let mut tf = TfBuffer::default();
+    let at = |tf: &TfBuffer, sec: u64| {
+        tf.lookup_to("base_link", "odom", sec * 1_000_000_000)
+            .unwrap()
+            .translation_m[0]
+    };
+    // base_link at x = stamp (seconds) in odom; one other child that must stay.
+    tf.push_dynamic(
+        link("base_link", "mast", [0.0; 3], [0.0, 0.0, 0.0, 1.0], 0),
+        3,
+    );
+    for sec in [1u64, 2, 3, 5, 4, 6] {
+        tf.push_dynamic(
+            link(
+                "odom",
+                "base_link",
+                [sec as f64, 0.0, 0.0],
+                [0.0, 0.0, 0.0, 1.0],
+                sec as i32,
+            ),
+            3,
+        );
+    }
+    // Kept: stamps 4, 5, 6 (the out-of-order 4 is newer than 3) and the mast link.
+    assert_eq!(tf.len(), 4);
+    assert_eq!(at(&tf, 5), 5.0);
+    assert_eq!(at(&tf, 7), 6.0);
+    // Before the oldest kept link: the oldest kept one (stamp 4), not the dropped 1-3.
+    assert_eq!(at(&tf, 2), 4.0);
+    assert!(tf.lookup_to("mast", "base_link", 0).is_ok());
+    // keep 0 is taken as 1.
+    tf.push_dynamic(
+        link(
+            "odom",
+            "base_link",
+            [9.0, 0.0, 0.0],
+            [0.0, 0.0, 0.0, 1.0],
+            9,
+        ),
+        0,
+    );
+    assert_eq!(tf.len(), 2);
+    assert_eq!(at(&tf, 1), 9.0);
+}
+
 const MS: u64 = 1_000_000;
 
 #[test]

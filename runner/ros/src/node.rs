@@ -7,18 +7,22 @@
 //! * `/tf_static`: reliable, transient local, keep last 100 (tf2_ros' static listener), so a
 //!   node started after the static broadcaster still gets the camera mount;
 //! * `/tf`: reliable, volatile, keep last 100 (tf2_ros' listener);
-//! * grids: reliable, transient local, keep last 1 (like a map server): RViz's map display
-//!   (reliable, transient local) and plain volatile subscribers both match;
+//! * grids, and the world map on `/regolith/map` (`world_frame`): reliable, transient
+//!   local, keep last 1 (like a map server): RViz's map display (reliable, transient local)
+//!   and plain volatile subscribers both match;
 //! * overlays (`overlays`): reliable, volatile, keep last 1: reliable and best-effort image
 //!   viewers both match, and with keep last 1 a slow viewer costs a replaced sample, never a
 //!   queue.
 //!
 //! Every queue is bounded: the DDS readers keep the last `queue` samples (a frame the node
 //! was too busy to take is replaced there and shows up as a gap in the publisher's sequence
-//! numbers, counted as dropped), the pairer holds `queue` per side, and tf keeps one dynamic
-//! link per child frame. Under the readers, RustDDS's topic cache keeps up to 64 samples per
-//! topic (its default resource limit; ros2-client 0.12's QosProfile cannot lower it), which
-//! bounds the node's memory at about 64 images per image topic (measured: README).
+//! numbers, counted as dropped), the pairer holds `queue` per side, and tf keeps the newest
+//! [`TF_KEEP`] dynamic links per child frame (so a moving rover's pose is looked up at each
+//! frame's stamp). Under the readers, RustDDS's topic cache keeps up to 64 samples per topic
+//! (its default resource limit; ros2-client 0.12's QosProfile cannot lower it), and each
+//! writer cleans its history every 6 s whatever its keep-last depth, which bounds the node's
+//! memory at about 64 images per image topic plus 6 s of what it published (measured:
+//! README).
 
 use crate::latency::Latency;
 use crate::pairing::Pairer;
@@ -29,7 +33,10 @@ use regolith_bag::messages::sensor_msgs::{CameraInfo, Image};
 use regolith_bag::messages::std_msgs::Header;
 use regolith_bag::messages::tf2_msgs::TFMessage;
 use regolith_bag::tf::{TfBuffer, BASE_LINK};
-use regolith_bag::{frame_camera, occupancy_grid, stamp_ns, FrameLayers, Layer, PairedFrame};
+use regolith_bag::{
+    frame_camera, occupancy_grid, planar_pose, stamp_ns, world_occupancy_grid, FrameLayers, Layer,
+    PairedFrame, WORLD_MAP_TOPIC,
+};
 use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token};
 use ros2_client::qos::{Durability, History, WhenFull};
 use ros2_client::{
@@ -63,6 +70,10 @@ pub struct NodeConfig {
     /// Also publish the semantic and roughness overlays (sensor_msgs/Image rgb8) that the
     /// frame function returns, on `/regolith/<name>` (names in [`OVERLAY_NAMES`]).
     pub overlays: bool,
+    /// Fixed tf frame (e.g. `odom`) of the world map: each frame's `base_link` pose in it at
+    /// the RGB stamp goes to the frame function ([`PairedFrame::world_pose`]), and the map it
+    /// returns ([`FrameLayers::world`]) is published on `/regolith/map` in this frame.
+    pub world_frame: Option<String>,
     /// A stats line through `log` this often while the counts change (None: only at exit).
     pub stats_every: Option<Duration>,
 }
@@ -82,6 +93,7 @@ impl Default for NodeConfig {
             queue: 4,
             domain_id: 0,
             overlays: false,
+            world_frame: None,
             stats_every: Some(Duration::from_secs(10)),
         }
     }
@@ -205,6 +217,10 @@ fn publisher<M: regolith_bag::messages::RosMessage>(
         .map_err(|e| format!("{topic}: cannot publish: {e:?}"))
 }
 
+/// Dynamic tf links kept per child frame (tf2_ros' listener depth): a frame's world pose
+/// is the last link at or before its stamp among these.
+pub const TF_KEEP: usize = 100;
+
 /// An image taken off a subscription, with when it was taken.
 struct Received {
     image: Image,
@@ -240,6 +256,12 @@ fn decode(
         ));
     }
     let camera = frame_camera(info, tf, &r.header).map_err(|(_, msg)| msg)?;
+    // No transform to the world frame yet: the frame's grids are still published, it is
+    // just not folded into the map (the caller counts it).
+    let world_pose = cfg
+        .world_frame
+        .as_deref()
+        .and_then(|w| planar_pose(tf, w, stamp_ns(&r.header)).ok());
     Ok(PairedFrame {
         index,
         header: r.header.clone(),
@@ -248,7 +270,7 @@ fn decode(
         rgb: rgb_px,
         depth_mm: depth_px,
         camera,
-        world_pose: None,
+        world_pose,
     })
 }
 
@@ -334,6 +356,14 @@ pub fn run_node(
         let p = publisher::<OccupancyGrid>(&mut node, &layer.topic(), &grid_qos)?;
         grid_pubs.push((layer, p));
     }
+    let map_pub = match &cfg.world_frame {
+        Some(_) => Some(publisher::<OccupancyGrid>(
+            &mut node,
+            WORLD_MAP_TOPIC,
+            &grid_qos,
+        )?),
+        None => None,
+    };
     let overlay_qos = QosProfile::publisher_default()
         .reliability_reliable(WhenFull::Wait(Duration::from_millis(50)))
         .history(History::KeepLast { depth: 1 });
@@ -364,6 +394,7 @@ pub fn run_node(
     let mut tf = TfBuffer::default();
     let mut info: Option<CameraInfo> = None;
     let mut unpaired_seen = 0u64;
+    let mut pose_missing = false;
     let mut last_stats = (Instant::now(), stats.counts());
     while !stop.load(Ordering::Relaxed) {
         if let Err(e) = poll.poll(&mut events, Some(POLL_TIMEOUT)) {
@@ -380,7 +411,7 @@ pub fn run_node(
         });
         drain(&tf_sub, &cfg.tf_topic, log, |m, _| {
             for t in m.transforms {
-                tf.set_dynamic(t);
+                tf.push_dynamic(t, TF_KEEP);
             }
         });
         drain(&info_sub, &cfg.camera_info_topic, log, |m, _| {
@@ -415,8 +446,24 @@ pub fn run_node(
             stats.pairs += 1;
             let received = rgb.at.max(depth.at);
             let stamp = stamp_text(&rgb.image.header.stamp);
-            let layers = decode(cfg, index, &rgb, &depth, info.as_ref(), &tf)
-                .and_then(|f| frame(&f).map_err(|e| format!("pipeline: {e}")));
+            let layers = decode(cfg, index, &rgb, &depth, info.as_ref(), &tf).and_then(|f| {
+                if let Some(w) = &cfg.world_frame {
+                    // One line when the pose goes missing and one when it is back, not one
+                    // per frame.
+                    let missing = f.world_pose.is_none();
+                    if missing != pose_missing {
+                        pose_missing = missing;
+                        log(&if missing {
+                            format!(
+                                "frame {index} (RGB stamp {stamp}): no base_link pose in '{w}'                                  from tf: not folded into the world map (until one arrives)"
+                            )
+                        } else {
+                            format!("frame {index} (RGB stamp {stamp}): base_link pose in '{w}' found")
+                        });
+                    }
+                }
+                frame(&f).map_err(|e| format!("pipeline: {e}"))
+            });
             let layers = match layers {
                 Ok(l) => l,
                 Err(e) => {
@@ -443,6 +490,22 @@ pub fn run_node(
                         "frame {index} (RGB stamp {stamp}): {}: publish failed: {e:?}",
                         layer.topic()
                     ));
+                }
+            }
+            let mut mapped = false;
+            if let (Some(g), Some(p), Some(w)) = (&layers.world, &map_pub, &cfg.world_frame) {
+                let h = Header {
+                    stamp: rgb.image.header.stamp,
+                    frame_id: w.clone(),
+                };
+                match p.publish(world_occupancy_grid(h, g)) {
+                    Ok(()) => mapped = true,
+                    Err(e) => {
+                        ok = false;
+                        log(&format!(
+                            "frame {index} (RGB stamp {stamp}): {WORLD_MAP_TOPIC}: publish                              failed: {e:?}"
+                        ));
+                    }
                 }
             }
             let mut overlays = 0;
@@ -483,14 +546,15 @@ pub fn run_node(
                 stats.published += 1;
                 stats.latency.record(ms);
                 log(&format!(
-                    "frame {index} (RGB stamp {stamp}): published {} grids{}, {ms:.1} ms \
+                    "frame {index} (RGB stamp {stamp}): published {} grids{}{}, {ms:.1} ms \
                      after receipt",
                     layers.layers.len(),
                     if overlays > 0 {
                         format!(" and {overlays} overlays")
                     } else {
                         String::new()
-                    }
+                    },
+                    if mapped { " and the world map" } else { "" }
                 ));
             }
         }

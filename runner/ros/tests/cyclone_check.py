@@ -104,6 +104,11 @@ def main():
     rel = Policy.Reliability.Reliable(max_blocking_time=100_000_000)
     tf_w = DataWriter(dp, Topic(dp, 'rt/tf_static', TFMessage),
                       qos=Qos(rel, Policy.Durability.TransientLocal, Policy.History.KeepLast(1)))
+    # The world map check: base_link's pose in odom on /tf, the map on /regolith/map.
+    world = None if bench else (
+        DataWriter(dp, Topic(dp, 'rt/tf', TFMessage), qos=Qos(rel, Policy.History.KeepLast(10))),
+        DataReader(dp, Topic(dp, 'rt/regolith/map', OccupancyGrid),
+                   qos=Qos(rel, Policy.History.KeepLast(50))))
     cam_qos = Qos(rel, Policy.History.KeepLast(4))
     topics = {'rgb': Topic(dp, 'rt/camera/color/image_raw', Image),
               'depth': Topic(dp, 'rt/camera/depth/image_raw', Image),
@@ -137,11 +142,12 @@ def main():
     log = open(log_path, 'w')
     env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN))
     # Stats every second: the flood check reads its baseline from the last stats line.
-    args = [regolith, 'ros', '--stats-secs', '1'] + ([] if bench else ['--overlays'])
+    args = [regolith, 'ros', '--stats-secs', '1'] + (
+        [] if bench else ['--overlays', '--world-map', 'odom'])
     node = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=env)
     try:
         run_checks(node, log_path, rgb, depth, w, h, cam, cfg, expected, camera_writers,
-                   grid_r, optical, bench)
+                   grid_r, optical, bench, world)
     finally:
         if node.poll() is None:
             node.send_signal(signal.SIGINT)
@@ -205,7 +211,7 @@ def stamp_of(g):
 
 
 def run_checks(node, log_path, rgb, depth, w, h, cam, cfg, expected, camera_writers,
-               grid_r, optical, bench):
+               grid_r, optical, bench, world):
     wr = camera_writers()
 
     def discover():
@@ -343,8 +349,60 @@ def run_checks(node, log_path, rgb, depth, w, h, cam, cfg, expected, camera_writ
     print('checked frames:', {l: sorted(k // s for k in received[l]) for l in received},
           flush=True)
 
+    peer.extra_out = world_map(world, log_path, good, cfg, expected['hybrid'], 9 * s)
     rate(good, w, h, s)
     peer.flood(load.FLOOD_HZ, load.FLOOD_S, 300 * s, 400 * s)
+
+
+# `regolith ros --world-map`'s defaults: a 40 m square map centred on the first pose.
+WORLD_SIZE_M = 40.0
+
+
+def world_map(world, log_path, good, cfg, hybrid, stamp):
+    """--world-map odom: no map while /tf has no pose in odom (said once in the log); then,
+    with base_link at (2.3, -1.7) in odom (yaw 0, whole cells), the next frame's map is the
+    40 m map centred there, holding that frame's hybrid grid cell for cell at the pose and
+    nothing else. Returns the map's data bytes (the node publishes one per frame)."""
+    tf_w, map_r = world
+    check("no base_link pose in 'odom'" in open(log_path).read(),
+          'node logged that it had no pose in odom')
+    check(not [m for m in map_r.take(N=50)], 'no world map before a pose in odom')
+    px, py = 2.3, -1.7
+    tf_w.write(TFMessage(transforms=[TransformStamped(
+        header=Header(stamp=Time(0, 0), frame_id='odom'), child_frame_id='base_link',
+        transform=Transform(translation=Vector3(px, py, 0.0),
+                            rotation=Quaternion(0.0, 0.0, 0.0, 1.0)))]))
+    time.sleep(0.5)
+    good(stamp)
+    maps, end = [], time.monotonic() + 5
+    while not maps and time.monotonic() < end:
+        maps = [m for m in map_r.take(N=50) if stamp_of(m) == stamp]
+        time.sleep(0.01)
+    check(len(maps) == 1, f'one world map for frame {stamp} (got {len(maps)})')
+    if not maps:
+        return 0
+    m = maps[0]
+    res = cfg['resolution_m']
+    n = math.ceil(round(WORLD_SIZE_M / res, 6))
+    check(m.header.frame_id == 'odom', f'world map frame_id {m.header.frame_id}')
+    check((m.info.width, m.info.height) == (n, n), f'world map {m.info.width}x{m.info.height}')
+    o = m.info.origin.position
+    check(abs(o.x - (px - WORLD_SIZE_M / 2)) < 1e-6 and abs(o.y - (py - WORLD_SIZE_M / 2)) < 1e-6,
+          f'world map origin ({o.x}, {o.y}): centred on the first pose')
+    got = np.array(m.data, dtype=np.int8).reshape(n, n)
+    # The grid's cell (0, 0) corner, base_link coordinates, is at the pose plus origin_m.
+    x0 = round((px + cfg['origin_m'][0] - o.x) / res)
+    y0 = round((py + cfg['origin_m'][1] - o.y) / res)
+    block = got[y0:y0 + cfg['cells_y'], x0:x0 + cfg['cells_x']]
+    check(np.array_equal(block, hybrid),
+          f'world map at the pose equals the hybrid grid ({int((block != hybrid).sum())} '
+          f'cells differ)')
+    outside = got.copy()
+    outside[y0:y0 + cfg['cells_y'], x0:x0 + cfg['cells_x']] = -1
+    check(int((outside != -1).sum()) == 0, 'world map unknown outside the frame\'s grid')
+    print(f'world map: {n}x{n} in odom, frame {stamp // 10**9} at ({px}, {py}), '
+          f'{int((got != -1).sum())} cells known', flush=True)
+    return len(m.data)
 
 
 def rate(good, w, h, s):

@@ -129,6 +129,8 @@ class Peer:
         self.images, self.info, self.w, self.h = images, info, w, h
         self.pre = None
         self.sent, self.arrived = {}, {}
+        # Bytes the node publishes per frame beyond what `received` holds (the world map).
+        self.extra_out = 0
 
     def poll(self):
         """Takes what arrived; the first hybrid-grid arrival of each frame sent."""
@@ -234,8 +236,8 @@ class Peer:
 
     def published_bytes(self):
         """Data bytes the node publishes per frame: one message of every layer received
-        (grids, and overlays where the node makes them)."""
-        total = 0
+        (grids, and overlays where the node makes them), and `extra_out`."""
+        total = self.extra_out
         for msgs in self.received.values():
             last = next((ms[-1] for ms in msgs.values() if ms), None)
             if last is not None:
