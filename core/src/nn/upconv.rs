@@ -78,46 +78,54 @@ fn checked(
     check_len(BufferKind::Weights, n_weights, up.weights.len())?;
     up.requant.check(cout)?;
 
-    let (x, il) = (input.data, input.layout);
-    let ol = output.layout;
-    let out = output.data;
-    let zp = input.zero_point as i16;
+    let mut c = Call {
+        up,
+        x: input.data,
+        il: input.layout,
+        out: output.data,
+        ol: output.layout,
+        zp_out: output.zero_point,
+        zp: input.zero_point as i16,
+    };
     let mut oc = 0;
     // Every slice below is taken with `get`: the checks above make each one fit, and a miss
     // (which they rule out) ends the call with a typed error instead of a panic.
     let miss = || Error::from(ConfigError::TensorShape);
     if scalar {
         while oc + PASS <= cout {
-            passes(up, x, il, oc, out, ol, output.zero_point, zp).ok_or_else(miss)?;
+            passes(&mut c, oc).ok_or_else(miss)?;
             oc += PASS;
         }
     }
     while oc + TILE_CHANNELS <= cout {
-        up_channels::<TILE_CHANNELS>(up, x, il, oc, out, ol, output.zero_point, zp)
-            .ok_or_else(miss)?;
+        up_channels::<TILE_CHANNELS>(&mut c, oc).ok_or_else(miss)?;
         oc += TILE_CHANNELS;
     }
     while oc < cout {
-        up_channels::<1>(up, x, il, oc, out, ol, output.zero_point, zp).ok_or_else(miss)?;
+        up_channels::<1>(&mut c, oc).ok_or_else(miss)?;
         oc += 1;
     }
     Ok(())
 }
 
-/// Output channels `oc0..oc0 + Q` of every output pixel, [`TILE_PIXELS`] input pixels of a
-/// row at a time (then single ones): output `(oy, 2 ix + kx)` takes input `(oy / 2, ix)`
-/// and tap `(oy % 2, kx)`.
-#[allow(clippy::too_many_arguments)]
-fn up_channels<const Q: usize>(
-    up: &TransposeConv2x2<'_>,
-    x: &[i8],
+/// The checked operands of one call, shared by both paths.
+struct Call<'a> {
+    up: &'a TransposeConv2x2<'a>,
+    x: &'a [i8],
     il: Layout,
-    oc0: usize,
-    out: &mut [i8],
+    out: &'a mut [i8],
     ol: Layout,
     zp_out: i32,
     zp: i16,
-) -> Option<()> {
+}
+
+/// Output channels `oc0..oc0 + Q` of every output pixel, [`TILE_PIXELS`] input pixels of a
+/// row at a time (then single ones): output `(oy, 2 ix + kx)` takes input `(oy / 2, ix)`
+/// and tap `(oy % 2, kx)`.
+fn up_channels<const Q: usize>(c: &mut Call<'_>, oc0: usize) -> Option<()> {
+    let (up, x, il, ol) = (c.up, c.x, c.il, c.ol);
+    let (zp_out, zp) = (c.zp_out, c.zp);
+    let out: &mut [i8] = c.out;
     let params = LaneRequant::<Q>::from_channels(&up.requant, oc0, zp_out);
     let is = il.shape;
     let (w, cin) = (is.width, is.channels);
@@ -167,17 +175,10 @@ const PASS_PIXELS: usize = 4;
 ///
 /// The input is read raw: `sum (x - zp) w = sum x w - zp sum w`, exact in wrapping `i32`
 /// (an identity of integers modulo 2^32), with `sum w` per channel and tap computed once.
-#[allow(clippy::too_many_arguments)]
-fn passes(
-    up: &TransposeConv2x2<'_>,
-    x: &[i8],
-    il: Layout,
-    oc0: usize,
-    out: &mut [i8],
-    ol: Layout,
-    zp_out: i32,
-    zp: i16,
-) -> Option<()> {
+fn passes(c: &mut Call<'_>, oc0: usize) -> Option<()> {
+    let (up, x, il, ol) = (c.up, c.x, c.il, c.ol);
+    let (zp_out, zp) = (c.zp_out, c.zp);
+    let out: &mut [i8] = c.out;
     let params = LaneRequant::<PASS>::from_channels(&up.requant, oc0, zp_out);
     let is = il.shape;
     let (w, cin) = (is.width, is.channels);
