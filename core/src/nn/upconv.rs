@@ -35,22 +35,24 @@ pub fn transpose_conv_2x2_macs(input: Shape, out_channels: usize) -> u64 {
 /// Either tensor may be a channel window ([`crate::nn::Layout`]). Errors as
 /// [`crate::nn::conv2d`]; nothing is written on error.
 ///
-/// Paths, chosen at compile time: on x86-64, AArch64 and RISC-V with vectors, dot products
-/// over contiguous input channels, 8 output channels per input pixel, shaped for the
-/// vectoriser; elsewhere (PowerPC, RISC-V without vectors, Cortex-M) [`passes`]. Same bits
-/// (property tests run both on any target: [`transpose_conv_2x2_portable`]).
+/// Paths, chosen at compile time: on x86-64 and AArch64, dot products over contiguous input
+/// channels, 8 output channels per input pixel, shaped for the vectoriser (`pmaddwd`);
+/// elsewhere (PowerPC, RISC-V with or without vectors, Cortex-M) [`passes`]. On RV64GCV
+/// (vlen 512, UNet-8) the passes took the network from 588.5 M to 560.7 M instructions and
+/// its vector instructions from 175.3 M to 159.0 M. Same bits (property tests run both on
+/// any target: [`transpose_conv_2x2_portable`]).
 pub fn transpose_conv_2x2(
     up: &TransposeConv2x2<'_>,
     input: TensorRef<'_>,
     output: TensorMut<'_>,
 ) -> Result<(), Error> {
-    #[cfg(not(any(target_arch = "x86_64", target_arch = "aarch64", regolith_rvv)))]
+    #[cfg(not(any(target_arch = "x86_64", target_arch = "aarch64")))]
     return checked(up, input, output, true);
-    #[cfg(any(target_arch = "x86_64", target_arch = "aarch64", regolith_rvv))]
+    #[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
     return checked(up, input, output, false);
 }
 
-/// [`transpose_conv_2x2`] through the path of CPUs without a vector unit ([`passes`]) on
+/// [`transpose_conv_2x2`] through [`passes`] (the path of PowerPC, RISC-V and Cortex-M) on
 /// every target: the same bits, for tests across paths.
 pub fn transpose_conv_2x2_portable(
     up: &TransposeConv2x2<'_>,
@@ -167,7 +169,8 @@ const PASS: usize = 2;
 /// Input pixels of one [`passes`] tile.
 const PASS_PIXELS: usize = 4;
 
-/// Output channels `oc0..oc0 + PASS` of every output pixel for CPUs without a vector unit:
+/// Output channels `oc0..oc0 + PASS` of every output pixel, for CPUs without `pmaddwd`-like
+/// dot products (PowerPC, RISC-V with or without vectors, Cortex-M):
 /// per kernel tap, tiles of [`PASS_PIXELS`] input pixels x [`PASS`] channels keep their 8
 /// sums in registers over the input channels, each weight loaded once per 4 pixels and
 /// each input once per 2 channels (the vectoriser's 8-channel single-pixel dot products
