@@ -86,12 +86,14 @@ pub fn bag(args: BagArgs) -> Result<(), String> {
         node,
     );
     let slop_ms = topics.slop_ms;
+    let world_args = args.world.clone().with_file(&given, node);
+    world_args.check()?;
     let opts = BagOptions {
         rgb_topic: topics.rgb,
         depth_topic: topics.depth,
         camera_info_topic: topics.camera_info,
         slop_ns: (slop_ms * 1e6).round() as u64,
-        world_frame: args.world.world_map.clone(),
+        world_frame: world_args.world_map.clone(),
         ..BagOptions::default()
     };
     if let Some(dir) = &args.layers_dir {
@@ -104,7 +106,7 @@ pub fn bag(args: BagArgs) -> Result<(), String> {
     let mut world: Option<WorldMap> = None;
     let mut process = |f: &PairedFrame| -> Result<FrameLayers, String> {
         let mut out = runner.run(f, true)?;
-        fold_world(&mut world, &args.world, &settings.grid, f, &mut out)?;
+        fold_world(&mut world, &world_args, &settings.grid, f, &mut out)?;
         if let Some(dir) = &layers_dir {
             let shape = out.grid;
             for (layer, values) in &out.layers {

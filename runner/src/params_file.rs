@@ -116,7 +116,21 @@ pub struct NodeParams {
     pub camera_info_topic: String,
     pub slop_ms: f64,
     pub queue: u16,
+    /// `world_map.frame` (`""` in the file: none).
+    pub world_frame: Option<String>,
+    pub world_size_m: f64,
+    pub world_hold_frames: u8,
+    /// `world_map.origin` (absent: the map centred on the first pose).
+    pub world_origin: Option<(f64, f64)>,
 }
+
+/// World map side of `--world-size-m` / `world_map.size_m` by default, metres.
+pub const DEFAULT_WORLD_SIZE_M: f64 = 40.0;
+/// Clear views before a seen hazard is forgotten, `--world-hold-frames` /
+/// `world_map.hold_frames` by default.
+pub const DEFAULT_WORLD_HOLD_FRAMES: u8 = 3;
+/// Largest world map side, metres (`--world-size-m`, `world_map.size_m`).
+pub const MAX_WORLD_SIZE_M: f64 = 409.6;
 
 impl Default for NodeParams {
     /// `regolith_ros::NodeConfig`'s defaults.
@@ -128,6 +142,10 @@ impl Default for NodeParams {
             camera_info_topic: n.camera_info_topic,
             slop_ms: n.slop_ns as f64 / 1e6,
             queue: n.queue as u16,
+            world_frame: n.world_frame,
+            world_size_m: DEFAULT_WORLD_SIZE_M,
+            world_hold_frames: DEFAULT_WORLD_HOLD_FRAMES,
+            world_origin: None,
         }
     }
 }
@@ -160,6 +178,11 @@ pub struct ParamValues {
     pub camera_info_topic: Option<String>,
     pub slop_ms: Option<f64>,
     pub queue: Option<u16>,
+    /// `Some(None)`: `world_map.frame: ""`.
+    pub world_frame: Option<Option<String>>,
+    pub world_size_m: Option<f64>,
+    pub world_hold_frames: Option<u8>,
+    pub world_origin: Option<(f64, f64)>,
 }
 
 /// A file's parameters, with the defaults where it is silent, checked together.
@@ -340,6 +363,34 @@ fn topic(key: &str, v: &Value) -> Result<String, String> {
     Ok(t)
 }
 
+/// A world map side in `(0, MAX_WORLD_SIZE_M]` metres.
+pub fn world_size(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(x) if x > 0.0 && x <= MAX_WORLD_SIZE_M => Ok(x),
+        _ => Err(format!(
+            "{text}: the world map side must be in (0, {MAX_WORLD_SIZE_M}] m"
+        )),
+    }
+}
+
+/// `[x, y]` in metres, each finite and within 1e6.
+fn xy(key: &str, v: &Value) -> Result<(f64, f64), String> {
+    let Value::List { items, line } = v else {
+        return Err(format!("{}: expected [x, y] in metres", at(key, v.line())));
+    };
+    let reals = items
+        .iter()
+        .map(|s| real(key, s))
+        .collect::<Result<Vec<f64>, String>>()?;
+    match reals[..] {
+        [x, y] if x.abs() <= 1e6 && y.abs() <= 1e6 => Ok((x, y)),
+        _ => Err(format!(
+            "{}: {reals:?}: expected [x, y], each within 1e6 m",
+            at(key, *line)
+        )),
+    }
+}
+
 /// A reduction table: a list of four reals in `0..=1`.
 fn table(key: &str, v: &Value, names: &str) -> Result<ReductionTable, String> {
     let Value::List { items, line } = v else {
@@ -441,6 +492,20 @@ fn set(p: &mut ParamValues, key: &str, v: &Value) -> Result<(), String> {
         "camera_info_topic" => p.camera_info_topic = Some(topic(key, v)?),
         "slop_ms" => p.slop_ms = Some(real_in(key, v, options::parse_slop_ms)?),
         "queue" => p.queue = Some(int_in(key, v, 1, MAX_QUEUE as i64)? as u16),
+        "world_map.frame" => {
+            let (t, line) = string(key, v)?;
+            if t.len() > MAX_TOPIC_LEN || t.chars().any(char::is_whitespace) {
+                return Err(format!(
+                    "{}: {t:?}: a tf frame is up to {MAX_TOPIC_LEN} characters without spaces \
+                     (\"\" for no world map)",
+                    at(key, line)
+                ));
+            }
+            p.world_frame = Some((!t.is_empty()).then_some(t));
+        }
+        "world_map.size_m" => p.world_size_m = Some(real_in(key, v, world_size)?),
+        "world_map.hold_frames" => p.world_hold_frames = Some(int_in(key, v, 0, 255)? as u8),
+        "world_map.origin" => p.world_origin = Some(xy(key, v)?),
         "use_sim_time" => {
             let s = scalar(key, v, "true or false")?;
             if !matches!(s.typed(), Yaml::Boolean(_)) {
@@ -534,6 +599,10 @@ pub fn resolve(p: &ParamValues) -> Result<(PipelineSettings, NodeParams), String
         camera_info_topic: p.camera_info_topic.clone().unwrap_or(n.camera_info_topic),
         slop_ms: p.slop_ms.unwrap_or(n.slop_ms),
         queue: p.queue.unwrap_or(n.queue),
+        world_frame: p.world_frame.clone().unwrap_or(n.world_frame),
+        world_size_m: p.world_size_m.unwrap_or(n.world_size_m),
+        world_hold_frames: p.world_hold_frames.unwrap_or(n.world_hold_frames),
+        world_origin: p.world_origin.or(n.world_origin),
     };
     Ok((pipeline, node))
 }

@@ -66,6 +66,8 @@ pub fn ros(args: RosArgs) -> Result<(), String> {
         node,
     );
     let slop_ms = topics.slop_ms;
+    let world_args = args.world.clone().with_file(&given, node);
+    world_args.check()?;
     let cfg = NodeConfig {
         rgb_topic: topics.rgb,
         depth_topic: topics.depth,
@@ -74,7 +76,7 @@ pub fn ros(args: RosArgs) -> Result<(), String> {
         queue: usize::from(pick(given("queue"), args.queue, node.map(|n| n.queue))),
         domain_id,
         overlays: args.overlays,
-        world_frame: args.world.world_map.clone(),
+        world_frame: world_args.world_map.clone(),
         stats_every: (args.stats_secs > 0)
             .then(|| std::time::Duration::from_secs(u64::from(args.stats_secs))),
         ..NodeConfig::default()
@@ -89,13 +91,12 @@ pub fn ros(args: RosArgs) -> Result<(), String> {
          /tf_static, /tf -> /regolith/{{hybrid,semantic,roughness,appearance,geometry}}_grid",
         cfg.rgb_topic, cfg.depth_topic, slop_ms, cfg.camera_info_topic
     );
-    args.world.check()?;
     if let Some(w) = &cfg.world_frame {
         eprintln!("regolith ros: world map in '{w}' -> /regolith/map");
     }
     let mut frame = |f: &regolith_bag::PairedFrame| {
         let mut out = runner.run(f, overlays)?;
-        fold_world(&mut world, &args.world, &settings.grid, f, &mut out)?;
+        fold_world(&mut world, &world_args, &settings.grid, f, &mut out)?;
         Ok(out)
     };
     let stats = run_node(&cfg, &stop, &mut frame, &mut |line| {

@@ -10,6 +10,9 @@ use regolith_core::cost::Cost;
 use regolith_core::global_map::{GlobalMap, GlobalMapConfig};
 use regolith_core::grid::GridConfig;
 use regolith_core::planner::PlannerConfig;
+use regolith_runner::params_file::{
+    pick, world_size, NodeParams, DEFAULT_WORLD_HOLD_FRAMES, DEFAULT_WORLD_SIZE_M,
+};
 
 /// The `--world-*` flags (the same on `bag` and `ros`).
 #[derive(clap::Args, Clone, Debug)]
@@ -23,23 +26,45 @@ pub struct WorldMapArgs {
     #[arg(long, value_name = "X,Y", allow_hyphen_values = true, value_parser = parse_xy)]
     pub world_origin: Option<(f64, f64)>,
     /// World map side, metres (square, at the grid's resolution).
-    #[arg(long, default_value_t = 40.0)]
+    #[arg(long, default_value_t = DEFAULT_WORLD_SIZE_M)]
     pub world_size_m: f64,
     /// World map: clear views before a seen hazard (cost >= 0.9) is forgotten.
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = DEFAULT_WORLD_HOLD_FRAMES)]
     pub world_hold_frames: u8,
 }
 
 impl WorldMapArgs {
     /// Refuses a map side outside (0, 409.6] m, before the first frame.
     pub fn check(&self) -> Result<(), String> {
-        if self.world_size_m.is_finite() && self.world_size_m > 0.0 && self.world_size_m <= 409.6 {
-            Ok(())
-        } else {
-            Err(format!(
-                "--world-size-m {} is outside (0, 409.6]",
-                self.world_size_m
-            ))
+        world_size(&self.world_size_m.to_string())
+            .map(|_| ())
+            .map_err(|e| format!("--world-size-m {e}"))
+    }
+
+    /// Each flag given on the command line (`given(flag id)`), else the params file's
+    /// `world_map.*` value, else the flag's default ([`pick`]).
+    pub fn with_file(self, given: &dyn Fn(&str) -> bool, file: Option<&NodeParams>) -> Self {
+        WorldMapArgs {
+            world_map: pick(
+                given("world_map"),
+                self.world_map,
+                file.map(|n| n.world_frame.clone()),
+            ),
+            world_origin: pick(
+                given("world_origin"),
+                self.world_origin,
+                file.map(|n| n.world_origin),
+            ),
+            world_size_m: pick(
+                given("world_size_m"),
+                self.world_size_m,
+                file.map(|n| n.world_size_m),
+            ),
+            world_hold_frames: pick(
+                given("world_hold_frames"),
+                self.world_hold_frames,
+                file.map(|n| n.world_hold_frames),
+            ),
         }
     }
 }

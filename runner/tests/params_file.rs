@@ -10,7 +10,9 @@ use regolith_core::grid::{Aggregation, GridConfig};
 use regolith_core::normals::NormalConfig;
 use regolith_core::pipeline::{APPEARANCE_WEIGHTS, HYBRID_WEIGHTS, INTEGRITY_PERIOD};
 use regolith_core::slope_cost::SlopeCostParams;
-use regolith_runner::params_file::{load, parse, Params};
+use regolith_runner::params_file::{
+    load, parse, Params, DEFAULT_WORLD_HOLD_FRAMES, DEFAULT_WORLD_SIZE_M,
+};
 use regolith_runner::pipeline_settings::DEFAULT_CLASS_VETO;
 use std::path::Path;
 
@@ -56,6 +58,10 @@ fn shipped_file_is_exactly_the_built_in_defaults() {
     assert_eq!(p.node.camera_info_topic, n.camera_info_topic);
     assert_eq!((p.node.slop_ms * 1e6).round() as u64, n.slop_ns);
     assert_eq!(usize::from(p.node.queue), n.queue);
+    assert_eq!(p.node.world_frame, n.world_frame);
+    assert_eq!(p.node.world_size_m, DEFAULT_WORLD_SIZE_M);
+    assert_eq!(p.node.world_hold_frames, DEFAULT_WORLD_HOLD_FRAMES);
+    assert_eq!(p.node.world_origin, None);
     // The file states every parameter (none is left to a default).
     let v = &p.values;
     let set = [
@@ -78,6 +84,9 @@ fn shipped_file_is_exactly_the_built_in_defaults() {
         v.veto_class.is_some(),
         v.veto_confidence.is_some(),
         v.veto_share.is_some(),
+        v.world_frame.is_some(),
+        v.world_size_m.is_some(),
+        v.world_hold_frames.is_some(),
         v.rgb_topic.is_some(),
         v.depth_topic.is_some(),
         v.camera_info_topic.is_some(),
@@ -469,6 +478,45 @@ fn the_class_veto_keys_set_turn_off_and_refuse() {
         refused(
             &node(&format!("    class_veto.share: {bad}\n")),
             &["class_veto.share", "line 3"],
+        );
+    }
+}
+
+#[test]
+fn the_world_map_keys_set_turn_off_and_refuse() {
+    let node = |body: &str| format!("regolith_node:\n  ros__parameters:\n{body}");
+    let p = ok(&node(
+        "    world_map:\n      frame: odom\n      size_m: 60.5\n      hold_frames: 5\n      origin: [-30, 12.5]\n",
+    ));
+    assert_eq!(p.node.world_frame.as_deref(), Some("odom"));
+    assert_eq!(p.node.world_size_m, 60.5);
+    assert_eq!(p.node.world_hold_frames, 5);
+    assert_eq!(p.node.world_origin, Some((-30.0, 12.5)));
+    // Silent: none; "": none, said explicitly.
+    assert_eq!(ok(&node("    queue: 4\n")).node.world_frame, None);
+    let p = ok(&node("    world_map.frame: \"\"\n"));
+    assert_eq!(
+        (p.node.world_frame, p.values.world_frame),
+        (None, Some(None))
+    );
+    refused(
+        &node("    world_map.frame: my frame\n"),
+        &["world_map.frame", "line 3", "without spaces"],
+    );
+    for bad in ["0", "-1", "409.7", ".nan", "x"] {
+        refused(
+            &node(&format!("    world_map.size_m: {bad}\n")),
+            &["world_map.size_m", "line 3"],
+        );
+    }
+    refused(
+        &node("    world_map.hold_frames: 256\n"),
+        &["world_map.hold_frames", "0..=255"],
+    );
+    for bad in ["[1]", "[1, 2, 3]", "[2e6, 0]", "5"] {
+        refused(
+            &node(&format!("    world_map.origin: {bad}\n")),
+            &["world_map.origin", "line 3"],
         );
     }
 }

@@ -140,5 +140,32 @@ fn a_recorded_traverse_replays_to_the_grids_the_rover_planned_with() {
             a.data.len()
         );
     }
+    // The same world map from a params file's `world_map.*` keys instead of the flags.
+    let params = dir.join("world.yaml");
+    std::fs::write(
+        &params,
+        "regolith_node:\n  ros__parameters:\n    world_map:\n      frame: odom\n      \
+         origin: [-20, -20]\n      size_m: 40.0\n",
+    )
+    .unwrap();
+    let from_file = dir.join("from_file.mcap");
+    let st = Command::new(env!("CARGO_BIN_EXE_regolith"))
+        .arg("bag")
+        .arg("--params")
+        .arg(&params)
+        .arg("--out")
+        .arg(&from_file)
+        .arg(&bag_path)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let file_maps = InputBag::open_all(&from_file, LIMIT)
+        .unwrap()
+        .messages::<OccupancyGrid>("/regolith/map", "map")
+        .unwrap();
+    assert_eq!(file_maps.len(), frames);
+    for ((_, a), (_, b)) in replayed_maps.iter().zip(&file_maps) {
+        assert_eq!((&a.header, &a.info, &a.data), (&b.header, &b.info, &b.data));
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -38,3 +38,8 @@ regolith_node:
     camera_info_topic: /camera/color/camera_info # sensor_msgs/CameraInfo of the colour camera
     slop_ms: 20.0          # largest RGB-depth stamp difference of a pair, ms, 0..=10000
     queue: 4               # depth of every bounded queue (DDS reader caches, pairing), 1..=64
+    world_map:             # regolith ros / bag: the hybrid grids folded in at base_link's pose from tf, on /regolith/map
+      frame: ""            # fixed tf frame of the map, e.g. odom; "" = no world map
+      size_m: 40.0         # square side, metres, (0, 409.6], at the grid's resolution
+      hold_frames: 3       # clear views before a seen hazard (cost >= 0.9) is forgotten, 0..=255
+      # origin: [-20.0, -20.0]  # lower-left corner in the frame, metres (unset: centred on the first pose)
