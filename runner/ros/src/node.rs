@@ -257,7 +257,7 @@ fn decode(
     }
     let camera = frame_camera(info, tf, &r.header).map_err(|(_, msg)| msg)?;
     // No transform to the world frame yet: the frame's grids are still published, it is
-    // just not folded into the map (the caller counts it).
+    // just not folded into the map (the caller says so).
     let world_pose = cfg
         .world_frame
         .as_deref()
@@ -455,7 +455,8 @@ pub fn run_node(
                         pose_missing = missing;
                         log(&if missing {
                             format!(
-                                "frame {index} (RGB stamp {stamp}): no base_link pose in '{w}'                                  from tf: not folded into the world map (until one arrives)"
+                                "frame {index} (RGB stamp {stamp}): no base_link pose in '{w}' from tf: \
+                                 not folded into the world map (until one arrives)"
                             )
                         } else {
                             format!("frame {index} (RGB stamp {stamp}): base_link pose in '{w}' found")
