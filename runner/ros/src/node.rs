@@ -504,7 +504,8 @@ pub fn run_node(
                     Err(e) => {
                         ok = false;
                         log(&format!(
-                            "frame {index} (RGB stamp {stamp}): {WORLD_MAP_TOPIC}: publish                              failed: {e:?}"
+                            "frame {index} (RGB stamp {stamp}): {WORLD_MAP_TOPIC}: publish \
+                             failed: {e:?}"
                         ));
                     }
                 }
