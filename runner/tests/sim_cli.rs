@@ -7,11 +7,16 @@ use std::path::Path;
 use std::process::Command;
 
 fn sim(out: &Path, extra: &[&str]) {
+    sim_scenes(out, "3", extra)
+}
+
+/// `regolith sim` on `scenes` short traverses of seed 11 into `out`.
+fn sim_scenes(out: &Path, scenes: &str, extra: &[&str]) {
     let st = Command::new(env!("CARGO_BIN_EXE_regolith"))
         .args([
             "sim",
             "--scenes",
-            "3",
+            scenes,
             "--seed",
             "11",
             "--render-size",
@@ -253,23 +258,7 @@ fn veto_class_flag_overrides_the_params_file_only_when_given() {
     .unwrap();
     let recorded = |name: &str, extra: &[&str]| -> Value {
         let out = dir.join(name);
-        let st = Command::new(env!("CARGO_BIN_EXE_regolith"))
-            .args([
-                "sim",
-                "--scenes",
-                "1",
-                "--seed",
-                "11",
-                "--render-size",
-                "256",
-            ])
-            .args(["--min-distance", "5", "--max-distance", "7"])
-            .args(["--no-pictures", "--quiet", "--out"])
-            .arg(&out)
-            .args(extra)
-            .status()
-            .unwrap();
-        assert!(st.success(), "{name}");
+        sim_scenes(&out, "1", &[&["--no-pictures"], extra].concat());
         read(&out.join("summary.json"))["config"]["veto_class"].clone()
     };
     let p = params.to_str().unwrap();
