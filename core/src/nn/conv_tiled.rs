@@ -486,6 +486,28 @@ impl PairMac for Wide256 {
     }
 }
 
+/// One kernel row of a tile: its weight pairs, and each of the [`MR`] pixels' tap pairs.
+type KernelRow<'b> = (&'b [i8], [&'b [[i16; 2]]; MR]);
+
+/// Kernel row `ky` of a tile at strip column `p0`: its weight pairs in `panel` and, for
+/// each of the [`MR`] pixels, its tap pairs in the strip buffer (pixels `cp2` pairs apart).
+#[inline(always)]
+fn kernel_row<'b>(
+    buf: &'b [[i16; 2]; ROW_PAIRS],
+    rp: usize,
+    c: &Ctx<'_>,
+    p0: usize,
+    panel: &'b [i8],
+    ky: usize,
+) -> Option<KernelRow<'b>> {
+    let (half, st) = (c.half, c.cp2);
+    let row_bytes = half * NR * KR;
+    let wrow = panel.get(ky * row_bytes..(ky + 1) * row_bytes)?;
+    let o = ky * rp + p0 * st;
+    let x = |q: usize| buf.get(o + q * st..o + q * st + half);
+    Some((wrow, [x(0)?, x(1)?, x(2)?, x(3)?]))
+}
+
 /// The sums of [`MR`] output pixels (strip columns `p0..p0 + MR`) x [`NR`] channels over
 /// all taps, from the strip buffer and one channel block's panel. Written out for
 /// `MR = 4` so that one zipped loop (one bound) walks the weights and the four pixels.
@@ -498,16 +520,8 @@ fn tile4<M: PairMac>(
     panel: &[i8],
 ) -> Option<[[i32; NR]; MR]> {
     let mut acc = [M::zero(); MR];
-    let half = c.half;
-    let row_bytes = half * NR * KR;
     for ky in 0..c.k {
-        let wrow = panel.get(ky * row_bytes..(ky + 1) * row_bytes)?;
-        let o = ky * rp + p0 * c.cp2;
-        let st = c.cp2;
-        let x0 = buf.get(o..o + half)?;
-        let x1 = buf.get(o + st..o + st + half)?;
-        let x2 = buf.get(o + 2 * st..o + 2 * st + half)?;
-        let x3 = buf.get(o + 3 * st..o + 3 * st + half)?;
+        let (wrow, [x0, x1, x2, x3]) = kernel_row(buf, rp, c, p0, panel, ky)?;
         let pixels = x0.iter().zip(x1).zip(x2).zip(x3);
         for (wv, (((a, b), c), d)) in wrow.chunks_exact(NR * KR).zip(pixels) {
             let w = M::weights(wv);
@@ -543,18 +557,10 @@ fn tile4_passes(
     panel: &[i8],
 ) -> Option<[[i32; NR]; MR]> {
     let mut out = [[0i32; NR]; MR];
-    let half = c.half;
-    let row_bytes = half * NR * KR;
-    let st = c.cp2;
     for h in 0..NR / PASS {
         let mut acc = [[0i32; PASS]; MR];
         for ky in 0..c.k {
-            let wrow = panel.get(ky * row_bytes..(ky + 1) * row_bytes)?;
-            let o = ky * rp + p0 * st;
-            let x0 = buf.get(o..o + half)?;
-            let x1 = buf.get(o + st..o + st + half)?;
-            let x2 = buf.get(o + 2 * st..o + 2 * st + half)?;
-            let x3 = buf.get(o + 3 * st..o + 3 * st + half)?;
+            let (wrow, [x0, x1, x2, x3]) = kernel_row(buf, rp, c, p0, panel, ky)?;
             for r in 0..KR {
                 let pixels = x0.iter().zip(x1).zip(x2).zip(x3);
                 for (wv, (((a, b), cc), d)) in wrow.chunks_exact(NR * KR).zip(pixels) {

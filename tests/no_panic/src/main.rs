@@ -728,6 +728,12 @@ pub unsafe extern "C" fn np_nn(
         zero_point: zp >> 16,
     };
     let rq = requant_of(p, cout, act);
+    // The packed convolution's operands, for each of its paths.
+    let packed = PackedConv2d {
+        kernel_size: (op >> 8) as usize,
+        weights: w,
+        requant: rq,
+    };
     match op & 15 {
         0 => code(conv2d(
             &Conv2d {
@@ -738,15 +744,7 @@ pub unsafe extern "C" fn np_nn(
             ta,
             to,
         )),
-        5 => code(conv2d_packed(
-            &PackedConv2d {
-                kernel_size: (op >> 8) as usize,
-                weights: w,
-                requant: rq,
-            },
-            ta,
-            to,
-        )),
+        5 => code(conv2d_packed(&packed, ta, to)),
         7 => code(pack_conv_weights(
             ta.data,
             (op >> 8) as usize,
@@ -754,24 +752,8 @@ pub unsafe extern "C" fn np_nn(
             cout,
             to.data,
         )),
-        6 => code(conv2d_packed_portable(
-            &PackedConv2d {
-                kernel_size: (op >> 8) as usize,
-                weights: w,
-                requant: rq,
-            },
-            ta,
-            to,
-        )),
-        8 => code(conv2d_packed_lanes(
-            &PackedConv2d {
-                kernel_size: (op >> 8) as usize,
-                weights: w,
-                requant: rq,
-            },
-            ta,
-            to,
-        )),
+        6 => code(conv2d_packed_portable(&packed, ta, to)),
+        8 => code(conv2d_packed_lanes(&packed, ta, to)),
         1 => code(transpose_conv_2x2(
             &TransposeConv2x2 {
                 weights: w,
