@@ -16,7 +16,9 @@
 # subtracted, so start-up, frame synthesis and model checks cancel.
 #
 # Environment: FLIGHT_VARIANTS (default: all, see VARIANTS below), FLIGHT_WORKLOADS
-# (default "geometry unet8 shipped frame").
+# (default "geometry unet8 shipped frame"), FLIGHT_BLOB (a multitask .rgm: `shipped` and
+# `frame` run it instead of the shipped model, and `geometry` and `frame` run the golden
+# scene scaled to its input size; e.g. the shipped model quantized for 128x128).
 # Needs: cc, qemu-user (7.2 tested; -plugin support), the cross linkers of
 # .cargo/config.toml (gcc-powerpc-linux-gnu, gcc-aarch64-linux-gnu, gcc-riscv64-linux-gnu
 # and their libc6-dev-*-cross) and the rustup targets powerpc-unknown-linux-gnu,
@@ -61,7 +63,8 @@ for v in "${VARIANTS[@]}"; do
             c=$out/counts/$v.$w.$n.txt
             # A failing run is reported and left out of the table ("-"); the others go on.
             # shellcheck disable=SC2086 # $qemu is a command line
-            if ! $qemu -plugin "$plugin,out=$c$popts" "$bin" "$w" "$n" >"$out/logs/$v.$w.$n.log" \
+            if ! $qemu -plugin "$plugin,out=$c$popts" "$bin" "$w" "$n" ${FLIGHT_BLOB:+"$FLIGHT_BLOB"} \
+                >"$out/logs/$v.$w.$n.log" \
                 2>"$out/logs/$v.$w.$n.err"; then
                 echo "!!! $v $w N=$n failed: $(tail -n 3 "$out/logs/$v.$w.$n.err")" >&2
                 failed+=("$v/$w")
@@ -77,7 +80,7 @@ for v in "${VARIANTS[@]}"; do
 done
 
 python3 - "$out" <<'PY'
-import collections, math, sys
+import collections, math, os, sys
 
 out = sys.argv[1]
 # The estimate: seconds = instructions x CPI / clock, as a range over the CPIs below (the
@@ -163,10 +166,12 @@ for v in order:
                 f"| {cell_s(v, 'geometry')} | {cell_s(v, 'shipped')} | {cell_s(v, 'frame')} |")
 notes = []
 for w, name in (("unet8", "UNet-8 (tests/golden/unet8_semantic.rgm)"),
-                ("shipped", "shipped multitask UNet-8 (regolith_models::DEFAULT)")):
+                ("shipped", f"FLIGHT_BLOB {os.environ['FLIGHT_BLOB']} (its own input size)"
+                 if os.environ.get("FLIGHT_BLOB") else
+                 "shipped multitask UNet-8 (regolith_models::DEFAULT)")):
     macs = next((p[2] for p in (per_frame(v, w) for v in order) if p), None)
     if macs:
-        notes.append(f"- MACs per 256x256 frame, {name}: {macs:,}")
+        notes.append(f"- MACs per frame, {name}: {macs:,}")
 for v in order:
     p = per_frame(v, "frame")
     if v.startswith("rv64") and p and p[0]:
@@ -184,8 +189,10 @@ if g:
         total = FRAME_BUDGET_S * RAD750_HZ / cpi
         left = total - g[0]
         budget_macs = left / MAC_TARGET_PPC
+        # (The input size that fits, from the shipped model's 256x256 MACs; not with FLIGHT_BLOB.)
         side = f"; the shipped topology at a {256 * math.sqrt(budget_macs / shipped):.0f}x" \
-               f"{256 * math.sqrt(budget_macs / shipped):.0f} input (MACs scale with pixels)" if shipped else ""
+               f"{256 * math.sqrt(budget_macs / shipped):.0f} input (MACs scale with pixels)" \
+            if shipped and not os.environ.get("FLIGHT_BLOB") else ""
         notes.append(f"- RAD750, {FRAME_BUDGET_S} s per frame at CPI {cpi}: {m(total)} instructions; after "
                      f"today's geometry ({m(g[0])}) {m(left)} for the network, "
                      f"{budget_macs / 1e6:,.0f} M MACs at {MAC_TARGET_PPC} insns/MAC{side}")

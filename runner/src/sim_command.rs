@@ -18,7 +18,7 @@ use regolith_core::global_map::GlobalMap;
 use regolith_core::grid::{
     aggregate_iter, grid_scratch_len, Aggregation, CellAccumulator, GridConfig,
 };
-use regolith_core::pipeline::GridLayer;
+use regolith_core::pipeline::{GridLayer, Models};
 use regolith_core::planner::PlannerConfig;
 use regolith_core::source_veto::{apply_veto, Veto};
 use regolith_runner::hybrid_run::HybridRun;
@@ -82,10 +82,19 @@ pub struct SimArgs {
     /// Run only shard K of N (scenes i with i % N == K), e.g. 0/4.
     #[arg(long, default_value = "0/1")]
     pub shard: String,
-    /// Render resolution, square (working resolution 256).
+    /// Render resolution, square (a multiple of --working-size, factor 1..=16).
     #[arg(long, default_value_t = 1024,
-          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(256..=4096))]
+          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(32..=4096))]
     pub render_size: usize,
+    /// Working resolution, square: the frame the pipeline sees, and so the appearance
+    /// model's input size (other sizes than the embedded model's 256 need --model).
+    #[arg(long, default_value_t = 256,
+          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(32..=1024))]
+    pub working_size: usize,
+    /// Multitask int8 model blob (.rgm, from regolith-quant) instead of the embedded one,
+    /// e.g. the shipped ONNX quantized for a --working-size of 128 (README, "Flight CPUs").
+    #[arg(long, value_name = "FILE.rgm")]
+    pub model: Option<PathBuf>,
     /// Mast camera tilt below the horizon, degrees (the training set spans 20-35). The image's
     /// lower edge meets flat ground 1.15 m ahead at 35 (1.65 m at 25, where cells 1-1.65 m
     /// ahead of the start are never seen); the default was chosen by the 50-scene
@@ -348,8 +357,12 @@ fn write_json(path: &Path, v: &Value) -> Result<(), String> {
 
 pub fn sim(args: SimArgs) -> Result<(), String> {
     let (k, n) = parse_shard(&args.shard)?;
-    if !args.render_size.is_multiple_of(256) || args.render_size / 256 > 16 {
-        return Err("--render-size must be a multiple of 256 (factor 1..=16)".into());
+    let ws = args.working_size;
+    if !args.render_size.is_multiple_of(ws) || args.render_size / ws > 16 {
+        return Err(format!(
+            "--render-size {} must be a multiple of --working-size {ws} (factor 1..=16)",
+            args.render_size
+        ));
     }
     if !(args.min_distance > 0.0 && args.min_distance <= args.max_distance) {
         return Err("--min-distance must be positive and at most --max-distance".into());
@@ -362,7 +375,7 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
     }
     let options = TraverseOptions {
         render_size: args.render_size,
-        working_size: 256,
+        working_size: ws,
         tilt_deg: args.tilt,
         ..TraverseOptions::default()
     };
@@ -419,7 +432,14 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
         inflation_cells: 0,
     };
     planner.validate().map_err(|e| format!("planner: {e:?}"))?;
-    let models = embedded_models()?;
+    let models = match &args.model {
+        // Read once and kept for the run (the pipelines borrow it for 'static).
+        Some(p) => {
+            let bytes = std::fs::read(p).map_err(|e| format!("{}: {e}", p.display()))?;
+            Models::Multitask(Box::leak(bytes.into_boxed_slice()))
+        }
+        None => embedded_models()?,
+    };
     let mine: Vec<usize> = (0..args.scenes).filter(|i| i % n == k).collect();
     let bar = regolith_io::progress::frame_bar(!args.quiet, mine.len());
     let mut results = Vec::new();
@@ -463,6 +483,7 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
         let mut haz_run: Option<HybridRun<'static>> = None;
         let hazcam = (args.hazcam != Hazcam::Off).then(|| HazcamOptions {
             render_size: args.render_size,
+            working_size: ws,
             ..args.hazcam_mount.clone()
         });
         let mut render_ms = 0.0;
@@ -611,7 +632,9 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
             "cost_weight": args.cost_weight, "lethal": args.lethal, "unknown_cost": args.unknown_cost,
             "inflation_m": args.inflation, "hold_frames": args.hold_frames,
             "goal_approach_m": args.goal_approach, "turn_look_deg": args.turn_look,
-            "render_size": args.render_size, "step_m": cfg.step_m, "tilt_deg": args.tilt,
+            "render_size": args.render_size, "working_size": ws,
+            "model": args.model.as_ref().map(|p| p.display().to_string()),
+            "step_m": cfg.step_m, "tilt_deg": args.tilt,
             "veto_semantic": args.veto_semantic.json(), "veto_geometry": args.veto_geometry.json(),
             "veto_class": class_veto_json(class_veto),
             "veto_labels": format!("{:?}", args.veto_labels).to_lowercase(),

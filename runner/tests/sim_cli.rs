@@ -278,3 +278,53 @@ fn veto_class_flag_overrides_the_params_file_only_when_given() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `--working-size` and `--model`: the pipeline runs at the working size with the given
+/// blob (the 32x32 two-head golden UNet here), the summary records both, and a working size
+/// the model does not take, or one that does not divide the render size, is refused with a
+/// message that says so.
+#[test]
+fn working_size_runs_the_given_model_and_mismatches_are_refused() {
+    let dir = std::env::temp_dir().join(format!("regolith-sim-ws-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/golden/unet_tiny_2head.rgm");
+    let model = model.to_str().unwrap();
+    let out = dir.join("small");
+    sim_scenes(
+        &out,
+        "1",
+        &["--no-pictures", "--working-size", "32", "--model", model],
+    );
+    let s = read(&out.join("summary.json"));
+    assert_eq!(s["config"]["working_size"], json!(32));
+    assert_eq!(s["config"]["model"], json!(model));
+    assert_eq!(s["scenes"], json!(1), "the scene ran");
+    assert!(s["frames_processed"].as_u64().unwrap() > 0);
+    let refused = |extra: &[&str]| -> String {
+        let o = Command::new(env!("CARGO_BIN_EXE_regolith"))
+            .args([
+                "sim",
+                "--scenes",
+                "1",
+                "--seed",
+                "11",
+                "--quiet",
+                "--no-pictures",
+            ])
+            .args(["--min-distance", "5", "--max-distance", "7", "--out"])
+            .arg(dir.join("refused"))
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(!o.status.success(), "{extra:?} was accepted");
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    let e = refused(&["--render-size", "256", "--working-size", "128"]);
+    assert!(
+        e.contains("256x256x3 input") && e.contains("128x128x3"),
+        "{e}"
+    );
+    let e = refused(&["--render-size", "300", "--working-size", "128"]);
+    assert!(e.contains("multiple of --working-size 128"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -4,7 +4,7 @@
 //! instruction counter run with `N = 0` and `N = 1` gives one frame's instructions by
 //! subtraction (setup, frame synthesis and model checks cancel).
 //!
-//!   flight_workload WORKLOAD N
+//!   flight_workload WORKLOAD N [BLOB]
 //!
 //! WORKLOAD:
 //! - `geometry`: `regolith_core::geometry::process_depth` (back-projection, normals, slope,
@@ -14,6 +14,11 @@
 //! - `shipped`: the same with the shipped multitask model (`regolith_models::DEFAULT`);
 //! - `frame`: the whole hybrid frame, `Pipeline::process` with the shipped model (the
 //!   golden case's configuration).
+//!
+//! With `BLOB` (a multitask `.rgm` file, e.g. the shipped model quantized for a smaller
+//! input), `shipped` and `frame` run that model instead, and `frame` and `geometry` run the
+//! golden scene scaled to the blob's input size ([`scaled`]: focal length, horizon row and
+//! pillar in proportion), so a smaller working size can be counted as a whole.
 //!
 //! It prints one line `WORKLOAD n=N macs=M ...`, where `M` is the network's
 //! multiply-accumulates per frame (every convolution and transposed convolution, padding
@@ -28,9 +33,10 @@ use regolith_core::grid::CellAccumulator;
 use regolith_core::model::{run, Input, ModelView, Op};
 use regolith_core::nn::{conv2d_macs, transpose_conv_2x2_macs};
 use regolith_core::normals::{Normal, WindowMoments};
+use regolith_core::pipeline::Models;
 use regolith_core::pipeline::{FrameIn, Outputs, Pipeline, Scratch};
 use regolith_core::Angle;
-use regolith_tests::pipeline::{config_full, frame_of, FULL};
+use regolith_tests::pipeline::{config_of, frame_of, Spec, FULL};
 use std::hint::black_box;
 use std::process::ExitCode;
 
@@ -57,9 +63,37 @@ fn macs(v: &ModelView<'_>) -> Result<u64, String> {
     Ok(total)
 }
 
-fn geometry(n: usize) -> Result<String, String> {
-    let config = config_full().geometry;
-    let (_, depth) = frame_of(&FULL);
+/// [`FULL`] scaled to a `side` x `side` frame (the camera's field of view kept).
+fn scaled(side: u16) -> Spec {
+    let r = |x: u32| (x * side as u32 + FULL.width as u32 / 2) / FULL.width as u32;
+    Spec {
+        name: "pipeline_scaled",
+        width: side,
+        height: side,
+        focal_px: r(FULL.focal_px),
+        horizon_row: r(FULL.horizon_row),
+        pillar_columns: FULL.pillar_columns.map(r),
+    }
+}
+
+/// The golden scene for `blob`'s input size ([`FULL`] without a blob).
+fn spec_for(blob: Option<&[u8]>) -> Result<Spec, String> {
+    let Some(b) = blob else { return Ok(FULL) };
+    let v = ModelView::new_checked(b).map_err(|e| format!("model: {e:?}"))?;
+    let s = v.tensor(v.input()).ok_or("no input tensor")?.shape();
+    if s.height != s.width || s.width > u16::MAX as usize {
+        return Err(format!("input {}x{} is not square", s.height, s.width));
+    }
+    Ok(if s.width == FULL.width as usize {
+        FULL
+    } else {
+        scaled(s.width as u16)
+    })
+}
+
+fn geometry(n: usize, spec: &Spec) -> Result<String, String> {
+    let config = config_of(spec, Models::Multitask(regolith_models::DEFAULT[0].blob)).geometry;
+    let (_, depth) = frame_of(spec);
     let px = config.pixels();
     let lens = config.scratch_lens();
     let mut points = vec![Point::INVALID; px];
@@ -103,7 +137,7 @@ fn geometry(n: usize) -> Result<String, String> {
 
 fn network(blob: &[u8], n: usize) -> Result<String, String> {
     let v = ModelView::new_checked(blob).map_err(|e| format!("model: {e:?}"))?;
-    let (rgb, _) = frame_of(&FULL);
+    let (rgb, _) = frame_of(&spec_for(Some(blob))?);
     let out = v.tensor(v.output()).ok_or("no output tensor")?.shape();
     let labels = out.height * out.width * v.head_count();
     let mut arena = vec![0i8; v.arena_len()];
@@ -124,9 +158,9 @@ fn network(blob: &[u8], n: usize) -> Result<String, String> {
     Ok(format!("macs={} labels={:016x}", macs(&v)?, h.finish()))
 }
 
-fn frame(n: usize) -> Result<String, String> {
-    let config = config_full();
-    let (rgb, depth) = frame_of(&FULL);
+fn frame(n: usize, blob: &[u8], spec: &Spec) -> Result<String, String> {
+    let config = config_of(spec, Models::Multitask(blob));
+    let (rgb, depth) = frame_of(spec);
     let mut p = Pipeline::new(&config).map_err(|e| format!("pipeline: {e:?}"))?;
     let mut net_macs = 0;
     for (_, v) in p.models().into_iter().flatten() {
@@ -177,16 +211,24 @@ fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let n = args.get(1).and_then(|n| n.parse::<usize>().ok());
     let (Some(workload), Some(n)) = (args.first(), n) else {
-        eprintln!("usage: flight_workload geometry|unet8|shipped|frame N");
+        eprintln!("usage: flight_workload geometry|unet8|shipped|frame N [BLOB]");
         return ExitCode::from(2);
     };
-    let result = match workload.as_str() {
-        "geometry" => geometry(n),
-        "unet8" => network(UNET8, n),
-        "shipped" => network(regolith_models::DEFAULT[0].blob, n),
-        "frame" => frame(n),
-        other => Err(format!("unknown workload {other}")),
+    let file = match args.get(2).map(std::fs::read).transpose() {
+        Ok(f) => f,
+        Err(e) => {
+            eprintln!("flight_workload: {}: {e}", args[2]);
+            return ExitCode::FAILURE;
+        }
     };
+    let blob = file.as_deref().unwrap_or(regolith_models::DEFAULT[0].blob);
+    let result = spec_for(file.as_deref()).and_then(|spec| match workload.as_str() {
+        "geometry" => geometry(n, &spec),
+        "unet8" => network(UNET8, n),
+        "shipped" => network(blob, n),
+        "frame" => frame(n, blob, &spec),
+        other => Err(format!("unknown workload {other}")),
+    });
     match result {
         Ok(line) => {
             println!("{workload} n={n} {line}");
