@@ -15,8 +15,8 @@ use regolith_io::out_dir;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 
-/// Largest model file read.
-const MAX_MODEL_BYTES: u64 = 1 << 30;
+/// Largest model file read (a blob or an ONNX), by every command that takes one.
+pub const MAX_MODEL_BYTES: u64 = 1 << 30;
 
 /// Where the frames come from.
 pub enum Source {

@@ -13,6 +13,7 @@ use regolith_runner::frame_input::{
     auto_factor, downscale, export_frame, sample_frame, user_frame, Frame,
 };
 use regolith_runner::geometry_run::GeometryRun;
+use regolith_runner::hybrid_command::MAX_MODEL_BYTES;
 use regolith_runner::options;
 use regolith_runner::params_file::pick;
 use regolith_runner::pipeline_settings::PipelineSettings;
@@ -317,8 +318,6 @@ struct EvalArgs {
     force: bool,
 }
 
-/// Largest model file read (a blob or an ONNX).
-const MAX_MODEL_BYTES: u64 = 1 << 30;
 /// Largest `--overlays`.
 const MAX_OVERLAYS: u64 = 100;
 

@@ -21,6 +21,7 @@ use regolith_core::grid::{
 use regolith_core::pipeline::{GridLayer, Models};
 use regolith_core::planner::PlannerConfig;
 use regolith_core::source_veto::{apply_veto, Veto};
+use regolith_runner::hybrid_command::MAX_MODEL_BYTES;
 use regolith_runner::hybrid_run::HybridRun;
 use regolith_runner::options::{class_veto_json, parse_class_veto, ClassVetoArg};
 use regolith_runner::pipeline_settings::PipelineSettings;
@@ -435,7 +436,8 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
     let models = match &args.model {
         // Read once and kept for the run (the pipelines borrow it for 'static).
         Some(p) => {
-            let bytes = std::fs::read(p).map_err(|e| format!("{}: {e}", p.display()))?;
+            let bytes = regolith_io::bounded::read_capped(p, MAX_MODEL_BYTES, "model blob")
+                .map_err(|e| e.to_string())?;
             Models::Multitask(Box::leak(bytes.into_boxed_slice()))
         }
         None => embedded_models()?,

@@ -10,18 +10,11 @@ fn sim(out: &Path, extra: &[&str]) {
     sim_scenes(out, "3", extra)
 }
 
-/// `regolith sim` on `scenes` short traverses of seed 11 into `out`.
-fn sim_scenes(out: &Path, scenes: &str, extra: &[&str]) {
-    let st = Command::new(env!("CARGO_BIN_EXE_regolith"))
-        .args([
-            "sim",
-            "--scenes",
-            scenes,
-            "--seed",
-            "11",
-            "--render-size",
-            "256",
-        ])
+/// `regolith sim` on `scenes` short traverses of seed 11 into `out`, then `extra` (the
+/// render size included: clap refuses an option given twice).
+fn sim_command(out: &Path, scenes: &str, extra: &[&str]) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_regolith"));
+    c.args(["sim", "--scenes", scenes, "--seed", "11"])
         .args([
             "--min-distance",
             "5",
@@ -31,10 +24,14 @@ fn sim_scenes(out: &Path, scenes: &str, extra: &[&str]) {
             "--out",
         ])
         .arg(out)
-        .args(extra)
-        .status()
-        .unwrap();
-    assert!(st.success());
+        .args(extra);
+    c
+}
+
+/// [`sim_command`] rendering at 256, which must succeed.
+fn sim_scenes(out: &Path, scenes: &str, extra: &[&str]) {
+    let extra = [&["--render-size", "256"], extra].concat();
+    assert!(sim_command(out, scenes, &extra).status().unwrap().success());
 }
 
 fn read(p: &Path) -> Value {
@@ -301,21 +298,13 @@ fn working_size_runs_the_given_model_and_mismatches_are_refused() {
     assert_eq!(s["scenes"], json!(1), "the scene ran");
     assert!(s["frames_processed"].as_u64().unwrap() > 0);
     let refused = |extra: &[&str]| -> String {
-        let o = Command::new(env!("CARGO_BIN_EXE_regolith"))
-            .args([
-                "sim",
-                "--scenes",
-                "1",
-                "--seed",
-                "11",
-                "--quiet",
-                "--no-pictures",
-            ])
-            .args(["--min-distance", "5", "--max-distance", "7", "--out"])
-            .arg(dir.join("refused"))
-            .args(extra)
-            .output()
-            .unwrap();
+        let o = sim_command(
+            &dir.join("refused"),
+            "1",
+            &[&["--no-pictures"], extra].concat(),
+        )
+        .output()
+        .unwrap();
         assert!(!o.status.success(), "{extra:?} was accepted");
         String::from_utf8_lossy(&o.stderr).into_owned()
     };
