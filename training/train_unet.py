@@ -25,6 +25,7 @@ import torch.nn as nn
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import datasets  # noqa: E402
+import init_from_onnx  # noqa: E402
 from unet import UNet, export_onnx, macs, ort_vs_torch  # noqa: E402
 
 CLASS_NAMES = {
@@ -147,6 +148,11 @@ def main():
     ap.add_argument("--out-onnx", required=True)
     ap.add_argument("--out-pt", default=None, help="state_dict checkpoint, written after every epoch")
     ap.add_argument("--log-json", default=None, help="recipe, per-epoch loss and validation metrics, final metrics")
+    ap.add_argument("--size", type=int, default=256,
+                    help="training resolution (square): frames of another size are resized to it (datasets.load)")
+    ap.add_argument("--init-onnx", default=None,
+                    help="fine-tune: start from this exported ONNX file (same width and heads; see init_from_onnx.py) "
+                         "instead of random weights")
     ap.add_argument("--stop-after-s", type=float, default=None,
                     help="wall-clock safety: stop after the epoch that passes this many seconds (the schedule still "
                          "assumes --epochs; the epochs done are reported)")
@@ -165,9 +171,9 @@ def main():
     heads = TASK_HEADS[a.task]
     tasks = [t for t, _ in heads]
     t0 = time.time()
-    tr_rgb, tr_lab = datasets.load(a.data, "train")
-    va_rgb, va_lab = datasets.load(a.data, "val")
-    te_rgb, te_lab = datasets.load(a.data, "test")
+    tr_rgb, tr_lab = datasets.load(a.data, "train", size=a.size)
+    va_rgb, va_lab = datasets.load(a.data, "val", size=a.size)
+    te_rgb, te_lab = datasets.load(a.data, "test", size=a.size)
     print(f"loaded train {len(tr_rgb)} / val {len(va_rgb)} / test {len(te_rgb)} frames from {a.data} "
           f"in {time.time() - t0:.1f} s", flush=True)
     weights = {t: torch.tensor(datasets.class_weights(tr_lab[t], power={"inverse": 1.0, "sqrt": 0.5, "none": 0.0}[
@@ -178,6 +184,16 @@ def main():
     crit = {t: nn.CrossEntropyLoss(weight=weights[t], ignore_index=datasets.IGNORE) for t in tasks}
 
     net = UNet(a.features, heads=heads)
+    init = None
+    if a.init_onnx:
+        layers = init_from_onnx.load(net, a.init_onnx, to_input(tr_rgb[:64]))
+        probe = va_rgb[:2] if len(va_rgb) else tr_rgb[:2]
+        diff = init_from_onnx.max_abs_diff(net, a.init_onnx, to_input(probe))
+        init = {"onnx": a.init_onnx, "layers": layers, "ort_vs_loaded_max_abs_diff": diff,
+                "val_at_start": {t: {kk: v[kk] for kk in ("pixel_accuracy", "miou", "iou")}
+                                 for t, v in evaluate(net, va_rgb, va_lab, tasks).items()} if len(va_rgb) else {}}
+        print(f"initialised {layers} layers from {a.init_onnx}: onnxruntime vs loaded net max abs diff {diff:.3e}; "
+              f"val at start {init['val_at_start'] and fmt(init['val_at_start'])}", flush=True)
     n = len(tr_rgb)
     steps_per_epoch = math.ceil(n / r["batch"])
     steps = math.ceil(r["epochs"] * steps_per_epoch)
@@ -193,9 +209,9 @@ def main():
 
     log = {"task": a.task, "heads": [list(h) for h in heads], "features": a.features, "parameters": params,
            "macs_256": mac, "recipe": a.recipe, "settings": r, "seed": a.seed, "threads": a.threads,
-           "data": a.data, "frames": {"train": n, "val": len(va_rgb), "test": len(te_rgb)},
+           "data": a.data, "size": a.size, "frames": {"train": n, "val": len(va_rgb), "test": len(te_rgb)},
            "class_weights": {t: [float(v) for v in weights[t]] for t in tasks},
-           "torch": torch.__version__, "epochs": []}
+           "torch": torch.__version__, "init": init, "epochs": []}
     t_train = time.time()
     step = 0
     epoch = 0

@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Fine-tuning runs: the shipped float model (runner/models/files/appearance_mt8.onnx, the run
+# mt8_sqrt_e40 of runs.sh) as the start (train_unet.py --init-onnx, init_from_onnx.py), trained
+# further on frames rendered as `regolith sim` renders them (512 -> 256).
+# Usage: training/finetune.sh DATA_DIR RUNS_DIR [NAME...]   (no NAME: all runs; outputs as runs.sh)
+# DATA_DIR is made by: regolith dataset --seed 1 --size 512 --working 256 --out DATA_DIR
+# (the training seed of the shipped model, rendered at 512 instead of 1024; 670 frames)
+set -euo pipefail
+export OMP_WAIT_POLICY=PASSIVE
+data=${1:?DATA_DIR}; runs=${2:?RUNS_DIR}; shift 2
+here=$(cd "$(dirname "$0")" && pwd)
+init=${INIT_ONNX:-$here/../runner/models/files/appearance_mt8.onnx}
+mkdir -p "$runs"
+only="$*"
+run() {
+    local name=$1; shift
+    if [ -n "$only" ] && [[ " $only " != *" $name "* ]]; then return; fi
+    echo "$(date -u +%H:%M:%S) $name" >&2
+    python3 "$here/train_unet.py" --data "$data" --seed 7 --threads 2 --task multitask --features 8 \
+        --recipe improved --class-weights sqrt --init-onnx "$init" "$@" \
+        --out-onnx "$runs/$name.onnx" --out-pt "$runs/$name.pt" --log-json "$runs/$name.json" \
+        > "$runs/$name.log" 2>&1
+}
+# The RAD750 working size (README "Flight CPUs"): the frames resized to 128x128 by the loader
+# (area average for RGB, centre sample for labels), 30 epochs, cosine from 1e-3.
+run ft128_e30 --size 128 --epochs 30 --lr 1e-3
+# The shipped size, 20 more epochs at a third of the first run's peak learning rate.
+run ft256_e20 --size 256 --epochs 20 --lr 1e-3
