@@ -1,10 +1,14 @@
 #!/usr/bin/env bash
-# The RAD750 budget at a 128x128 working size: the shipped float model (runner/models/files/
-# appearance_mt8.onnx, trained at 256) quantized for a 128x128 input, its held-out accuracy
-# next to the shipped 256 blob's on the same scenes, and the whole hybrid frame's PowerPC 750
-# instructions (bench/flight_cpu.sh with FLIGHT_BLOB). No retraining: the same weights.
+# The RAD750 budget at a 128x128 working size: a float model quantized for a 128x128 input,
+# its held-out accuracy next to the shipped 256 blob's on the same scenes, and the whole
+# hybrid frame's PowerPC 750 instructions (bench/flight_cpu.sh with FLIGHT_BLOB).
 #
 #   bash bench/working128.sh [OUT_DIR]
+#   ONNX128=runs/ft128_e30.onnx bash bench/working128.sh [OUT_DIR]
+#
+# ONNX128: the float model to quantize (default: the shipped runner/models/files/
+# appearance_mt8.onnx, trained at 256, i.e. no retraining; training/finetune.sh's ft128_e30 is
+# that model fine-tuned at 128).
 #
 # OUT_DIR (default: a new /tmp/working128.XXXXXX) gets:
 #   calib128/          35 frames of the training seed (dataset --seed 1, shard 1 of 17) at 128
@@ -26,6 +30,7 @@ bin=target/release/regolith
 quant=target/release/regolith-quant
 onnx=runner/models/files/appearance_mt8.onnx
 shipped=runner/models/files/appearance_mt8.rgm
+onnx128=${ONNX128:-$onnx}
 
 # Calibration from the training seed only; the held-out seed is never seen by the quantizer.
 [ -d "$out/calib128/rgb" ] ||
@@ -34,18 +39,19 @@ for ws in 128 256; do
     [ -f "$out/heldout$ws/splits.json" ] ||
         "$bin" dataset --seed 90001 --count 120 --working "$ws" --out "$out/heldout$ws" --quiet
 done
-"$quant" --onnx "$onnx" --calib "$out/calib128/rgb" --out "$out/appearance_mt8_128.rgm" \
+"$quant" --onnx "$onnx128" --calib "$out/calib128/rgb" --out "$out/appearance_mt8_128.rgm" \
     >"$out/quant.log" 2>&1
 "$bin" eval --data "$out/heldout128" --split all --model "$out/appearance_mt8_128.rgm" \
-    --onnx "$onnx" --out "$out/eval128" --quiet --force
+    --onnx "$onnx128" --out "$out/eval128" --quiet --force
 "$bin" eval --data "$out/heldout256" --split all --model "$shipped" --onnx "$onnx" \
     --out "$out/eval256" --quiet --force
 FLIGHT_VARIANTS=${FLIGHT_VARIANTS:-ppc} FLIGHT_WORKLOADS="geometry shipped frame" \
     FLIGHT_BLOB="$out/appearance_mt8_128.rgm" bash bench/flight_cpu.sh "$out/flight"
 
-python3 - "$out" <<'PY' | tee "$out/summary.txt"
+python3 - "$out" "$onnx128" <<'PY' | tee "$out/summary.txt"
 import json, sys
 out = sys.argv[1]
+print(f"128x128 blob quantized from {sys.argv[2]}")
 for ws in (256, 128):
     m = json.load(open(f"{out}/eval{ws}/metrics.json"))
     i = m["int8"]
