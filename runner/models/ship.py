@@ -9,6 +9,11 @@ the quantizer's agreement, and the SHA-256 and size of every file.
 
   python3 runner/models/ship.py --runs /work/runs --data /work/data/sim670 \
       --model mt8_improved:appearance_mt8 --quant target/release/regolith-quant
+
+With `--append`, the models named are added to the existing manifest (the others and their
+files are kept), each entry with its own `dataset` and `calibration` record: `--calib-dir`
+names a folder of calibration frames at the model's input size (used as given, no val
+check), `--dataset-command` says how the training frames were made.
 """
 import argparse
 import hashlib
@@ -54,6 +59,11 @@ def main():
     ap.add_argument("--calib-frames", type=int, default=32)
     ap.add_argument("--eval-frames", type=int, default=16)
     ap.add_argument("--dataset-command", default="regolith dataset --seed 1 --out DATA  (670 frames, 1024 -> 256)")
+    ap.add_argument("--append", action="store_true",
+                    help="add the --model entries to the existing manifest instead of rewriting it")
+    ap.add_argument("--calib-dir", help="with --append: the calibration frames (PNG, the model's input size)")
+    ap.add_argument("--calib-command", default=None,
+                    help="with --append: how --calib-dir was made (recorded in the manifest)")
     ap.add_argument("--extra", action="append", default=[],
                     help="NAME=FILE.json (a regolith eval metrics.json) merged into the manifest under NAME, "
                          "without its list of written files")
@@ -67,6 +77,9 @@ def main():
         with open(path, "w") as fh:
             json.dump(manifest, fh, indent=1)
             fh.write("\n")
+        return
+    if a.append:
+        append(a)
         return
     if not (a.runs and a.data and a.quant):
         ap.error("--model needs --runs, --data and --quant")
@@ -96,26 +109,35 @@ def main():
             shutil.copy(os.path.join(a.runs, run + ".onnx"), onnx)
             blob = os.path.join(FILES, name + ".rgm")
             subprocess.run([a.quant, "--onnx", onnx, "--calib", calib, "--eval", ev, "--out", blob], check=True)
-            report = json.load(open(os.path.join(FILES, name + ".report.json")))
-            manifest["models"].append({
-                "name": name,
-                "run": run,
-                "heads": ",".join(f"{t}:{c}" for t, c in log["heads"]),
-                "features": log["features"],
-                "parameters": log["parameters"],
-                "macs_256": log["macs_256"],
-                "recipe": log["recipe"],
-                "settings": log["settings"],
-                "seed": log["seed"],
-                "torch": log["torch"],
-                "epochs_done": len(log["epochs"]),
-                "train_wall_s": log["train_wall_s"],
-                "float_metrics": {s: {t: {k: v[k] for k in ("pixel_accuracy", "miou", "iou")} for t, v in log[s].items()}
-                                  for s in ("val", "test") if s in log},
-                "quantizer": {k: report[k] for k in ("argmax_agreement", "mean_abs_confidence_diff",
-                                                     "max_abs_confidence_diff", "arena_len", "total_macs",
-                                                     "blob_bytes", "method", "eval") if k in report},
-            })
+            manifest["models"].append(model_entry(name, run, log, os.path.join(FILES, name + ".report.json")))
+    write_manifest(manifest)
+
+
+def model_entry(name, run, log, report_path):
+    report = json.load(open(report_path))
+    return {
+        "name": name,
+        "run": run,
+        "heads": ",".join(f"{t}:{c}" for t, c in log["heads"]),
+        "features": log["features"],
+        "parameters": log["parameters"],
+        "macs_256": log["macs_256"],
+        "recipe": log["recipe"],
+        "settings": log["settings"],
+        "seed": log["seed"],
+        "torch": log["torch"],
+        "epochs_done": len(log["epochs"]),
+        "train_wall_s": log["train_wall_s"],
+        "float_metrics": {s: {t: {k: v[k] for k in ("pixel_accuracy", "miou", "iou")} for t, v in log[s].items()}
+                          for s in ("val", "test") if s in log},
+        "quantizer": {k: report[k] for k in ("argmax_agreement", "mean_abs_confidence_diff",
+                                             "max_abs_confidence_diff", "arena_len", "total_macs",
+                                             "blob_bytes", "method", "eval") if k in report},
+    }
+
+
+def write_manifest(manifest):
+    manifest["files"] = {}
     for f in sorted(os.listdir(FILES)):
         if f == "manifest.json":
             continue
@@ -125,6 +147,29 @@ def main():
         json.dump(manifest, fh, indent=1)
         fh.write("\n")
     print(json.dumps(manifest["files"], indent=1))
+
+
+def append(a):
+    """--append: quantize each --model on --calib-dir and add it to the existing manifest."""
+    if not (a.runs and a.quant and a.calib_dir and a.model):
+        raise SystemExit("--append needs --runs, --quant, --calib-dir and --model")
+    manifest = json.load(open(os.path.join(FILES, "manifest.json")))
+    calib_ids = sorted(f for f in os.listdir(a.calib_dir) if f.endswith(".png"))
+    for spec in a.model:
+        run, name = spec.split(":")
+        if any(m["name"] == name for m in manifest["models"]):
+            raise SystemExit(f"{name} is in the manifest already")
+        log = json.load(open(os.path.join(a.runs, run + ".json")))
+        onnx = os.path.join(FILES, name + ".onnx")
+        shutil.copy(os.path.join(a.runs, run + ".onnx"), onnx)
+        blob = os.path.join(FILES, name + ".rgm")
+        subprocess.run([a.quant, "--onnx", onnx, "--calib", a.calib_dir, "--out", blob], check=True)
+        e = model_entry(name, run, log, os.path.join(FILES, name + ".report.json"))
+        e["dataset"] = {"command": a.dataset_command, "data": log.get("data"), "size": log.get("size"),
+                        "init": log.get("init")}
+        e["calibration"] = {"command": a.calib_command, "frames": calib_ids}
+        manifest["models"].append(e)
+    write_manifest(manifest)
 
 
 if __name__ == "__main__":

@@ -13,9 +13,15 @@ use regolith_runner::hybrid_report::overlay;
 use regolith_runner::hybrid_run::HybridRun;
 use regolith_runner::pipeline_settings::PipelineSettings;
 
-/// The embedded (shipped) appearance models.
+/// The embedded (shipped) appearance models of the default 256x256 working size.
 pub fn embedded_models() -> Result<Models<'static>, String> {
-    let blobs: Vec<&'static [u8]> = regolith_models::DEFAULT.iter().map(|m| m.blob).collect();
+    models_of(regolith_models::DEFAULT)
+}
+
+/// One shipped set as the pipeline's models: one multitask net or a semantic and a
+/// roughness net.
+pub fn models_of(set: &'static [regolith_models::ShippedModel]) -> Result<Models<'static>, String> {
+    let blobs: Vec<&'static [u8]> = set.iter().map(|m| m.blob).collect();
     match blobs.as_slice() {
         [m] => Ok(Models::Multitask(m)),
         [s, r] => Ok(Models::TwoNets {

@@ -2,7 +2,7 @@
 //! perceiving with the core pipeline and the embedded models, and `regolith sim-merge`,
 //! which joins the scene files of shards into one summary.
 
-use crate::paired_frame_run::embedded_models;
+use crate::paired_frame_run::{embedded_models, models_of};
 use crate::sim_record::{as_bag_error, Recorder, SimRecording};
 use regolith_bag::write::write_bag_atomic;
 use regolith_closed_loop::calibration;
@@ -88,7 +88,7 @@ pub struct SimArgs {
           value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(32..=4096))]
     pub render_size: usize,
     /// Working resolution, square: the frame the pipeline sees, and so the appearance
-    /// model's input size (other sizes than the embedded model's 256 need --model).
+    /// model's input size (embedded models: 256 and the flight-size 128; others need --model).
     #[arg(long, default_value_t = 256,
           value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(32..=1024))]
     pub working_size: usize,
@@ -440,7 +440,24 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
                 .map_err(|e| e.to_string())?;
             Models::Multitask(Box::leak(bytes.into_boxed_slice()))
         }
-        None => embedded_models()?,
+        // The embedded set for this size; another size keeps the default, which the
+        // pipeline then refuses with both sizes named.
+        None => match regolith_models::for_working_size(ws) {
+            Some(set) => models_of(set)?,
+            None => embedded_models()?,
+        },
+    };
+    let model_name = match &args.model {
+        Some(p) => p.display().to_string(),
+        None => format!(
+            "embedded {}",
+            regolith_models::for_working_size(ws)
+                .unwrap_or(regolith_models::DEFAULT)
+                .iter()
+                .map(|m| m.name)
+                .collect::<Vec<_>>()
+                .join("+")
+        ),
     };
     let mine: Vec<usize> = (0..args.scenes).filter(|i| i % n == k).collect();
     let bar = regolith_io::progress::frame_bar(!args.quiet, mine.len());
@@ -635,7 +652,7 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
             "inflation_m": args.inflation, "hold_frames": args.hold_frames,
             "goal_approach_m": args.goal_approach, "turn_look_deg": args.turn_look,
             "render_size": args.render_size, "working_size": ws,
-            "model": args.model.as_ref().map(|p| p.display().to_string()),
+            "model": model_name,
             "step_m": cfg.step_m, "tilt_deg": args.tilt,
             "veto_semantic": args.veto_semantic.json(), "veto_geometry": args.veto_geometry.json(),
             "veto_class": class_veto_json(class_veto),

@@ -277,9 +277,9 @@ fn veto_class_flag_overrides_the_params_file_only_when_given() {
 }
 
 /// `--working-size` and `--model`: the pipeline runs at the working size with the given
-/// blob (the 32x32 two-head golden UNet here), the summary records both, and a working size
-/// the model does not take, or one that does not divide the render size, is refused with a
-/// message that says so.
+/// blob (the 32x32 two-head golden UNet here), the summary records both; 128 without
+/// `--model` runs the embedded flight-size model; a working size the model does not take,
+/// or one that does not divide the render size, is refused with a message that says so.
 #[test]
 fn working_size_runs_the_given_model_and_mismatches_are_refused() {
     let dir = std::env::temp_dir().join(format!("regolith-sim-ws-{}", std::process::id()));
@@ -297,6 +297,13 @@ fn working_size_runs_the_given_model_and_mismatches_are_refused() {
     assert_eq!(s["config"]["model"], json!(model));
     assert_eq!(s["scenes"], json!(1), "the scene ran");
     assert!(s["frames_processed"].as_u64().unwrap() > 0);
+    // Without --model, 128 runs the embedded flight-size model.
+    let flight = dir.join("flight");
+    sim_scenes(&flight, "1", &["--no-pictures", "--working-size", "128"]);
+    let s = read(&flight.join("summary.json"));
+    assert_eq!(s["config"]["model"], json!("embedded appearance_mt8_128"));
+    assert_eq!(s["config"]["working_size"], json!(128));
+    assert!(s["frames_processed"].as_u64().unwrap() > 0);
     let refused = |extra: &[&str]| -> String {
         let o = sim_command(
             &dir.join("refused"),
@@ -308,9 +315,10 @@ fn working_size_runs_the_given_model_and_mismatches_are_refused() {
         assert!(!o.status.success(), "{extra:?} was accepted");
         String::from_utf8_lossy(&o.stderr).into_owned()
     };
-    let e = refused(&["--render-size", "256", "--working-size", "128"]);
+    // 128 has its embedded flight-size model; 64 has none, so the default is refused.
+    let e = refused(&["--render-size", "256", "--working-size", "64"]);
     assert!(
-        e.contains("256x256x3 input") && e.contains("128x128x3"),
+        e.contains("256x256x3 input") && e.contains("64x64x3"),
         "{e}"
     );
     let e = refused(&["--render-size", "300", "--working-size", "128"]);

@@ -26,5 +26,25 @@ pub const DEFAULT: &[ShippedModel] = &[ShippedModel {
     onnx: include_bytes!("../files/appearance_mt8.onnx"),
 }];
 
+/// The flight-size model: the same network fine-tuned and quantized for a 128x128 working
+/// frame (a quarter of the default's MACs; the RAD750 budget of the README's "Flight CPUs").
+pub const FLIGHT_128: &[ShippedModel] = &[ShippedModel {
+    name: "appearance_mt8_128",
+    heads: "semantic:4,roughness:4",
+    blob: include_bytes!("../files/appearance_mt8_128.rgm"),
+    onnx: include_bytes!("../files/appearance_mt8_128.onnx"),
+}];
+
+/// Every shipped set with its working size (the blobs' square input, pixels).
+pub const BY_WORKING_SIZE: &[(usize, &[ShippedModel])] = &[(256, DEFAULT), (128, FLIGHT_128)];
+
+/// The shipped set for a square working frame of `px` pixels, if there is one.
+pub fn for_working_size(px: usize) -> Option<&'static [ShippedModel]> {
+    BY_WORKING_SIZE
+        .iter()
+        .find(|(n, _)| *n == px)
+        .map(|(_, set)| *set)
+}
+
 /// `files/manifest.json`.
 pub const MANIFEST: &str = include_str!("../files/manifest.json");

@@ -2,7 +2,7 @@
 //! for the core at the working resolution.
 
 use regolith_core::model::ModelView;
-use regolith_models::{DEFAULT, MANIFEST};
+use regolith_models::{for_working_size, BY_WORKING_SIZE, DEFAULT, FLIGHT_128, MANIFEST};
 use sha2::{Digest, Sha256};
 
 fn manifest() -> serde_json::Value {
@@ -19,7 +19,7 @@ fn hex(bytes: &[u8]) -> String {
 #[test]
 fn embedded_files_match_the_manifest_digests() {
     let m = manifest();
-    for s in DEFAULT {
+    for s in BY_WORKING_SIZE.iter().flat_map(|(_, set)| set.iter()) {
         for (ext, bytes) in [("rgm", s.blob), ("onnx", s.onnx)] {
             let f = &m["files"][format!("{}.{ext}", s.name)];
             assert_eq!(
@@ -42,7 +42,7 @@ fn embedded_files_match_the_manifest_digests() {
 fn manifest_names_each_model_with_its_heads() {
     let m = manifest();
     let models = m["models"].as_array().expect("models list");
-    for s in DEFAULT {
+    for s in BY_WORKING_SIZE.iter().flat_map(|(_, set)| set.iter()) {
         let e = models
             .iter()
             .find(|e| e["name"] == s.name)
@@ -52,15 +52,18 @@ fn manifest_names_each_model_with_its_heads() {
 }
 
 #[test]
-fn blobs_validate_and_take_256x256_rgb() {
-    for s in DEFAULT {
+fn blobs_validate_and_take_their_working_size() {
+    for (px, s) in BY_WORKING_SIZE
+        .iter()
+        .flat_map(|(px, set)| set.iter().map(move |s| (*px, s)))
+    {
         let v = ModelView::new_checked(s.blob).unwrap_or_else(|e| panic!("{}: {e}", s.name));
         v.verify_all().expect("CRC and parameters");
         let input = v.tensor(v.input()).expect("input tensor");
         let shape = input.shape();
         assert_eq!(
             (shape.height, shape.width, shape.channels),
-            (256, 256, 3),
+            (px, px, 3),
             "{}",
             s.name
         );
@@ -72,4 +75,19 @@ fn blobs_validate_and_take_256x256_rgb() {
         let out = v.tensor(v.output()).expect("output tensor");
         assert_eq!(out.shape().channels, classes, "{}", s.name);
     }
+}
+
+#[test]
+fn working_sizes_pick_their_sets() {
+    assert_eq!(
+        for_working_size(256).map(|s| s[0].name),
+        Some(DEFAULT[0].name)
+    );
+    assert_eq!(
+        for_working_size(128).map(|s| s[0].name),
+        Some(FLIGHT_128[0].name)
+    );
+    assert!(for_working_size(64).is_none());
+    // The flight set is a different network, not the default's bytes again.
+    assert_ne!(DEFAULT[0].blob, FLIGHT_128[0].blob);
 }
