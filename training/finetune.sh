@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
-# Fine-tuning runs: the shipped float model (runner/models/files/appearance_mt8.onnx, the run
-# mt8_sqrt_e40 of runs.sh) as the start (train_unet.py --init-onnx, init_from_onnx.py), trained
-# further on frames rendered as `regolith sim` renders them (512 -> 256).
+# Fine-tuning runs: the float model of run mt8_sqrt_e40 of runs.sh (the shipped default until
+# 2026-12-21, runner/models/files/appearance_mt8.onnx at git 1feb44d) as the start
+# (train_unet.py --init-onnx, init_from_onnx.py), trained further on frames rendered as
+# `regolith sim` renders them (512 -> 256). ft256_e20 is today's default appearance_mt8,
+# ft128_e30 the flight-size appearance_mt8_128 (runner/models/README.md).
 # Usage: training/finetune.sh DATA_DIR RUNS_DIR [NAME...]   (no NAME: all runs; outputs as runs.sh)
 # DATA_DIR is made by: regolith dataset --seed 1 --size 512 --working 256 --out DATA_DIR
 # (the training seed of the shipped model, rendered at 512 instead of 1024; 670 frames)
@@ -9,8 +11,9 @@ set -euo pipefail
 export OMP_WAIT_POLICY=PASSIVE
 data=${1:?DATA_DIR}; runs=${2:?RUNS_DIR}; shift 2
 here=$(cd "$(dirname "$0")" && pwd)
-init=${INIT_ONNX:-$here/../runner/models/files/appearance_mt8.onnx}
 mkdir -p "$runs"
+init=${INIT_ONNX:-$runs/mt8_sqrt_e40.onnx}
+[ -f "$init" ] || git -C "$here/.." show 1feb44d:runner/models/files/appearance_mt8.onnx > "$init"
 only="$*"
 run() {
     local name=$1; shift
