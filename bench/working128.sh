@@ -6,19 +6,20 @@
 #   bash bench/working128.sh [OUT_DIR]
 #   ONNX128=runs/ft128_e30.onnx bash bench/working128.sh [OUT_DIR]
 #
-# ONNX128: the float model to quantize (default: the shipped runner/models/files/
-# appearance_mt8.onnx, trained at 256, i.e. no retraining; training/finetune.sh's ft128_e30 is
-# that model fine-tuned at 128).
+# ONNX128: the float model to quantize (default: the shipped default runner/models/files/
+# appearance_mt8.onnx, trained at 256, i.e. no retraining; the README's "requantized" row is
+# the previous default, `git show 1feb44d:runner/models/files/appearance_mt8.onnx`; the shipped
+# flight-size model is runner/models/files/appearance_mt8_128.onnx, fine-tuned at 128).
 #
 # OUT_DIR (default: a new /tmp/working128.XXXXXX) gets:
 #   calib128/          35 frames of the training seed (dataset --seed 1, shard 1 of 17) at 128
 #   heldout128/, heldout256/   the held-out set (dataset --seed 90001 --count 120) at both sizes
-#   appearance_mt8_128.rgm     the blob, and its regolith-quant log
+#   blob128.rgm                the blob, and its regolith-quant log
 #   eval128/, eval256/         regolith eval (int8 and float) on the held-out set
 #   flight/                    bench/flight_cpu.sh (PowerPC, geometry / network / frame at 128)
 #   summary.txt                the figures the README quotes
 # About 20 min on 2 shared cores (most of it rendering). The closed loop at 128 is
-# `regolith sim ... --render-size 512 --working-size 128 --model OUT/appearance_mt8_128.rgm`
+# `regolith sim ... --render-size 512 --working-size 128 --model OUT/blob128.rgm`
 # (README, "Flight CPUs").
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -39,14 +40,14 @@ for ws in 128 256; do
     [ -f "$out/heldout$ws/splits.json" ] ||
         "$bin" dataset --seed 90001 --count 120 --working "$ws" --out "$out/heldout$ws" --quiet
 done
-"$quant" --onnx "$onnx128" --calib "$out/calib128/rgb" --out "$out/appearance_mt8_128.rgm" \
+"$quant" --onnx "$onnx128" --calib "$out/calib128/rgb" --out "$out/blob128.rgm" \
     >"$out/quant.log" 2>&1
-"$bin" eval --data "$out/heldout128" --split all --model "$out/appearance_mt8_128.rgm" \
+"$bin" eval --data "$out/heldout128" --split all --model "$out/blob128.rgm" \
     --onnx "$onnx128" --out "$out/eval128" --quiet --force
 "$bin" eval --data "$out/heldout256" --split all --model "$shipped" --onnx "$onnx" \
     --out "$out/eval256" --quiet --force
 FLIGHT_VARIANTS=${FLIGHT_VARIANTS:-ppc} FLIGHT_WORKLOADS="geometry shipped frame" \
-    FLIGHT_BLOB="$out/appearance_mt8_128.rgm" bash bench/flight_cpu.sh "$out/flight"
+    FLIGHT_BLOB="$out/blob128.rgm" bash bench/flight_cpu.sh "$out/flight"
 
 python3 - "$out" "$onnx128" <<'PY' | tee "$out/summary.txt"
 import json, sys
