@@ -2,7 +2,7 @@
 //! perceiving with the core pipeline and the embedded models, and `regolith sim-merge`,
 //! which joins the scene files of shards into one summary.
 
-use crate::paired_frame_run::{embedded_models, models_of};
+use crate::paired_frame_run::models_of;
 use crate::sim_record::{as_bag_error, Recorder, SimRecording};
 use regolith_bag::write::write_bag_atomic;
 use regolith_closed_loop::calibration;
@@ -433,6 +433,9 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
         inflation_cells: 0,
     };
     planner.validate().map_err(|e| format!("planner: {e:?}"))?;
+    // The embedded set for this size; another size keeps the default, which the pipeline
+    // then refuses with both sizes named.
+    let embedded = regolith_models::for_working_size(ws).unwrap_or(regolith_models::DEFAULT);
     let models = match &args.model {
         // Read once and kept for the run (the pipelines borrow it for 'static).
         Some(p) => {
@@ -440,19 +443,13 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
                 .map_err(|e| e.to_string())?;
             Models::Multitask(Box::leak(bytes.into_boxed_slice()))
         }
-        // The embedded set for this size; another size keeps the default, which the
-        // pipeline then refuses with both sizes named.
-        None => match regolith_models::for_working_size(ws) {
-            Some(set) => models_of(set)?,
-            None => embedded_models()?,
-        },
+        None => models_of(embedded)?,
     };
     let model_name = match &args.model {
         Some(p) => p.display().to_string(),
         None => format!(
             "embedded {}",
-            regolith_models::for_working_size(ws)
-                .unwrap_or(regolith_models::DEFAULT)
+            embedded
                 .iter()
                 .map(|m| m.name)
                 .collect::<Vec<_>>()
