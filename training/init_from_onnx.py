@@ -8,7 +8,6 @@ that mean. In eval mode the net then computes exactly the ONNX function; in trai
 batch statistics are close to the calibration ones, so fine-tuning starts near the exported
 net instead of at a random BatchNorm.
 """
-import numpy as np
 import torch
 import torch.nn as nn
 
@@ -92,16 +91,3 @@ def load(net, onnx_path, calib_x):
     net.train(was_training)
     return len(loaded)
 
-
-def max_abs_diff(net, onnx_path, x):
-    """onnxruntime against the net (eval mode) on `x`: the check that loading kept the function."""
-    import onnxruntime as ort
-
-    net.eval()
-    sess = ort.InferenceSession(onnx_path, providers=["CPUExecutionProvider"])
-    with torch.no_grad():
-        ours = net(x).numpy()
-    # The export fixes the batch at 1.
-    theirs = np.concatenate([sess.run(None, {sess.get_inputs()[0].name: x[i:i + 1].numpy()})[0]
-                             for i in range(x.shape[0])])
-    return float(np.abs(ours - theirs).max())

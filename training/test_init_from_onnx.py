@@ -16,7 +16,10 @@ class InitFromOnnx(unittest.TestCase):
     def test_loaded_net_matches_export_and_differs_from_fresh(self):
         import torch
         import init_from_onnx
-        from unet import UNet, export_onnx
+        from unet import UNet, export_onnx, ort_vs_torch
+
+        def max_abs_diff(net, path, x):
+            return max(ort_vs_torch(net, path, x[i:i + 1])[0] for i in range(x.shape[0]))
 
         torch.manual_seed(3)
         heads = (("semantic", 4), ("roughness", 4))
@@ -34,9 +37,9 @@ class InitFromOnnx(unittest.TestCase):
             path = os.path.join(d, "net.onnx")
             export_onnx(src, path, size=32)
             dst = UNet(4, heads=heads)
-            fresh = init_from_onnx.max_abs_diff(dst, path, x)
+            fresh = max_abs_diff(dst, path, x)
             layers = init_from_onnx.load(dst, path, torch.rand(8, 3, 32, 32))
-            diff = init_from_onnx.max_abs_diff(dst, path, x)
+            diff = max_abs_diff(dst, path, x)
         self.assertEqual(layers, 23)
         self.assertLess(diff, 1e-4)
         self.assertGreater(fresh, 1e-2)

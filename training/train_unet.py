@@ -188,7 +188,7 @@ def main():
     if a.init_onnx:
         layers = init_from_onnx.load(net, a.init_onnx, to_input(tr_rgb[:64]))
         probe = va_rgb[:2] if len(va_rgb) else tr_rgb[:2]
-        diff = init_from_onnx.max_abs_diff(net, a.init_onnx, to_input(probe))
+        diff = max(ort_vs_torch(net, a.init_onnx, to_input(probe[i:i + 1]))[0] for i in range(len(probe)))
         init = {"onnx": a.init_onnx, "layers": layers, "ort_vs_loaded_max_abs_diff": diff,
                 "val_at_start": {t: {kk: v[kk] for kk in ("pixel_accuracy", "miou", "iou")}
                                  for t, v in evaluate(net, va_rgb, va_lab, tasks).items()} if len(va_rgb) else {}}

@@ -105,12 +105,18 @@ def main():
         for spec in a.model:
             run, name = spec.split(":")
             log = json.load(open(os.path.join(a.runs, run + ".json")))
-            onnx = os.path.join(FILES, name + ".onnx")
-            shutil.copy(os.path.join(a.runs, run + ".onnx"), onnx)
-            blob = os.path.join(FILES, name + ".rgm")
-            subprocess.run([a.quant, "--onnx", onnx, "--calib", calib, "--eval", ev, "--out", blob], check=True)
+            quantize(a, run, name, ["--calib", calib, "--eval", ev])
             manifest["models"].append(model_entry(name, run, log, os.path.join(FILES, name + ".report.json")))
     write_manifest(manifest)
+
+
+def quantize(a, run, name, frames):
+    """Copies RUNS/run.onnx to files/name.onnx and quantizes it into files/name.rgm (and its
+    report) with regolith-quant; `frames` are its --calib / --eval options."""
+    onnx = os.path.join(FILES, name + ".onnx")
+    shutil.copy(os.path.join(a.runs, run + ".onnx"), onnx)
+    blob = os.path.join(FILES, name + ".rgm")
+    subprocess.run([a.quant, "--onnx", onnx, *frames, "--out", blob], check=True)
 
 
 def model_entry(name, run, log, report_path):
@@ -160,10 +166,7 @@ def append(a):
         if any(m["name"] == name for m in manifest["models"]):
             raise SystemExit(f"{name} is in the manifest already")
         log = json.load(open(os.path.join(a.runs, run + ".json")))
-        onnx = os.path.join(FILES, name + ".onnx")
-        shutil.copy(os.path.join(a.runs, run + ".onnx"), onnx)
-        blob = os.path.join(FILES, name + ".rgm")
-        subprocess.run([a.quant, "--onnx", onnx, "--calib", a.calib_dir, "--out", blob], check=True)
+        quantize(a, run, name, ["--calib", a.calib_dir])
         e = model_entry(name, run, log, os.path.join(FILES, name + ".report.json"))
         e["dataset"] = {"command": a.dataset_command, "data": log.get("data"), "size": log.get("size"),
                         "init": log.get("init")}
