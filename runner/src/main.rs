@@ -256,6 +256,11 @@ struct DatasetArgs {
     /// Side of the footprint of the footprint method on the surface, metres, 0.05..=2.
     #[arg(long, default_value_t = 0.4)]
     roughness_footprint_m: f64,
+    /// Range of the camera's tilt below the horizon, `LO:HI` degrees, drawn uniformly per
+    /// frame (0..=80). The default is the paper's mast views; a steeper range (e.g. `45:65`)
+    /// renders the near-field looks of `regolith sim --near-look`.
+    #[arg(long, default_value = "20:35", value_parser = parse_range_pair)]
+    tilt: [f64; 2],
     /// Do not draw the progress bar.
     #[arg(long)]
     quiet: bool,
@@ -421,6 +426,14 @@ fn fmt_metric(v: &serde_json::Value) -> String {
     v.as_f64().map_or("n/a".into(), |x| format!("{x:.4}"))
 }
 
+/// `LO:HI`, two numbers (their order and range are checked by the options' validation).
+fn parse_range_pair(s: &str) -> Result<[f64; 2], String> {
+    let bad = || format!("{s}: expected LO:HI, two numbers");
+    let (a, b) = s.split_once(':').ok_or_else(bad)?;
+    let num = |t: &str| t.trim().parse::<f64>().map_err(|_| bad());
+    Ok([num(a)?, num(b)?])
+}
+
 /// `regolith dataset`: see `regolith_sim::dataset`.
 fn dataset(args: DatasetArgs) -> Result<(), String> {
     use regolith_sim::dataset::{
@@ -447,6 +460,7 @@ fn dataset(args: DatasetArgs) -> Result<(), String> {
             footprint_m: args.roughness_footprint_m,
             ..RoughnessParams::default()
         },
+        tilt_deg: args.tilt,
         ..DatasetOptions::default()
     };
     opts.validate()?;

@@ -7,7 +7,7 @@ use crate::sim_record::{as_bag_error, Recorder, SimRecording};
 use regolith_bag::write::write_bag_atomic;
 use regolith_closed_loop::calibration;
 use regolith_closed_loop::drive::{
-    drive_observed, oracle, oracle_costs, pose2, LoopConfig, StepRecord, Traverse, Views,
+    drive_observed, oracle, oracle_costs, pose2, Look, LoopConfig, StepRecord, Traverse, Views,
 };
 use regolith_closed_loop::picture::{sequence_picture, traverse_picture};
 use regolith_closed_loop::scenario::draw;
@@ -122,6 +122,13 @@ pub struct SimArgs {
     /// (measured)").
     #[arg(long, default_value_t = 180.0)]
     pub turn_look: f64,
+    /// Near-field look: before a step that would cross ground the map has never seen, pan
+    /// the mast toward the step and tilt it down to this many degrees (30-80) for one more
+    /// frame, through its own pipeline, then replan (`LoopConfig::near_look`). At 60 deg the
+    /// image spans 0.24-2.3 m ahead of a 1.8 m mast. Off by default. Not with --record (the
+    /// recording's camera mounting is static).
+    #[arg(long, value_parser = parse_near_tilt)]
+    pub near_look: Option<f64>,
     /// ROS 2 parameter file for the pipeline (weights, aggregation, tables; runner/ros/params/
     /// regolith_node.yaml shows every key).
     #[arg(long)]
@@ -328,6 +335,13 @@ fn class_share(
     Ok(out)
 }
 
+fn parse_near_tilt(s: &str) -> Result<f64, String> {
+    s.parse::<f64>()
+        .ok()
+        .filter(|t| (30.0..=80.0).contains(t))
+        .ok_or_else(|| format!("{s}: expected a near-look tilt in [30, 80] degrees"))
+}
+
 fn parse_tilt(s: &str) -> Result<f64, String> {
     s.parse::<f64>()
         .ok()
@@ -380,6 +394,17 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
         tilt_deg: args.tilt,
         ..TraverseOptions::default()
     };
+    // The near-field look's camera: the same mast, tilted down.
+    let near_options = TraverseOptions {
+        tilt_deg: args.near_look.unwrap_or(args.tilt),
+        ..options.clone()
+    };
+    if args.record && args.near_look.is_some() {
+        return Err(
+            "--near-look cannot be recorded yet (--record writes one static camera mounting)"
+                .into(),
+        );
+    }
     let mut settings = match &args.params {
         Some(p) => {
             let params = regolith_runner::params_file::load(p)?;
@@ -466,6 +491,7 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
         cfg.budget_factor = args.budget_factor;
         cfg.goal_approach_m = args.goal_approach;
         cfg.turn_look_deg = args.turn_look;
+        cfg.near_look = args.near_look.is_some();
         cfg.grid = settings.grid;
         cfg.planner = PlannerConfig {
             inflation_cells: (args.inflation * 1000.0 / cfg.map.resolution_mm as f64).round()
@@ -497,6 +523,7 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
         // first frame from the camera the simulator rendered.
         let mut run: Option<HybridRun<'static>> = None;
         let mut haz_run: Option<HybridRun<'static>> = None;
+        let mut near_run: Option<HybridRun<'static>> = None;
         let hazcam = (args.hazcam != Hazcam::Off).then(|| HazcamOptions {
             render_size: args.render_size,
             working_size: ws,
@@ -539,65 +566,73 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
         // The traverse, recorded into `rec` when there is one.
         let mut go = |rec: Option<&mut dyn Recorder>| -> Result<Traverse, String> {
             let rec = RefCell::new(rec);
-            let mut perceive = |step: usize, pose: (f64, f64, f64)| -> Result<Views, String> {
-                let t0 = Instant::now();
-                let f = render_pose(&world, step, pose, &options);
-                let h = hazcam
-                    .as_ref()
-                    .map(|h| render_hazcam(&world, step, pose, &options, h));
-                render_ms += t0.elapsed().as_secs_f64() * 1e3;
-                if let Some(r) = rec.borrow_mut().as_mut() {
-                    r.frame(step, &f)?;
-                }
-                // The mast's grid is the primary view (the map's update rule); the hazard
-                // camera's only fills cells the map has never seen (its images are outside the
-                // models' training views). Each camera's layers go to the calibration maps
-                // the same way.
-                let mut views = Views {
-                    primary: Vec::new(),
-                    fill: None,
-                };
-                let cameras = [
-                    (Some(&f), &mut run, true),
-                    (h.as_ref(), &mut haz_run, false),
-                ];
-                for (frame, slot, primary) in cameras {
-                    let Some(frame) = frame else { continue };
-                    let r = see(slot, frame, &settings, models)?;
-                    let mut out = r.grid(layer).to_vec();
-                    for &(l, t) in &vetoes {
-                        apply_veto(&mut out, r.grid(l), t).map_err(|e| format!("veto: {e:?}"))?;
+            let mut perceive =
+                |step: usize, pose: (f64, f64, f64), look: Look| -> Result<Views, String> {
+                    let t0 = Instant::now();
+                    let near = look == Look::Near;
+                    let f = render_pose(
+                        &world,
+                        step,
+                        pose,
+                        if near { &near_options } else { &options },
+                    );
+                    // The hazard camera looks once a step, with the mast's travel frame.
+                    let h = hazcam
+                        .as_ref()
+                        .filter(|_| !near)
+                        .map(|h| render_hazcam(&world, step, pose, &options, h));
+                    render_ms += t0.elapsed().as_secs_f64() * 1e3;
+                    if let Some(r) = rec.borrow_mut().as_mut() {
+                        r.frame(step, &f)?;
                     }
-                    if let (Some(v), true) = (truth_veto, args.mode != Mode::Geometry) {
-                        let share = class_share(r, &grid, v, &frame.frame.semantic)?;
-                        apply_veto(&mut out, &share, v.veto())
-                            .map_err(|e| format!("veto: {e:?}"))?;
-                    }
-                    for (m, &l) in layer_maps.iter_mut().zip(GridLayer::ALL.iter()) {
-                        let folded = if primary {
-                            m.update(&grid, r.grid(l), &pose2(pose))
-                        } else {
-                            m.fill_unknown(&grid, r.grid(l), &pose2(pose))
-                        };
-                        folded.map_err(|e| format!("layer map: {e:?}"))?;
-                    }
-                    if primary {
-                        views.primary = out;
-                        continue;
-                    }
-                    if args.hazcam == Hazcam::Hazards {
-                        // Never make a never-seen cell look cheaper than unknown.
-                        for c in out
-                            .iter_mut()
-                            .filter(|c| c.is_known() && c.0 < planner.unknown_cost.0)
-                        {
-                            *c = Cost::UNKNOWN;
+                    // The mast's grid is the primary view (the map's update rule); the hazard
+                    // camera's only fills cells the map has never seen (its images are outside the
+                    // models' training views). Each camera's layers go to the calibration maps
+                    // the same way.
+                    let mut views = Views {
+                        primary: Vec::new(),
+                        fill: None,
+                    };
+                    let mast = if near { &mut near_run } else { &mut run };
+                    let cameras = [(Some(&f), mast, true), (h.as_ref(), &mut haz_run, false)];
+                    for (frame, slot, primary) in cameras {
+                        let Some(frame) = frame else { continue };
+                        let r = see(slot, frame, &settings, models)?;
+                        let mut out = r.grid(layer).to_vec();
+                        for &(l, t) in &vetoes {
+                            apply_veto(&mut out, r.grid(l), t)
+                                .map_err(|e| format!("veto: {e:?}"))?;
                         }
+                        if let (Some(v), true) = (truth_veto, args.mode != Mode::Geometry) {
+                            let share = class_share(r, &grid, v, &frame.frame.semantic)?;
+                            apply_veto(&mut out, &share, v.veto())
+                                .map_err(|e| format!("veto: {e:?}"))?;
+                        }
+                        for (m, &l) in layer_maps.iter_mut().zip(GridLayer::ALL.iter()) {
+                            let folded = if primary {
+                                m.update(&grid, r.grid(l), &pose2(pose))
+                            } else {
+                                m.fill_unknown(&grid, r.grid(l), &pose2(pose))
+                            };
+                            folded.map_err(|e| format!("layer map: {e:?}"))?;
+                        }
+                        if primary {
+                            views.primary = out;
+                            continue;
+                        }
+                        if args.hazcam == Hazcam::Hazards {
+                            // Never make a never-seen cell look cheaper than unknown.
+                            for c in out
+                                .iter_mut()
+                                .filter(|c| c.is_known() && c.0 < planner.unknown_cost.0)
+                            {
+                                *c = Cost::UNKNOWN;
+                            }
+                        }
+                        views.fill = Some(out);
                     }
-                    views.fill = Some(out);
-                }
-                Ok(views)
-            };
+                    Ok(views)
+                };
             let mut observe = |r: &StepRecord<'_>| -> Result<(), String> {
                 match rec.borrow_mut().as_mut() {
                     Some(w) => w.step(r),
@@ -648,6 +683,7 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
             "cost_weight": args.cost_weight, "lethal": args.lethal, "unknown_cost": args.unknown_cost,
             "inflation_m": args.inflation, "hold_frames": args.hold_frames,
             "goal_approach_m": args.goal_approach, "turn_look_deg": args.turn_look,
+            "near_look_tilt_deg": args.near_look,
             "render_size": args.render_size, "working_size": ws,
             "model": model_name,
             "step_m": cfg.step_m, "tilt_deg": args.tilt,

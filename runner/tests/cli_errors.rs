@@ -218,6 +218,20 @@ fn non_finite_and_out_of_range_reals_are_refused() {
             &["--depth-noise-per-m2", "0..=1"],
         );
     }
+    for bad in ["40:30", "-1:20", "20:81", "nan:30"] {
+        refused(
+            "dataset",
+            &[&format!("--tilt={bad}")],
+            &["--tilt", "0 <= LO <= HI <= 80"],
+        );
+    }
+    for bad in ["20", "a:b", "20:30:40"] {
+        refused(
+            "dataset",
+            &[&format!("--tilt={bad}")],
+            &["--tilt", "expected LO:HI"],
+        );
+    }
     refused(
         "run",
         &["--noise-mm-at-1m=-1"],

@@ -164,6 +164,26 @@ fn vetoes_are_recorded_checked_and_calibration_counts_the_seen_cells() {
     for bad in ["-1", "11", "NaN"] {
         refused("--goal-approach", bad);
     }
+    for bad in ["29", "81", "NaN", "x"] {
+        refused("--near-look", bad);
+    }
+    // A near look turns the camera: a recording's static mounting cannot hold it.
+    let rec = Command::new(env!("CARGO_BIN_EXE_regolith"))
+        .args([
+            "sim",
+            "--scenes",
+            "1",
+            "--quiet",
+            "--near-look",
+            "60",
+            "--record",
+        ])
+        .arg("--out")
+        .arg(dir.join("bad_rec"))
+        .output()
+        .unwrap();
+    assert!(!rec.status.success());
+    assert!(String::from_utf8_lossy(&rec.stderr).contains("--near-look"));
     refused("--hazcam", "maybe");
     for bad in [
         "0.8:0.6:45:90",
@@ -195,6 +215,8 @@ fn vetoes_are_recorded_checked_and_calibration_counts_the_seen_cells() {
             "1.8:0.5:55:45:4",
             "--goal-approach",
             "1.5",
+            "--near-look",
+            "60",
         ],
     );
     let s = read(&out.join("summary.json"));
@@ -222,6 +244,19 @@ fn vetoes_are_recorded_checked_and_calibration_counts_the_seen_cells() {
         (&json!(55.0), &json!(4.0))
     );
     assert_eq!(s["config"]["goal_approach_m"], json!(1.5));
+    assert_eq!(s["config"]["near_look_tilt_deg"], json!(60.0));
+    // The first step of a traverse always looks down: the travel view at 35 deg starts
+    // 1.15 m out, so the first metre is unseen. Each look is one of the frames.
+    let mut looks = 0;
+    for v in s["per_scene"].as_array().unwrap() {
+        let n = v["near_looks"].as_u64().unwrap();
+        if v["frames"].as_u64().unwrap() > 1 {
+            assert!(n >= 1, "scene {} took no near look", v["scene"]);
+        }
+        assert!(n < v["frames"].as_u64().unwrap());
+        looks += n;
+    }
+    assert_eq!(s["near_looks"].as_u64().unwrap(), looks);
     // Every layer's world map saw cells; c_sem, c_rough and c_A are known wherever a pixel
     // lands, c_G only where a normal is known too.
     let cells = |layer: &str| -> u64 {

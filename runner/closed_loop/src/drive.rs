@@ -33,6 +33,21 @@ static OPEN: Mutex<OpenList<OPEN_CAPACITY>> = Mutex::new(OpenList::new());
 /// can turn the plan again, and a quarter turn each way covers the sides.
 pub const MAX_LOOKS: u8 = 3;
 
+/// Path cells nearer the rover than this do not call for a near-field look
+/// ([`LoopConfig::near_look`]), metres: they lie under its body (0.3 m half-width), where no
+/// mast view reaches.
+pub const NEAR_LOOK_MIN_M: f64 = 0.3;
+
+/// Which frame the perception is asked for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Look {
+    /// The mast camera at its travel tilt, facing the rover's heading.
+    Mast,
+    /// The near-field look ([`LoopConfig::near_look`]): the mast panned to the pose's yaw
+    /// and tilted down to see the ground just ahead of the wheels.
+    Near,
+}
+
 /// Parameters of a traverse.
 #[derive(Debug, Clone, Copy)]
 pub struct LoopConfig {
@@ -52,6 +67,13 @@ pub struct LoopConfig {
     /// will drive) instead of driving; at most [`MAX_LOOKS`] such steps in a row (then it
     /// drives: no dithering between two directions). 180 or more: never.
     pub turn_look_deg: f64,
+    /// Near-field look: when the step about to be driven crosses a map cell never seen
+    /// (beyond [`NEAR_LOOK_MIN_M`] of the rover, within the step), the mast pans toward the
+    /// step's end and tilts down for one more frame ([`Look::Near`]), folded into the map
+    /// like any other, and the step replans before it drives. At most one per step. It is
+    /// how a rover with one mast camera sees the ground just ahead of its wheels at the start
+    /// and after a turn, which the travel tilt's image starts beyond.
+    pub near_look: bool,
     /// The robot-centric grid the perception returns.
     pub grid: GridConfig,
     /// World map (its hold rule and lethal threshold).
@@ -80,6 +102,7 @@ impl LoopConfig {
             budget_factor: 3.0,
             goal_approach_m: 2.0,
             turn_look_deg: 180.0,
+            near_look: false,
             grid: GridConfig::DEFAULT,
             map: GlobalMapConfig {
                 cells_x: cells(x0, x1),
@@ -182,6 +205,8 @@ pub struct Traverse {
     pub frames: usize,
     /// Steps that turned in place to look before a turn ([`LoopConfig::turn_look_deg`]).
     pub turns_in_place: usize,
+    /// Near-field looks taken ([`LoopConfig::near_look`]; each is one of the `frames`).
+    pub near_looks: usize,
     /// Every entry into a hazard, in driving order.
     pub entries: Vec<Entry>,
     /// Positions driven through, start first.
@@ -347,6 +372,53 @@ fn approach(
     Ok((vec![here], 0.0))
 }
 
+/// The step's plan: to the goal, or by the goal approach when the goal is mapped blocked
+/// (`stalled` counts the approach's standing steps; reset when the goal is open).
+fn plan_step(
+    cfg: &LoopConfig,
+    costs: &[Cost],
+    at: (f64, f64),
+    goal: (f64, f64),
+    stalled: &mut u8,
+) -> Result<(Vec<u32>, f64), EndReason> {
+    let planned = plan_on(cfg, costs, at, goal);
+    if matches!(planned, Err(EndReason::GoalBlocked)) && cfg.goal_approach_m > 0.0 {
+        return approach(cfg, costs, at, goal, stalled);
+    }
+    *stalled = 0;
+    planned
+}
+
+/// Where a near-field look should face ([`LoopConfig::near_look`]), degrees: toward the end
+/// of the step along `path` when a cell the step crosses, beyond [`NEAR_LOOK_MIN_M`] of the
+/// rover at `at`, was never seen; `None` when the step crosses only seen ground.
+pub fn near_look_heading(
+    cfg: &LoopConfig,
+    costs: &[Cost],
+    path: &[u32],
+    at: (f64, f64),
+) -> Option<f64> {
+    let mut unseen = false;
+    let mut end = None;
+    let mut left = cfg.step_m;
+    let mut from = at;
+    for &c in path.iter().skip(1) {
+        let (cx, cy) = cfg.map.cell_centre(c);
+        let p = (cx as f64 / 1000.0, cy as f64 / 1000.0);
+        let d = (p.0 - from.0).hypot(p.1 - from.1);
+        if d > left + 1e-9 {
+            break;
+        }
+        left -= d;
+        from = p;
+        end = Some(p);
+        let r = (p.0 - at.0).hypot(p.1 - at.1);
+        unseen |= r >= NEAR_LOOK_MIN_M && !costs[c as usize].is_known();
+    }
+    let (ex, ey) = end?;
+    unseen.then(|| (ey - at.1).atan2(ex - at.0).to_degrees())
+}
+
 /// The core's pose of a simulator pose `(x m, y m, yaw deg)`: mm, and the heading as a
 /// binary angle.
 pub fn pose2((x, y, yaw): (f64, f64, f64)) -> Pose2 {
@@ -383,8 +455,9 @@ pub struct StepRecord<'a> {
     pub plan: &'a [u32],
 }
 
-/// Runs one traverse. `perceive(step, (x, y, yaw_deg))` returns the robot-centric grids
-/// ([`Views`]) of the frames seen at that pose. `snapshot_at` lists steps
+/// Runs one traverse. `perceive(step, (x, y, yaw_deg), look)` returns the robot-centric grids
+/// ([`Views`]) of the frames seen at that pose (the yaw is the camera's: the heading for
+/// [`Look::Mast`], the pan for [`Look::Near`]). `snapshot_at` lists steps
 /// whose map and plan are kept. The oracle path is passed in (see [`oracle`]).
 pub fn drive(
     truth: &dyn Truth,
@@ -392,7 +465,7 @@ pub fn drive(
     scenario: &Scenario,
     oracle_path: (Vec<u32>, f64),
     snapshot_at: &[usize],
-    perceive: &mut dyn FnMut(usize, (f64, f64, f64)) -> Result<Views, String>,
+    perceive: &mut dyn FnMut(usize, (f64, f64, f64), Look) -> Result<Views, String>,
 ) -> Result<Traverse, String> {
     let mut ignore = |_: &StepRecord<'_>| Ok(());
     drive_observed(
@@ -406,6 +479,24 @@ pub fn drive(
     )
 }
 
+/// Folds one step's views into the world map seen from `pose`: the primary by the map's
+/// update rule, the secondary into never-seen cells only.
+fn fold(
+    map: &mut GlobalMap<'_>,
+    cfg: &LoopConfig,
+    views: &Views,
+    pose: (f64, f64, f64),
+) -> Result<(), String> {
+    let pose = pose2(pose);
+    map.update(&cfg.grid, &views.primary, &pose)
+        .map_err(|e| format!("map update rejected: {e:?}"))?;
+    if let Some(fill) = &views.fill {
+        map.fill_unknown(&cfg.grid, fill, &pose)
+            .map_err(|e| format!("map fill rejected: {e:?}"))?;
+    }
+    Ok(())
+}
+
 /// [`drive`], calling `observe` once per step (an error from it ends the traverse with it).
 pub fn drive_observed(
     truth: &dyn Truth,
@@ -413,7 +504,7 @@ pub fn drive_observed(
     scenario: &Scenario,
     oracle_path: (Vec<u32>, f64),
     snapshot_at: &[usize],
-    perceive: &mut dyn FnMut(usize, (f64, f64, f64)) -> Result<Views, String>,
+    perceive: &mut dyn FnMut(usize, (f64, f64, f64), Look) -> Result<Views, String>,
     observe: &mut dyn FnMut(&StepRecord<'_>) -> Result<(), String>,
 ) -> Result<Traverse, String> {
     let n = cfg.map.cells();
@@ -433,40 +524,50 @@ pub fn drive_observed(
     let mut end = EndReason::Budget;
     // Steps spent standing at the goal approach's end, re-imaging a goal mapped blocked.
     let mut stalled = 0u8;
-    // Turns in place in a row, and in all.
-    let (mut looks, mut turns) = (0u8, 0usize);
+    // Turns in place in a row, and in all; near-field looks.
+    let (mut looks, mut turns, mut near_looks) = (0u8, 0usize, 0usize);
     for step in 1..=budget {
         if (scenario.goal.0 - x).hypot(scenario.goal.1 - y) <= cfg.goal_tolerance_m {
             end = EndReason::Goal;
             break;
         }
         let t0 = Instant::now();
-        let views = perceive(step, (x, y, yaw))?;
+        let views = perceive(step, (x, y, yaw), Look::Mast)?;
         perception_ms += t0.elapsed().as_secs_f64() * 1e3;
         frames += 1;
-        let pose = pose2((x, y, yaw));
-        map.update(&cfg.grid, &views.primary, &pose)
-            .map_err(|e| format!("map update rejected: {e:?}"))?;
-        if let Some(fill) = &views.fill {
-            map.fill_unknown(&cfg.grid, fill, &pose)
-                .map_err(|e| format!("map fill rejected: {e:?}"))?;
-        }
-        let local = views.primary;
+        let mut seen_pose = (x, y, yaw);
+        fold(&mut map, cfg, &views, seen_pose)?;
+        let mut local = views.primary;
         let t1 = Instant::now();
-        let mut planned = plan_on(cfg, map.costs(), (x, y), scenario.goal);
-        if matches!(planned, Err(EndReason::GoalBlocked)) && cfg.goal_approach_m > 0.0 {
-            planned = approach(cfg, map.costs(), (x, y), scenario.goal, &mut stalled);
-        } else {
-            stalled = 0;
-        }
+        let stalled_before = stalled;
+        let mut planned = plan_step(cfg, map.costs(), (x, y), scenario.goal, &mut stalled);
         planning_ms += t1.elapsed().as_secs_f64() * 1e3;
+        let near = match (&planned, cfg.near_look) {
+            (Ok((p, _)), true) => near_look_heading(cfg, map.costs(), p, (x, y)),
+            _ => None,
+        };
+        if let Some(pan) = near {
+            let t0 = Instant::now();
+            let views = perceive(step, (x, y, pan), Look::Near)?;
+            perception_ms += t0.elapsed().as_secs_f64() * 1e3;
+            frames += 1;
+            near_looks += 1;
+            seen_pose = (x, y, pan);
+            fold(&mut map, cfg, &views, seen_pose)?;
+            local = views.primary;
+            let t1 = Instant::now();
+            // The same step planned again: the approach's standing count is not advanced twice.
+            stalled = stalled_before;
+            planned = plan_step(cfg, map.costs(), (x, y), scenario.goal, &mut stalled);
+            planning_ms += t1.elapsed().as_secs_f64() * 1e3;
+        }
         let plan: &[u32] = match &planned {
             Ok((p, _)) => p,
             Err(_) => &[],
         };
         observe(&StepRecord {
             step,
-            pose: (x, y, yaw),
+            pose: seen_pose,
             local: &local,
             map: map.costs(),
             plan,
@@ -562,6 +663,7 @@ pub fn drive_observed(
         end,
         frames,
         turns_in_place: turns,
+        near_looks,
         entries,
         driven,
         driven_m,

@@ -53,6 +53,7 @@ pub fn scene_json(
         "success": reached && total == 0,
         "frames": t.frames,
         "turns_in_place": t.turns_in_place,
+        "near_looks": t.near_looks,
         "hazard_entries_total": total,
         "hazard_entries": by_type,
         "entries": entries,
@@ -161,6 +162,7 @@ pub fn summary(mode: &str, seed: u64, scenes: &[Value]) -> Value {
             "per_scene": s.iter().map(|v| v["path_length_ratio_to_oracle"].clone()).collect::<Vec<_>>(),
         },
         "frames_processed": frames,
+        "near_looks": sum_u(&|v| v["near_looks"].as_u64().unwrap_or(0)),
         "time_per_frame_ms": { "render": per_frame("render"), "perception": per_frame("perception"), "planning": per_frame("planning") },
         "calibration": crate::calibration::describe(&calibration),
         // Without the histograms: the summary's calibration holds their sum.

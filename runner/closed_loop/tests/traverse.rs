@@ -3,7 +3,7 @@
 //! wall, and its summary does not depend on how the scenes were split.
 
 use regolith_closed_loop::drive::{
-    drive, oracle, oracle_costs, EndReason, LoopConfig, Views, MAX_LOOKS,
+    drive, oracle, oracle_costs, EndReason, Look, LoopConfig, Views, MAX_LOOKS,
 };
 use regolith_closed_loop::scenario::{draw, Scenario};
 use regolith_closed_loop::summary::{scene_json, summary};
@@ -110,7 +110,7 @@ fn perceive(truth: &Field, cfg: &LoopConfig, pose: (f64, f64, f64)) -> Vec<Cost>
 fn run(truth: &Field, s: &Scenario) -> regolith_closed_loop::drive::Traverse {
     let cfg = LoopConfig::for_bounds(truth.bounds());
     let o = oracle(&oracle_costs(truth, &cfg), &cfg, s).unwrap_or((Vec::new(), 0.0));
-    let mut p = |_: usize, pose| Ok(perceive(truth, &cfg, pose).into());
+    let mut p = |_: usize, pose, _| Ok(perceive(truth, &cfg, pose).into());
     drive(truth, &cfg, s, o, &[5], &mut p).unwrap()
 }
 
@@ -192,7 +192,7 @@ fn the_summary_is_the_same_for_any_split_of_the_scenes() {
         .map(|i| {
             let s = draw(&truth, i, 0, 5.0, 9.0).unwrap();
             let o = oracle(&costs, &cfg, &s).unwrap();
-            let mut p = |_: usize, pose| Ok(perceive(&truth, &cfg, pose).into());
+            let mut p = |_: usize, pose, _| Ok(perceive(&truth, &cfg, pose).into());
             let t = drive(&truth, &cfg, &s, o, &[], &mut p).unwrap();
             scene_json(i as usize, i, "hybrid", &s, &t, 0.0)
         })
@@ -220,7 +220,7 @@ fn a_blind_rover_enters_the_wall_and_the_log_says_the_map_never_saw_it() {
     let truth = Field::wall((99.0, 99.0));
     let cfg = LoopConfig::for_bounds(truth.bounds());
     // Sees nothing: every cell stays unknown, which the planner may cross at its cost.
-    let mut blind = |_: usize, _| Ok(vec![Cost::UNKNOWN; cfg.grid.cells()].into());
+    let mut blind = |_: usize, _, _| Ok(vec![Cost::UNKNOWN; cfg.grid.cells()].into());
     let t = drive(&truth, &cfg, &ACROSS, (Vec::new(), 0.0), &[], &mut blind).unwrap();
     assert_eq!(t.end, EndReason::Goal);
     // Straight through the 0.4 m wall: one rock entry, on the wall, logged as unseen.
@@ -250,7 +250,7 @@ fn a_goal_mapped_blocked_by_mistake_is_approached_and_reached() {
     let cfg = LoopConfig::for_bounds(truth.bounds());
     let o = oracle(&oracle_costs(&truth, &cfg), &cfg, &ACROSS).unwrap();
     let far = |p: (f64, f64, f64)| (p.0 - ACROSS.goal.0).hypot(p.1 - ACROSS.goal.1) > 5.0;
-    let mut seen = |_: usize, p: (f64, f64, f64)| {
+    let mut seen = |_: usize, p: (f64, f64, f64), _| {
         Ok(perceive(if far(p) { &phantom } else { &truth }, &cfg, p).into())
     };
     let no_approach = LoopConfig {
@@ -262,7 +262,7 @@ fn a_goal_mapped_blocked_by_mistake_is_approached_and_reached() {
     // It stopped at the first frame that saw the phantom (the sensor reaches 8 m).
     let last = *stop.driven.last().unwrap();
     assert!((last.0 - ACROSS.goal.0).hypot(last.1 - ACROSS.goal.1) > 5.0);
-    let mut seen = |_: usize, p: (f64, f64, f64)| {
+    let mut seen = |_: usize, p: (f64, f64, f64), _| {
         Ok(perceive(if far(p) { &phantom } else { &truth }, &cfg, p).into())
     };
     let t = drive(&truth, &cfg, &ACROSS, o, &[], &mut seen).unwrap();
@@ -277,7 +277,7 @@ fn a_goal_mapped_blocked_by_mistake_is_approached_and_reached() {
 fn a_goal_inside_a_rock_is_approached_and_given_up_without_an_entry() {
     let truth = Field::disc(ACROSS.goal, 0.6);
     let cfg = LoopConfig::for_bounds(truth.bounds());
-    let mut p = |_: usize, pose| Ok(perceive(&truth, &cfg, pose).into());
+    let mut p = |_: usize, pose, _| Ok(perceive(&truth, &cfg, pose).into());
     let t = drive(&truth, &cfg, &ACROSS, (Vec::new(), 0.0), &[], &mut p).unwrap();
     assert_eq!(t.end, EndReason::GoalBlocked);
     assert!(t.entries.is_empty(), "{:?}", t.entries);
@@ -308,7 +308,7 @@ fn a_secondary_view_fills_the_blind_map_and_keeps_the_rover_out_of_the_wall() {
             (0.5..=2.0).contains(&lx.hypot(ly))
         })
     };
-    let mut p = |_: usize, pose| {
+    let mut p = |_: usize, pose, _| {
         Ok(Views {
             primary: vec![Cost::UNKNOWN; g.cells()],
             fill: Some(near(pose)),
@@ -336,7 +336,7 @@ fn a_rover_facing_away_from_the_goal_looks_before_it_turns() {
         ..LoopConfig::for_bounds(truth.bounds())
     };
     let mut poses = Vec::new();
-    let mut p = |_: usize, pose: (f64, f64, f64)| {
+    let mut p = |_: usize, pose: (f64, f64, f64), _| {
         poses.push(pose);
         Ok(perceive(&truth, &cfg, pose).into())
     };
@@ -357,8 +357,67 @@ fn a_rover_facing_away_from_the_goal_looks_before_it_turns() {
         assert!(w.iter().any(|&q| q != w[0]), "{w:?}");
     }
     let off = LoopConfig::for_bounds(truth.bounds());
-    let mut p = |_: usize, pose| Ok(perceive(&truth, &off, pose).into());
+    let mut p = |_: usize, pose, _| Ok(perceive(&truth, &off, pose).into());
     let blind = drive(&truth, &off, &away, (Vec::new(), 0.0), &[], &mut p).unwrap();
     assert_eq!(blind.turns_in_place, 0);
     assert_ne!(blind.driven[1], blind.driven[0]);
+}
+
+/// A perfect mast looking down: cells 0.25-2.3 m ahead within +-22.5 deg.
+fn perceive_near(truth: &Field, cfg: &LoopConfig, pose: (f64, f64, f64)) -> Vec<Cost> {
+    sense(truth, cfg, pose, &|lx, ly| {
+        (0.25..=2.3).contains(&lx) && ly.abs() <= (lx + 0.5) * 22.5f64.to_radians().tan()
+    })
+}
+
+/// A rock 0.5-0.9 m ahead of the start, inside the travel view's blind zone (it starts 1 m
+/// out): without the near-field look the rover drives into it, logged as never seen; with it
+/// the first step looks down, maps the rock and drives round it. Looks come only where the
+/// step crosses unseen ground: after the start, driving straight, the travel frames have
+/// seen every step before it is driven.
+#[test]
+fn the_near_look_sees_a_rock_under_the_travel_view_and_the_rover_avoids_it() {
+    let truth = Field::disc((-5.3, 0.0), 0.2);
+    let base = LoopConfig::for_bounds(truth.bounds());
+    let mut p = |_: usize, pose, look| {
+        assert_eq!(look, Look::Mast, "near look while off");
+        Ok(perceive(&truth, &base, pose).into())
+    };
+    let blind = drive(&truth, &base, &ACROSS, (Vec::new(), 0.0), &[], &mut p).unwrap();
+    assert_eq!(blind.hazard_entries(), [1, 0, 0]);
+    assert_eq!(blind.entries[0].map_cost, Some(Cost::UNKNOWN));
+    assert_eq!(blind.near_looks, 0);
+
+    let cfg = LoopConfig {
+        near_look: true,
+        ..base
+    };
+    let mut looks = Vec::new();
+    let mut p = |step: usize, pose: (f64, f64, f64), look| {
+        looks.push((step, look, pose));
+        Ok(match look {
+            Look::Mast => perceive(&truth, &cfg, pose),
+            Look::Near => perceive_near(&truth, &cfg, pose),
+        }
+        .into())
+    };
+    let t = drive(&truth, &cfg, &ACROSS, (Vec::new(), 0.0), &[], &mut p).unwrap();
+    assert_eq!(t.end, EndReason::Goal);
+    assert!(t.entries.is_empty(), "{:?}", t.entries);
+    assert!(t.near_looks >= 1);
+    assert_eq!(
+        t.frames,
+        t.near_looks + looks.iter().filter(|l| l.1 == Look::Mast).count()
+    );
+    // The first step looked down, from where it stood, toward its step.
+    let first = looks.iter().find(|l| l.1 == Look::Near).unwrap();
+    assert_eq!(first.0, 1);
+    assert_eq!((first.2 .0, first.2 .1), (ACROSS.start.0, ACROSS.start.1));
+    assert!(first.2 .2.abs() < 60.0, "panned to {}", first.2 .2);
+    // Open ground beyond the start is seen before it is driven: few looks after step 2.
+    let late = looks
+        .iter()
+        .filter(|l| l.1 == Look::Near && l.0 > 2)
+        .count();
+    assert!(late <= 2, "{late} near looks after step 2: {looks:?}");
 }

@@ -150,6 +150,10 @@ pub const FOOTPRINT_RANGE_M: [f64; 2] = [0.05, 2.0];
 /// Largest depth noise: 1 m of standard deviation at 1 m already hides every surface.
 pub const MAX_DEPTH_NOISE_PER_M2: f64 = 1.0;
 
+/// Allowed camera tilts below the horizon, degrees: from level to looking down steeply
+/// enough to see the ground beside the wheels (a mast camera's near-field look).
+pub const TILT_RANGE_DEG: [f64; 2] = [0.0, 80.0];
+
 /// Options of a dataset run. [`DatasetOptions::default`] is the paper's set.
 #[derive(Clone, Debug)]
 pub struct DatasetOptions {
@@ -278,6 +282,13 @@ impl DatasetOptions {
         }
         if !(self.hfov_deg > 1.0 && self.hfov_deg < 170.0) {
             return Err("hfov must be between 1 and 170 deg".into());
+        }
+        let [lo, hi] = self.tilt_deg;
+        let [tmin, tmax] = TILT_RANGE_DEG;
+        if !(lo.is_finite() && hi.is_finite() && tmin <= lo && lo <= hi && hi <= tmax) {
+            return Err(format!(
+                "--tilt {lo:?}:{hi:?}: allowed {tmin} <= LO <= HI <= {tmax} degrees below the horizon"
+            ));
         }
         Ok(())
     }
