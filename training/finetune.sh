@@ -7,6 +7,8 @@
 # Usage: training/finetune.sh DATA_DIR RUNS_DIR [NAME...]   (no NAME: all runs; outputs as runs.sh)
 # DATA_DIR is made by: regolith dataset --seed 1 --size 512 --working 256 --out DATA_DIR
 # (the training seed of the shipped model, rendered at 512 instead of 1024; 670 frames)
+# Run ft256_near also needs NEAR_DATA, the near-field looks of `regolith sim --near-look`:
+# regolith dataset --seed 1 --count 400 --size 512 --working 256 --tilt 45:65 --out NEAR_DATA
 set -euo pipefail
 export OMP_WAIT_POLICY=PASSIVE
 data=${1:?DATA_DIR}; runs=${2:?RUNS_DIR}; shift 2
@@ -29,3 +31,12 @@ run() {
 run ft128_e30 --size 128 --epochs 30 --lr 1e-3
 # The shipped size, 20 more epochs at a third of the first run's peak learning rate.
 run ft256_e20 --size 256 --epochs 20 --lr 1e-3
+# The near-field look (regolith sim --near-look 60): ft256_e20 (the default appearance_mt8 of
+# git f35e521) trained 12 more epochs on its own frames plus 400 mast views tilted 45-65 deg
+# down, cosine from 5e-4, so the mast's travel views are kept while the steep ones are learnt.
+if [ -z "$only" ] || [[ " $only " == *" ft256_near "* ]]; then
+    near_init=$runs/ft256_e20_shipped.onnx
+    [ -f "$near_init" ] || git -C "$here/.." show f35e521:runner/models/files/appearance_mt8.onnx > "$near_init"
+    init=$near_init
+    run ft256_near --size 256 --epochs 12 --lr 5e-4 --data "${NEAR_DATA:?NEAR_DATA for ft256_near}"
+fi

@@ -10,6 +10,11 @@ the quantizer's agreement, and the SHA-256 and size of every file.
   python3 runner/models/ship.py --runs /work/runs --data /work/data/sim670 \
       --model mt8_improved:appearance_mt8 --quant target/release/regolith-quant
 
+A model trained on several datasets (train_unet.py --data A --data B) takes one `--data` per
+dataset and one count per dataset in `--calib-frames` / `--eval-frames` (comma lists, e.g.
+`24,8`): each dataset's frames are spread over its own split, and named with a letter per
+dataset (`a0042.png`, `b0042.png`) in the quantizer's folders.
+
 With `--append`, the models named are added to the existing manifest (the others and their
 files are kept), each entry with its own `dataset` and `calibration` record: `--calib-dir`
 names a folder of calibration frames at the model's input size (used as given, no val
@@ -43,21 +48,22 @@ def spread(ids, n):
     return [ids[(2 * k + 1) * len(ids) // (2 * n)] for k in range(n)]
 
 
-def copy_frames(data, ids, dst):
-    os.makedirs(dst)
+def copy_frames(data, ids, dst, prefix=""):
+    os.makedirs(dst, exist_ok=True)
     for i in ids:
-        shutil.copy(os.path.join(data, "rgb", f"{i:04d}.png"), os.path.join(dst, f"{i:04d}.png"))
+        shutil.copy(os.path.join(data, "rgb", f"{i:04d}.png"), os.path.join(dst, f"{prefix}{i:04d}.png"))
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--runs")
-    ap.add_argument("--data")
+    ap.add_argument("--data", action="append", default=[],
+                    help="dataset folder; repeat for a model trained on several")
     ap.add_argument("--model", action="append", default=[], metavar="RUN:NAME",
                     help="none: keep the files and manifest, only merge --extra into it")
     ap.add_argument("--quant", help="the regolith-quant binary")
-    ap.add_argument("--calib-frames", type=int, default=32)
-    ap.add_argument("--eval-frames", type=int, default=16)
+    ap.add_argument("--calib-frames", default="32", help="per --data, comma-separated")
+    ap.add_argument("--eval-frames", default="16", help="per --data, comma-separated")
     ap.add_argument("--dataset-command", default="regolith dataset --seed 1 --out DATA  (670 frames, 1024 -> 256)")
     ap.add_argument("--append", action="store_true",
                     help="add the --model entries to the existing manifest instead of rewriting it")
@@ -83,25 +89,37 @@ def main():
         return
     if not (a.runs and a.data and a.quant):
         ap.error("--model needs --runs, --data and --quant")
-    splits = json.load(open(os.path.join(a.data, "splits.json")))
-    dataset = json.load(open(os.path.join(a.data, "dataset.json")))
-    calib_ids = spread(splits["train"], a.calib_frames)
-    eval_ids = spread(splits["val"], a.eval_frames)
-    os.makedirs(FILES, exist_ok=True)
-    manifest = {
-        "about": "The shipped appearance models of regolith-models (embedded in the runner). Regenerate: "
-                 "runner/models/README.md.",
-        "dataset": {"command": a.dataset_command, "options": dataset,
-                    "splits": {k: len(splits[k]) for k in ("train", "val", "test")}},
-        "calibration": {"split": "train", "frame_ids": calib_ids, "eval_split": "val", "eval_frame_ids": eval_ids},
-        "models": [],
-        "files": {},
-    }
+    counts = [[int(n) for n in c.split(",")] for c in (a.calib_frames, a.eval_frames)]
+    if any(len(c) != len(a.data) for c in counts):
+        ap.error("--calib-frames and --eval-frames need one count per --data")
+    datasets, calibrations = [], []
     with tempfile.TemporaryDirectory() as tmp:
         calib = os.path.join(tmp, "calib")
         ev = os.path.join(tmp, "eval")
-        copy_frames(a.data, calib_ids, calib)
-        copy_frames(a.data, eval_ids, ev)
+        for k, data in enumerate(a.data):
+            splits = json.load(open(os.path.join(data, "splits.json")))
+            dataset = json.load(open(os.path.join(data, "dataset.json")))
+            calib_ids = spread(splits["train"], counts[0][k])
+            eval_ids = spread(splits["val"], counts[1][k])
+            # One dataset: the frames keep their names (the blobs shipped before this option).
+            prefix = "abcdefghijklmnopqrstuvwxyz"[k] if len(a.data) > 1 else ""
+            copy_frames(data, calib_ids, calib, prefix)
+            copy_frames(data, eval_ids, ev, prefix)
+            datasets.append({"options": dataset, "splits": {s: len(splits[s]) for s in ("train", "val", "test")}})
+            calibrations.append({"split": "train", "frame_ids": calib_ids, "eval_split": "val",
+                                 "eval_frame_ids": eval_ids, "prefix": prefix})
+        one = len(a.data) == 1
+        manifest = {
+            "about": "The shipped appearance models of regolith-models (embedded in the runner). Regenerate: "
+                     "runner/models/README.md.",
+            "dataset": dict(command=a.dataset_command, **datasets[0]) if one
+            else {"command": a.dataset_command, "datasets": datasets},
+            "calibration": {k: v for k, v in calibrations[0].items() if k != "prefix"} if one
+            else {"datasets": calibrations},
+            "models": [],
+            "files": {},
+        }
+        os.makedirs(FILES, exist_ok=True)
         for spec in a.model:
             run, name = spec.split(":")
             log = json.load(open(os.path.join(a.runs, run + ".json")))
