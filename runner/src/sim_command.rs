@@ -124,11 +124,12 @@ pub struct SimArgs {
     pub turn_look: f64,
     /// Near-field look: before a step that would cross ground the map has never seen, pan
     /// the mast toward the step and tilt it down to this many degrees (30-80) for one more
-    /// frame, through its own pipeline, then replan (`LoopConfig::near_look`). At 60 deg the
-    /// image spans 0.24-2.3 m ahead of a 1.8 m mast. Off by default. Not with --record (the
-    /// recording's camera mounting is static).
-    #[arg(long, value_parser = parse_near_tilt)]
-    pub near_look: Option<f64>,
+    /// frame, through its own pipeline, then replan (`LoopConfig::near_look`); `off`: never.
+    /// At 60 deg (the default, chosen by the 50-scene measurement, README "Closed loop
+    /// (measured)") the image spans 0.24-2.3 m ahead of a 1.8 m mast. --record needs `off`
+    /// (the recording's camera mounting is static).
+    #[arg(long, default_value = "60", value_parser = parse_near_tilt)]
+    pub near_look: NearLook,
     /// ROS 2 parameter file for the pipeline (weights, aggregation, tables; runner/ros/params/
     /// regolith_node.yaml shows every key).
     #[arg(long)]
@@ -335,11 +336,19 @@ fn class_share(
     Ok(out)
 }
 
-fn parse_near_tilt(s: &str) -> Result<f64, String> {
+/// The near-field look's tilt, degrees, or none (`off`).
+#[derive(Clone, Copy, Debug)]
+pub struct NearLook(Option<f64>);
+
+fn parse_near_tilt(s: &str) -> Result<NearLook, String> {
+    if s == "off" {
+        return Ok(NearLook(None));
+    }
     s.parse::<f64>()
         .ok()
         .filter(|t| (30.0..=80.0).contains(t))
-        .ok_or_else(|| format!("{s}: expected a near-look tilt in [30, 80] degrees"))
+        .map(|t| NearLook(Some(t)))
+        .ok_or_else(|| format!("{s}: expected off or a near-look tilt in [30, 80] degrees"))
 }
 
 fn parse_tilt(s: &str) -> Result<f64, String> {
@@ -396,12 +405,13 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
     };
     // The near-field look's camera: the same mast, tilted down.
     let near_options = TraverseOptions {
-        tilt_deg: args.near_look.unwrap_or(args.tilt),
+        tilt_deg: args.near_look.0.unwrap_or(args.tilt),
         ..options.clone()
     };
-    if args.record && args.near_look.is_some() {
+    if args.record && args.near_look.0.is_some() {
         return Err(
-            "--near-look cannot be recorded yet (--record writes one static camera mounting)"
+            "--record cannot hold the --near-look frames yet (it writes one static \
+                    camera mounting): add --near-look off"
                 .into(),
         );
     }
@@ -491,7 +501,7 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
         cfg.budget_factor = args.budget_factor;
         cfg.goal_approach_m = args.goal_approach;
         cfg.turn_look_deg = args.turn_look;
-        cfg.near_look = args.near_look.is_some();
+        cfg.near_look = args.near_look.0.is_some();
         cfg.grid = settings.grid;
         cfg.planner = PlannerConfig {
             inflation_cells: (args.inflation * 1000.0 / cfg.map.resolution_mm as f64).round()
@@ -683,7 +693,7 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
             "cost_weight": args.cost_weight, "lethal": args.lethal, "unknown_cost": args.unknown_cost,
             "inflation_m": args.inflation, "hold_frames": args.hold_frames,
             "goal_approach_m": args.goal_approach, "turn_look_deg": args.turn_look,
-            "near_look_tilt_deg": args.near_look,
+            "near_look_tilt_deg": args.near_look.0,
             "render_size": args.render_size, "working_size": ws,
             "model": model_name,
             "step_m": cfg.step_m, "tilt_deg": args.tilt,

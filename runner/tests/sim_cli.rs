@@ -164,26 +164,19 @@ fn vetoes_are_recorded_checked_and_calibration_counts_the_seen_cells() {
     for bad in ["-1", "11", "NaN"] {
         refused("--goal-approach", bad);
     }
-    for bad in ["29", "81", "NaN", "x"] {
+    for bad in ["29", "81", "NaN", "x", "on"] {
         refused("--near-look", bad);
     }
-    // A near look turns the camera: a recording's static mounting cannot hold it.
+    // A near look (on by default) turns the camera: a recording's static mounting cannot
+    // hold it, and the refusal says how to record.
     let rec = Command::new(env!("CARGO_BIN_EXE_regolith"))
-        .args([
-            "sim",
-            "--scenes",
-            "1",
-            "--quiet",
-            "--near-look",
-            "60",
-            "--record",
-        ])
+        .args(["sim", "--scenes", "1", "--quiet", "--record"])
         .arg("--out")
         .arg(dir.join("bad_rec"))
         .output()
         .unwrap();
     assert!(!rec.status.success());
-    assert!(String::from_utf8_lossy(&rec.stderr).contains("--near-look"));
+    assert!(String::from_utf8_lossy(&rec.stderr).contains("--near-look off"));
     refused("--hazcam", "maybe");
     for bad in [
         "0.8:0.6:45:90",

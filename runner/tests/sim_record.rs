@@ -42,6 +42,9 @@ fn a_recorded_traverse_replays_to_the_grids_the_rover_planned_with() {
             "--quiet",
             "--no-pictures",
             "--record",
+            // A recording holds the mast's travel frames only.
+            "--near-look",
+            "off",
             // The default class veto is the pipeline's own (PipelineSettings::DEFAULT, as
             // `regolith bag` uses): the grid folded in is the pipeline's hybrid grid, which is
             // what `regolith bag` writes and folds.

@@ -72,7 +72,9 @@ pub struct LoopConfig {
     /// step's end and tilts down for one more frame ([`Look::Near`]), folded into the map
     /// like any other, and the step replans before it drives. At most one per step. It is
     /// how a rover with one mast camera sees the ground just ahead of its wheels at the start
-    /// and after a turn, which the travel tilt's image starts beyond.
+    /// and after a turn, which the travel tilt's image starts beyond. Off in
+    /// [`LoopConfig::for_bounds`] (a perception without a near view ignores it); `regolith sim`
+    /// turns it on by default (`--near-look 60`, the measured default).
     pub near_look: bool,
     /// The robot-centric grid the perception returns.
     pub grid: GridConfig,
