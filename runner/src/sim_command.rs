@@ -151,7 +151,11 @@ pub struct SimArgs {
     pub hold_frames: u8,
     /// Veto from c_sem (hybrid and appearance modes), `T` or `T:F`: cells whose Table 1 cost
     /// reaches T cost at least F (default 1.0: forbidden) whatever the fused cost; `off`.
-    #[arg(long, default_value = "off", value_parser = parse_veto)]
+    /// Default 0.9: c_sem is 1.0 where the head says big rock (Table 1's reduction is 0), so
+    /// this keeps a rock lethal where the weighted sum with c_G would price it under the
+    /// lethal threshold; chosen by the closed-loop measurement (README "Closed loop
+    /// (measured)").
+    #[arg(long, default_value = "0.9", value_parser = parse_veto)]
     pub veto_semantic: VetoArg,
     /// Veto from c_G (hybrid and geometry modes), `T` or `T:F`: cells whose Equation 1 cost
     /// reaches T cost at least F (default 1.0: forbidden) whatever the fused cost; `off`.

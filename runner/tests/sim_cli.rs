@@ -301,6 +301,18 @@ fn veto_class_flag_overrides_the_params_file_only_when_given() {
         (&default["class"], &default["share"]),
         (&json!("sand"), &json!(0.5))
     );
+    // The measured semantic veto is on by default (0.9 as Q15: 29491 / 32768), and `off`
+    // turns it off.
+    let sem = |name: &str| -> Value {
+        read(&dir.join(name).join("summary.json"))["config"]["veto_semantic"].clone()
+    };
+    let d = sem("default");
+    assert_eq!(
+        (&d["threshold"], &d["floor"]),
+        (&json!(29491.0 / 32768.0), &json!(1.0))
+    );
+    let _ = recorded("sem_off", &["--veto-semantic", "off"]);
+    assert_eq!(sem("sem_off"), Value::Null);
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -45,6 +45,9 @@ fn a_recorded_traverse_replays_to_the_grids_the_rover_planned_with() {
             // A recording holds the mast's travel frames only.
             "--near-look",
             "off",
+            // The sim's semantic veto is a planner-side rule `regolith bag` does not apply.
+            "--veto-semantic",
+            "off",
             // The default class veto is the pipeline's own (PipelineSettings::DEFAULT, as
             // `regolith bag` uses): the grid folded in is the pipeline's hybrid grid, which is
             // what `regolith bag` writes and folds.
