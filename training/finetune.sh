@@ -17,9 +17,11 @@ mkdir -p "$runs"
 init=${INIT_ONNX:-$runs/mt8_sqrt_e40.onnx}
 [ -f "$init" ] || git -C "$here/.." show 1feb44d:runner/models/files/appearance_mt8.onnx > "$init"
 only="$*"
+# Whether run NAME was asked for (no NAME on the command line: every run).
+selected() { [ -z "$only" ] || [[ " $only " == *" $1 "* ]]; }
 run() {
     local name=$1; shift
-    if [ -n "$only" ] && [[ " $only " != *" $name "* ]]; then return; fi
+    selected "$name" || return 0
     echo "$(date -u +%H:%M:%S) $name" >&2
     python3 "$here/train_unet.py" --data "$data" --seed 7 --threads 2 --task multitask --features 8 \
         --recipe improved --class-weights sqrt --init-onnx "$init" "$@" \
@@ -34,7 +36,7 @@ run ft256_e20 --size 256 --epochs 20 --lr 1e-3
 # The near-field look (regolith sim --near-look 60): ft256_e20 (the default appearance_mt8 of
 # git f35e521) trained 12 more epochs on its own frames plus 400 mast views tilted 45-65 deg
 # down, cosine from 5e-4, so the mast's travel views are kept while the steep ones are learnt.
-if [ -z "$only" ] || [[ " $only " == *" ft256_near "* ]]; then
+if selected ft256_near; then
     near_init=$runs/ft256_e20_shipped.onnx
     [ -f "$near_init" ] || git -C "$here/.." show f35e521:runner/models/files/appearance_mt8.onnx > "$near_init"
     init=$near_init

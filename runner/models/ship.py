@@ -102,7 +102,7 @@ def main():
             calib_ids = spread(splits["train"], counts[0][k])
             eval_ids = spread(splits["val"], counts[1][k])
             # One dataset: the frames keep their names (the blobs shipped before this option).
-            prefix = "abcdefghijklmnopqrstuvwxyz"[k] if len(a.data) > 1 else ""
+            prefix = chr(ord("a") + k) if len(a.data) > 1 else ""
             copy_frames(data, calib_ids, calib, prefix)
             copy_frames(data, eval_ids, ev, prefix)
             datasets.append({"options": dataset, "splits": {s: len(splits[s]) for s in ("train", "val", "test")}})
