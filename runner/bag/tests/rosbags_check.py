@@ -256,7 +256,7 @@ def part_c(regolith, work):
     out = work / 'sim_run'
     subprocess.run([regolith, 'sim', '--scenes', '1', '--seed', '11', '--render-size', '256',
                     '--min-distance', '5', '--max-distance', '7', '--quiet', '--no-pictures',
-                    '--record', '--out', str(out)], check=True)
+                    '--near-look', 'off', '--record', '--out', str(out)], check=True)
     frames = json.load(open(out / 'scenes' / 'scene_00000.json'))['frames']
     msgs = read_all(out / 'bags' / 'scene_00000.mcap')
     expect = dict(SIM_CAMERA_TOPICS)
