@@ -20,7 +20,8 @@ use regolith_core::nn::conv_tiled::{
 use regolith_core::nn::panel::{pack_conv_weights, packed_len};
 use regolith_core::nn::pool::max_pool_2x2;
 use regolith_core::nn::upconv::{
-    transpose_conv_2x2, transpose_conv_2x2_macs, transpose_conv_2x2_portable, TransposeConv2x2,
+    transpose_conv_2x2, transpose_conv_2x2_gather, transpose_conv_2x2_lanes,
+    transpose_conv_2x2_macs, transpose_conv_2x2_portable, TransposeConv2x2,
 };
 use regolith_core::nn::{ChannelRequant, I32s, Layout, Shape, TensorMut, TensorRef};
 use regolith_verify::nn_reference::{
@@ -501,9 +502,11 @@ fn run_upconv(c: ConvCase) -> TestCaseResult {
     let out_stride = c.out_c + c.out_win.0;
     type Path =
         fn(&TransposeConv2x2<'_>, TensorRef<'_>, TensorMut<'_>) -> Result<(), regolith_core::Error>;
-    let paths: [(&str, Path); 2] = [
+    let paths: [(&str, Path); 4] = [
         ("transpose_conv_2x2", transpose_conv_2x2),
         ("transpose_conv_2x2_portable", transpose_conv_2x2_portable),
+        ("transpose_conv_2x2_lanes", transpose_conv_2x2_lanes),
+        ("transpose_conv_2x2_gather", transpose_conv_2x2_gather),
     ];
     for (name, path) in paths {
         let mut out_buf: Vec<i8> = (0..4 * h * w * out_stride).map(fill).collect();
@@ -546,6 +549,25 @@ fn transpose_conv_2x2_deep_bit_exact() {
         "transpose_conv_2x2_deep_bit_exact",
         300,
         upconv_case_sized((17, 130), (1, 20)),
+        run_upconv,
+    );
+}
+
+/// Transposed convolutions wide enough that the tiled path splits a row into several strips
+/// (300..=512 input channels: 2..=5 pixels a strip), and past its staged panel (513..=520:
+/// the gather fallback).
+#[test]
+fn transpose_conv_2x2_strips_bit_exact() {
+    run(
+        "transpose_conv_2x2_strips_bit_exact",
+        40,
+        upconv_case_sized((300, 512), (1, 12)),
+        run_upconv,
+    );
+    run(
+        "transpose_conv_2x2_past_the_panel_bit_exact",
+        10,
+        upconv_case_sized((513, 520), (1, 10)),
         run_upconv,
     );
 }

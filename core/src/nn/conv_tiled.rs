@@ -50,8 +50,12 @@
 //! per-pair strip fill; 1.144 with [`crate::nn::requant_lanes`]; 1.014 with the run-wise
 //! fill (778 M instructions: the tiles' SSE2 operations 220 M, i.e. 0.29 per MAC, loop and
 //! address code around them about 235 M, requantization about 120 M, the transposed
-//! convolutions, still the plain kernel of [`crate::nn::upconv`], 143 M, the fill 29 M).
-//! The 0.5 target is not reached in the SSE2 build.
+//! convolutions, then the plain kernel of [`crate::nn::upconv`], 143 M, the fill 29 M).
+//! With the transposed convolutions on this tile ([`crate::nn::upconv_tiled`]): 0.902
+//! (692 M; the transposed convolutions 59 M). The 0.5 target is not reached in the SSE2
+//! build: the inner loop is 37 instructions per 64 MACs (16 `pmaddwd` + `paddd`, 8 for the
+//! four input broadcasts, 6 to sign-extend the weights, 4 register copies, 3 loop), and
+//! requantization is about 15 instructions a value.
 
 use crate::error::{check_len, BufferKind, ConfigError, Error};
 use crate::nn::conv::MAX_KERNEL_SIZE;
@@ -173,22 +177,22 @@ fn run<M: PairMac>(
 }
 
 /// The checked constants of one call.
-struct Ctx<'a> {
-    x: &'a [i8],
-    il: Layout,
-    zp: i16,
-    w: &'a [i8],
-    rq: &'a ChannelRequant<'a>,
-    k: usize,
-    pad: usize,
-    h: usize,
-    wd: usize,
-    cin: usize,
-    cout: usize,
+pub(super) struct Ctx<'a> {
+    pub(super) x: &'a [i8],
+    pub(super) il: Layout,
+    pub(super) zp: i16,
+    pub(super) w: &'a [i8],
+    pub(super) rq: &'a ChannelRequant<'a>,
+    pub(super) k: usize,
+    pub(super) pad: usize,
+    pub(super) h: usize,
+    pub(super) wd: usize,
+    pub(super) cin: usize,
+    pub(super) cout: usize,
     /// Tap pairs per pixel (padded channels / 2).
-    cp2: usize,
+    pub(super) cp2: usize,
     /// Tap pairs per kernel row.
-    half: usize,
+    pub(super) half: usize,
 }
 
 impl Ctx<'_> {
@@ -267,7 +271,7 @@ fn tiled<M: PairMac>(
 /// [`widen`] over contiguous runs: the whole run of pixels at once when the input is dense
 /// with an even channel count (then buffer and input have the same layout), else pixel by
 /// pixel (`C_in` values, then the zero padding channel).
-fn fill(
+pub(super) fn fill(
     c: &Ctx<'_>,
     oy: usize,
     sx: usize,
@@ -319,7 +323,7 @@ fn fill(
 
 /// The multiply-accumulate of one tap pair into one pixel's [`NR`] channel sums: the
 /// only part that differs between the portable and the vector path.
-trait PairMac {
+pub(super) trait PairMac {
     /// One tap pair's [`NR`] x [`KR`] weights, ready to multiply.
     type W: Copy;
     /// One pixel's [`NR`] sums.
@@ -348,7 +352,7 @@ trait PairMac {
 /// Plain integer code, one pass of [`NR`] lanes per tile: the shape LLVM's vectoriser
 /// turns into vector code (RISC-V with the vector extension, `cfg(regolith_rvv)`, see `build.rs`).
 /// Without a vector unit its 32 sums spill (6.5 instructions per MAC on PowerPC 750).
-struct Lanes;
+pub(super) struct Lanes;
 
 impl PairMac for Lanes {
     type W = [i32; NR * KR];
@@ -416,7 +420,7 @@ impl PairMac for Scalar {
     any(target_arch = "x86_64", target_arch = "aarch64"),
     not(all(target_arch = "x86_64", target_feature = "avx2"))
 ))]
-struct Wide;
+pub(super) struct Wide;
 
 #[cfg(all(
     any(target_arch = "x86_64", target_arch = "aarch64"),
@@ -458,7 +462,7 @@ impl PairMac for Wide {
 /// one `i16x16::dot` (`vpmaddwd` ymm), half the instructions of `Wide`; the weights are
 /// sign-extended by `vpmovsxbw`.
 #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
-struct Wide256;
+pub(super) struct Wide256;
 
 #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
 impl PairMac for Wide256 {
@@ -587,7 +591,7 @@ fn tile4_passes(
 
 /// [`tile4`] for one pixel (a strip's last `< MR` columns).
 #[inline(always)]
-fn tile1<M: PairMac>(
+pub(super) fn tile1<M: PairMac>(
     buf: &[[i16; 2]; ROW_PAIRS],
     rp: usize,
     c: &Ctx<'_>,

@@ -30,6 +30,7 @@ pub mod requant;
 pub mod requant_lanes;
 pub mod tensor;
 pub mod upconv;
+pub mod upconv_tiled;
 
 pub use concat::{concat_channels, copy_channels};
 pub use conv::{conv2d, conv2d_macs, Conv2d};

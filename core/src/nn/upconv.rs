@@ -8,9 +8,18 @@
 //! integers. Weights are OHWI, `[out][ky][kx][in]`.
 
 use crate::error::{check_len, BufferKind, ConfigError, Error};
+use crate::nn::conv_tiled::Lanes;
+#[cfg(all(
+    any(target_arch = "x86_64", target_arch = "aarch64"),
+    not(all(target_arch = "x86_64", target_feature = "avx2"))
+))]
+use crate::nn::conv_tiled::Wide;
+#[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+use crate::nn::conv_tiled::Wide256;
 use crate::nn::requant::{dot_tile, ChannelRequant, TILE_CHANNELS, TILE_PIXELS};
 use crate::nn::requant_lanes::LaneRequant;
 use crate::nn::tensor::{Layout, Shape, TensorMut, TensorRef};
+use crate::nn::upconv_tiled::{self, UpCall};
 
 /// A transposed-convolution layer's constants.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -35,21 +44,32 @@ pub fn transpose_conv_2x2_macs(input: Shape, out_channels: usize) -> u64 {
 /// Either tensor may be a channel window ([`crate::nn::Layout`]). Errors as
 /// [`crate::nn::conv2d`]; nothing is written on error.
 ///
-/// Paths, chosen at compile time: on x86-64 and AArch64, dot products over contiguous input
-/// channels, 8 output channels per input pixel, shaped for the vectoriser (`pmaddwd`);
-/// elsewhere (PowerPC, RISC-V with or without vectors, Cortex-M) [`passes`]. On RV64GCV
-/// (vlen 512, UNet-8) the passes took the network from 588.5 M to 560.7 M instructions and
-/// its vector instructions from 175.3 M to 159.0 M. Same bits (property tests run both on
-/// any target: [`transpose_conv_2x2_portable`]).
+/// Paths, chosen at compile time: on x86-64 and AArch64 the register-blocked tile of
+/// [`crate::nn::conv_tiled`], each tap a 1x1 convolution ([`crate::nn::upconv_tiled`];
+/// `pmaddwd`, or `vpmaddwd` ymm with AVX2, and NEON), falling back to the gather of dot
+/// products over contiguous input channels for more than 512 input channels; elsewhere
+/// (PowerPC, RISC-V with or without vectors, Cortex-M) [`passes`]. On RV64GCV (vlen 512,
+/// UNet-8) the passes took the network from 588.5 M to 560.7 M instructions and its vector
+/// instructions from 175.3 M to 159.0 M; the tiled path with the auto-vectorised tile gave
+/// 570.2 M there, so RISC-V keeps the passes. x86-64 (UNet-8, callgrind and QEMU): 778 M ->
+/// 692 M instructions in the SSE2 build, 410 M -> 335 M with AVX2; AArch64 985 M -> 922 M.
+/// Same bits on every path (property tests run each
+/// of them on any target: [`transpose_conv_2x2_portable`], [`transpose_conv_2x2_lanes`],
+/// [`transpose_conv_2x2_gather`]).
 pub fn transpose_conv_2x2(
     up: &TransposeConv2x2<'_>,
     input: TensorRef<'_>,
     output: TensorMut<'_>,
 ) -> Result<(), Error> {
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    return checked(up, input, output, Path::Tiled(upconv_tiled::run::<Wide256>));
+    #[cfg(all(
+        any(target_arch = "x86_64", target_arch = "aarch64"),
+        not(all(target_arch = "x86_64", target_feature = "avx2"))
+    ))]
+    return checked(up, input, output, Path::Tiled(upconv_tiled::run::<Wide>));
     #[cfg(not(any(target_arch = "x86_64", target_arch = "aarch64")))]
-    return checked(up, input, output, true);
-    #[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
-    return checked(up, input, output, false);
+    return checked(up, input, output, Path::Passes);
 }
 
 /// [`transpose_conv_2x2`] through [`passes`] (the path of PowerPC, RISC-V and Cortex-M) on
@@ -59,14 +79,46 @@ pub fn transpose_conv_2x2_portable(
     input: TensorRef<'_>,
     output: TensorMut<'_>,
 ) -> Result<(), Error> {
-    checked(up, input, output, true)
+    checked(up, input, output, Path::Passes)
+}
+
+/// [`transpose_conv_2x2`] through the tiled path ([`crate::nn::upconv_tiled`]) with the
+/// plain-integer tile written for auto-vectorisers, on every target: the same bits, for
+/// tests across paths.
+pub fn transpose_conv_2x2_lanes(
+    up: &TransposeConv2x2<'_>,
+    input: TensorRef<'_>,
+    output: TensorMut<'_>,
+) -> Result<(), Error> {
+    checked(up, input, output, Path::Tiled(upconv_tiled::run::<Lanes>))
+}
+
+/// [`transpose_conv_2x2`] through the gather of dot products alone (the fallback of the
+/// tiled path), on every target: the same bits, for tests across paths.
+pub fn transpose_conv_2x2_gather(
+    up: &TransposeConv2x2<'_>,
+    input: TensorRef<'_>,
+    output: TensorMut<'_>,
+) -> Result<(), Error> {
+    checked(up, input, output, Path::Gather)
+}
+
+/// How [`checked`] computes the output channels.
+#[derive(Clone, Copy)]
+enum Path {
+    /// [`passes`], then the gather for an odd last channel.
+    Passes,
+    /// The gather, [`up_channels`], alone.
+    Gather,
+    /// The tile, or the gather where the layer does not [`upconv_tiled::fits`].
+    Tiled(fn(&UpCall<'_>, &mut [i8]) -> Option<()>),
 }
 
 fn checked(
     up: &TransposeConv2x2<'_>,
     input: TensorRef<'_>,
     output: TensorMut<'_>,
-    scalar: bool,
+    path: Path,
 ) -> Result<(), Error> {
     input.check(BufferKind::NnInput)?;
     output.check(BufferKind::NnOutput)?;
@@ -80,6 +132,24 @@ fn checked(
     check_len(BufferKind::Weights, n_weights, up.weights.len())?;
     up.requant.check(cout)?;
 
+    // Every slice below is taken with `get`: the checks above make each one fit, and a miss
+    // (which they rule out) ends the call with a typed error instead of a panic.
+    let miss = || Error::from(ConfigError::TensorShape);
+    if let Path::Tiled(tiles) = path {
+        if upconv_tiled::fits(cin) {
+            let u = UpCall {
+                x: input.data,
+                il: input.layout,
+                zp: input.zero_point as i16,
+                weights: up.weights,
+                rq: &up.requant,
+                cout,
+                ol: output.layout,
+                zp_out: output.zero_point,
+            };
+            return tiles(&u, output.data).ok_or_else(miss);
+        }
+    }
     let mut c = Call {
         up,
         x: input.data,
@@ -90,10 +160,7 @@ fn checked(
         zp: input.zero_point as i16,
     };
     let mut oc = 0;
-    // Every slice below is taken with `get`: the checks above make each one fit, and a miss
-    // (which they rule out) ends the call with a typed error instead of a panic.
-    let miss = || Error::from(ConfigError::TensorShape);
-    if scalar {
+    if let Path::Passes = path {
         while oc + PASS <= cout {
             passes(&mut c, oc).ok_or_else(miss)?;
             oc += PASS;
@@ -110,7 +177,7 @@ fn checked(
     Ok(())
 }
 
-/// The checked operands of one call, shared by both paths.
+/// The checked operands of one call, shared by the gather and the passes.
 struct Call<'a> {
     up: &'a TransposeConv2x2<'a>,
     x: &'a [i8],

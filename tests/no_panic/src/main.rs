@@ -50,6 +50,7 @@ use regolith_core::nn::conv_tiled::{
 };
 use regolith_core::nn::head::{argmax_confidence, check_exp_table, classify_pixel};
 use regolith_core::nn::panel::pack_conv_weights;
+use regolith_core::nn::upconv::{transpose_conv_2x2_gather, transpose_conv_2x2_lanes};
 use regolith_core::nn::{
     concat_channels, conv2d, copy_channels, max_pool_2x2, transpose_conv_2x2, ChannelRequant,
     Conv2d, I32s, Layout, Shape, TensorMut, TensorRef, TransposeConv2x2,
@@ -762,6 +763,19 @@ pub unsafe extern "C" fn np_nn(
             ta,
             to,
         )),
+        9 | 10 => {
+            let up = TransposeConv2x2 {
+                weights: w,
+                requant: rq,
+            };
+            // The tiled path (x86-64 and AArch64 run it with their vector tiles) and the
+            // gather, whatever this target's own dispatch is.
+            if op & 15 == 9 {
+                code(transpose_conv_2x2_lanes(&up, ta, to))
+            } else {
+                code(transpose_conv_2x2_gather(&up, ta, to))
+            }
+        }
         2 => code(max_pool_2x2(ta, to)),
         3 => code(copy_channels(ta, to)),
         _ => code(concat_channels(ta, tb, to)),

@@ -1,0 +1,136 @@
+//! The 2x2 stride-2 transposed convolution on the register-blocked tile of
+//! [`crate::nn::conv_tiled`]: the path of x86-64 and AArch64 (`pmaddwd`, NEON), same bits
+//! as the gather of [`crate::nn::upconv`].
+//!
+//! Method. Output pixel `(2 iy + ky, 2 ix + kx)` takes only input pixel `(iy, ix)` and tap
+//! `(ky, kx)`, so each tap is a 1x1 convolution of the input whose outputs land on every
+//! other row and column. Per block of [`NR`] output channels and per tap, the block's
+//! weights of that tap are rearranged from the blob's OHWI order into a 1x1 panel
+//! ([`crate::nn::panel`]: input-channel pairs, `NR x KR` bytes each) in a stack buffer
+//! ([`STAGE_PAIRS`] pairs, 4 KiB), then the input rows are widened into the strip buffer
+//! and run through the same `MR x NR` tile as a 1x1 convolution; the sums are requantized
+//! by [`LaneRequant`] and stored at their output pixels.
+//!
+//! Cost of the rearrangement: `4 x NR x padded C_in` bytes per block, once per call, against
+//! `4 x NR x C_in` multiply-accumulates per input pixel; the widening of the input is
+//! repeated per block and tap (`C_in` values per pixel against `NR x C_in` MACs). No
+//! per-frame arena; the blob's weights are read in place.
+//!
+//! Layers with more than `2 x STAGE_PAIRS` input channels are left to the caller (`None`
+//! from [`fits`]); the engine then runs the gather.
+
+use crate::nn::conv_tiled::{fill, tile1, Ctx, PairMac, MR, ROW_PAIRS};
+use crate::nn::panel::{padded_channels, KR, NR};
+use crate::nn::requant::ChannelRequant;
+use crate::nn::requant_lanes::LaneRequant;
+use crate::nn::tensor::Layout;
+
+/// Input-channel pairs of the staged 1x1 panel: 256, i.e. up to 512 input channels
+/// (4 KiB of stack).
+pub const STAGE_PAIRS: usize = 256;
+
+/// Whether a layer of `in_channels` fits the staged panel.
+pub(super) const fn fits(in_channels: usize) -> bool {
+    in_channels <= STAGE_PAIRS * KR
+}
+
+/// The checked operands of one call (checked by [`crate::nn::upconv`]).
+pub(super) struct UpCall<'a> {
+    pub(super) x: &'a [i8],
+    pub(super) il: Layout,
+    pub(super) zp: i16,
+    /// OHWI weights, `out_channels * 4 * in_channels`.
+    pub(super) weights: &'a [i8],
+    pub(super) rq: &'a ChannelRequant<'a>,
+    pub(super) cout: usize,
+    pub(super) ol: Layout,
+    pub(super) zp_out: i32,
+}
+
+/// Rearranges tap `tap` of channel block `b` into the 1x1 panel layout:
+/// `stage[(j * NR + n) * KR + r] = w[NR b + n][tap][2 j + r]`, 0 for a padding channel
+/// (input or output).
+fn stage(u: &UpCall<'_>, cin: usize, cp2: usize, b: usize, tap: usize, dst: &mut [i8]) {
+    let per_out = 4 * cin;
+    for (i, d) in dst.iter_mut().take(cp2 * NR * KR).enumerate() {
+        let (r, n, j) = (i % KR, (i / KR) % NR, i / (KR * NR));
+        let (oc, ci) = (b * NR + n, j * KR + r);
+        *d = if oc < u.cout && ci < cin {
+            u.weights
+                .get(oc * per_out + tap * cin + ci)
+                .copied()
+                .unwrap_or(0)
+        } else {
+            0
+        };
+    }
+}
+
+/// Runs the call (see the module doc); `None` when an index misses (the caller's checks rule
+/// it out) or the layer does not [`fits`].
+pub(super) fn run<M: PairMac>(u: &UpCall<'_>, out: &mut [i8]) -> Option<()> {
+    let is = u.il.shape;
+    let (h, w, cin) = (is.height, is.width, is.channels);
+    if !fits(cin) {
+        return None;
+    }
+    let cp2 = padded_channels(cin)? / KR;
+    let mut panel = [0i8; STAGE_PAIRS * NR * KR];
+    let c = Ctx {
+        x: u.x,
+        il: u.il,
+        zp: u.zp,
+        w: &[],
+        rq: u.rq,
+        k: 1,
+        pad: 0,
+        h,
+        wd: w,
+        cin,
+        cout: u.cout,
+        cp2,
+        half: cp2,
+    };
+    let mut buf = [[0i16; 2]; ROW_PAIRS];
+    // A 1x1 strip: `cols` pixels of `cp2` pairs, whole tiles where it can.
+    let cols = (ROW_PAIRS / cp2.max(1)).min(w.max(1));
+    let strip = if cols >= MR { cols - cols % MR } else { cols };
+    let rp = strip * cp2;
+    let ow = 2 * w;
+    for b in 0..u.cout.div_ceil(NR) {
+        let oc0 = b * NR;
+        let nq = NR.min(u.cout - oc0);
+        let params = LaneRequant::<NR>::from_channels(u.rq, oc0, u.zp_out);
+        for tap in 0..4 {
+            let (ky, kx) = (tap / 2, tap % 2);
+            stage(u, cin, cp2, b, tap, &mut panel);
+            let panel = panel.get(..cp2 * NR * KR)?;
+            for iy in 0..h {
+                let row = (2 * iy + ky) * ow;
+                let mut sx = 0;
+                while sx < w {
+                    let s = strip.min(w - sx);
+                    fill(&c, iy, sx, strip, rp, &mut buf)?;
+                    let at = |p: usize| (row + 2 * (sx + p) + kx) * u.ol.stride + u.ol.offset + oc0;
+                    let mut p = 0;
+                    while p + MR <= s {
+                        let acc = M::tile(&buf, rp, &c, p, panel)?;
+                        for (q, a) in acc.iter().enumerate() {
+                            let ob = at(p + q);
+                            params.store(a, out.get_mut(ob..ob + nq)?);
+                        }
+                        p += MR;
+                    }
+                    while p < s {
+                        let acc = tile1::<M>(&buf, rp, &c, p, panel)?;
+                        let ob = at(p);
+                        params.store(&acc, out.get_mut(ob..ob + nq)?);
+                        p += 1;
+                    }
+                    sx += s;
+                }
+            }
+        }
+    }
+    Some(())
+}
