@@ -56,6 +56,15 @@ pub struct SimBagArgs {
     pub working_size: usize,
 }
 
+/// Where a recording writes the camera mounting `base_link -> camera`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mount {
+    /// Fixed: on `/tf_static`, written with the `first` frame.
+    Static { first: bool },
+    /// Moving (a pan-tilt mast): on `/tf` with every frame.
+    PerFrame,
+}
+
 /// The camera topics of a simulated recording (the input `regolith bag` takes).
 #[derive(Clone, Copy)]
 pub struct CameraChannels {
@@ -81,29 +90,36 @@ impl CameraChannels {
     }
 
     /// Writes one frame stamped `stamp_ns`: `odom -> base_link`, camera_info, RGB, and the
-    /// depth 3 ms later; with `first`, `base_link -> camera` on `/tf_static` before them.
+    /// depth 3 ms later. The camera mounting `base_link -> camera`: with
+    /// [`Mount::Static`], once on `/tf_static` before the first frame; with
+    /// [`Mount::PerFrame`], on `/tf` with every frame (in the same message as `odom ->
+    /// base_link`), for a camera that moves on its mast.
     pub fn write_frame<W: Write + Seek>(
         &self,
         w: &mut BagWriter<W>,
         stamp_ns: u64,
-        first: bool,
+        mount: Mount,
         f: &TraverseFrame,
     ) -> Result<(), BagError> {
         let err = |e: String| BagError::new(BagErrorKind::Process, e);
         let stamp = time(stamp_ns).map_err(err)?;
         let depth_stamp = time(stamp_ns + DEPTH_DELAY_NS).map_err(err)?;
         let cam = f.frame.camera.camera;
-        if first {
-            let t = transform_stamped(BASE_LINK, CAMERA_FRAME, stamp, &f.camera_to_base_link);
+        let camera = transform_stamped(BASE_LINK, CAMERA_FRAME, stamp, &f.camera_to_base_link);
+        if mount == (Mount::Static { first: true }) {
             w.write(
                 self.tf_static,
                 stamp_ns,
                 &TFMessage {
-                    transforms: vec![t],
+                    transforms: vec![camera.clone()],
                 },
             )?;
         }
         let odom = transform_stamped(ODOM, BASE_LINK, stamp, &f.base_link_to_world);
+        let transforms = match mount {
+            Mount::Static { .. } => vec![odom],
+            Mount::PerFrame => vec![odom, camera],
+        };
         let header = Header {
             stamp,
             frame_id: CAMERA_FRAME.to_string(),
@@ -125,13 +141,7 @@ impl CameraChannels {
             roi: Default::default(),
         };
         let log = stamp_ns + RECEIVE_DELAY_NS;
-        w.write(
-            self.tf,
-            log,
-            &TFMessage {
-                transforms: vec![odom],
-            },
-        )?;
+        w.write(self.tf, log, &TFMessage { transforms })?;
         w.write(self.info, log, &info)?;
         w.write(
             self.rgb,
@@ -175,7 +185,8 @@ pub fn sim_bag(args: SimBagArgs) -> Result<(), String> {
         for i in 0..args.frames {
             let pose = (-8.0 + 0.1 * i as f64, 0.0, 0.5 * i as f64);
             let f = render_pose(&world, i, pose, &options);
-            ch.write_frame(w, START_NS + i as u64 * FRAME_PERIOD_NS, i == 0, &f)?;
+            let mount = Mount::Static { first: i == 0 };
+            ch.write_frame(w, START_NS + i as u64 * FRAME_PERIOD_NS, mount, &f)?;
         }
         Ok(())
     })

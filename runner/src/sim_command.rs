@@ -126,8 +126,8 @@ pub struct SimArgs {
     /// the mast toward the step and tilt it down to this many degrees (30-80) for one more
     /// frame, through its own pipeline, then replan (`LoopConfig::near_look`); `off`: never.
     /// At 60 deg (the default, chosen by the 50-scene measurement, README "Closed loop
-    /// (measured)") the image spans 0.24-2.3 m ahead of a 1.8 m mast. --record needs `off`
-    /// (the recording's camera mounting is static).
+    /// (measured)") the image spans 0.24-2.3 m ahead of a 1.8 m mast. --record writes the
+    /// looks as frames of their own, the camera mounting on /tf with every frame.
     #[arg(long, default_value = "60", value_parser = parse_near_tilt)]
     pub near_look: NearLook,
     /// ROS 2 parameter file for the pipeline (weights, aggregation, tables; runner/ros/params/
@@ -412,13 +412,6 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
         tilt_deg: args.near_look.0.unwrap_or(args.tilt),
         ..options.clone()
     };
-    if args.record && args.near_look.0.is_some() {
-        return Err(
-            "--record cannot hold the --near-look frames yet (it writes one static \
-                    camera mounting): add --near-look off"
-                .into(),
-        );
-    }
     let mut settings = match &args.params {
         Some(p) => {
             let params = regolith_runner::params_file::load(p)?;
@@ -597,7 +590,7 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
                         .map(|h| render_hazcam(&world, step, pose, &options, h));
                     render_ms += t0.elapsed().as_secs_f64() * 1e3;
                     if let Some(r) = rec.borrow_mut().as_mut() {
-                        r.frame(step, &f)?;
+                        r.frame(step, look, &f)?;
                     }
                     // The mast's grid is the primary view (the map's update rule); the hazard
                     // camera's only fills cells the map has never seen (its images are outside the
@@ -668,7 +661,8 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
             std::fs::create_dir_all(&bags).map_err(|e| format!("{}: {e}", bags.display()))?;
             let mut done = None;
             write_bag_atomic(&bags.join(format!("scene_{scene:05}.mcap")), |w| {
-                let mut r = SimRecording::new(w, args.mode.name(), cfg.grid, cfg.map)?;
+                let looks = args.near_look.0.is_some();
+                let mut r = SimRecording::new(w, args.mode.name(), cfg.grid, cfg.map, looks)?;
                 done = Some(go(Some(&mut r)).map_err(as_bag_error)?);
                 Ok(())
             })

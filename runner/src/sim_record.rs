@@ -1,16 +1,22 @@
 //! `regolith sim --record`: one traverse as a rosbag2 (MCAP) bag.
 //!
-//! Per step (stamped 1 s apart, from the recording start of `regolith sim-bag`):
+//! Per view (steps stamped 1 s apart, from the recording start of `regolith sim-bag`; a
+//! near-field look 0.5 s after its step's travel frame):
 //! - the camera topics of `regolith sim-bag` (RGB, depth, camera_info, `odom -> base_link` on
-//!   `/tf`, `base_link -> camera` once on `/tf_static`), so `regolith bag` can replay the
-//!   rover's own frames;
+//!   `/tf`), so `regolith bag` can replay the rover's own frames. The camera mounting
+//!   `base_link -> camera` goes once on `/tf_static` when the mast never moves, and on `/tf`
+//!   with every frame when the traverse takes near-field looks (the mast tilts down for
+//!   them). A look is recorded as the simulator computes it: seen from the rover's position
+//!   with the mast's pan as the heading, so its `odom -> base_link` carries the pan (the
+//!   travel heading returns with the next frame), and `regolith bag` replays it to the same
+//!   grid and map;
 //! - `/regolith/<mode>_grid`: the robot-centric grid the rover folded in (after any veto),
 //!   OccupancyGrid in `base_link`;
 //! - `/regolith/map`: the world map after the update, OccupancyGrid in `odom` (the
 //!   simulator's world frame), and `/regolith/plan`: the plan made then, nav_msgs/Path in
 //!   `odom` (empty when there was none).
 
-use crate::sim_bag::{time, CameraChannels, ODOM, START_NS};
+use crate::sim_bag::{time, CameraChannels, Mount, ODOM, START_NS};
 use crate::world_map_fold::world_grid;
 use regolith_bag::messages::geometry_msgs::{Point, Pose, PoseStamped, Quaternion};
 use regolith_bag::messages::nav_msgs::{OccupancyGrid, Path};
@@ -20,7 +26,7 @@ use regolith_bag::run::world_occupancy_grid;
 use regolith_bag::tf::BASE_LINK;
 use regolith_bag::write::{BagWriter, Channel};
 use regolith_bag::{occupancy_grid, BagError, BagErrorKind, GridShape};
-use regolith_closed_loop::drive::StepRecord;
+use regolith_closed_loop::drive::{Look, StepRecord};
 use regolith_core::global_map::GlobalMapConfig;
 use regolith_core::grid::GridConfig;
 use regolith_sim::traverse::TraverseFrame;
@@ -28,6 +34,8 @@ use std::io::{Seek, Write};
 
 /// Time between steps in a recording, ns (1 m steps at 1 m/s).
 const STEP_NS: u64 = 1_000_000_000;
+/// A near-field look's frame after its step's travel frame, ns.
+const LOOK_NS: u64 = 500_000_000;
 
 /// An open recording of one traverse.
 pub struct SimRecording<'w, W: Write + Seek> {
@@ -38,10 +46,16 @@ pub struct SimRecording<'w, W: Write + Seek> {
     plan: Channel<Path>,
     grid: GridConfig,
     world: GlobalMapConfig,
+    /// The traverse takes near-field looks: the camera mounting goes with every frame.
+    mast_moves: bool,
 }
 
-fn stamp_of(step: usize) -> u64 {
-    START_NS + step.saturating_sub(1) as u64 * STEP_NS
+fn stamp_of(step: usize, look: Look) -> u64 {
+    let view = match look {
+        Look::Mast => 0,
+        Look::Near => LOOK_NS,
+    };
+    START_NS + step.saturating_sub(1) as u64 * STEP_NS + view
 }
 
 fn bag_err(e: BagError) -> String {
@@ -50,16 +64,21 @@ fn bag_err(e: BagError) -> String {
 
 /// Where a traverse's frames and steps go.
 pub trait Recorder {
-    /// The camera frame of `step`.
-    fn frame(&mut self, step: usize, f: &TraverseFrame) -> Result<(), String>;
-    /// The grid, map and plan of a step.
+    /// The camera frame of one view of `step`.
+    fn frame(&mut self, step: usize, look: Look, f: &TraverseFrame) -> Result<(), String>;
+    /// The grid, map and plan of one view.
     fn step(&mut self, r: &StepRecord<'_>) -> Result<(), String>;
 }
 
 impl<W: Write + Seek> Recorder for SimRecording<'_, W> {
-    fn frame(&mut self, step: usize, f: &TraverseFrame) -> Result<(), String> {
+    fn frame(&mut self, step: usize, look: Look, f: &TraverseFrame) -> Result<(), String> {
+        let mount = if self.mast_moves {
+            Mount::PerFrame
+        } else {
+            Mount::Static { first: step == 1 }
+        };
         self.camera
-            .write_frame(self.w, stamp_of(step), step == 1, f)
+            .write_frame(self.w, stamp_of(step, look), mount, f)
             .map_err(bag_err)
     }
 
@@ -69,12 +88,14 @@ impl<W: Write + Seek> Recorder for SimRecording<'_, W> {
 }
 
 impl<'w, W: Write + Seek> SimRecording<'w, W> {
-    /// Adds the topics; `layer` names the grid topic (`hybrid`, `geometry`, `appearance`).
+    /// Adds the topics; `layer` names the grid topic (`hybrid`, `geometry`, `appearance`);
+    /// `mast_moves`: the traverse takes near-field looks.
     pub fn new(
         w: &'w mut BagWriter<W>,
         layer: &str,
         grid: GridConfig,
         world: GlobalMapConfig,
+        mast_moves: bool,
     ) -> Result<Self, BagError> {
         let camera = CameraChannels::add(w)?;
         let local = w.add_topic(&format!("/regolith/{layer}_grid"), Durability::Volatile)?;
@@ -88,11 +109,12 @@ impl<'w, W: Write + Seek> SimRecording<'w, W> {
             plan,
             grid,
             world,
+            mast_moves,
         })
     }
 
     fn write_step(&mut self, r: &StepRecord<'_>) -> Result<(), String> {
-        let ns = stamp_of(r.step);
+        let ns = stamp_of(r.step, r.look);
         let stamp = time(ns)?;
         let header = |frame: &str| Header {
             stamp,

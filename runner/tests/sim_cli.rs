@@ -167,16 +167,6 @@ fn vetoes_are_recorded_checked_and_calibration_counts_the_seen_cells() {
     for bad in ["29", "81", "NaN", "x", "on"] {
         refused("--near-look", bad);
     }
-    // A near look (on by default) turns the camera: a recording's static mounting cannot
-    // hold it, and the refusal says how to record.
-    let rec = Command::new(env!("CARGO_BIN_EXE_regolith"))
-        .args(["sim", "--scenes", "1", "--quiet", "--record"])
-        .arg("--out")
-        .arg(dir.join("bad_rec"))
-        .output()
-        .unwrap();
-    assert!(!rec.status.success());
-    assert!(String::from_utf8_lossy(&rec.stderr).contains("--near-look off"));
     refused("--hazcam", "maybe");
     for bad in [
         "0.8:0.6:45:90",

@@ -1,5 +1,5 @@
 //! `regolith sim --record`: the bag of a traverse holds one camera frame, grid, map and plan per
-//! step, and replaying its camera frames through `regolith bag` gives back, cell for cell, the
+//! view (a step's travel frame and its near-field look), and replaying its camera frames through `regolith bag` gives back, cell for cell, the
 //! hybrid grids the rover planned with (the class veto included), and its tf gives back the rover's world map.
 
 use regolith_bag::messages::nav_msgs::{OccupancyGrid, Path as NavPath};
@@ -42,9 +42,7 @@ fn a_recorded_traverse_replays_to_the_grids_the_rover_planned_with() {
             "--quiet",
             "--no-pictures",
             "--record",
-            // A recording holds the mast's travel frames only.
-            "--near-look",
-            "off",
+            // The near-field look is on (the default): its frames are recorded too.
             // The sim's semantic veto is a planner-side rule `regolith bag` does not apply.
             "--veto-semantic",
             "off",
@@ -64,7 +62,11 @@ fn a_recorded_traverse_replays_to_the_grids_the_rover_planned_with() {
         "scene 0 of seed 11 was skipped"
     );
     let frames = scene["frames"].as_u64().unwrap() as usize;
-    assert!(frames > 0);
+    let looks = scene["near_looks"].as_u64().unwrap() as usize;
+    assert!(
+        looks > 0 && frames > looks,
+        "{frames} frames, {looks} near looks"
+    );
     let bag_path = out.join("bags/scene_00000.mcap");
     let bag = InputBag::open_all(&bag_path, LIMIT).unwrap();
     let rgb = bag
@@ -91,6 +93,31 @@ fn a_recorded_traverse_replays_to_the_grids_the_rover_planned_with() {
     ] {
         assert_eq!(n, frames);
     }
+    // The mast moves: every /tf message carries `odom -> base_link` and the camera
+    // mounting, which takes exactly two values (the travel tilt and the near look's), the
+    // near one on `looks` frames, each half a second after its step's travel frame.
+    let mut mounts: Vec<([f64; 4], usize)> = Vec::new();
+    for (_, t) in &tf {
+        assert_eq!(t.transforms.len(), 2);
+        assert_eq!(t.transforms[0].child_frame_id, "base_link");
+        assert_eq!(t.transforms[1].header.frame_id, "base_link");
+        let q = t.transforms[1].transform.rotation;
+        let q = [q.x, q.y, q.z, q.w];
+        match mounts.iter_mut().find(|(m, _)| *m == q) {
+            Some((_, n)) => *n += 1,
+            None => mounts.push((q, 1)),
+        }
+    }
+    mounts.sort_by_key(|&(_, n)| std::cmp::Reverse(n));
+    assert_eq!(mounts.len(), 2, "{mounts:?}");
+    assert_eq!(mounts[1].1, looks);
+    let ns = |t: &TFMessage| t.transforms[0].header.stamp.to_nanos().unwrap();
+    let start = ns(&tf[0].1);
+    let half_s = tf
+        .iter()
+        .filter(|(_, t)| (ns(t) - start) % 1_000_000_000 == 500_000_000)
+        .count();
+    assert_eq!(half_s, looks);
     // Each plan starts in the rover's cell: within a cell diagonal of the recorded pose.
     for ((_, plan), (_, t)) in plans.iter().zip(&tf) {
         let Some(first) = plan.poses.first() else {

@@ -254,6 +254,8 @@ def part_b(regolith, work):
 def part_c(regolith, work):
     """`regolith sim --record`: rosbags reads the traverse bag, our nav_msgs/Path schema included."""
     out = work / 'sim_run'
+    # --near-look off: the static camera mounting on /tf_static (with the look on, the mounting
+    # rides on /tf with every frame; runner/tests/sim_record.rs checks that bag).
     subprocess.run([regolith, 'sim', '--scenes', '1', '--seed', '11', '--render-size', '256',
                     '--min-distance', '5', '--max-distance', '7', '--quiet', '--no-pictures',
                     '--near-look', 'off', '--record', '--out', str(out)], check=True)

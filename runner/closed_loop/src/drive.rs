@@ -447,6 +447,9 @@ pub fn oracle_costs(truth: &dyn Truth, cfg: &LoopConfig) -> Vec<Cost> {
 pub struct StepRecord<'a> {
     /// Step number (1 = the first frame).
     pub step: usize,
+    /// Which view of the step: a step with a near-field look has two records, the travel
+    /// frame's ([`Look::Mast`]) and then the look's ([`Look::Near`]).
+    pub look: Look,
     /// The pose the frame was seen from, `(x m, y m, yaw deg)`.
     pub pose: (f64, f64, f64),
     /// The robot-centric grid folded in.
@@ -499,7 +502,8 @@ fn fold(
     Ok(())
 }
 
-/// [`drive`], calling `observe` once per step (an error from it ends the traverse with it).
+/// [`drive`], calling `observe` once per view (once per step, twice with a near-field look;
+/// an error from it ends the traverse with it).
 pub fn drive_observed(
     truth: &dyn Truth,
     cfg: &LoopConfig,
@@ -549,6 +553,15 @@ pub fn drive_observed(
             _ => None,
         };
         if let Some(pan) = near {
+            // The travel view's record first: what the map and plan were before the look.
+            observe(&StepRecord {
+                step,
+                look: Look::Mast,
+                pose: seen_pose,
+                local: &local,
+                map: map.costs(),
+                plan: planned.as_ref().map_or(&[], |(p, _)| p.as_slice()),
+            })?;
             let t0 = Instant::now();
             let views = perceive(step, (x, y, pan), Look::Near)?;
             perception_ms += t0.elapsed().as_secs_f64() * 1e3;
@@ -569,6 +582,11 @@ pub fn drive_observed(
         };
         observe(&StepRecord {
             step,
+            look: if near.is_some() {
+                Look::Near
+            } else {
+                Look::Mast
+            },
             pose: seen_pose,
             local: &local,
             map: map.costs(),
