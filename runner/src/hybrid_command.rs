@@ -165,6 +165,7 @@ fn config_json(c: &PipelineConfig<'_>, names: &[String]) -> Value {
         "one_sided": match c.one_sided { UnknownPolicy::Strict => "strict", UnknownPolicy::UseKnown => "use-known" },
         "integrity_period_frames": c.integrity_period,
         "class_veto": crate::options::class_veto_json(c.class_veto),
+        "semantic_veto": crate::options::veto_json(c.semantic_veto),
         "grid": {
             "cells_x": g.grid.cells_x, "cells_y": g.grid.cells_y,
             "resolution_m": g.grid.resolution_mm as f64 / 1000.0,

@@ -169,6 +169,12 @@ enum Command {
         /// is the one the closed-loop measurement chose (README "Closed loop (measured)").
         #[arg(long, default_value = "sand:0.8:0.5", value_parser = options::parse_class_veto)]
         class_veto: options::ClassVetoArg,
+        /// Semantic veto on c_A and c_H, `T` or `T:F` (in (0, 1]): cells whose c_sem reaches
+        /// T cost at least F (default 1.0: forbidden). `off` gives the paper's map; the
+        /// default 0.9 keeps cells the head calls big rock forbidden (c_sem 1.0), the rule the
+        /// closed-loop measurement chose (README "Closed loop (measured)").
+        #[arg(long, default_value = "0.9", value_parser = options::parse_veto)]
+        veto_semantic: options::VetoArg,
         /// Built-in simulated frame: its index in the held-out simulated set.
         #[arg(long, default_value_t = 0,
               value_parser = RangedU64ValueParser::<usize>::new().range(0..=9999))]
@@ -553,6 +559,7 @@ fn run(cmd: Command, explicit: &[String]) -> Result<(), String> {
         one_sided,
         integrity_period,
         class_veto,
+        veto_semantic,
         sim_frame,
         quiet,
         params,
@@ -670,6 +677,11 @@ fn run(cmd: Command, explicit: &[String]) -> Result<(), String> {
             given("class_veto"),
             class_veto.0,
             file.as_ref().map(|p| p.pipeline.class_veto),
+        ),
+        semantic_veto: pick(
+            given("veto_semantic"),
+            veto_semantic.0,
+            file.as_ref().map(|p| p.pipeline.semantic_veto),
         ),
     };
     if !geometry_only {

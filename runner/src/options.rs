@@ -10,6 +10,7 @@ use regolith_core::downscale::MAX_FACTOR;
 use regolith_core::grid::{Aggregation, GridConfig, MAX_CELLS};
 use regolith_core::normals::{NormalConfig, MAX_RADIUS};
 use regolith_core::slope_cost::SlopeCostParams;
+use regolith_core::source_veto::Veto;
 use regolith_io::camera_file::CameraFile;
 use std::path::{Component, Path, PathBuf};
 
@@ -450,6 +451,49 @@ pub fn class_name(class: u8) -> String {
     CLASS_NAMES
         .get(class as usize)
         .map_or_else(|| format!("class {class}"), |n| n.to_string())
+}
+
+/// `--veto-semantic` / `--veto-geometry`: a veto rule ([`Veto`]), or none.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct VetoArg(pub Option<Veto>);
+
+impl VetoArg {
+    /// `{"threshold", "floor"}` as fractions, or null.
+    pub fn json(self) -> serde_json::Value {
+        veto_json(self.0)
+    }
+}
+
+/// A veto as `{"threshold", "floor"}` (fractions), or null.
+pub fn veto_json(v: Option<Veto>) -> serde_json::Value {
+    match v {
+        Some(v) => serde_json::json!({
+            "threshold": v.threshold().0 as f64 / 32768.0,
+            "floor": v.floor().0 as f64 / 32768.0,
+        }),
+        None => serde_json::Value::Null,
+    }
+}
+
+/// `off`, `T` (a lethal veto at T) or `T:F` (cost floor F at T), both in (0, 1] (rounded to
+/// Q15).
+pub fn parse_veto(s: &str) -> Result<VetoArg, String> {
+    if s == "off" {
+        return Ok(VetoArg(None));
+    }
+    let bad = || format!("{s}: expected off, T or T:F with T and F costs in (0, 1]");
+    let q = |t: &str| {
+        t.parse::<f64>()
+            .ok()
+            .and_then(fraction_q15)
+            .map(Cost)
+            .ok_or_else(bad)
+    };
+    let (t, f) = match s.split_once(':') {
+        Some((t, f)) => (q(t)?, q(f)?),
+        None => (q(s)?, Cost::ONE),
+    };
+    Veto::new(t, f).map(|v| VetoArg(Some(v))).ok_or_else(bad)
 }
 
 /// A class veto in a report's configuration: class name, confidence and share as reals;

@@ -26,6 +26,7 @@ use regolith_core::cost::Cost;
 use regolith_core::fusion::{UnknownPolicy, Weights};
 use regolith_core::grid::{Aggregation, GridConfig};
 use regolith_core::normals::MAX_RADIUS;
+use regolith_core::source_veto::Veto;
 use std::path::Path;
 use yaml_rust2::Yaml;
 use yaml_tree::{Leaf, Scalar, Value};
@@ -50,7 +51,7 @@ pub const MAX_QUEUE: u16 = 64;
 const MAX_TOPIC_LEN: usize = 256;
 
 /// Every parameter the file may set, with what it takes.
-pub const PARAMETERS: [(&str, &str); 25] = [
+pub const PARAMETERS: [(&str, &str); 27] = [
     (
         "slope_cost.t_soft_deg",
         "Equation 1 soft threshold, degrees",
@@ -96,6 +97,14 @@ pub const PARAMETERS: [(&str, &str); 25] = [
     (
         "class_veto.share",
         "class veto: least share of hits that forbids a cell, (0, 1]",
+    ),
+    (
+        "semantic_veto.threshold",
+        "semantic veto: c_sem from which c_A and c_H cost at least the floor, (0, 1] or off",
+    ),
+    (
+        "semantic_veto.floor",
+        "semantic veto: the least cost of a vetoed cell, (0, 1] (1.0 forbids it)",
     ),
     ("rgb_topic", "sensor_msgs/Image colour topic"),
     ("depth_topic", "sensor_msgs/Image depth topic"),
@@ -173,6 +182,9 @@ pub struct ParamValues {
     pub veto_class: Option<Option<u8>>,
     pub veto_confidence: Option<f64>,
     pub veto_share: Option<f64>,
+    /// `Some(None)`: `semantic_veto.threshold: off`.
+    pub semantic_threshold: Option<Option<f64>>,
+    pub semantic_floor: Option<f64>,
     pub rgb_topic: Option<String>,
     pub depth_topic: Option<String>,
     pub camera_info_topic: Option<String>,
@@ -487,6 +499,16 @@ fn set(p: &mut ParamValues, key: &str, v: &Value) -> Result<(), String> {
         }
         "class_veto.confidence" => p.veto_confidence = Some(fraction(key, v)?),
         "class_veto.share" => p.veto_share = Some(fraction(key, v)?),
+        "semantic_veto.threshold" => {
+            p.semantic_threshold = Some(match string(key, v) {
+                Ok((t, _)) if t == "off" => None,
+                Ok((t, line)) => {
+                    return Err(format!("{}: {t:?}: a cost in (0, 1] or off", at(key, line)))
+                }
+                Err(_) => Some(fraction(key, v)?),
+            })
+        }
+        "semantic_veto.floor" => p.semantic_floor = Some(fraction(key, v)?),
         "rgb_topic" => p.rgb_topic = Some(topic(key, v)?),
         "depth_topic" => p.depth_topic = Some(topic(key, v)?),
         "camera_info_topic" => p.camera_info_topic = Some(topic(key, v)?),
@@ -591,6 +613,7 @@ pub fn resolve(p: &ParamValues) -> Result<(PipelineSettings, NodeParams), String
         one_sided: p.one_sided.unwrap_or(d.one_sided),
         integrity_period: p.integrity_period.unwrap_or(d.integrity_period),
         class_veto: class_veto(p, d.class_veto)?,
+        semantic_veto: semantic_veto(p, d.semantic_veto)?,
     };
     let n = NodeParams::default();
     let node = NodeParams {
@@ -639,6 +662,31 @@ fn class_veto(p: &ParamValues, default: Option<ClassVeto>) -> Result<Option<Clas
         .ok_or_else(|| {
             format!("class_veto: confidence {conf} and share {share} (Q15) must be in 1..=32768")
         })
+}
+
+/// The semantic veto from the `semantic_veto.*` keys: the threshold from the file or
+/// `default` (`off` turns it off), the floor from the file, else `default`'s, else 1.0.
+fn semantic_veto(p: &ParamValues, default: Option<Veto>) -> Result<Option<Veto>, String> {
+    let threshold = match p.semantic_threshold {
+        Some(t) => t.and_then(options::fraction_q15).map(Cost),
+        None if p.semantic_floor.is_none() => return Ok(default),
+        None => default.map(Veto::threshold),
+    };
+    let Some(threshold) = threshold else {
+        return Ok(None);
+    };
+    let floor = p
+        .semantic_floor
+        .and_then(options::fraction_q15)
+        .map(Cost)
+        .or(default.map(Veto::floor))
+        .unwrap_or(Cost::ONE);
+    Veto::new(threshold, floor).map(Some).ok_or_else(|| {
+        format!(
+            "semantic_veto: threshold {} and floor {} (Q15) must be in 1..=32768",
+            threshold.0, floor.0
+        )
+    })
 }
 
 /// The command-line value if the flag was given, else the file's (if a file was given), else

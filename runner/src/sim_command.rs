@@ -23,7 +23,9 @@ use regolith_core::planner::PlannerConfig;
 use regolith_core::source_veto::{apply_veto, Veto};
 use regolith_runner::hybrid_command::MAX_MODEL_BYTES;
 use regolith_runner::hybrid_run::HybridRun;
-use regolith_runner::options::{class_veto_json, parse_class_veto, ClassVetoArg};
+use regolith_runner::options::{
+    class_veto_json, parse_class_veto, parse_veto, veto_json, ClassVetoArg, VetoArg,
+};
 use regolith_runner::pipeline_settings::PipelineSettings;
 use regolith_sim::dataset::{camera_file_of, scene_seed};
 use regolith_sim::traverse::{
@@ -149,14 +151,15 @@ pub struct SimArgs {
     /// Map: clear views needed before a seen hazard is forgotten.
     #[arg(long, default_value_t = 3)]
     pub hold_frames: u8,
-    /// Veto from c_sem (hybrid and appearance modes), `T` or `T:F`: cells whose Table 1 cost
+    /// Semantic veto (the pipeline's, on c_A and c_H), `T` or `T:F`: cells whose c_sem
     /// reaches T cost at least F (default 1.0: forbidden) whatever the fused cost; `off`.
-    /// Default 0.9: c_sem is 1.0 where the head says big rock (Table 1's reduction is 0), so
-    /// this keeps a rock lethal where the weighted sum with c_G would price it under the
-    /// lethal threshold; chosen by the closed-loop measurement (README "Closed loop
-    /// (measured)").
-    #[arg(long, default_value = "0.9", value_parser = parse_veto)]
-    pub veto_semantic: VetoArg,
+    /// Given, it sets the pipeline's semantic veto over a --params file's `semantic_veto`;
+    /// not given, the file's (if it has one) or else 0.9: c_sem is 1.0 where the head says
+    /// big rock (Table 1's reduction is 0), so this keeps a rock lethal where the weighted
+    /// sum with c_G would price it under the lethal threshold; chosen by the closed-loop
+    /// measurement (README "Closed loop (measured)").
+    #[arg(long, value_parser = parse_veto)]
+    pub veto_semantic: Option<VetoArg>,
     /// Veto from c_G (hybrid and geometry modes), `T` or `T:F`: cells whose Equation 1 cost
     /// reaches T cost at least F (default 1.0: forbidden) whatever the fused cost; `off`.
     #[arg(long, default_value = "off", value_parser = parse_veto)]
@@ -253,41 +256,11 @@ pub enum VetoLabels {
     Truth,
 }
 
-/// A veto rule, or none.
-#[derive(Clone, Copy, Debug)]
-pub struct VetoArg(Option<Veto>);
-
-impl VetoArg {
-    fn json(self) -> Value {
-        match self.0 {
-            Some(v) => serde_json::json!({
-                "threshold": v.threshold().0 as f64 / 32768.0,
-                "floor": v.floor().0 as f64 / 32768.0,
-            }),
-            None => Value::Null,
-        }
-    }
-}
-
 /// A cost in `[0, 1]` as Q15 (rounded), `None` outside (NaN included).
 fn cost_of(v: f64) -> Option<Cost> {
     (0.0..=1.0)
         .contains(&v)
         .then(|| Cost((v * 32768.0).round() as u16))
-}
-
-/// `off`, `T` (a lethal veto at T) or `T:F` (cost floor F at T), both in (0, 1].
-fn parse_veto(s: &str) -> Result<VetoArg, String> {
-    if s == "off" {
-        return Ok(VetoArg(None));
-    }
-    let bad = || format!("{s}: expected off, T or T:F with T and F costs in (0, 1]");
-    let q = |t: &str| t.parse().ok().and_then(cost_of).ok_or_else(bad);
-    let (t, f) = match s.split_once(':') {
-        Some((t, f)) => (q(t)?, q(f)?),
-        None => (q(s)?, Cost::ONE),
-    };
-    Veto::new(t, f).map(|v| VetoArg(Some(v))).ok_or_else(bad)
 }
 
 /// Runs `frame` through the pipeline in `slot`, building it on the first frame from the
@@ -421,6 +394,9 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
         None => PipelineSettings::DEFAULT,
     };
     // The flag over the params file over the default (`PipelineSettings::DEFAULT`).
+    if let Some(v) = args.veto_semantic {
+        settings.semantic_veto = v.0;
+    }
     let class_veto = args.veto_class.map_or(settings.class_veto, |v| v.0);
     // The head's labels: the core applies the veto (to c_A and c_H, as every front end).
     // The simulator's: the sim computes the share below, and the core must not apply it too.
@@ -538,18 +514,12 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
         });
         let mut render_ms = 0.0;
         let layer = args.mode.layer();
-        let vetoes: Vec<(GridLayer, Veto)> = [
-            (
-                GridLayer::Semantic,
-                args.veto_semantic.0,
-                args.mode != Mode::Geometry,
-            ),
-            (
-                GridLayer::Geometry,
-                args.veto_geometry.0,
-                args.mode != Mode::Appearance,
-            ),
-        ]
+        // The geometry veto is the planner's (the semantic one is the pipeline's).
+        let vetoes: Vec<(GridLayer, Veto)> = [(
+            GridLayer::Geometry,
+            args.veto_geometry.0,
+            args.mode != Mode::Appearance,
+        )]
         .into_iter()
         .filter_map(|(l, t, used)| t.filter(|_| used).map(|t| (l, t)))
         .collect();
@@ -695,7 +665,7 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
             "render_size": args.render_size, "working_size": ws,
             "model": model_name,
             "step_m": cfg.step_m, "tilt_deg": args.tilt,
-            "veto_semantic": args.veto_semantic.json(), "veto_geometry": args.veto_geometry.json(),
+            "veto_semantic": veto_json(settings.semantic_veto), "veto_geometry": args.veto_geometry.json(),
             "veto_class": class_veto_json(class_veto),
             "veto_labels": format!("{:?}", args.veto_labels).to_lowercase(),
             "hazcam": hazcam.as_ref().map(|h| serde_json::json!({

@@ -10,10 +10,11 @@ use regolith_core::grid::{Aggregation, GridConfig};
 use regolith_core::normals::NormalConfig;
 use regolith_core::pipeline::{APPEARANCE_WEIGHTS, HYBRID_WEIGHTS, INTEGRITY_PERIOD};
 use regolith_core::slope_cost::SlopeCostParams;
+use regolith_core::source_veto::Veto;
 use regolith_runner::params_file::{
     load, parse, Params, DEFAULT_WORLD_HOLD_FRAMES, DEFAULT_WORLD_SIZE_M,
 };
-use regolith_runner::pipeline_settings::DEFAULT_CLASS_VETO;
+use regolith_runner::pipeline_settings::{DEFAULT_CLASS_VETO, DEFAULT_SEMANTIC_VETO};
 use std::path::Path;
 
 fn ok(text: &str) -> Params {
@@ -52,6 +53,9 @@ fn shipped_file_is_exactly_the_built_in_defaults() {
     // The host's class veto default: sand (class 2), 0.8 and 0.5 in Q15.
     assert_eq!(s.class_veto, ClassVeto::new(2, 26214, Cost(16384)));
     assert_eq!(s.class_veto, DEFAULT_CLASS_VETO);
+    // The host's semantic veto default: 0.9 (Q15 29491), lethal.
+    assert_eq!(s.semantic_veto, Veto::lethal(Cost(29491)));
+    assert_eq!(s.semantic_veto, DEFAULT_SEMANTIC_VETO);
     let n = regolith_ros::NodeConfig::default();
     assert_eq!(p.node.rgb_topic, n.rgb_topic);
     assert_eq!(p.node.depth_topic, n.depth_topic);
@@ -479,6 +483,44 @@ fn the_class_veto_keys_set_turn_off_and_refuse() {
             &node(&format!("    class_veto.share: {bad}\n")),
             &["class_veto.share", "line 3"],
         );
+    }
+}
+
+#[test]
+fn the_semantic_veto_keys_set_turn_off_and_refuse() {
+    let node = |body: &str| format!("regolith_node:\n  ros__parameters:\n{body}");
+    let veto = |body: &str| ok(&node(body)).pipeline.semantic_veto;
+    // Silent file: the host default.
+    assert_eq!(veto("    queue: 4\n"), DEFAULT_SEMANTIC_VETO);
+    // Both, nested: rounded to Q15 (0.75 -> 24576, 0.6 -> 19661).
+    assert_eq!(
+        veto("    semantic_veto:\n      threshold: 0.75\n      floor: 0.6\n"),
+        Veto::new(Cost(24576), Cost(19661))
+    );
+    // One key: the other from the default (0.9, lethal).
+    assert_eq!(
+        veto("    semantic_veto.floor: 0.6\n"),
+        Veto::new(Cost(29491), Cost(19661))
+    );
+    assert_eq!(
+        veto("    semantic_veto.threshold: 1\n"),
+        Veto::lethal(Cost::ONE)
+    );
+    // Off: the paper's map (a floor beside it is ignored).
+    assert_eq!(veto("    semantic_veto.threshold: off\n"), None);
+    assert_eq!(
+        veto("    semantic_veto:\n      threshold: off\n      floor: 0.5\n"),
+        None
+    );
+    // Mistakes name the key and the value.
+    refused(
+        &node("    semantic_veto.threshold: never\n"),
+        &["semantic_veto.threshold", "\"never\"", "off", "line 3"],
+    );
+    for bad in ["0", "1.5", "-0.2", ".nan"] {
+        for key in ["semantic_veto.threshold", "semantic_veto.floor"] {
+            refused(&node(&format!("    {key}: {bad}\n")), &[key, "line 3"]);
+        }
     }
 }
 

@@ -303,6 +303,24 @@ fn veto_class_flag_overrides_the_params_file_only_when_given() {
     );
     let _ = recorded("sem_off", &["--veto-semantic", "off"]);
     assert_eq!(sem("sem_off"), Value::Null);
+    // It is the pipeline's: a params file's `semantic_veto` sets it, the flag wins over it.
+    let sem_params = dir.join("sem.yaml");
+    std::fs::write(
+        &sem_params,
+        "regolith_node:\n  ros__parameters:\n    semantic_veto:\n      threshold: 0.75\n      floor: 0.5\n",
+    )
+    .unwrap();
+    let sp = sem_params.to_str().unwrap();
+    let _ = recorded("sem_file", &["--params", sp]);
+    assert_eq!(
+        sem("sem_file"),
+        json!({"threshold": 24576.0 / 32768.0, "floor": 0.5})
+    );
+    let _ = recorded("sem_flag", &["--params", sp, "--veto-semantic", "0.95"]);
+    assert_eq!(
+        sem("sem_flag"),
+        json!({"threshold": 31130.0 / 32768.0, "floor": 1.0})
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -1,6 +1,6 @@
 //! `regolith sim --record`: the bag of a traverse holds one camera frame, grid, map and plan per
 //! view (a step's travel frame and its near-field look), and replaying its camera frames through `regolith bag` gives back, cell for cell, the
-//! hybrid grids the rover planned with (the class veto included), and its tf gives back the rover's world map.
+//! hybrid grids the rover planned with (the class and semantic vetoes included), and its tf gives back the rover's world map.
 
 use regolith_bag::messages::nav_msgs::{OccupancyGrid, Path as NavPath};
 use regolith_bag::messages::sensor_msgs::Image;
@@ -43,12 +43,9 @@ fn a_recorded_traverse_replays_to_the_grids_the_rover_planned_with() {
             "--no-pictures",
             "--record",
             // The near-field look is on (the default): its frames are recorded too.
-            // The sim's semantic veto is a planner-side rule `regolith bag` does not apply.
-            "--veto-semantic",
-            "off",
-            // The default class veto is the pipeline's own (PipelineSettings::DEFAULT, as
-            // `regolith bag` uses): the grid folded in is the pipeline's hybrid grid, which is
-            // what `regolith bag` writes and folds.
+            // The default class and semantic vetoes are the pipeline's own
+            // (PipelineSettings::DEFAULT, as `regolith bag` uses): the grid folded in is the
+            // pipeline's hybrid grid, which is what `regolith bag` writes and folds.
             "--out",
         ],
         &[&out],

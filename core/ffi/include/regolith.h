@@ -217,6 +217,12 @@ typedef struct RegolithConfig {
   uint16_t class_veto_confidence_q15;
   // The least share of hits that forbids a cell, Q15, 1..=32768 (when the veto is on).
   uint16_t class_veto_share_q15;
+  // The semantic veto's threshold, Q15 1..=32768, or 0 (the default: off, the paper's
+  // map). Cells whose c_sem is at least this cost at least `semantic_veto_floor_q15` in
+  // c_A and c_H (32768 32768 forbids them; 29491 32768 is the host tools' 0.9 rock veto).
+  uint16_t semantic_veto_threshold_q15;
+  // The semantic veto's floor, Q15, 1..=32768 (when the veto is on).
+  uint16_t semantic_veto_floor_q15;
   // A `RegolithModels` value.
   uint32_t models;
   // The multitask model (`REGOLITH_MODELS_MULTITASK`).
@@ -368,8 +374,8 @@ extern "C" {
 // w_A / w_G = 0.5 / 0.5, t_soft = 30 deg, t = 70 deg, 5x5 normal window with 13
 // neighbours, 100 x 100 cells of 100 mm with mean aggregation, the strict one-sided rule,
 // the CRC checked every frame, no class veto (`REGOLITH_CLASS_VETO_OFF`, the core's
-// default; `regolith sim` and the host runner default to sand at 0.8 / 0.5), a multitask
-// model. The camera is zero (invalid) and the
+// default; `regolith sim` and the host runner default to sand at 0.8 / 0.5), no semantic
+// veto (threshold 0; the host tools default to 0.9, lethal), a multitask model. The camera is zero (invalid) and the
 // blobs are NULL: set them before use.
 //
 // # Safety

@@ -11,6 +11,7 @@ use crate::status::{Fault, RegolithBufferKind, RegolithStatus};
 use regolith_core::appearance_cost::{ReductionTable, MAX_CLASSES};
 use regolith_core::camera::{Camera, Extrinsics, Intrinsics};
 use regolith_core::class_veto::ClassVeto;
+use regolith_core::cost::Cost;
 use regolith_core::fusion::Weights;
 use regolith_core::geometry::GeometryConfig;
 use regolith_core::grid::{Aggregation, GridConfig};
@@ -19,6 +20,7 @@ use regolith_core::pipeline::{
     Models, PipelineConfig, UnknownPolicy, APPEARANCE_WEIGHTS, HYBRID_WEIGHTS, INTEGRITY_PERIOD,
 };
 use regolith_core::slope_cost::SlopeCostParams;
+use regolith_core::source_veto::Veto;
 
 /// Entries of a reduction table (classes per head, at most).
 pub const REGOLITH_MAX_CLASSES: usize = 256;
@@ -137,6 +139,12 @@ pub struct RegolithConfig {
     pub class_veto_confidence_q15: u16,
     /// The least share of hits that forbids a cell, Q15, 1..=32768 (when the veto is on).
     pub class_veto_share_q15: u16,
+    /// The semantic veto's threshold, Q15 1..=32768, or 0 (the default: off, the paper's
+    /// map). Cells whose c_sem is at least this cost at least `semantic_veto_floor_q15` in
+    /// c_A and c_H (32768 32768 forbids them; 29491 32768 is the host tools' 0.9 rock veto).
+    pub semantic_veto_threshold_q15: u16,
+    /// The semantic veto's floor, Q15, 1..=32768 (when the veto is on).
+    pub semantic_veto_floor_q15: u16,
     /// A `RegolithModels` value.
     pub models: u32,
     /// The multitask model (`REGOLITH_MODELS_MULTITASK`).
@@ -204,6 +212,8 @@ impl RegolithConfig {
             class_veto_class: REGOLITH_CLASS_VETO_OFF,
             class_veto_confidence_q15: 0,
             class_veto_share_q15: 0,
+            semantic_veto_threshold_q15: 0,
+            semantic_veto_floor_q15: 0,
             models: RegolithModels::Multitask as u32,
             multitask_model: NO_BLOB,
             semantic_model: NO_BLOB,
@@ -216,8 +226,8 @@ impl RegolithConfig {
 /// w_A / w_G = 0.5 / 0.5, t_soft = 30 deg, t = 70 deg, 5x5 normal window with 13
 /// neighbours, 100 x 100 cells of 100 mm with mean aggregation, the strict one-sided rule,
 /// the CRC checked every frame, no class veto (`REGOLITH_CLASS_VETO_OFF`, the core's
-/// default; `regolith sim` and the host runner default to sand at 0.8 / 0.5), a multitask
-/// model. The camera is zero (invalid) and the
+/// default; `regolith sim` and the host runner default to sand at 0.8 / 0.5), no semantic
+/// veto (threshold 0; the host tools default to 0.9, lethal), a multitask model. The camera is zero (invalid) and the
 /// blobs are NULL: set them before use.
 ///
 /// # Safety
@@ -334,12 +344,21 @@ pub(crate) unsafe fn to_core<'m>(c: &RegolithConfig) -> Result<PipelineConfig<'m
             let class = u8::try_from(class).map_err(|_| {
                 field("class_veto_class is above 255 and not REGOLITH_CLASS_VETO_OFF")
             })?;
-            let share = regolith_core::cost::Cost(c.class_veto_share_q15);
+            let share = Cost(c.class_veto_share_q15);
             Some(
                 ClassVeto::new(class, c.class_veto_confidence_q15, share).ok_or(field(
                     "class_veto_confidence_q15 or class_veto_share_q15 is outside 1..=32768",
                 ))?,
             )
+        }
+    };
+    let semantic_veto = match c.semantic_veto_threshold_q15 {
+        0 => None,
+        t => {
+            let (t, f) = (Cost(t), Cost(c.semantic_veto_floor_q15));
+            Some(Veto::new(t, f).ok_or(field(
+                "semantic_veto_threshold_q15 or semantic_veto_floor_q15 is outside 1..=32768",
+            ))?)
         }
     };
     let too_many = "a class count is above REGOLITH_MAX_CLASSES";
@@ -353,5 +372,6 @@ pub(crate) unsafe fn to_core<'m>(c: &RegolithConfig) -> Result<PipelineConfig<'m
         models,
         integrity_period: c.integrity_period,
         class_veto,
+        semantic_veto,
     })
 }

@@ -7,6 +7,7 @@ use regolith_core::class_veto::ClassVeto;
 use regolith_core::cost::Cost;
 use regolith_core::pipeline::GridLayer;
 use regolith_core::pipeline::{Models, Pipeline};
+use regolith_core::source_veto::Veto;
 use regolith_ffi::*;
 use regolith_tests::pipeline::{camera, config, frame, run, PipelineRun, MODEL};
 use std::ptr::{null, null_mut};
@@ -270,6 +271,29 @@ fn the_class_veto_is_off_by_default_and_maps_to_the_core() {
 }
 
 #[test]
+fn the_semantic_veto_is_off_by_default_and_maps_to_the_core() {
+    let (rgb, depth) = frame();
+    let c = c_config(MODEL);
+    assert_eq!(
+        (c.semantic_veto_threshold_q15, c.semantic_veto_floor_q15),
+        (0, 0)
+    );
+    assert_eq!(config().semantic_veto, None);
+    let off = run(&config(), &rgb, &depth).expect("core runs");
+    // A threshold low enough to fire on the golden frame, and a floor under 1.0.
+    let mut core = config();
+    core.semantic_veto = Veto::new(Cost(8000), Cost(30000));
+    let want = run(&core, &rgb, &depth).expect("core runs");
+    let mut c = c;
+    c.semantic_veto_threshold_q15 = 8000;
+    c.semantic_veto_floor_q15 = 30000;
+    let (b, _) = run_one(&c, &rgb, &depth);
+    b.same_as(&want);
+    let h = GridLayer::Hybrid.index() * want.cells;
+    assert!(want.grids[h..][..want.cells] != off.grids[h..][..off.cells]);
+}
+
+#[test]
 fn sizes_are_the_core_memory_plan() {
     let c = c_config(MODEL);
     let s = sizes(&c);
@@ -300,7 +324,7 @@ fn config_fields_and_values_are_checked() {
     let mut p = new_pipeline();
     let good = c_config(MODEL);
     type Edit = fn(&mut RegolithConfig);
-    let cases: [(Edit, RegolithStatus); 14] = [
+    let cases: [(Edit, RegolithStatus); 16] = [
         (|c| c.models = 2, RegolithStatus::ConfigField),
         (|c| c.one_sided = 9, RegolithStatus::ConfigField),
         (|c| c.grid_aggregation = 2, RegolithStatus::ConfigField),
@@ -316,6 +340,18 @@ fn config_fields_and_values_are_checked() {
         (|c| on(c, 2, 0, 16384), RegolithStatus::ConfigField),
         (|c| on(c, 2, 26214, 0), RegolithStatus::ConfigField),
         (|c| on(c, 2, 26214, 32769), RegolithStatus::ConfigField),
+        // The semantic veto: a floor of 0 or a value above 1.0.
+        (
+            |c| c.semantic_veto_threshold_q15 = 29491,
+            RegolithStatus::ConfigField,
+        ),
+        (
+            |c| {
+                c.semantic_veto_threshold_q15 = 32769;
+                c.semantic_veto_floor_q15 = 32768;
+            },
+            RegolithStatus::ConfigField,
+        ),
         (
             |c| c.multitask_model.data = null(),
             RegolithStatus::NullPointer,

@@ -9,6 +9,7 @@ use crate::fusion::{UnknownPolicy, Weights};
 use crate::geometry::GeometryConfig;
 use crate::model::blob::INPUT_RGB_U8;
 use crate::model::{HeadTask, ModelView};
+use crate::source_veto::Veto;
 
 /// Default `(w_S, w_R)` of `c_A = w_S c_sem + w_R c_rough`, Q15: 0.7 / 0.3. The paper gives
 /// roughness the lower weight without numbers (the authors' code has 0.5 / 0.5); the shipped
@@ -62,11 +63,17 @@ pub struct PipelineConfig<'m> {
     /// Forbid cells of the appearance and hybrid maps by the semantic head's class and
     /// confidence ([`crate::class_veto`]); `None` (the default) is the paper's map.
     pub class_veto: Option<ClassVeto>,
+    /// Forbid (or price up) cells of the appearance and hybrid maps where the semantic
+    /// grid c_sem alone reaches a cost ([`crate::source_veto`]: c_sem at or above the
+    /// threshold lifts c_A and c_H to the floor); `None` (the default) is the paper's map.
+    /// At 0.9, lethal, it keeps the cells the head calls big rock (Table 1's reduction 0,
+    /// so c_sem 1.0) forbidden, which the weighted sum with a low c_G would dilute.
+    pub semantic_veto: Option<Veto>,
 }
 
 impl<'m> PipelineConfig<'m> {
     /// The paper's defaults (Tables 1-2, the weights above, strict one-sided rule, CRC every
-    /// frame, no class veto) around a geometry configuration and the models.
+    /// frame, no class or semantic veto) around a geometry configuration and the models.
     pub fn new(geometry: GeometryConfig, models: Models<'m>) -> Self {
         PipelineConfig {
             geometry,
@@ -78,6 +85,7 @@ impl<'m> PipelineConfig<'m> {
             models,
             integrity_period: INTEGRITY_PERIOD,
             class_veto: None,
+            semantic_veto: None,
         }
     }
 }
@@ -109,6 +117,7 @@ pub struct Pipeline<'m> {
     pub(super) nets: Nets<'m>,
     pub(super) integrity_period: u32,
     pub(super) class_veto: Option<ClassVeto>,
+    pub(super) semantic_veto: Option<Veto>,
     /// Frames until the next CRC check (0: check on the next frame).
     pub(super) until_check: u32,
     pub(super) sizes: Sizes,
@@ -207,6 +216,7 @@ impl<'m> Pipeline<'m> {
             nets,
             integrity_period: config.integrity_period,
             class_veto: config.class_veto,
+            semantic_veto: config.semantic_veto,
             until_check: 0,
             sizes,
         })
@@ -220,6 +230,11 @@ impl<'m> Pipeline<'m> {
     /// The class veto, if any.
     pub fn class_veto(&self) -> Option<ClassVeto> {
         self.class_veto
+    }
+
+    /// The semantic veto, if any.
+    pub fn semantic_veto(&self) -> Option<Veto> {
+        self.semantic_veto
     }
 
     /// The geometry configuration (camera, grid, ...).

@@ -10,6 +10,7 @@
 //! every per-pixel cost --the same table, mean or max--> its grid
 //! grids c_A, c_G --w_A, w_G, one-sided rule--> c_H                         (per cell, Q15)
 //! class, confidence --class veto (optional)--> share --lethal--> c_A, c_H (per cell)
+//! c_sem grid --semantic veto (optional)--> floor --> c_A, c_H             (per cell)
 //! ```
 //!
 //! Configured once ([`PipelineConfig`] -> [`Pipeline::new`], which validates everything the
@@ -34,6 +35,8 @@
 //! The class veto ([`PipelineConfig::class_veto`], [`crate::class_veto`]; off by default,
 //! which is the paper's map): cells where at least a share of the pixels are one semantic
 //! class at a least confidence cost 1.0 in c_A and c_H; c_sem, c_rough and c_G are untouched.
+//! The semantic veto ([`PipelineConfig::semantic_veto`], [`crate::source_veto`]; off by
+//! default): cells whose c_sem reaches a threshold cost at least a floor in c_A and c_H.
 //!
 //! Weights integrity: every [`PipelineConfig::integrity_period`] frames (1 = every frame,
 //! the first frame included) the CRC-32 of each model blob is recomputed before the network

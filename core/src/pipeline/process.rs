@@ -119,7 +119,7 @@ pub enum Stage {
     Cells,
     /// The four projected grids.
     Aggregate,
-    /// c_H, then the class veto on c_A and c_H when one is configured.
+    /// c_H, then the class veto and the semantic veto on c_A and c_H when configured.
     Fuse,
 }
 
@@ -402,6 +402,12 @@ impl Pipeline<'_> {
             aggregate_iter(&mean, cells, hits, acc, shares)?;
             apply_veto(g_app, shares, v.veto())?;
             apply_veto(g_hyb, shares, v.veto())?;
+        }
+        if let Some(v) = self.semantic_veto {
+            // After the class veto: both only raise a cell (max with a floor), so the order
+            // does not change the bits.
+            apply_veto(g_app, g_sem, v)?;
+            apply_veto(g_hyb, g_sem, v)?;
         }
         // Counted after the veto: a lethal share makes an unknown fused cell known.
         let known = |grid: &[Cost]| grid.iter().filter(|c| c.is_known()).count();

@@ -32,6 +32,9 @@ regolith_node:
       class: sand          # soil, bedrock, sand, big_rock, or off (the paper's map); the measured default (README)
       confidence: 0.8      # least head confidence of a hit, (0, 1] (rounded to Q15)
       share: 0.5           # least share of a cell's pixels that are hits, (0, 1] (rounded to Q15)
+    semantic_veto:         # cells whose c_sem reaches threshold cost at least floor in c_A and c_H
+      threshold: 0.9       # (0, 1] or off (the paper's map); 0.9 keeps big rock (c_sem 1.0) forbidden, the measured default (README)
+      floor: 1.0           # least cost of a vetoed cell, (0, 1]; 1.0 forbids it
     # The node's own (regolith ros; regolith bag uses the topics and slop_ms; flags override):
     rgb_topic: /camera/color/image_raw           # sensor_msgs/Image, rgb8 or bgr8
     depth_topic: /camera/depth/image_raw         # sensor_msgs/Image, 16UC1 mm or 32FC1 m
