@@ -242,26 +242,61 @@ fn tiled<M: PairMac>(
                 let nq = NR.min(c.cout - oc0);
                 let params = LaneRequant::<NR>::from_channels(c.rq, oc0, zp_out);
                 let panel = c.w.get(b * bb..(b + 1) * bb)?;
-                let mut p = 0;
-                while p + MR <= s {
-                    let acc = M::tile(&buf, rp, c, p, panel)?;
-                    for (q, a) in acc.iter().enumerate() {
-                        let ob = (oy * c.wd + sx + p + q) * ol.stride + ol.offset + oc0;
-                        params.store(a, out.get_mut(ob..ob + nq)?);
-                    }
-                    p += MR;
-                }
-                while p < s {
-                    let acc = tile1::<M>(&buf, rp, c, p, panel)?;
-                    let ob = (oy * c.wd + sx + p) * ol.stride + ol.offset + oc0;
-                    params.store(&acc, out.get_mut(ob..ob + nq)?);
-                    p += 1;
-                }
+                let at = |p: usize| (oy * c.wd + sx + p) * ol.stride + ol.offset + oc0;
+                let t = StripTiles {
+                    buf: &buf,
+                    rp,
+                    c,
+                    s,
+                    panel,
+                };
+                t.run::<M>(&params, nq, out, at)?;
             }
             sx += s;
         }
     }
     Some(())
+}
+
+/// One strip's tiles for one channel block: its buffer, `s` pixels, the block's panel.
+pub(super) struct StripTiles<'a> {
+    pub(super) buf: &'a [[i16; 2]; ROW_PAIRS],
+    /// Pairs per buffered kernel row.
+    pub(super) rp: usize,
+    pub(super) c: &'a Ctx<'a>,
+    /// Output pixels of the strip.
+    pub(super) s: usize,
+    pub(super) panel: &'a [i8],
+}
+
+impl StripTiles<'_> {
+    /// Computes the strip's pixels (tiles of [`MR`], then single pixels) and stores pixel `p`'s `nq` channels at `out[at(p)..]`.
+    #[inline(always)]
+    pub(super) fn run<M: PairMac>(
+        &self,
+        params: &LaneRequant<NR>,
+        nq: usize,
+        out: &mut [i8],
+        at: impl Fn(usize) -> usize,
+    ) -> Option<()> {
+        let (buf, rp, c, panel) = (self.buf, self.rp, self.c, self.panel);
+        let mut p = 0;
+        while p + MR <= self.s {
+            let acc = M::tile(buf, rp, c, p, panel)?;
+            for (q, a) in acc.iter().enumerate() {
+                let ob = at(p + q);
+                params.store(a, out.get_mut(ob..ob + nq)?);
+            }
+            p += MR;
+        }
+        while p < self.s {
+            let acc = tile1::<M>(buf, rp, c, p, panel)?;
+            let ob = at(p);
+            params.store(&acc, out.get_mut(ob..ob + nq)?);
+            p += 1;
+        }
+        Some(())
+    }
 }
 
 /// Widens the `k` input rows of output row `oy`, columns `sx - pad ..`, into `buf`

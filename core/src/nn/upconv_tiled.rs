@@ -19,7 +19,7 @@
 //! Layers with more than `2 x STAGE_PAIRS` input channels are left to the caller (`None`
 //! from [`fits`]); the engine then runs the gather.
 
-use crate::nn::conv_tiled::{fill, tile1, Ctx, PairMac, MR, ROW_PAIRS};
+use crate::nn::conv_tiled::{fill, Ctx, PairMac, StripTiles, MR, ROW_PAIRS};
 use crate::nn::panel::{padded_channels, KR, NR};
 use crate::nn::requant::ChannelRequant;
 use crate::nn::requant_lanes::LaneRequant;
@@ -112,21 +112,14 @@ pub(super) fn run<M: PairMac>(u: &UpCall<'_>, out: &mut [i8]) -> Option<()> {
                     let s = strip.min(w - sx);
                     fill(&c, iy, sx, strip, rp, &mut buf)?;
                     let at = |p: usize| (row + 2 * (sx + p) + kx) * u.ol.stride + u.ol.offset + oc0;
-                    let mut p = 0;
-                    while p + MR <= s {
-                        let acc = M::tile(&buf, rp, &c, p, panel)?;
-                        for (q, a) in acc.iter().enumerate() {
-                            let ob = at(p + q);
-                            params.store(a, out.get_mut(ob..ob + nq)?);
-                        }
-                        p += MR;
-                    }
-                    while p < s {
-                        let acc = tile1::<M>(&buf, rp, &c, p, panel)?;
-                        let ob = at(p);
-                        params.store(&acc, out.get_mut(ob..ob + nq)?);
-                        p += 1;
-                    }
+                    let t = StripTiles {
+                        buf: &buf,
+                        rp,
+                        c: &c,
+                        s,
+                        panel,
+                    };
+                    t.run::<M>(&params, nq, out, at)?;
                     sx += s;
                 }
             }
