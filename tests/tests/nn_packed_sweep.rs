@@ -1,6 +1,8 @@
-//! A deterministic sweep across both packed tile paths of `conv2d_packed` against the
-//! reference kernel `conv2d` (the random-shape property tests are `nn_kernels.rs`). Here,
-//! not in the core, because it needs heap buffers.
+//! A deterministic sweep across the tile paths of `conv2d_packed` against the reference
+//! kernel `conv2d`, and across the paths of the transposed convolution (the random-shape
+//! property tests against the f64 references are `verify/tests/nn_kernels.rs`). Here, not
+//! in the core, because it needs heap buffers; in this light crate so that CI also runs it
+//! in an `x86-64-v3` build, whose AVX2 tiles a default build never compiles.
 
 use regolith_core::nn::conv::{conv2d, Conv2d};
 use regolith_core::nn::conv_tiled::{
@@ -9,6 +11,10 @@ use regolith_core::nn::conv_tiled::{
 use regolith_core::nn::panel::{pack_conv_weights, packed_len};
 use regolith_core::nn::requant::ChannelRequant;
 use regolith_core::nn::tensor::{I32s, Layout, Shape, TensorMut, TensorRef};
+use regolith_core::nn::upconv::{
+    transpose_conv_2x2, transpose_conv_2x2_gather, transpose_conv_2x2_lanes,
+    transpose_conv_2x2_portable, TransposeConv2x2,
+};
 
 struct Lcg(u64);
 impl Lcg {
@@ -93,4 +99,81 @@ fn packed_paths_equal_reference() {
         checked += 1;
     }
     assert!(checked > 300, "{checked}");
+}
+
+#[test]
+fn transposed_convolution_paths_agree() {
+    let mut r = Lcg(11);
+    let mut checked = 0;
+    for case in 0..300 {
+        let (h, w) = (1 + r.next() as usize % 7, 1 + r.next() as usize % 19);
+        // Mostly shallow, some deep enough for several strips (and past the staged panel).
+        let cin = 1 + r.next() as usize % [24, 24, 24, 600][case % 4];
+        let cout = 1 + r.next() as usize % 21;
+        let (extra_in, extra_out) = (r.next() as usize % 3, r.next() as usize % 3);
+        let (si, so) = (cin + extra_in, cout + extra_out);
+        if h * w * cin * cout > 400_000 {
+            continue;
+        }
+        let x: Vec<i8> = (0..h * w * si).map(|_| r.next() as i8).collect();
+        let wts: Vec<i8> = (0..cout * 4 * cin)
+            .map(|_| (r.next() as i8).max(-127))
+            .collect();
+        let bias: Vec<i32> = (0..cout)
+            .map(|_| (r.next() % 20001) as i32 - 10000)
+            .collect();
+        let mult: Vec<i32> = (0..cout)
+            .map(|_| (1 << 30) + (r.next() >> 2) as i32)
+            .collect();
+        let shift: Vec<i32> = (0..cout).map(|_| -((r.next() % 12) as i32) - 6).collect();
+        let up = TransposeConv2x2 {
+            weights: &wts,
+            requant: ChannelRequant {
+                bias: I32s::Native(&bias),
+                multipliers: I32s::Native(&mult),
+                shifts: I32s::Native(&shift),
+                act_min: -128,
+                act_max: 127,
+            },
+        };
+        let zp = (r.next() % 256) as i32 - 128;
+        let input = TensorRef {
+            data: &x,
+            layout: Layout::window(Shape::new(h, w, cin), si, extra_in.min(1)),
+            zero_point: zp,
+        };
+        let ol = Layout::window(Shape::new(2 * h, 2 * w, cout), so, extra_out.min(1));
+        let n = 4 * h * w * so;
+        let mut want = vec![0x55i8; n];
+        transpose_conv_2x2_gather(
+            &up,
+            input,
+            TensorMut {
+                data: &mut want,
+                layout: ol,
+                zero_point: 5,
+            },
+        )
+        .unwrap();
+        for path in [
+            transpose_conv_2x2,
+            transpose_conv_2x2_portable,
+            transpose_conv_2x2_lanes,
+        ] {
+            let mut got = vec![0x55i8; n];
+            path(
+                &up,
+                input,
+                TensorMut {
+                    data: &mut got,
+                    layout: ol,
+                    zero_point: 5,
+                },
+            )
+            .unwrap();
+            assert_eq!(got, want, "case {case}: {h}x{w} cin {cin} cout {cout}");
+        }
+        checked += 1;
+    }
+    assert!(checked > 200, "{checked}");
 }
