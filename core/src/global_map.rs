@@ -27,7 +27,8 @@
 //! A secondary view ([`GlobalMap::fill_unknown`], e.g. a body-mounted hazard camera whose
 //! images are outside the appearance models' training views) is folded by the same rule
 //! into never-seen cells only: it fills the primary camera's blind spots and never
-//! overrides what the primary camera saw.
+//! overrides what the primary camera saw. A second opinion ([`GlobalMap::raise`]) only
+//! raises cells: it can add a hazard the map lacks, never lower a cost.
 
 use crate::angle::Angle;
 use crate::cost::Cost;
@@ -41,6 +42,17 @@ pub const MAX_MAP_CELLS: usize = 1 << 24;
 /// Largest world coordinate a pose or map corner may have, mm (+-1000 km): keeps every
 /// intermediate of the transform well inside `i64`.
 pub const MAX_WORLD_MM: i64 = 1_000_000_000;
+
+/// Which cells a fold writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Fold {
+    /// The update rule (the module doc).
+    Update,
+    /// Never-seen cells only.
+    FillUnknown,
+    /// Never-seen cells, and seen ones where the observation is dearer.
+    Raise,
+}
 
 /// Rover pose in the world frame, planar: position and heading of `base_link`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -246,7 +258,7 @@ impl<'a> GlobalMap<'a> {
         local: &[Cost],
         pose: &Pose2,
     ) -> Result<UpdateStats, MapError> {
-        self.fold(grid, local, pose, false)
+        self.fold(grid, local, pose, Fold::Update)
     }
 
     /// As [`GlobalMap::update`], writing only cells that are still [`Cost::UNKNOWN`] (a
@@ -257,7 +269,22 @@ impl<'a> GlobalMap<'a> {
         local: &[Cost],
         pose: &Pose2,
     ) -> Result<UpdateStats, MapError> {
-        self.fold(grid, local, pose, true)
+        self.fold(grid, local, pose, Fold::FillUnknown)
+    }
+
+    /// As [`GlobalMap::update`], but an observation only raises a cell: a never-seen cell
+    /// takes it as `update` would, a seen one takes it only where it is dearer (a lethal one
+    /// then held for `hold_frames`), and a cheaper one changes nothing, neither the cost nor
+    /// a hold's count (a second opinion from the same place, e.g. a near-field look whose
+    /// views price terrain differently from the travel view: it can add a hazard, never
+    /// clear one). `cells_observed` counts the cells it wrote.
+    pub fn raise(
+        &mut self,
+        grid: &GridConfig,
+        local: &[Cost],
+        pose: &Pose2,
+    ) -> Result<UpdateStats, MapError> {
+        self.fold(grid, local, pose, Fold::Raise)
     }
 
     fn fold(
@@ -265,7 +292,7 @@ impl<'a> GlobalMap<'a> {
         grid: &GridConfig,
         local: &[Cost],
         pose: &Pose2,
-        only_unknown: bool,
+        rule: Fold,
     ) -> Result<UpdateStats, MapError> {
         grid.validate().map_err(Error::Config)?;
         check_len(BufferKind::Cells, grid.cells(), local.len())?;
@@ -322,10 +349,18 @@ impl<'a> GlobalMap<'a> {
                 let (Some(cost), Some(held)) = (self.costs.get_mut(i), self.hold.get_mut(i)) else {
                     continue;
                 };
-                if only_unknown && cost.is_known() {
-                    continue;
+                match rule {
+                    Fold::FillUnknown if cost.is_known() => continue,
+                    Fold::Raise if cost.is_known() && o.0 <= cost.0 => continue,
+                    _ => {}
                 }
                 stats.cells_observed += 1;
+                if rule == Fold::Raise {
+                    // Dearer (or the first view): taken, a lethal one held afresh.
+                    *cost = o;
+                    *held = if o.0 >= lethal { cfg.hold_frames } else { 0 };
+                    continue;
+                }
                 if o.0 >= lethal {
                     *cost = o;
                     *held = cfg.hold_frames;

@@ -132,6 +132,11 @@ pub struct SimArgs {
     /// looks as frames of their own, the camera mounting on /tf with every frame.
     #[arg(long, default_value = "60", value_parser = parse_near_tilt)]
     pub near_look: NearLook,
+    /// How a near-field look's grid is folded into the world map: `update` (the map's rule,
+    /// the newest view wins) or `raise` (a second opinion: it adds hazards and fills
+    /// never-seen cells, never lowers a cost the travel view left; `LoopConfig::near_look_raises`).
+    #[arg(long, value_enum, default_value_t = NearFold::Update)]
+    pub near_look_fold: NearFold,
     /// ROS 2 parameter file for the pipeline (weights, aggregation, tables; runner/ros/params/
     /// regolith_node.yaml shows every key).
     #[arg(long)]
@@ -245,6 +250,13 @@ pub enum Hazcam {
     Hazards,
     /// The mast camera alone.
     Off,
+}
+
+/// `--near-look-fold`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum NearFold {
+    Update,
+    Raise,
 }
 
 /// Where the class veto's labels come from.
@@ -475,6 +487,7 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
         cfg.goal_approach_m = args.goal_approach;
         cfg.turn_look_deg = args.turn_look;
         cfg.near_look = args.near_look.0.is_some();
+        cfg.near_look_raises = args.near_look_fold == NearFold::Raise;
         cfg.grid = settings.grid;
         cfg.planner = PlannerConfig {
             inflation_cells: (args.inflation * 1000.0 / cfg.map.resolution_mm as f64).round()
@@ -662,6 +675,7 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
             "inflation_m": args.inflation, "hold_frames": args.hold_frames,
             "goal_approach_m": args.goal_approach, "turn_look_deg": args.turn_look,
             "near_look_tilt_deg": args.near_look.0,
+            "near_look_fold": format!("{:?}", args.near_look_fold).to_lowercase(),
             "render_size": args.render_size, "working_size": ws,
             "model": model_name,
             "step_m": cfg.step_m, "tilt_deg": args.tilt,

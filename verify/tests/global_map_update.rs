@@ -282,6 +282,54 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 100, ..ProptestConfig::default() })]
+
+    /// A second opinion only raises: each cell ends at the dearer of what it had and what a
+    /// primary update of an empty map gives it (never-seen cells take the latter), a cell it
+    /// wrote with a lethal cost is held afresh, and every other cell keeps its hold.
+    #[test]
+    fn raise_keeps_the_dearer_cost(
+        x in -2500i64..2500, y in -1500i64..1500, yaw in any::<u32>(),
+        before in proptest::collection::vec(prop_oneof![Just(Cost::UNKNOWN), (0u16..=32768).prop_map(Cost)], 3000),
+        hold_before in proptest::collection::vec(0u8..=2, 3000),
+        c in 0u16..=32768,
+    ) {
+        let g = local_cfg(20, 20);
+        let local: Vec<Cost> = (0..g.cells() as u32)
+            .map(|i| Cost(((i * 97 + c as u32) % 32769) as u16))
+            .collect();
+        let cfg = map_cfg(2);
+        let pose = Pose2 { x_mm: x, y_mm: y, yaw: Angle(yaw) };
+        let (mut fresh, mut fresh_hold) = (vec![Cost(0); 3000], vec![0u8; 3000]);
+        let mut seen = GlobalMap::new(cfg, &mut fresh, &mut fresh_hold).unwrap();
+        seen.update(&g, &local, &pose).unwrap();
+        let o = seen.costs().to_vec();
+        let (mut costs, mut hold) = (before.clone(), hold_before.clone());
+        let mut map = GlobalMap::resume(cfg, &mut costs, &mut hold).unwrap();
+        let stats = map.raise(&g, &local, &pose).unwrap();
+        let mut written = 0;
+        for i in 0..3000 {
+            let (b, n) = (before[i], o[i]);
+            let takes = n.is_known() && (!b.is_known() || n.0 > b.0);
+            let want = if takes { n } else { b };
+            prop_assert_eq!(map.costs()[i], want, "cell {}: before {:?}, seen {:?}", i, b, n);
+            written += takes as u32;
+        }
+        prop_assert_eq!(stats.cells_observed, written);
+        for i in 0..3000 {
+            let (b, n) = (before[i], o[i]);
+            let takes = n.is_known() && (!b.is_known() || n.0 > b.0);
+            let want = match (takes, n.0 >= cfg.lethal.0) {
+                (true, true) => 2,
+                (true, false) => 0,
+                (false, _) => hold_before[i],
+            };
+            prop_assert_eq!(hold[i], want, "hold of cell {}", i);
+        }
+    }
+}
+
 #[test]
 fn a_filled_hazard_is_held_and_a_primary_view_then_rules_the_cell() {
     let (g, pose, cell) = one_cell();

@@ -76,6 +76,11 @@ pub struct LoopConfig {
     /// [`LoopConfig::for_bounds`] (a perception without a near view ignores it); `regolith sim`
     /// turns it on by default (`--near-look 60`, the measured default).
     pub near_look: bool,
+    /// How a near-field look's grid is folded: `false`, by the map's update rule like any
+    /// view (the newest wins); `true`, as a second opinion that only raises cells
+    /// ([`GlobalMap::raise`]: it adds hazards and fills never-seen cells, never lowers a
+    /// cost the travel view left). `regolith sim --near-look-fold update|raise`.
+    pub near_look_raises: bool,
     /// The robot-centric grid the perception returns.
     pub grid: GridConfig,
     /// World map (its hold rule and lethal threshold).
@@ -105,6 +110,7 @@ impl LoopConfig {
             goal_approach_m: 2.0,
             turn_look_deg: 180.0,
             near_look: false,
+            near_look_raises: false,
             grid: GridConfig::DEFAULT,
             map: GlobalMapConfig {
                 cells_x: cells(x0, x1),
@@ -485,16 +491,22 @@ pub fn drive(
 }
 
 /// Folds one step's views into the world map seen from `pose`: the primary by the map's
-/// update rule, the secondary into never-seen cells only.
+/// update rule (or, with `raise`, only raising cells), the secondary into never-seen cells
+/// only.
 fn fold(
     map: &mut GlobalMap<'_>,
     cfg: &LoopConfig,
     views: &Views,
     pose: (f64, f64, f64),
+    raise: bool,
 ) -> Result<(), String> {
     let pose = pose2(pose);
-    map.update(&cfg.grid, &views.primary, &pose)
-        .map_err(|e| format!("map update rejected: {e:?}"))?;
+    let folded = if raise {
+        map.raise(&cfg.grid, &views.primary, &pose)
+    } else {
+        map.update(&cfg.grid, &views.primary, &pose)
+    };
+    folded.map_err(|e| format!("map update rejected: {e:?}"))?;
     if let Some(fill) = &views.fill {
         map.fill_unknown(&cfg.grid, fill, &pose)
             .map_err(|e| format!("map fill rejected: {e:?}"))?;
@@ -542,7 +554,7 @@ pub fn drive_observed(
         perception_ms += t0.elapsed().as_secs_f64() * 1e3;
         frames += 1;
         let mut seen_pose = (x, y, yaw);
-        fold(&mut map, cfg, &views, seen_pose)?;
+        fold(&mut map, cfg, &views, seen_pose, false)?;
         let mut local = views.primary;
         let t1 = Instant::now();
         let stalled_before = stalled;
@@ -568,7 +580,7 @@ pub fn drive_observed(
             frames += 1;
             near_looks += 1;
             seen_pose = (x, y, pan);
-            fold(&mut map, cfg, &views, seen_pose)?;
+            fold(&mut map, cfg, &views, seen_pose, cfg.near_look_raises)?;
             local = views.primary;
             let t1 = Instant::now();
             // The same step planned again: the approach's standing count is not advanced twice.

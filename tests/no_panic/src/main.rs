@@ -1124,6 +1124,7 @@ pub unsafe extern "C" fn np_map_plan(
     if let Ok(mut map) = GlobalMap::resume(cfg, &mut *costs, &mut *hold) {
         e += code(map.update(&grid_of(g), local, &pose));
         e += code(map.fill_unknown(&grid_of(g), local, &pose));
+        e += code(map.raise(&grid_of(g), local, &pose));
     }
     if let Some(v) = Veto::new(Cost((p >> 8) as u16), Cost((p >> 24) as u16)) {
         e += code(apply_veto(&mut *costs, local, v));
