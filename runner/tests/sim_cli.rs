@@ -167,6 +167,7 @@ fn vetoes_are_recorded_checked_and_calibration_counts_the_seen_cells() {
     for bad in ["29", "81", "NaN", "x", "on"] {
         refused("--near-look", bad);
     }
+    refused("--near-look-fold", "max");
     refused("--hazcam", "maybe");
     for bad in [
         "0.8:0.6:45:90",
@@ -228,6 +229,7 @@ fn vetoes_are_recorded_checked_and_calibration_counts_the_seen_cells() {
     );
     assert_eq!(s["config"]["goal_approach_m"], json!(1.5));
     assert_eq!(s["config"]["near_look_tilt_deg"], json!(60.0));
+    assert_eq!(s["config"]["near_look_fold"], json!("update"));
     // The first step of a traverse always looks down: the travel view at 35 deg starts
     // 1.15 m out, so the first metre is unseen. Each look is one of the frames.
     let mut looks = 0;

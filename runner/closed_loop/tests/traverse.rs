@@ -3,7 +3,8 @@
 //! wall, and its summary does not depend on how the scenes were split.
 
 use regolith_closed_loop::drive::{
-    drive, oracle, oracle_costs, EndReason, Look, LoopConfig, Views, MAX_LOOKS,
+    drive, drive_observed, oracle, oracle_costs, EndReason, Look, LoopConfig, StepRecord, Views,
+    MAX_LOOKS,
 };
 use regolith_closed_loop::scenario::{draw, Scenario};
 use regolith_closed_loop::summary::{scene_json, summary};
@@ -420,4 +421,65 @@ fn the_near_look_sees_a_rock_under_the_travel_view_and_the_rover_avoids_it() {
         .filter(|l| l.1 == Look::Near && l.0 > 2)
         .count();
     assert!(late <= 2, "{late} near looks after step 2: {looks:?}");
+}
+
+/// A near look folded as a second opinion (`near_look_raises`) never lowers a cell of the
+/// map, while by the update rule a near view cheaper than the travel view does.
+#[test]
+fn a_raising_near_look_never_lowers_the_map() {
+    let truth = Field::disc((-5.3, 0.0), 0.2);
+    let base = LoopConfig {
+        near_look: true,
+        ..LoopConfig::for_bounds(truth.bounds())
+    };
+    // Cells the near look made cheaper than they were just before it.
+    let lowered = |raises: bool| -> usize {
+        let cfg = LoopConfig {
+            near_look_raises: raises,
+            ..base
+        };
+        // The near view prices what it sees at a third of its cost (known cells stay known).
+        let mut p = |_: usize, pose, look| {
+            Ok(match look {
+                Look::Mast => perceive(&truth, &cfg, pose),
+                Look::Near => perceive_near(&truth, &cfg, pose)
+                    .into_iter()
+                    .map(|c| if c.is_known() { Cost(c.0 / 3) } else { c })
+                    .collect(),
+            }
+            .into())
+        };
+        let mut before: Vec<Cost> = Vec::new();
+        let mut lowered = 0;
+        let mut looks = 0;
+        let mut observe = |r: &StepRecord<'_>| {
+            if r.look == Look::Near {
+                looks += 1;
+                lowered += before
+                    .iter()
+                    .zip(r.map)
+                    .filter(|(a, b)| a.is_known() && b.0 < a.0)
+                    .count();
+            }
+            before = r.map.to_vec();
+            Ok(())
+        };
+        drive_observed(
+            &truth,
+            &cfg,
+            &ACROSS,
+            (Vec::new(), 0.0),
+            &[],
+            &mut p,
+            &mut observe,
+        )
+        .unwrap();
+        assert!(looks >= 1);
+        lowered
+    };
+    assert!(
+        lowered(false) > 0,
+        "the fixture must lower cells by the update rule"
+    );
+    assert_eq!(lowered(true), 0);
 }
