@@ -220,6 +220,29 @@ pub struct PipelineRun {
     pub cells: usize,
 }
 
+impl PipelineRun {
+    /// The grid of layer `l`.
+    pub fn layer(&self, l: GridLayer) -> &[Cost] {
+        &self.grids[l.index() * self.cells..][..self.cells]
+    }
+
+    /// Asserts that a run with a veto (`self`) left every output but c_A and c_H as the run
+    /// without it (`off`): per-pixel outputs and the c_sem, c_rough and c_G grids.
+    pub fn assert_sources_unchanged(&self, off: &PipelineRun) {
+        assert_eq!(self.labels, off.labels);
+        assert_eq!(self.confidence, off.confidence);
+        assert_eq!(self.slope_cost, off.slope_cost);
+        assert_eq!(self.pixel_cells, off.pixel_cells);
+        for l in [
+            GridLayer::Semantic,
+            GridLayer::Roughness,
+            GridLayer::Geometry,
+        ] {
+            assert_eq!(self.layer(l), off.layer(l), "{l:?} changed");
+        }
+    }
+}
+
 /// Runs `config` on the frame `(rgb, depth)` on freshly allocated buffers of the stated sizes.
 pub fn run(
     config: &PipelineConfig<'_>,

@@ -27,6 +27,36 @@ impl Lcg {
     }
 }
 
+/// Random per-channel requantization constants (bias, Q31 multiplier, right shift).
+struct Params {
+    bias: Vec<i32>,
+    mult: Vec<i32>,
+    shift: Vec<i32>,
+}
+
+impl Params {
+    fn draw(r: &mut Lcg, cout: usize) -> Params {
+        let bias = (0..cout)
+            .map(|_| (r.next() % 20001) as i32 - 10000)
+            .collect();
+        let mult = (0..cout)
+            .map(|_| (1 << 30) + (r.next() >> 2) as i32)
+            .collect();
+        let shift = (0..cout).map(|_| -((r.next() % 12) as i32) - 6).collect();
+        Params { bias, mult, shift }
+    }
+
+    fn requant(&self) -> ChannelRequant<'_> {
+        ChannelRequant {
+            bias: I32s::Native(&self.bias),
+            multipliers: I32s::Native(&self.mult),
+            shifts: I32s::Native(&self.shift),
+            act_min: -128,
+            act_max: 127,
+        }
+    }
+}
+
 #[test]
 fn packed_paths_equal_reference() {
     let mut r = Lcg(7);
@@ -46,20 +76,8 @@ fn packed_paths_equal_reference() {
         let wts: Vec<i8> = (0..cout * k * k * cin)
             .map(|_| (r.next() as i8).max(-127))
             .collect();
-        let bias: Vec<i32> = (0..cout)
-            .map(|_| (r.next() % 20001) as i32 - 10000)
-            .collect();
-        let mult: Vec<i32> = (0..cout)
-            .map(|_| (1 << 30) + (r.next() >> 2) as i32)
-            .collect();
-        let shift: Vec<i32> = (0..cout).map(|_| -((r.next() % 12) as i32) - 6).collect();
-        let rq = ChannelRequant {
-            bias: I32s::Native(&bias),
-            multipliers: I32s::Native(&mult),
-            shifts: I32s::Native(&shift),
-            act_min: -128,
-            act_max: 127,
-        };
+        let params = Params::draw(&mut r, cout);
+        let rq = params.requant();
         let zp = (r.next() % 256) as i32 - 128;
         let input = TensorRef {
             data: &x,
@@ -119,22 +137,10 @@ fn transposed_convolution_paths_agree() {
         let wts: Vec<i8> = (0..cout * 4 * cin)
             .map(|_| (r.next() as i8).max(-127))
             .collect();
-        let bias: Vec<i32> = (0..cout)
-            .map(|_| (r.next() % 20001) as i32 - 10000)
-            .collect();
-        let mult: Vec<i32> = (0..cout)
-            .map(|_| (1 << 30) + (r.next() >> 2) as i32)
-            .collect();
-        let shift: Vec<i32> = (0..cout).map(|_| -((r.next() % 12) as i32) - 6).collect();
+        let params = Params::draw(&mut r, cout);
         let up = TransposeConv2x2 {
             weights: &wts,
-            requant: ChannelRequant {
-                bias: I32s::Native(&bias),
-                multipliers: I32s::Native(&mult),
-                shifts: I32s::Native(&shift),
-                act_min: -128,
-                act_max: 127,
-            },
+            requant: params.requant(),
         };
         let zp = (r.next() % 256) as i32 - 128;
         let input = TensorRef {

@@ -31,10 +31,6 @@ fn hits_per_cell(r: &PipelineRun, veto: ClassVeto) -> Vec<(u32, u32)> {
     per
 }
 
-fn layer(r: &PipelineRun, l: GridLayer) -> &[Cost] {
-    &r.grids[l.index() * r.cells..][..r.cells]
-}
-
 /// Runs the frame with `veto` and checks it against the veto-off run; returns the number
 /// of cells the veto forbade.
 fn check(veto: ClassVeto) -> usize {
@@ -43,17 +39,7 @@ fn check(veto: ClassVeto) -> usize {
     let mut cfg = config();
     cfg.class_veto = Some(veto);
     let on = run(&cfg, &rgb, &depth).unwrap();
-    assert_eq!(on.labels, off.labels);
-    assert_eq!(on.confidence, off.confidence);
-    assert_eq!(on.slope_cost, off.slope_cost);
-    assert_eq!(on.pixel_cells, off.pixel_cells);
-    for l in [
-        GridLayer::Semantic,
-        GridLayer::Roughness,
-        GridLayer::Geometry,
-    ] {
-        assert_eq!(layer(&on, l), layer(&off, l), "{l:?} changed");
-    }
+    on.assert_sources_unchanged(&off);
     let per = hits_per_cell(&off, veto);
     let mut forbidden = 0;
     for (c, &(pixels, hits)) in per.iter().enumerate() {
@@ -63,7 +49,7 @@ fn check(veto: ClassVeto) -> usize {
             && 65536 * hits as u64 + pixels as u64 >= 2 * veto.share().0 as u64 * pixels as u64;
         forbidden += lethal as usize;
         for l in [GridLayer::Appearance, GridLayer::Hybrid] {
-            let (a, b) = (layer(&off, l)[c], layer(&on, l)[c]);
+            let (a, b) = (off.layer(l)[c], on.layer(l)[c]);
             if lethal {
                 assert_eq!(b, Cost::ONE, "{l:?} cell {c}: {hits} of {pixels} hits");
             } else {
@@ -75,7 +61,7 @@ fn check(veto: ClassVeto) -> usize {
     let known = |g: &[Cost]| g.iter().filter(|c| c.is_known()).count();
     assert_eq!(
         k(&on, GridLayer::Hybrid),
-        known(layer(&on, GridLayer::Hybrid))
+        known(on.layer(GridLayer::Hybrid))
     );
     forbidden
 }

@@ -7,11 +7,7 @@ use regolith_core::class_veto::ClassVeto;
 use regolith_core::cost::Cost;
 use regolith_core::pipeline::GridLayer;
 use regolith_core::source_veto::Veto;
-use regolith_tests::pipeline::{config, frame, run, PipelineRun};
-
-fn layer(r: &PipelineRun, l: GridLayer) -> &[Cost] {
-    &r.grids[l.index() * r.cells..][..r.cells]
-}
+use regolith_tests::pipeline::{config, frame, run};
 
 /// What the rule makes of `fused` where c_sem is `sem`, written out here as the oracle.
 fn expected(fused: Cost, sem: Cost, threshold: u16, floor: u16) -> Cost {
@@ -34,21 +30,11 @@ fn check(threshold: u16, floor: u16, class: Option<ClassVeto>) -> usize {
     cfg.semantic_veto = Veto::new(Cost(threshold), Cost(floor));
     assert!(cfg.semantic_veto.is_some());
     let on = run(&cfg, &rgb, &depth).unwrap();
-    assert_eq!(on.labels, off.labels);
-    assert_eq!(on.confidence, off.confidence);
-    assert_eq!(on.slope_cost, off.slope_cost);
-    assert_eq!(on.pixel_cells, off.pixel_cells);
-    for l in [
-        GridLayer::Semantic,
-        GridLayer::Roughness,
-        GridLayer::Geometry,
-    ] {
-        assert_eq!(layer(&on, l), layer(&off, l), "{l:?} changed");
-    }
-    let sem = layer(&off, GridLayer::Semantic);
+    on.assert_sources_unchanged(&off);
+    let sem = off.layer(GridLayer::Semantic);
     let mut raised = 0;
     for l in [GridLayer::Appearance, GridLayer::Hybrid] {
-        for (c, (&a, &b)) in layer(&off, l).iter().zip(layer(&on, l)).enumerate() {
+        for (c, (&a, &b)) in off.layer(l).iter().zip(on.layer(l)).enumerate() {
             assert_eq!(
                 b,
                 expected(a, sem[c], threshold, floor),
@@ -60,7 +46,7 @@ fn check(threshold: u16, floor: u16, class: Option<ClassVeto>) -> usize {
     }
     let known = |g: &[Cost]| g.iter().filter(|c| c.is_known()).count();
     let k = on.report.known_cells[GridLayer::Hybrid.index()];
-    assert_eq!(k, known(layer(&on, GridLayer::Hybrid)));
+    assert_eq!(k, known(on.layer(GridLayer::Hybrid)));
     raised
 }
 
@@ -68,7 +54,8 @@ fn check(threshold: u16, floor: u16, class: Option<ClassVeto>) -> usize {
 fn cells_whose_semantic_cost_reaches_the_threshold_are_raised_and_nothing_else_changes() {
     let (rgb, depth) = frame();
     let off = run(&config(), &rgb, &depth).unwrap();
-    let mut sem: Vec<u16> = layer(&off, GridLayer::Semantic)
+    let mut sem: Vec<u16> = off
+        .layer(GridLayer::Semantic)
         .iter()
         .filter(|c| c.is_known())
         .map(|c| c.0)
@@ -81,8 +68,9 @@ fn cells_whose_semantic_cost_reaches_the_threshold_are_raised_and_nothing_else_c
     assert!(check(median, Cost::ONE.0, None) > 0);
     // A floor in the middle of those cells' fused costs: the dearer half stays, the cheaper
     // half rises to it.
-    let hyb = layer(&off, GridLayer::Hybrid);
-    let mut under: Vec<u16> = layer(&off, GridLayer::Semantic)
+    let hyb = off.layer(GridLayer::Hybrid);
+    let mut under: Vec<u16> = off
+        .layer(GridLayer::Semantic)
         .iter()
         .zip(hyb)
         .filter(|(s, h)| s.is_known() && s.0 >= median && h.is_known())

@@ -235,6 +235,24 @@ fn a_resumed_map_keeps_its_cells_and_hold_and_continues_the_rule() {
     assert!(GlobalMap::resume(cfg, &mut costs[..10], &mut hold).is_err());
 }
 
+/// A 20 x 20 local grid in which every cost 0..=1.0 appears (from offset `c`; in u32 so that
+/// no step overflows, which debug builds check).
+fn every_cost(c: u16) -> (GridConfig, Vec<Cost>) {
+    let g = local_cfg(20, 20);
+    let local = (0..g.cells() as u32)
+        .map(|i| Cost(((i * 97 + c as u32) % 32769) as u16))
+        .collect();
+    (g, local)
+}
+
+/// What a primary update of an empty map gives each cell.
+fn on_empty(cfg: GlobalMapConfig, g: &GridConfig, local: &[Cost], pose: &Pose2) -> Vec<Cost> {
+    let (mut fresh, mut fresh_hold) = (vec![Cost(0); 3000], vec![0u8; 3000]);
+    let mut map = GlobalMap::new(cfg, &mut fresh, &mut fresh_hold).unwrap();
+    map.update(g, local, pose).unwrap();
+    map.costs().to_vec()
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 100, ..ProptestConfig::default() })]
 
@@ -246,17 +264,10 @@ proptest! {
         seen in proptest::collection::vec(any::<bool>(), 3000),
         c in 0u16..=32768,
     ) {
-        let g = local_cfg(20, 20);
-        // Every cost 0..=1.0 appears, in u32 so that no step overflows (debug builds check).
-        let local: Vec<Cost> = (0..g.cells() as u32)
-            .map(|i| Cost(((i * 97 + c as u32) % 32769) as u16))
-            .collect();
+        let (g, local) = every_cost(c);
         let cfg = map_cfg(2);
         let pose = Pose2 { x_mm: x, y_mm: y, yaw: Angle(yaw) };
-        // What a primary update gives an empty map.
-        let (mut fresh, mut fresh_hold) = (vec![Cost(0); 3000], vec![0u8; 3000]);
-        let mut want = GlobalMap::new(cfg, &mut fresh, &mut fresh_hold).unwrap();
-        want.update(&g, &local, &pose).unwrap();
+        let want = on_empty(cfg, &g, &local, &pose);
         // A map where the `seen` cells hold a lethal cost (held) from an earlier view.
         let before: Vec<Cost> =
             seen.iter().map(|&s| if s { Cost(30000) } else { Cost::UNKNOWN }).collect();
@@ -269,8 +280,8 @@ proptest! {
             if s {
                 prop_assert_eq!(map.costs()[i], Cost(30000), "cell {}", i);
             } else {
-                prop_assert_eq!(map.costs()[i], want.costs()[i], "cell {}", i);
-                filled += want.costs()[i].is_known() as u32;
+                prop_assert_eq!(map.costs()[i], want[i], "cell {}", i);
+                filled += want[i].is_known() as u32;
             }
         }
         prop_assert_eq!(stats.cells_observed, filled);
@@ -295,16 +306,10 @@ proptest! {
         hold_before in proptest::collection::vec(0u8..=2, 3000),
         c in 0u16..=32768,
     ) {
-        let g = local_cfg(20, 20);
-        let local: Vec<Cost> = (0..g.cells() as u32)
-            .map(|i| Cost(((i * 97 + c as u32) % 32769) as u16))
-            .collect();
+        let (g, local) = every_cost(c);
         let cfg = map_cfg(2);
         let pose = Pose2 { x_mm: x, y_mm: y, yaw: Angle(yaw) };
-        let (mut fresh, mut fresh_hold) = (vec![Cost(0); 3000], vec![0u8; 3000]);
-        let mut seen = GlobalMap::new(cfg, &mut fresh, &mut fresh_hold).unwrap();
-        seen.update(&g, &local, &pose).unwrap();
-        let o = seen.costs().to_vec();
+        let o = on_empty(cfg, &g, &local, &pose);
         let (mut costs, mut hold) = (before.clone(), hold_before.clone());
         let mut map = GlobalMap::resume(cfg, &mut costs, &mut hold).unwrap();
         let stats = map.raise(&g, &local, &pose).unwrap();
