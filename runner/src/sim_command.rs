@@ -132,10 +132,14 @@ pub struct SimArgs {
     /// looks as frames of their own, the camera mounting on /tf with every frame.
     #[arg(long, default_value = "60", value_parser = parse_near_tilt)]
     pub near_look: NearLook,
-    /// How a near-field look's grid is folded into the world map: `update` (the map's rule,
-    /// the newest view wins) or `raise` (a second opinion: it adds hazards and fills
-    /// never-seen cells, never lowers a cost the travel view left; `LoopConfig::near_look_raises`).
-    #[arg(long, value_enum, default_value_t = NearFold::Update)]
+    /// How a near-field look's grid is folded into the world map: `raise` (a second opinion:
+    /// it adds hazards and fills never-seen cells, never lowers a cost the travel view left;
+    /// `LoopConfig::near_look_raises`) or `update` (the map's rule, the newest view wins).
+    /// Default `raise`, chosen by the closed-loop measurement (README "Closed loop
+    /// (measured)": over seeds 7 and 8, 59 successes and 7 entries against 58 and 11).
+    /// `regolith bag --world-map` folds every recorded view by the update rule, so a
+    /// recording replays to the rover's map with `update`.
+    #[arg(long, value_enum, default_value_t = NearFold::Raise)]
     pub near_look_fold: NearFold,
     /// ROS 2 parameter file for the pipeline (weights, aggregation, tables; runner/ros/params/
     /// regolith_node.yaml shows every key).

@@ -229,7 +229,7 @@ fn vetoes_are_recorded_checked_and_calibration_counts_the_seen_cells() {
     );
     assert_eq!(s["config"]["goal_approach_m"], json!(1.5));
     assert_eq!(s["config"]["near_look_tilt_deg"], json!(60.0));
-    assert_eq!(s["config"]["near_look_fold"], json!("update"));
+    assert_eq!(s["config"]["near_look_fold"], json!("raise"));
     // The first step of a traverse always looks down: the travel view at 35 deg starts
     // 1.15 m out, so the first metre is unseen. Each look is one of the frames.
     let mut looks = 0;

@@ -42,7 +42,11 @@ fn a_recorded_traverse_replays_to_the_grids_the_rover_planned_with() {
             "--quiet",
             "--no-pictures",
             "--record",
-            // The near-field look is on (the default): its frames are recorded too.
+            // The near-field look is on (the default): its frames are recorded too. `regolith
+            // bag` folds every view by the map's update rule, so the look is folded by it here
+            // as well (the default `raise` would keep cells a look priced cheaper).
+            "--near-look-fold",
+            "update",
             // The default class and semantic vetoes are the pipeline's own
             // (PipelineSettings::DEFAULT, as `regolith bag` uses): the grid folded in is the
             // pipeline's hybrid grid, which is what `regolith bag` writes and folds.
