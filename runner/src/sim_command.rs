@@ -648,8 +648,8 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
             std::fs::create_dir_all(&bags).map_err(|e| format!("{}: {e}", bags.display()))?;
             let mut done = None;
             write_bag_atomic(&bags.join(format!("scene_{scene:05}.mcap")), |w| {
-                let looks = args.near_look.0.is_some();
-                let mut r = SimRecording::new(w, args.mode.name(), cfg.grid, cfg.map, looks)?;
+                let mut r =
+                    SimRecording::new(w, args.mode.name(), cfg.grid, cfg.map, cfg.near_look)?;
                 done = Some(go(Some(&mut r)).map_err(as_bag_error)?);
                 Ok(())
             })

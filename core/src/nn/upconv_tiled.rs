@@ -66,14 +66,12 @@ fn stage(u: &UpCall<'_>, cin: usize, cp2: usize, b: usize, tap: usize, dst: &mut
     }
 }
 
-/// Runs the call (see the module doc); `None` when an index misses (the caller's checks rule
-/// it out) or the layer does not [`fits`].
+/// Runs the call (see the module doc) on a layer that [`fits`] (the caller checks); `None`
+/// when an index misses, which the caller's checks rule out (a layer too wide for the panel
+/// misses there too).
 pub(super) fn run<M: PairMac>(u: &UpCall<'_>, out: &mut [i8]) -> Option<()> {
     let is = u.il.shape;
     let (h, w, cin) = (is.height, is.width, is.channels);
-    if !fits(cin) {
-        return None;
-    }
     let cp2 = padded_channels(cin)? / KR;
     let mut panel = [0i8; STAGE_PAIRS * NR * KR];
     let c = Ctx {

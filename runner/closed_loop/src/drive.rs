@@ -514,6 +514,11 @@ fn fold(
     Ok(())
 }
 
+/// The cells of a step's plan, rover first; empty when there was none.
+fn plan_cells(planned: &Result<(Vec<u32>, f64), EndReason>) -> &[u32] {
+    planned.as_ref().map_or(&[], |(p, _)| p.as_slice())
+}
+
 /// [`drive`], calling `observe` once per view (once per step, twice with a near-field look;
 /// an error from it ends the traverse with it).
 pub fn drive_observed(
@@ -572,7 +577,7 @@ pub fn drive_observed(
                 pose: seen_pose,
                 local: &local,
                 map: map.costs(),
-                plan: planned.as_ref().map_or(&[], |(p, _)| p.as_slice()),
+                plan: plan_cells(&planned),
             })?;
             let t0 = Instant::now();
             let views = perceive(step, (x, y, pan), Look::Near)?;
@@ -588,10 +593,7 @@ pub fn drive_observed(
             planned = plan_step(cfg, map.costs(), (x, y), scenario.goal, &mut stalled);
             planning_ms += t1.elapsed().as_secs_f64() * 1e3;
         }
-        let plan: &[u32] = match &planned {
-            Ok((p, _)) => p,
-            Err(_) => &[],
-        };
+        let plan = plan_cells(&planned);
         observe(&StepRecord {
             step,
             look: if near.is_some() {
