@@ -2,11 +2,12 @@
 //! kernel `conv2d`, and across the paths of the transposed convolution (the random-shape
 //! property tests against the f64 references are `verify/tests/nn_kernels.rs`). Here, not
 //! in the core, because it needs heap buffers; in this light crate so that CI also runs it
-//! in an `x86-64-v3` build, whose AVX2 tiles a default build never compiles.
+//! in an `x86-64-v3` build and an AVX-512 VNNI build, whose tiles a default build never
+//! compiles.
 
 use regolith_core::nn::conv::{conv2d, Conv2d};
 use regolith_core::nn::conv_tiled::{
-    conv2d_packed, conv2d_packed_lanes, conv2d_packed_portable, PackedConv2d,
+    conv2d_packed, conv2d_packed_lanes, conv2d_packed_portable, PackedConv2d, TILE,
 };
 use regolith_core::nn::panel::{pack_conv_weights, packed_len};
 use regolith_core::nn::requant::ChannelRequant;
@@ -55,6 +56,29 @@ impl Params {
             act_max: 127,
         }
     }
+}
+
+/// The sweeps below test `conv2d_packed`'s tile of this build: it must be the one the
+/// build's target features call for (the core picks it by `cfg`, the VNNI one through
+/// `core/build.rs`), so that a CI step built for AVX2 or AVX-512 VNNI really tests that tile.
+#[test]
+fn the_build_runs_the_tile_of_its_target_features() {
+    let want = if cfg!(all(
+        target_arch = "x86_64",
+        target_feature = "avx512vnni",
+        target_feature = "avx512vl"
+    )) {
+        "avx512-vnni"
+    } else if cfg!(all(target_arch = "x86_64", target_feature = "avx2")) {
+        "avx2"
+    } else if cfg!(target_arch = "x86_64") {
+        "sse2"
+    } else if cfg!(target_arch = "aarch64") {
+        "neon"
+    } else {
+        TILE
+    };
+    assert_eq!(TILE, want);
 }
 
 #[test]

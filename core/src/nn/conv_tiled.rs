@@ -20,7 +20,12 @@
 //! packed weights (exact, slower).
 //!
 //! Paths, chosen at compile time (no run-time feature detection in the core): with
-//! `cfg(target_feature = "avx2")` (e.g. `-C target-cpu=x86-64-v3` or `native`) the tile is
+//! `cfg(regolith_vnni)` (set by `build.rs` for x86-64 with `avx512vnni` and `avx512vl` and
+//! rustc 1.89 or newer, e.g. `-C target-cpu=native` on an AVX-512 VNNI CPU) `Vnni`: the AVX2
+//! tile's code, which LLVM then compiles to `vpdpwssd` ymm with the input pair as an
+//! embedded broadcast (multiply, add and broadcast in one instruction), over two
+//! accumulators per pixel ([`tile4_chains`]) so that the fused instruction's latency is
+//! covered; with `cfg(target_feature = "avx2")` (e.g. `-C target-cpu=x86-64-v3`) the tile is
 //! `Wide256`, `wide::i16x16::dot` = one `vpmaddwd` ymm for all 8 channels of a tap pair;
 //! otherwise on x86-64 and AArch64 `Wide`, two `wide::i16x8::dot` (`pmaddwd` in the SSE2
 //! baseline, `smull` + `addp` on NEON); on RISC-V with the vector extension
@@ -28,11 +33,11 @@
 //! LLVM auto-vectorises ([`conv2d_packed_lanes`] on any target); elsewhere (PowerPC,
 //! RISC-V without vectors, Cortex-M; [`conv2d_packed_portable`] on any target) `Scalar`,
 //! plain `i32` code in passes of 2 channels sized for 32 integer registers. All give the
-//! oracle's bits (property tests). Not done: AVX-512 VNNI (`vpdpwssd` / `vpdpbusd`) and AArch64 `sdot`:
-//! `wide` 0.7 has no such operation, and the `core::arch` intrinsics (safe to call from
-//! code compiled with the feature only since Rust 1.87, AVX-512 ones stable since 1.89)
-//! are newer than the core's declared rust-version 1.85; with `-C target-cpu=native` on an
-//! AVX-512 machine the AVX2 tile runs.
+//! oracle's bits (property tests). Not done: `vpdpbusd` (four taps a lane, unsigned times
+//! signed bytes: the input offset by 128 and a per-channel correction) and AArch64 `sdot`:
+//! `wide` 0.7 and `safe_arch` 1.2 have no such operation, and a `#[target_feature]`
+//! intrinsic is safe to call only from a function carrying the attribute, which a build-wide
+//! `-C target-cpu` does not count as (rustc 1.95), so the entry would need `unsafe`.
 //!
 //! Requantization of the tile's `MR x NR` sums: [`crate::nn::requant_lanes`] (branch-free,
 //! one `i64` multiply, add and shift per value), the same values as the scalar
@@ -67,6 +72,23 @@ use crate::nn::tensor::{Layout, TensorMut, TensorRef};
 /// Output pixels of one tile (along a row).
 pub const MR: usize = 4;
 
+/// The tile [`conv2d_packed`] runs in this build (for reports, and for tests that check
+/// the build picked it): `"avx512-vnni"`, `"avx2"`, `"sse2"`, `"neon"`, `"rvv"` (the
+/// auto-vectorised shape) or `"scalar"`.
+pub const TILE: &str = if cfg!(regolith_vnni) {
+    "avx512-vnni"
+} else if cfg!(all(target_arch = "x86_64", target_feature = "avx2")) {
+    "avx2"
+} else if cfg!(target_arch = "x86_64") {
+    "sse2"
+} else if cfg!(target_arch = "aarch64") {
+    "neon"
+} else if cfg!(regolith_rvv) {
+    "rvv"
+} else {
+    "scalar"
+};
+
 /// Tap pairs (`[i16; 2]`) of the strip buffer: 6 KiB of stack.
 pub const ROW_PAIRS: usize = 1536;
 
@@ -90,7 +112,9 @@ pub fn conv2d_packed(
     input: TensorRef<'_>,
     output: TensorMut<'_>,
 ) -> Result<(), Error> {
-    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    #[cfg(regolith_vnni)]
+    return run::<Vnni>(conv, input, output);
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2", not(regolith_vnni)))]
     return run::<Wide256>(conv, input, output);
     #[cfg(all(
         any(target_arch = "x86_64", target_arch = "aarch64"),
@@ -523,6 +547,96 @@ impl PairMac for Wide256 {
     fn finish(a: Self::A) -> [i32; NR] {
         a.to_array()
     }
+}
+
+/// The AVX-512 VNNI build's convolution (`cfg(regolith_vnni)`, see `build.rs`):
+/// [`crate::nn::conv_vnni`] for the layers it takes, the AVX2 tile for the rest.
+#[cfg(regolith_vnni)]
+pub(super) struct Vnni;
+
+#[cfg(regolith_vnni)]
+impl PairMac for Vnni {
+    type W = <Wide256 as PairMac>::W;
+    type A = <Wide256 as PairMac>::A;
+    #[inline(always)]
+    fn weights(w: &[i8]) -> Self::W {
+        Wide256::weights(w)
+    }
+    #[inline(always)]
+    fn zero() -> Self::A {
+        Wide256::zero()
+    }
+    #[inline(always)]
+    fn mac(a: &mut Self::A, x: [i16; 2], w: &Self::W) {
+        Wide256::mac(a, x, w)
+    }
+    #[inline(always)]
+    fn finish(a: Self::A) -> [i32; NR] {
+        Wide256::finish(a)
+    }
+    #[inline(always)]
+    fn tile(
+        buf: &[[i16; 2]; ROW_PAIRS],
+        rp: usize,
+        c: &Ctx<'_>,
+        p0: usize,
+        panel: &[i8],
+    ) -> Option<[[i32; NR]; MR]> {
+        tile4_chains(buf, rp, c, p0, panel)
+    }
+}
+
+/// [`tile4`] with two accumulators per pixel (even and odd tap pairs, added at the end),
+/// for builds where LLVM fuses `vpmaddwd` + `vpaddd` into AVX-512 VNNI's `vpdpwssd`
+/// ([`Vnni`]): that instruction's accumulator is an input, so one chain per pixel waits on
+/// its latency every tap pair; eight chains cover it. LLVM's inner loop (objdump of a
+/// `-C target-cpu=native` build on the AMD EPYC here): 4 `vpmovsxbw` and 16 `vpdpwssd`
+/// with embedded broadcasts, plus 4 loop instructions, per 4 tap pairs of 4 pixels x 8
+/// channels (256 MACs). Exact for the same reason as [`tile4`] (integer addition is
+/// associative, and each chain's sum is exact in `i32`).
+#[cfg(regolith_vnni)]
+#[inline(always)]
+fn tile4_chains(
+    buf: &[[i16; 2]; ROW_PAIRS],
+    rp: usize,
+    c: &Ctx<'_>,
+    p0: usize,
+    panel: &[i8],
+) -> Option<[[i32; NR]; MR]> {
+    let z = Wide256::zero();
+    let (mut even, mut odd) = ([z; MR], [z; MR]);
+    const TWO: usize = 2 * NR * KR;
+    for ky in 0..c.k {
+        let (wrow, x) = kernel_row(buf, rp, c, p0, panel, ky)?;
+        let ws = wrow.chunks_exact(TWO);
+        let wr = ws.remainder();
+        let xs = |q: usize| x[q].chunks_exact(2);
+        let pixels = xs(0).zip(xs(1)).zip(xs(2)).zip(xs(3));
+        for (wv, (((a, b), cc), d)) in ws.zip(pixels) {
+            let (w0, w1) = wv.split_at(NR * KR);
+            let (w0, w1) = (Wide256::weights(w0), Wide256::weights(w1));
+            for (q, xq) in [a, b, cc, d].into_iter().enumerate() {
+                if let ([x0, x1], Some(e), Some(o)) = (xq, even.get_mut(q), odd.get_mut(q)) {
+                    Wide256::mac(e, *x0, &w0);
+                    Wide256::mac(o, *x1, &w1);
+                }
+            }
+        }
+        // An odd pair count leaves one pair.
+        if !wr.is_empty() {
+            let w = Wide256::weights(wr);
+            for (q, e) in even.iter_mut().enumerate() {
+                if let Some(xl) = x[q].chunks_exact(2).remainder().first() {
+                    Wide256::mac(e, *xl, &w);
+                }
+            }
+        }
+    }
+    let mut out = [[0i32; NR]; MR];
+    for (o, (e, d)) in out.iter_mut().zip(even.into_iter().zip(odd)) {
+        *o = Wide256::finish(e + d);
+    }
+    Some(out)
 }
 
 /// One kernel row of a tile: its weight pairs, and each of the [`MR`] pixels' tap pairs.

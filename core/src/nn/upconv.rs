@@ -9,12 +9,14 @@
 
 use crate::error::{check_len, BufferKind, ConfigError, Error};
 use crate::nn::conv_tiled::Lanes;
+#[cfg(regolith_vnni)]
+use crate::nn::conv_tiled::Vnni;
 #[cfg(all(
     any(target_arch = "x86_64", target_arch = "aarch64"),
     not(all(target_arch = "x86_64", target_feature = "avx2"))
 ))]
 use crate::nn::conv_tiled::Wide;
-#[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+#[cfg(all(target_arch = "x86_64", target_feature = "avx2", not(regolith_vnni)))]
 use crate::nn::conv_tiled::Wide256;
 use crate::nn::requant::{dot_tile, ChannelRequant, TILE_CHANNELS, TILE_PIXELS};
 use crate::nn::requant_lanes::LaneRequant;
@@ -46,7 +48,7 @@ pub fn transpose_conv_2x2_macs(input: Shape, out_channels: usize) -> u64 {
 ///
 /// Paths, chosen at compile time: on x86-64 and AArch64 the register-blocked tile of
 /// [`crate::nn::conv_tiled`], each tap a 1x1 convolution ([`crate::nn::upconv_tiled`];
-/// `pmaddwd`, or `vpmaddwd` ymm with AVX2, and NEON), falling back to the gather of dot
+/// `pmaddwd`, or `vpmaddwd` ymm with AVX2, `vpdpwssd` with AVX-512 VNNI, and NEON), falling back to the gather of dot
 /// products over contiguous input channels for more than 512 input channels; elsewhere
 /// (PowerPC, RISC-V with or without vectors, Cortex-M) [`passes`]. On RV64GCV (vlen 512,
 /// UNet-8) the passes took the network from 588.5 M to 560.7 M instructions and its vector
@@ -61,7 +63,9 @@ pub fn transpose_conv_2x2(
     input: TensorRef<'_>,
     output: TensorMut<'_>,
 ) -> Result<(), Error> {
-    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    #[cfg(regolith_vnni)]
+    return checked(up, input, output, Path::Tiled(upconv_tiled::run::<Vnni>));
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2", not(regolith_vnni)))]
     return checked(up, input, output, Path::Tiled(upconv_tiled::run::<Wide256>));
     #[cfg(all(
         any(target_arch = "x86_64", target_arch = "aarch64"),
