@@ -6,9 +6,9 @@
 //!
 //! Sets `cfg(regolith_vnni)` when the build targets x86-64 with `avx512vnni` and
 //! `avx512vl` (cargo's `CARGO_CFG_TARGET_FEATURE`, e.g. `-C target-cpu=native` on such a
-//! CPU) and the compiler is rustc 1.89 or newer, where those intrinsics are stable and,
-//! in code compiled with the features, safe to call; older compilers keep the AVX2 tile, so
-//! the core's declared rust-version stays. Nothing else is read or written.
+//! CPU). Compilers before 1.89, where those features were unstable, do not report them, so
+//! they keep the AVX2 tile and the core's declared rust-version stays true. Nothing else is
+//! read or written.
 
 fn main() {
     println!("cargo::rustc-check-cfg=cfg(regolith_rvv)");
@@ -17,7 +17,7 @@ fn main() {
     let x86_64 = std::env::var("CARGO_CFG_TARGET_ARCH").is_ok_and(|a| a == "x86_64");
     let target_features = std::env::var("CARGO_CFG_TARGET_FEATURE").unwrap_or_default();
     let has = |f: &str| target_features.split(',').any(|t| t == f);
-    if x86_64 && has("avx2") && has("avx512vnni") && has("avx512vl") && rustc_minor() >= 89 {
+    if x86_64 && has("avx2") && has("avx512vnni") && has("avx512vl") {
         println!("cargo::rustc-cfg=regolith_vnni");
     }
     let riscv = std::env::var("CARGO_CFG_TARGET_ARCH").is_ok_and(|a| a.starts_with("riscv"));
@@ -53,19 +53,4 @@ fn main() {
     if riscv && (v_on || cpu_v) {
         println!("cargo::rustc-cfg=regolith_rvv");
     }
-}
-
-/// The minor version of the rustc cargo runs (`RUSTC -vV`, `release: 1.MINOR.PATCH`), 0 if
-/// it cannot be read.
-fn rustc_minor() -> u32 {
-    let rustc = std::env::var("RUSTC").unwrap_or_else(|_| "rustc".into());
-    let out = std::process::Command::new(rustc).arg("-vV").output();
-    let text = out
-        .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
-        .unwrap_or_default();
-    text.lines()
-        .find_map(|l| l.strip_prefix("release: "))
-        .and_then(|v| v.split('.').nth(1))
-        .and_then(|m| m.parse().ok())
-        .unwrap_or(0)
 }

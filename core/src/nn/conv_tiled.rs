@@ -20,12 +20,13 @@
 //! packed weights (exact, slower).
 //!
 //! Paths, chosen at compile time (no run-time feature detection in the core): with
-//! `cfg(regolith_vnni)` (set by `build.rs` for x86-64 with `avx512vnni` and `avx512vl` and
-//! rustc 1.89 or newer, e.g. `-C target-cpu=native` on an AVX-512 VNNI CPU) `Vnni`: the AVX2
+//! `cfg(regolith_vnni)` (set by `build.rs` for x86-64 with `avx512vnni` and `avx512vl`,
+//! e.g. `-C target-cpu=native` on an AVX-512 VNNI CPU) `Vnni`: [`crate::nn::conv_vnni`]
+//! (`vpdpbusd`, four taps a lane) for every layer it takes, and for the rest the AVX2
 //! tile's code, which LLVM then compiles to `vpdpwssd` ymm with the input pair as an
-//! embedded broadcast (multiply, add and broadcast in one instruction), over two
-//! accumulators per pixel ([`tile4_chains`]) so that the fused instruction's latency is
-//! covered; with `cfg(target_feature = "avx2")` (e.g. `-C target-cpu=x86-64-v3`) the tile is
+//! embedded broadcast, over two accumulators per pixel ([`tile4_chains`]) so that the fused
+//! instruction's latency is covered; with `cfg(target_feature = "avx2")` (e.g. `-C
+//! target-cpu=x86-64-v3`) the tile is
 //! `Wide256`, `wide::i16x16::dot` = one `vpmaddwd` ymm for all 8 channels of a tap pair;
 //! otherwise on x86-64 and AArch64 `Wide`, two `wide::i16x8::dot` (`pmaddwd` in the SSE2
 //! baseline, `smull` + `addp` on NEON); on RISC-V with the vector extension
@@ -33,11 +34,8 @@
 //! LLVM auto-vectorises ([`conv2d_packed_lanes`] on any target); elsewhere (PowerPC,
 //! RISC-V without vectors, Cortex-M; [`conv2d_packed_portable`] on any target) `Scalar`,
 //! plain `i32` code in passes of 2 channels sized for 32 integer registers. All give the
-//! oracle's bits (property tests). Not done: `vpdpbusd` (four taps a lane, unsigned times
-//! signed bytes: the input offset by 128 and a per-channel correction) and AArch64 `sdot`:
-//! `wide` 0.7 and `safe_arch` 1.2 have no such operation, and a `#[target_feature]`
-//! intrinsic is safe to call only from a function carrying the attribute, which a build-wide
-//! `-C target-cpu` does not count as (rustc 1.95), so the entry would need `unsafe`.
+//! oracle's bits (property tests). Not done: AArch64 `sdot` (its intrinsics are not
+//! stable in rustc 1.95).
 //!
 //! Requantization of the tile's `MR x NR` sums: [`crate::nn::requant_lanes`] (branch-free,
 //! one `i64` multiply, add and shift per value), the same values as the scalar
@@ -188,6 +186,9 @@ fn run<M: PairMac>(
     };
     let miss = || Error::from(ConfigError::TensorShape);
     let (ol, zp_out) = (output.layout, output.zero_point);
+    if let Some(done) = M::layer(&c, output.data, ol, zp_out) {
+        return done.ok_or_else(miss);
+    }
     // Buffer columns per kernel row: a strip of `s` pixels needs `s + k - 1`.
     let cols = (ROW_PAIRS / k) / c.cp2.max(1);
     if cols < k {
@@ -353,8 +354,13 @@ pub(super) fn fill(
                 continue;
             }
         };
-        row.get_mut(..lo * cp)?.fill(0);
-        row.get_mut(hi * cp..)?.fill(0);
+        // Only where there is a border (each call is a `memset`).
+        if lo > 0 {
+            row.get_mut(..lo * cp)?.fill(0);
+        }
+        if hi < cols {
+            row.get_mut(hi * cp..)?.fill(0);
+        }
         if hi == lo {
             continue;
         }
@@ -392,6 +398,12 @@ pub(super) trait PairMac {
     /// `a[n] += x[0] * w[n][0] + x[1] * w[n][1]`, exact.
     fn mac(a: &mut Self::A, x: [i16; 2], w: &Self::W);
     fn finish(a: Self::A) -> [i32; NR];
+    /// A whole-layer kernel tried before the strip tiles: `None` if it does not take the
+    /// layer, else its result (only the VNNI build's convolution has one).
+    #[inline(always)]
+    fn layer(_c: &Ctx<'_>, _out: &mut [i8], _ol: Layout, _zp_out: i32) -> Option<Option<()>> {
+        None
+    }
     /// The sums of one [`MR`] x [`NR`] tile ([`tile4`] unless a path has its own).
     #[inline(always)]
     fn tile(
@@ -573,6 +585,10 @@ impl PairMac for Vnni {
     #[inline(always)]
     fn finish(a: Self::A) -> [i32; NR] {
         Wide256::finish(a)
+    }
+    #[inline(always)]
+    fn layer(c: &Ctx<'_>, out: &mut [i8], ol: Layout, zp_out: i32) -> Option<Option<()>> {
+        crate::nn::conv_vnni::tiled(c, out, ol, zp_out)
     }
     #[inline(always)]
     fn tile(

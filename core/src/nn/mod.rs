@@ -23,6 +23,8 @@
 pub mod concat;
 pub mod conv;
 pub mod conv_tiled;
+#[cfg(regolith_vnni)]
+pub mod conv_vnni;
 pub mod head;
 pub mod panel;
 pub mod pool;

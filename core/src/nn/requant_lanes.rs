@@ -138,7 +138,8 @@ impl<const Q: usize> LaneRequant<Q> {
     #[inline(always)]
     pub(crate) fn store(&self, acc: &[i32; Q], out: &mut [i8]) {
         let r = self.apply(acc);
-        for (o, &v) in out.iter_mut().zip(&r) {
+        let n = if out.len() >= Q { Q } else { out.len() };
+        for (o, &v) in out.iter_mut().take(n).zip(&r) {
             *o = v;
         }
     }
