@@ -629,7 +629,7 @@ fn tile4_chains(
         let xs = |q: usize| x[q].chunks_exact(2);
         let pixels = xs(0).zip(xs(1)).zip(xs(2)).zip(xs(3));
         for (wv, (((a, b), cc), d)) in ws.zip(pixels) {
-            let (w0, w1) = wv.split_at(NR * KR);
+            let (w0, w1) = wv.split_at_checked(NR * KR)?;
             let (w0, w1) = (Wide256::weights(w0), Wide256::weights(w1));
             for (q, xq) in [a, b, cc, d].into_iter().enumerate() {
                 if let ([x0, x1], Some(e), Some(o)) = (xq, even.get_mut(q), odd.get_mut(q)) {

@@ -322,11 +322,11 @@ impl Tile {
             let xs = |q: usize| x[q].chunks_exact(8);
             let (wr, xr) = (ws.remainder(), x.map(|v| v.chunks_exact(8).remainder()));
             for (wv, (((a, b), cc), d)) in ws.zip(xs(0).zip(xs(1)).zip(xs(2)).zip(xs(3))) {
-                let (w0, w1) = wv.split_at(QUAD_W);
+                let (w0, w1) = wv.split_at_checked(QUAD_W)?;
                 let w0 = quad_weights_full(w0.try_into().ok()?);
                 let w1 = quad_weights_full(w1.try_into().ok()?);
                 for (q, xq) in [a, b, cc, d].into_iter().enumerate() {
-                    let (x0, x1) = xq.split_at(4);
+                    let (x0, x1) = xq.split_at_checked(4)?;
                     even[q] = vnni(even[q], quad_input_full(x0.try_into().ok()?), w0);
                     odd[q] = vnni(odd[q], quad_input_full(x1.try_into().ok()?), w1);
                 }

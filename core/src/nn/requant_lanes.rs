@@ -138,6 +138,10 @@ impl<const Q: usize> LaneRequant<Q> {
     #[inline(always)]
     pub(crate) fn store(&self, acc: &[i32; Q], out: &mut [i8]) {
         let r = self.apply(acc);
+        // A fixed trip count for a whole block: the plain zip became a `memcpy` call per
+        // pixel (8 % of a frame in the AVX-512 VNNI build, perf). Writing the block as one
+        // `[i8; Q]` instead (or `copy_from_slice`) made LLVM scalarise `apply` there (1.6x
+        // slower). The SSE2 build's count moved 691.7 M -> 700.2 M instructions (UNet-8).
         let n = if out.len() >= Q { Q } else { out.len() };
         for (o, &v) in out.iter_mut().take(n).zip(&r) {
             *o = v;
