@@ -186,6 +186,8 @@ fn run<M: PairMac>(
     };
     let miss = || Error::from(ConfigError::TensorShape);
     let (ol, zp_out) = (output.layout, output.zero_point);
+    // Only VNNI builds have a whole-layer kernel.
+    #[cfg(regolith_vnni)]
     if let Some(done) = M::layer(&c, output.data, ol, zp_out) {
         return done.ok_or_else(miss);
     }
@@ -400,6 +402,7 @@ pub(super) trait PairMac {
     fn finish(a: Self::A) -> [i32; NR];
     /// A whole-layer kernel tried before the strip tiles: `None` if it does not take the
     /// layer, else its result (only the VNNI build's convolution has one).
+    #[cfg(regolith_vnni)]
     #[inline(always)]
     fn layer(_c: &Ctx<'_>, _out: &mut [i8], _ol: Layout, _zp_out: i32) -> Option<Option<()>> {
         None

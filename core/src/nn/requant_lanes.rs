@@ -138,12 +138,20 @@ impl<const Q: usize> LaneRequant<Q> {
     #[inline(always)]
     pub(crate) fn store(&self, acc: &[i32; Q], out: &mut [i8]) {
         let r = self.apply(acc);
-        // A fixed trip count for a whole block: the plain zip became a `memcpy` call per
-        // pixel (8 % of a frame in the AVX-512 VNNI build, perf). Writing the block as one
-        // `[i8; Q]` instead (or `copy_from_slice`) made LLVM scalarise `apply` there (1.6x
-        // slower). The SSE2 build's count moved 691.7 M -> 700.2 M instructions (UNet-8).
-        let n = if out.len() >= Q { Q } else { out.len() };
-        for (o, &v) in out.iter_mut().take(n).zip(&r) {
+        // The copy's form is per build, by measurement. In AVX-512 VNNI builds a fixed trip
+        // count for a whole block: the plain copy there became a `memcpy` call per pixel (8 %
+        // of a frame, perf), and writing the block as one `[i8; Q]` (or `copy_from_slice`, or
+        // a loop over `out[..Q]`) made LLVM scalarise `apply` (1.6-1.9x slower). Elsewhere the
+        // plain copy: the fixed count cost instructions there (UNet-8, QEMU plugin: x86-64-v3
+        // 335.2 M -> 354.6 M, SSE2 691.7 M -> 700.7 M).
+        #[cfg(regolith_vnni)]
+        let dst = {
+            let n = if out.len() >= Q { Q } else { out.len() };
+            out.iter_mut().take(n)
+        };
+        #[cfg(not(regolith_vnni))]
+        let dst = out.iter_mut();
+        for (o, &v) in dst.zip(&r) {
             *o = v;
         }
     }
