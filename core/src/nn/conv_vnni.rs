@@ -18,10 +18,13 @@
 //! `vpermq` and one `vpshufb`, shared by the tile's four pixels; a row with an odd pair
 //! count ends in a half quad whose missing weights are 0. Each pixel's sum is kept in two
 //! accumulators (even and odd quads), eight chains per tile, so the instruction's latency
-//! is covered. Requantization is [`crate::nn::requant_lanes`], as in the AVX2 tile.
+//! is covered (an 8-pixel tile, 16 accumulators, was slower: LLVM rebuilt the pixel
+//! addresses with `lea` chains). Requantization is [`crate::nn::requant_lanes`], as in the
+//! AVX2 tile.
 //!
 //! Layers this tile does not take (a buffer row too short for [`MR`] pixels, more than
-//! [`MAX_BLOCKS`] channel blocks, more than 512 input channels) run the AVX2 tile.
+//! [`MAX_BLOCKS`] channel blocks, more than 512 input channels) run
+//! [`crate::nn::conv_tiled`]'s strip tiles (the AVX2 code, `vpdpwssd` over eight chains).
 //!
 //! Safety: the core stays `forbid(unsafe_code)`. The AVX2 operations are `safe_arch`'s;
 //! `vpdpbusd` is [`regolith_vnni::dpbusd`], the one `unsafe` entry of the flight code, in
@@ -32,7 +35,7 @@
 //! Measured (`bench/flight_workload_wall.py`, README "AVX-512 VNNI"): with
 //! `-C target-cpu=native` on this project's AMD EPYC, UNet-8 18.1 -> 14.2 ms and the shipped
 //! model 18.6 -> 15.8 ms against the `vpdpwssd` tile ([`crate::nn::conv_tiled`]'s
-//! `tile4_chains`). LLVM turns [`quad_weights_full`]'s permute and shuffle into one
+//! `tile4_chains`). LLVM turns `quad_weights_full`'s permute and shuffle into one
 //! `vpermw`; the inner loop is 4 `vpermw`, 16 `vpbroadcastd` and 16 `vpdpbusd` per 512 MACs.
 //!
 //! Memory: the strip buffer, [`STRIP_BYTES`] bytes (6 KiB, as the AVX2 tile's), and the
