@@ -21,7 +21,7 @@
 //!
 //! Paths, chosen at compile time (no run-time feature detection in the core): with
 //! `cfg(regolith_vnni)` (set by `build.rs` for x86-64 with `avx512vnni` and `avx512vl`,
-//! e.g. `-C target-cpu=native` on an AVX-512 VNNI CPU) `Vnni`: [`crate::nn::conv_vnni`]
+//! e.g. `-C target-cpu=native` on an AVX-512 VNNI CPU) `Wide256` with two overrides: [`crate::nn::conv_vnni`]
 //! (`vpdpbusd`, four taps a lane) for every layer it takes, and for the rest the AVX2
 //! tile's code, which LLVM then compiles to `vpdpwssd` ymm with the input pair as an
 //! embedded broadcast, over two accumulators per pixel ([`tile4_chains`]) so that the fused
@@ -110,9 +110,7 @@ pub fn conv2d_packed(
     input: TensorRef<'_>,
     output: TensorMut<'_>,
 ) -> Result<(), Error> {
-    #[cfg(regolith_vnni)]
-    return run::<Vnni>(conv, input, output);
-    #[cfg(all(target_arch = "x86_64", target_feature = "avx2", not(regolith_vnni)))]
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
     return run::<Wide256>(conv, input, output);
     #[cfg(all(
         any(target_arch = "x86_64", target_arch = "aarch64"),
@@ -562,37 +560,15 @@ impl PairMac for Wide256 {
     fn finish(a: Self::A) -> [i32; NR] {
         a.to_array()
     }
-}
-
-/// The AVX-512 VNNI build's convolution (`cfg(regolith_vnni)`, see `build.rs`):
-/// [`crate::nn::conv_vnni`] for the layers it takes, the AVX2 tile for the rest.
-#[cfg(regolith_vnni)]
-pub(super) struct Vnni;
-
-#[cfg(regolith_vnni)]
-impl PairMac for Vnni {
-    type W = <Wide256 as PairMac>::W;
-    type A = <Wide256 as PairMac>::A;
-    #[inline(always)]
-    fn weights(w: &[i8]) -> Self::W {
-        Wide256::weights(w)
-    }
-    #[inline(always)]
-    fn zero() -> Self::A {
-        Wide256::zero()
-    }
-    #[inline(always)]
-    fn mac(a: &mut Self::A, x: [i16; 2], w: &Self::W) {
-        Wide256::mac(a, x, w)
-    }
-    #[inline(always)]
-    fn finish(a: Self::A) -> [i32; NR] {
-        Wide256::finish(a)
-    }
+    /// AVX-512 VNNI builds: [`crate::nn::conv_vnni`] for the layers it takes.
+    #[cfg(regolith_vnni)]
     #[inline(always)]
     fn layer(c: &Ctx<'_>, out: &mut [i8], ol: Layout, zp_out: i32) -> Option<Option<()>> {
         crate::nn::conv_vnni::tiled(c, out, ol, zp_out)
     }
+    /// AVX-512 VNNI builds: [`tile4_chains`], where LLVM fuses the tile's `vpmaddwd` +
+    /// `vpaddd` into `vpdpwssd`.
+    #[cfg(regolith_vnni)]
     #[inline(always)]
     fn tile(
         buf: &[[i16; 2]; ROW_PAIRS],
@@ -607,7 +583,7 @@ impl PairMac for Vnni {
 
 /// [`tile4`] with two accumulators per pixel (even and odd tap pairs, added at the end),
 /// for builds where LLVM fuses `vpmaddwd` + `vpaddd` into AVX-512 VNNI's `vpdpwssd`
-/// ([`Vnni`]): that instruction's accumulator is an input, so one chain per pixel waits on
+/// (`Wide256` in VNNI builds): that instruction's accumulator is an input, so one chain per pixel waits on
 /// its latency every tap pair; eight chains cover it. LLVM's inner loop (objdump of a
 /// `-C target-cpu=native` build on the AMD EPYC here): 4 `vpmovsxbw` and 16 `vpdpwssd`
 /// with embedded broadcasts, plus 4 loop instructions, per 4 tap pairs of 4 pixels x 8

@@ -65,7 +65,7 @@ const MAX_IN: usize = 512;
 const QUAD_W: usize = 2 * NR * KR;
 
 /// Computes the layer if this tile takes it: `None` if it does not (the caller runs the
-/// AVX2 tile), else the result (`Some(None)` for a slice that does not match, which the
+/// strip tiles), else the result (`Some(None)` for a slice that does not match, which the
 /// caller's checks exclude).
 pub(super) fn tiled(c: &Ctx<'_>, out: &mut [i8], ol: Layout, zp_out: i32) -> Option<Option<()>> {
     let cp = c.cp2 * KR;
@@ -119,11 +119,12 @@ fn run(
                 let panel = c.w.get(b * bb..(b + 1) * bb)?;
                 let at = |p: usize| (oy * c.wd + sx + p) * ol.stride + ol.offset + oc0;
                 let corr = m256i::from(*corr);
+                // The store written out twice: one closure over `out` for both loops made
+                // the shipped model 8 % slower.
                 let mut p = 0;
                 while p + MR <= s {
-                    let acc = t.four(&buf, p, panel)?;
-                    for (q, a) in acc.into_iter().enumerate() {
-                        let a: [i32; NR] = <[i32; NR]>::from(sub_i32_m256i(a, corr));
+                    for (q, a) in t.four(&buf, p, panel)?.into_iter().enumerate() {
+                        let a = <[i32; NR]>::from(sub_i32_m256i(a, corr));
                         let ob = at(p + q);
                         params.store(&a, out.get_mut(ob..ob + nq)?);
                     }
@@ -292,19 +293,18 @@ struct Tile {
 }
 
 impl Tile {
-    /// Kernel row `ky`'s weights in `panel` and the start of pixel `p`'s taps in the buffer.
+    /// Kernel row `ky`'s weights in `panel`.
     #[inline(always)]
-    fn row<'b>(
-        &self,
-        buf: &'b [u8; STRIP_BYTES],
-        p: usize,
-        panel: &'b [i8],
-        ky: usize,
-    ) -> Option<(&'b [i8], &'b [u8])> {
+    fn weights<'b>(&self, panel: &'b [i8], ky: usize) -> Option<&'b [i8]> {
         let wb = self.half * NR * KR;
-        let w = panel.get(ky * wb..(ky + 1) * wb)?;
+        panel.get(ky * wb..(ky + 1) * wb)
+    }
+
+    /// Pixel `p`'s taps of kernel row `ky` in the buffer.
+    #[inline(always)]
+    fn taps<'b>(&self, buf: &'b [u8; STRIP_BYTES], p: usize, ky: usize) -> Option<&'b [u8]> {
         let o = ky * self.rb + p * self.cp;
-        Some((w, buf.get(o..o + self.half * KR)?))
+        buf.get(o..o + self.half * KR)
     }
 
     /// The raw sums `sum u w` of pixels `p..p + MR`, channel block `panel`.
@@ -313,12 +313,12 @@ impl Tile {
         let z = zeroed_m256i();
         let (mut even, mut odd) = ([z; MR], [z; MR]);
         for ky in 0..self.k {
-            let (w, x0) = self.row(buf, p, panel, ky)?;
+            let w = self.weights(panel, ky)?;
             let x = [
-                x0,
-                self.row(buf, p + 1, panel, ky)?.1,
-                self.row(buf, p + 2, panel, ky)?.1,
-                self.row(buf, p + 3, panel, ky)?.1,
+                self.taps(buf, p, ky)?,
+                self.taps(buf, p + 1, ky)?,
+                self.taps(buf, p + 2, ky)?,
+                self.taps(buf, p + 3, ky)?,
             ];
             // Two quads at a time, into the even and odd accumulators.
             let ws = w.chunks_exact(2 * QUAD_W);
@@ -355,7 +355,7 @@ impl Tile {
     fn one(&self, buf: &[u8; STRIP_BYTES], p: usize, panel: &[i8]) -> Option<m256i> {
         let mut acc = zeroed_m256i();
         for ky in 0..self.k {
-            let (w, x) = self.row(buf, p, panel, ky)?;
+            let (w, x) = (self.weights(panel, ky)?, self.taps(buf, p, ky)?);
             for (wv, xv) in w.chunks(QUAD_W).zip(x.chunks(4)) {
                 acc = vnni(acc, quad_input(xv), quad_weights(wv));
             }

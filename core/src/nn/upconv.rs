@@ -9,14 +9,12 @@
 
 use crate::error::{check_len, BufferKind, ConfigError, Error};
 use crate::nn::conv_tiled::Lanes;
-#[cfg(regolith_vnni)]
-use crate::nn::conv_tiled::Vnni;
 #[cfg(all(
     any(target_arch = "x86_64", target_arch = "aarch64"),
     not(all(target_arch = "x86_64", target_feature = "avx2"))
 ))]
 use crate::nn::conv_tiled::Wide;
-#[cfg(all(target_arch = "x86_64", target_feature = "avx2", not(regolith_vnni)))]
+#[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
 use crate::nn::conv_tiled::Wide256;
 use crate::nn::requant::{dot_tile, ChannelRequant, TILE_CHANNELS, TILE_PIXELS};
 use crate::nn::requant_lanes::LaneRequant;
@@ -63,9 +61,7 @@ pub fn transpose_conv_2x2(
     input: TensorRef<'_>,
     output: TensorMut<'_>,
 ) -> Result<(), Error> {
-    #[cfg(regolith_vnni)]
-    return checked(up, input, output, Path::Tiled(upconv_tiled::run::<Vnni>));
-    #[cfg(all(target_arch = "x86_64", target_feature = "avx2", not(regolith_vnni)))]
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
     return checked(up, input, output, Path::Tiled(upconv_tiled::run::<Wide256>));
     #[cfg(all(
         any(target_arch = "x86_64", target_arch = "aarch64"),
