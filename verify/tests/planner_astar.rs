@@ -268,3 +268,111 @@ fn field_inflates_hazards_by_a_disc_and_prices_unknown_cells() {
         Err(PlanError::Core(_))
     ));
 }
+
+/// The field as its documentation defines it, written here by brute force over every
+/// hazard, with the margin's ring from a float square root.
+fn field_by_definition(cfg: &PlannerConfig, w: usize, h: usize, costs: &[Cost]) -> Vec<u16> {
+    let hazard = |c: Cost| c.is_known() && c.0 >= cfg.lethal.0;
+    let (r, m) = (cfg.inflation_cells as i64, cfg.margin_cells as i64);
+    (0..w * h)
+        .map(|i| {
+            let c = costs[i];
+            let mut f = if hazard(c) {
+                BLOCKED
+            } else if !c.is_known() {
+                if cfg.unknown_cost.0 >= cfg.lethal.0 {
+                    BLOCKED
+                } else {
+                    cfg.unknown_cost.0
+                }
+            } else {
+                c.0
+            };
+            let (x, y) = ((i % w) as i64, (i / w) as i64);
+            for (j, _) in costs.iter().enumerate().filter(|(_, &c)| hazard(c)) {
+                let (dx, dy) = ((j % w) as i64 - x, (j / w) as i64 - y);
+                let d2 = dx * dx + dy * dy;
+                if d2 <= r * r {
+                    f = BLOCKED;
+                } else if m > 0 && d2 <= (r + m) * (r + m) {
+                    let ring = ((d2 as f64).sqrt().ceil() as i64) - r;
+                    let price = (cfg.margin_cost.0 as i64 * (m + 1 - ring) / m) as u16;
+                    f = f.max(price);
+                }
+            }
+            f
+        })
+        .collect()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
+
+    #[test]
+    fn field_matches_its_definition_with_inflation_and_margin(
+        (w, h) in (1usize..=12, 1usize..=12),
+        seed in prop::collection::vec(prop_oneof![
+            1 => Just(Cost::UNKNOWN), 1 => Just(Cost(32768)), 6 => (0u16..=32768).prop_map(Cost)], 144),
+        r in 0u16..=4,
+        m in 0u16..=5,
+        margin in 0u16..29_491,
+        unknown in 0u16..=32768,
+    ) {
+        let costs = &seed[..w * h];
+        let c = PlannerConfig {
+            inflation_cells: r,
+            margin_cells: m,
+            margin_cost: Cost(margin),
+            unknown_cost: Cost(unknown),
+            ..PlannerConfig::DEFAULT
+        };
+        let mut field = vec![0u16; w * h];
+        let stats = build_field(&c, w as u16, h as u16, costs, &mut field).unwrap();
+        let want = field_by_definition(&c, w, h, costs);
+        prop_assert_eq!(&field, &want);
+        prop_assert_eq!(stats.blocked as usize, want.iter().filter(|&&f| f == BLOCKED).count());
+    }
+}
+
+#[test]
+fn the_margin_prices_rings_beyond_the_inflation_and_never_walls() {
+    // One rock at (5, 5) on soil 1000; inflation 1, margin 3 at 0.6 (Q15 19661).
+    let (w, h) = (11usize, 11usize);
+    let mut costs = vec![Cost(1000); w * h];
+    costs[5 * w + 5] = Cost(32768);
+    let c = PlannerConfig {
+        inflation_cells: 1,
+        margin_cells: 3,
+        margin_cost: Cost(19661),
+        ..PlannerConfig::DEFAULT
+    };
+    let mut field = vec![0u16; w * h];
+    build_field(&c, 11, 11, &costs, &mut field).unwrap();
+    let at = |x: usize, y: usize| field[y * w + x];
+    assert_eq!(at(6, 5), BLOCKED); // distance 1: the rover's half-width
+    assert_eq!(at(6, 6), 19661); // sqrt 2 -> ring 1, the full price
+    assert_eq!(at(7, 5), 19661); // 2 -> ring 1
+    assert_eq!(at(7, 6), 13107); // sqrt 5 -> ring 2: 19661 x 2 / 3
+    assert_eq!(at(8, 5), 13107); // 3 -> ring 2
+    assert_eq!(at(9, 5), 6553); // 4 -> ring 3: 19661 / 3
+    assert_eq!(at(9, 6), 1000); // sqrt 17 -> ring 4: beyond, the soil's own cost
+    assert_eq!(at(0, 0), 1000);
+    // A margin priced at lethal would be a wall: refused.
+    let wall = PlannerConfig {
+        margin_cost: c.lethal,
+        ..c
+    };
+    assert!(matches!(
+        build_field(&wall, 11, 11, &costs, &mut field),
+        Err(PlanError::Config(_))
+    ));
+    let wide = PlannerConfig {
+        inflation_cells: 60,
+        margin_cells: 5,
+        ..c
+    };
+    assert!(matches!(
+        build_field(&wide, 11, 11, &costs, &mut field),
+        Err(PlanError::Config(_))
+    ));
+}

@@ -4,7 +4,9 @@
 //! Two steps, both over caller memory:
 //! 1. [`traversal::build_field`] turns map costs into per-cell step weights: cells at or
 //!    above `lethal` and every cell within the rover's half-width of one are blocked,
-//!    unknown cells take `unknown_cost` (blocked too if that reaches `lethal`).
+//!    unknown cells take `unknown_cost` (blocked too if that reaches `lethal`); optionally a
+//!    margin of rings beyond that disc is priced up (the costmap's inflation gradient), so
+//!    the plan keeps off a hazard's mapped edge, where the extent seen is least sure.
 //! 2. [`astar::plan`] finds the cheapest path on that field.
 //!
 //! Edge cost, integers (units: 1000 per cell side): a step of length `L` (1000 straight,
@@ -24,7 +26,7 @@ use crate::error::Error;
 pub const STEP_STRAIGHT: u64 = 1000;
 /// Diagonal step length (`1000 x sqrt 2`, rounded down).
 pub const STEP_DIAGONAL: u64 = 1414;
-/// Largest hazard inflation, cells (a 129 x 129 disc around each hazard).
+/// Largest hazard inflation plus margin, cells (a 129 x 129 disc around each hazard).
 pub const MAX_INFLATION_CELLS: u16 = 64;
 /// A blocked cell in the traversal field.
 pub const BLOCKED: u16 = u16::MAX;
@@ -40,15 +42,25 @@ pub struct PlannerConfig {
     pub unknown_cost: Cost,
     /// Rover half-width, in cells: every cell within this distance of a hazard is blocked.
     pub inflation_cells: u16,
+    /// Hazard margin, in cells beyond `inflation_cells` (0: none). A cell in ring `j` of it
+    /// (`j = ceil(d) - inflation_cells` for its Euclidean distance `d` to the nearest
+    /// hazard, in cells; `1..=margin_cells`) costs at least
+    /// `floor(margin_cost x (margin_cells + 1 - j) / margin_cells)`: a price falling to the
+    /// margin's edge, never a wall.
+    pub margin_cells: u16,
+    /// Cost of the margin's first ring (below `lethal`).
+    pub margin_cost: Cost,
 }
 
 impl PlannerConfig {
-    /// k = 10, lethal 0.9, unknown 0.5, no inflation.
+    /// k = 10, lethal 0.9, unknown 0.5, no inflation, no margin.
     pub const DEFAULT: PlannerConfig = PlannerConfig {
         cost_weight_q8: 10 * 256,
         lethal: Cost(29_491),
         unknown_cost: Cost(16_384),
         inflation_cells: 0,
+        margin_cells: 0,
+        margin_cost: Cost(0),
     };
 
     /// Checks the ranges.
@@ -59,8 +71,13 @@ impl PlannerConfig {
         if self.unknown_cost.0 > Cost::ONE.0 {
             return Err(PlanError::Config("unknown cost must be a cost in [0, 1]"));
         }
-        if self.inflation_cells > MAX_INFLATION_CELLS {
-            return Err(PlanError::Config("inflation beyond MAX_INFLATION_CELLS"));
+        if self.inflation_cells as u32 + self.margin_cells as u32 > MAX_INFLATION_CELLS as u32 {
+            return Err(PlanError::Config(
+                "inflation plus margin beyond MAX_INFLATION_CELLS",
+            ));
+        }
+        if self.margin_cost.0 >= self.lethal.0 {
+            return Err(PlanError::Config("margin cost must be below lethal"));
         }
         Ok(())
     }

@@ -1133,7 +1133,9 @@ pub unsafe extern "C" fn np_map_plan(
         cost_weight_q8: p as u16,
         lethal: Cost((p >> 16) as u16),
         unknown_cost: Cost((p >> 32) as u16),
-        inflation_cells: (p >> 48) as u16,
+        inflation_cells: (p >> 48) as u16 & 0xFF,
+        margin_cells: (p >> 56) as u16,
+        margin_cost: Cost((p >> 40) as u16),
     };
     let (w, h) = (cfg.cells_x, cfg.cells_y);
     e += code(build_field(&planner, w, h, costs, field));
