@@ -7,7 +7,8 @@ use crate::sim_record::{as_bag_error, Recorder, SimRecording};
 use regolith_bag::write::write_bag_atomic;
 use regolith_closed_loop::calibration;
 use regolith_closed_loop::drive::{
-    drive_observed, oracle, oracle_costs, pose2, Look, LoopConfig, StepRecord, Traverse, Views,
+    drive_observed, oracle, oracle_costs, pose2, Look, LoopConfig, NearAim, StepRecord, Traverse,
+    Views,
 };
 use regolith_closed_loop::picture::{sequence_picture, traverse_picture};
 use regolith_closed_loop::scenario::draw;
@@ -141,6 +142,17 @@ pub struct SimArgs {
     /// recording replays to the rover's map with `update`.
     #[arg(long, value_enum, default_value_t = NearFold::Raise)]
     pub near_look_fold: NearFold,
+    /// Where the near-field look points: `end` (the step's end) or `unseen` (the centroid of
+    /// the step's never-seen cells, which on a step that bends can lie outside the image of
+    /// a look at its end; `LoopConfig::near_look_aim`).
+    #[arg(long, value_enum, default_value_t = NearAimArg::End)]
+    pub near_look_aim: NearAimArg,
+    /// Near-field looks per step, at most: after a look the step is replanned, and while the
+    /// new step still crosses never-seen ground in a direction no look of the step has faced
+    /// (20 deg apart), the mast looks again (`LoopConfig::near_looks_per_step`).
+    #[arg(long, default_value_t = 1,
+          value_parser = clap::builder::RangedU64ValueParser::<u8>::new().range(1..=4))]
+    pub near_looks: u8,
     /// ROS 2 parameter file for the pipeline (weights, aggregation, tables; runner/ros/params/
     /// regolith_node.yaml shows every key).
     #[arg(long)]
@@ -157,6 +169,14 @@ pub struct SimArgs {
     /// Planner: hazards are inflated by this radius, metres (the rover's half-width).
     #[arg(long, default_value_t = 0.3)]
     pub inflation: f64,
+    /// Planner: hazard margin beyond --inflation, metres: cells there cost at least a price
+    /// falling linearly from --margin-cost at the inflation's edge to 0 at the margin's
+    /// (`PlannerConfig::margin_cells`), so the plan keeps off a hazard's mapped edge; 0: none.
+    #[arg(long, default_value_t = 0.0)]
+    pub margin: f64,
+    /// Planner: cost of the margin's first ring (below --lethal).
+    #[arg(long, default_value_t = 0.5)]
+    pub margin_cost: f64,
     /// Map: clear views needed before a seen hazard is forgotten.
     #[arg(long, default_value_t = 3)]
     pub hold_frames: u8,
@@ -261,6 +281,13 @@ pub enum Hazcam {
 pub enum NearFold {
     Update,
     Raise,
+}
+
+/// `--near-look-aim`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum NearAimArg {
+    End,
+    Unseen,
 }
 
 /// Where the class veto's labels come from.
@@ -455,7 +482,12 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
         lethal: q15("lethal", args.lethal)?,
         unknown_cost: q15("unknown-cost", args.unknown_cost)?,
         inflation_cells: 0,
+        margin_cells: 0,
+        margin_cost: q15("margin-cost", args.margin_cost)?,
     };
+    if !(0.0..=6.4).contains(&args.margin) {
+        return Err(format!("--margin {} is outside [0, 6.4] m", args.margin));
+    }
     planner.validate().map_err(|e| format!("planner: {e:?}"))?;
     // The embedded set for this size; another size keeps the default, which the pipeline
     // then refuses with both sizes named.
@@ -492,12 +524,21 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
         cfg.turn_look_deg = args.turn_look;
         cfg.near_look = args.near_look.0.is_some();
         cfg.near_look_raises = args.near_look_fold == NearFold::Raise;
+        cfg.near_looks_per_step = args.near_looks;
+        cfg.near_look_aim = match args.near_look_aim {
+            NearAimArg::End => NearAim::StepEnd,
+            NearAimArg::Unseen => NearAim::Unseen,
+        };
         cfg.grid = settings.grid;
         cfg.planner = PlannerConfig {
             inflation_cells: (args.inflation * 1000.0 / cfg.map.resolution_mm as f64).round()
                 as u16,
+            margin_cells: (args.margin * 1000.0 / cfg.map.resolution_mm as f64).round() as u16,
             ..planner
         };
+        cfg.planner
+            .validate()
+            .map_err(|e| format!("planner: {e:?}"))?;
         cfg.map.lethal = planner.lethal;
         cfg.map.hold_frames = args.hold_frames;
         let true_costs = oracle_costs(&world, &cfg);
@@ -677,9 +718,12 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
             "one_sided": format!("{:?}", settings.one_sided),
             "cost_weight": args.cost_weight, "lethal": args.lethal, "unknown_cost": args.unknown_cost,
             "inflation_m": args.inflation, "hold_frames": args.hold_frames,
+            "margin_m": args.margin, "margin_cost": args.margin_cost,
             "goal_approach_m": args.goal_approach, "turn_look_deg": args.turn_look,
             "near_look_tilt_deg": args.near_look.0,
             "near_look_fold": format!("{:?}", args.near_look_fold).to_lowercase(),
+            "near_look_aim": format!("{:?}", args.near_look_aim).to_lowercase(),
+            "near_looks_per_step": args.near_looks,
             "render_size": args.render_size, "working_size": ws,
             "model": model_name,
             "step_m": cfg.step_m, "tilt_deg": args.tilt,

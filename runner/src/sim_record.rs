@@ -1,7 +1,8 @@
 //! `regolith sim --record`: one traverse as a rosbag2 (MCAP) bag.
 //!
 //! Per view (steps stamped 1 s apart, from the recording start of `regolith sim-bag`; a
-//! near-field look 0.5 s after its step's travel frame):
+//! near-field look 0.5 s after its step's travel frame, a further look of the same step 0.1 s
+//! after the one before):
 //! - the camera topics of `regolith sim-bag` (RGB, depth, camera_info, `odom -> base_link` on
 //!   `/tf`), so `regolith bag` can replay the rover's own frames. The camera mounting
 //!   `base_link -> camera` goes once on `/tf_static` when the mast never moves, and on `/tf`
@@ -36,6 +37,34 @@ use std::io::{Seek, Write};
 const STEP_NS: u64 = 1_000_000_000;
 /// A near-field look's frame after its step's travel frame, ns.
 const LOOK_NS: u64 = 500_000_000;
+/// A further look of the same step after the one before it, ns.
+const NEXT_LOOK_NS: u64 = 100_000_000;
+
+/// Which view of its step each record is: counts the near-field looks of the current step,
+/// so a step with several looks stamps each apart (the 1st 0.5 s after the travel frame, the
+/// next 0.1 s later each).
+#[derive(Debug, Default, Clone, Copy)]
+struct ViewCount {
+    step: usize,
+    looks: u64,
+}
+
+impl ViewCount {
+    /// The stamp of the next view of `step` (views come in order: travel frame, then looks).
+    fn stamp(&mut self, step: usize, look: Look) -> u64 {
+        if step != self.step {
+            *self = ViewCount { step, looks: 0 };
+        }
+        let view = match look {
+            Look::Mast => 0,
+            Look::Near => {
+                self.looks += 1;
+                LOOK_NS + (self.looks - 1) * NEXT_LOOK_NS
+            }
+        };
+        START_NS + step.saturating_sub(1) as u64 * STEP_NS + view
+    }
+}
 
 /// An open recording of one traverse.
 pub struct SimRecording<'w, W: Write + Seek> {
@@ -48,14 +77,9 @@ pub struct SimRecording<'w, W: Write + Seek> {
     world: GlobalMapConfig,
     /// The traverse takes near-field looks: the camera mounting goes with every frame.
     mast_moves: bool,
-}
-
-fn stamp_of(step: usize, look: Look) -> u64 {
-    let view = match look {
-        Look::Mast => 0,
-        Look::Near => LOOK_NS,
-    };
-    START_NS + step.saturating_sub(1) as u64 * STEP_NS + view
+    /// Stamps of the camera frames and of the step records (each in view order).
+    frames: ViewCount,
+    records: ViewCount,
 }
 
 fn bag_err(e: BagError) -> String {
@@ -78,7 +102,7 @@ impl<W: Write + Seek> Recorder for SimRecording<'_, W> {
             Mount::Static { first: step == 1 }
         };
         self.camera
-            .write_frame(self.w, stamp_of(step, look), mount, f)
+            .write_frame(self.w, self.frames.stamp(step, look), mount, f)
             .map_err(bag_err)
     }
 
@@ -110,11 +134,13 @@ impl<'w, W: Write + Seek> SimRecording<'w, W> {
             grid,
             world,
             mast_moves,
+            frames: ViewCount::default(),
+            records: ViewCount::default(),
         })
     }
 
     fn write_step(&mut self, r: &StepRecord<'_>) -> Result<(), String> {
-        let ns = stamp_of(r.step, r.look);
+        let ns = self.records.stamp(r.step, r.look);
         let stamp = time(ns)?;
         let header = |frame: &str| Header {
             stamp,
@@ -166,4 +192,39 @@ impl<'w, W: Write + Seek> SimRecording<'w, W> {
 /// A traverse failure as a bag error (so the bag is not kept).
 pub fn as_bag_error(e: String) -> BagError {
     BagError::new(BagErrorKind::Process, e)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn views_of_a_step_are_stamped_in_order_and_apart() {
+        let mut v = ViewCount::default();
+        let s = 1_000_000_000;
+        let got: Vec<u64> = [
+            (1, Look::Mast),
+            (1, Look::Near),
+            (1, Look::Near),
+            (1, Look::Near),
+            (2, Look::Mast),
+            (3, Look::Mast),
+            (3, Look::Near),
+        ]
+        .into_iter()
+        .map(|(step, look)| v.stamp(step, look) - START_NS)
+        .collect();
+        assert_eq!(
+            got,
+            [
+                0,
+                s / 2,
+                s / 2 + s / 10,
+                s / 2 + s / 5,
+                s,
+                2 * s,
+                2 * s + s / 2
+            ]
+        );
+    }
 }

@@ -38,6 +38,24 @@ pub const MAX_LOOKS: u8 = 3;
 /// mast view reaches.
 pub const NEAR_LOOK_MIN_M: f64 = 0.3;
 
+/// Where a near-field look points ([`LoopConfig::near_look_aim`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NearAim {
+    /// Toward the end of the step.
+    StepEnd,
+    /// Toward the centroid of the step's never-seen cells (beyond [`NEAR_LOOK_MIN_M`]): on
+    /// a step that bends, the ground it has not seen, which the step's end may lie outside
+    /// the image of (45 deg wide).
+    Unseen,
+}
+
+/// Most near-field looks in one step ([`LoopConfig::near_looks_per_step`]).
+pub const MAX_NEAR_LOOKS: u8 = 4;
+
+/// A further near-field look in the same step must face at least this far, degrees, from
+/// every look before it (the image is 45 deg wide: a closer one sees mostly the same ground).
+pub const NEAR_LOOK_APART_DEG: f64 = 20.0;
+
 /// Which frame the perception is asked for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Look {
@@ -69,9 +87,9 @@ pub struct LoopConfig {
     pub turn_look_deg: f64,
     /// Near-field look: when the step about to be driven crosses a map cell never seen
     /// (beyond [`NEAR_LOOK_MIN_M`] of the rover, within the step), the mast pans toward the
-    /// step's end and tilts down for one more frame ([`Look::Near`]), folded into the map
-    /// like any other, and the step replans before it drives. At most one per step. It is
-    /// how a rover with one mast camera sees the ground just ahead of its wheels at the start
+    /// step ([`LoopConfig::near_look_aim`]) and tilts down for one more frame
+    /// ([`Look::Near`]), folded into the map like any other, and the step replans before it
+    /// drives; at most [`LoopConfig::near_looks_per_step`] per step. It is how a rover with one mast camera sees the ground just ahead of its wheels at the start
     /// and after a turn, which the travel tilt's image starts beyond. Off in
     /// [`LoopConfig::for_bounds`] (a perception without a near view ignores it); `regolith sim`
     /// turns it on by default (`--near-look 60`, the measured default).
@@ -81,6 +99,14 @@ pub struct LoopConfig {
     /// ([`GlobalMap::raise`]: it adds hazards and fills never-seen cells, never lowers a
     /// cost the travel view left). `regolith sim --near-look-fold update|raise`.
     pub near_look_raises: bool,
+    /// Where the near-field look points. `regolith sim --near-look-aim end|unseen`.
+    pub near_look_aim: NearAim,
+    /// Near-field looks per step, at most (1..=[`MAX_NEAR_LOOKS`]): after a look the step is
+    /// replanned, and when the new step still crosses never-seen ground in a direction no
+    /// look of this step faced (by [`NEAR_LOOK_APART_DEG`]), the mast looks again. A plan
+    /// that bends around what one look showed can run through ground beside it that nothing
+    /// has seen. `regolith sim --near-looks N`.
+    pub near_looks_per_step: u8,
     /// The robot-centric grid the perception returns.
     pub grid: GridConfig,
     /// World map (its hold rule and lethal threshold).
@@ -111,6 +137,8 @@ impl LoopConfig {
             turn_look_deg: 180.0,
             near_look: false,
             near_look_raises: false,
+            near_look_aim: NearAim::StepEnd,
+            near_looks_per_step: 1,
             grid: GridConfig::DEFAULT,
             map: GlobalMapConfig {
                 cells_x: cells(x0, x1),
@@ -397,16 +425,17 @@ fn plan_step(
     planned
 }
 
-/// Where a near-field look should face ([`LoopConfig::near_look`]), degrees: toward the end
-/// of the step along `path` when a cell the step crosses, beyond [`NEAR_LOOK_MIN_M`] of the
-/// rover at `at`, was never seen; `None` when the step crosses only seen ground.
+/// Where a near-field look should face ([`LoopConfig::near_look`]), degrees, when a cell the
+/// step along `path` crosses, beyond [`NEAR_LOOK_MIN_M`] of the rover at `at`, was never
+/// seen: toward the step's end or the centroid of those cells ([`LoopConfig::near_look_aim`]);
+/// `None` when the step crosses only seen ground.
 pub fn near_look_heading(
     cfg: &LoopConfig,
     costs: &[Cost],
     path: &[u32],
     at: (f64, f64),
 ) -> Option<f64> {
-    let mut unseen = false;
+    let (mut unseen, mut sum) = (0usize, (0.0, 0.0));
     let mut end = None;
     let mut left = cfg.step_m;
     let mut from = at;
@@ -421,10 +450,17 @@ pub fn near_look_heading(
         from = p;
         end = Some(p);
         let r = (p.0 - at.0).hypot(p.1 - at.1);
-        unseen |= r >= NEAR_LOOK_MIN_M && !costs[c as usize].is_known();
+        if r >= NEAR_LOOK_MIN_M && !costs[c as usize].is_known() {
+            unseen += 1;
+            sum = (sum.0 + p.0, sum.1 + p.1);
+        }
     }
-    let (ex, ey) = end?;
-    unseen.then(|| (ey - at.1).atan2(ex - at.0).to_degrees())
+    let (ex, ey) = match cfg.near_look_aim {
+        NearAim::StepEnd => end?,
+        NearAim::Unseen if unseen > 0 => (sum.0 / unseen as f64, sum.1 / unseen as f64),
+        NearAim::Unseen => return None,
+    };
+    (unseen > 0).then(|| (ey - at.1).atan2(ex - at.0).to_degrees())
 }
 
 /// The core's pose of a simulator pose `(x m, y m, yaw deg)`: mm, and the heading as a
@@ -453,8 +489,8 @@ pub fn oracle_costs(truth: &dyn Truth, cfg: &LoopConfig) -> Vec<Cost> {
 pub struct StepRecord<'a> {
     /// Step number (1 = the first frame).
     pub step: usize,
-    /// Which view of the step: a step with a near-field look has two records, the travel
-    /// frame's ([`Look::Mast`]) and then the look's ([`Look::Near`]).
+    /// Which view of the step: a step with near-field looks has a record per view, the
+    /// travel frame's ([`Look::Mast`]) and then each look's ([`Look::Near`]), in order.
     pub look: Look,
     /// The pose the frame was seen from, `(x m, y m, yaw deg)`.
     pub pose: (f64, f64, f64),
@@ -565,15 +601,25 @@ pub fn drive_observed(
         let stalled_before = stalled;
         let mut planned = plan_step(cfg, map.costs(), (x, y), scenario.goal, &mut stalled);
         planning_ms += t1.elapsed().as_secs_f64() * 1e3;
-        let near = match (&planned, cfg.near_look) {
-            (Ok((p, _)), true) => near_look_heading(cfg, map.costs(), p, (x, y)),
-            _ => None,
-        };
-        if let Some(pan) = near {
-            // The travel view's record first: what the map and plan were before the look.
+        // Near-field looks: while the step crosses never-seen ground in a new direction.
+        let mut look = Look::Mast;
+        let mut faced = [0.0f64; MAX_NEAR_LOOKS as usize];
+        let looks_allowed = cfg.near_looks_per_step.clamp(1, MAX_NEAR_LOOKS) as usize;
+        for k in 0..looks_allowed {
+            let pan = match (&planned, cfg.near_look) {
+                (Ok((p, _)), true) => near_look_heading(cfg, map.costs(), p, (x, y)),
+                _ => None,
+            };
+            let Some(pan) = pan else { break };
+            let apart = |h: &f64| ((pan - h + 180.0).rem_euclid(360.0) - 180.0).abs();
+            if faced[..k].iter().any(|h| apart(h) < NEAR_LOOK_APART_DEG) {
+                break;
+            }
+            faced[k] = pan;
+            // The previous view's record first: what the map and plan were before this look.
             observe(&StepRecord {
                 step,
-                look: Look::Mast,
+                look,
                 pose: seen_pose,
                 local: &local,
                 map: map.costs(),
@@ -587,6 +633,7 @@ pub fn drive_observed(
             seen_pose = (x, y, pan);
             fold(&mut map, cfg, &views, seen_pose, cfg.near_look_raises)?;
             local = views.primary;
+            look = Look::Near;
             let t1 = Instant::now();
             // The same step planned again: the approach's standing count is not advanced twice.
             stalled = stalled_before;
@@ -596,11 +643,7 @@ pub fn drive_observed(
         let plan = plan_cells(&planned);
         observe(&StepRecord {
             step,
-            look: if near.is_some() {
-                Look::Near
-            } else {
-                Look::Mast
-            },
+            look,
             pose: seen_pose,
             local: &local,
             map: map.costs(),

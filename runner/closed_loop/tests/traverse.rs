@@ -3,8 +3,8 @@
 //! wall, and its summary does not depend on how the scenes were split.
 
 use regolith_closed_loop::drive::{
-    drive, drive_observed, oracle, oracle_costs, EndReason, Look, LoopConfig, StepRecord, Views,
-    MAX_LOOKS,
+    drive, drive_observed, near_look_heading, oracle, oracle_costs, EndReason, Look, LoopConfig,
+    NearAim, StepRecord, Views, MAX_LOOKS, NEAR_LOOK_APART_DEG,
 };
 use regolith_closed_loop::scenario::{draw, Scenario};
 use regolith_closed_loop::summary::{scene_json, summary};
@@ -482,4 +482,110 @@ fn a_raising_near_look_never_lowers_the_map() {
         "the fixture must lower cells by the update rule"
     );
     assert_eq!(lowered(true), 0);
+}
+
+/// A step that bends: 0.6 m east over never-seen ground, then north over ground the travel
+/// view has seen. Aimed at the step's end, the look faces north-east; aimed at the unseen
+/// cells, east, where they are. A step over seen ground only calls for no look either way.
+#[test]
+fn the_near_look_aims_at_the_end_of_the_step_or_at_its_unseen_cells() {
+    let cfg = LoopConfig {
+        near_look: true,
+        ..LoopConfig::for_bounds((-5.0, 5.0, -5.0, 5.0))
+    };
+    let m = &cfg.map;
+    let cell = |x: f64, y: f64| {
+        m.cell_at((x * 1000.0).round() as i64, (y * 1000.0).round() as i64)
+            .unwrap()
+    };
+    let at = (0.05, 0.05);
+    let mut path: Vec<u32> = (0..=6).map(|i| cell(0.05 + 0.1 * i as f64, 0.05)).collect();
+    path.extend((1..=6).map(|j| cell(0.65, 0.05 + 0.1 * j as f64)));
+    let mut costs = vec![Cost(3000); m.cells()];
+    for &c in &path[..=6] {
+        costs[c as usize] = Cost::UNKNOWN;
+    }
+    let aim = |a: NearAim, costs: &[Cost]| {
+        let c = LoopConfig {
+            near_look_aim: a,
+            ..cfg
+        };
+        near_look_heading(&c, costs, &path, at)
+    };
+    // The step's end: 1 m along, 0.6 east then 0.4 north.
+    let end = aim(NearAim::StepEnd, &costs).unwrap();
+    assert!((end - 0.4f64.atan2(0.6).to_degrees()).abs() < 1e-6, "{end}");
+    // The unseen cells 0.3-0.6 m east (the first ones lie under the body): due east.
+    let unseen = aim(NearAim::Unseen, &costs).unwrap();
+    assert!(unseen.abs() < 1e-6, "{unseen}");
+    for c in costs.iter_mut() {
+        *c = Cost(3000);
+    }
+    assert_eq!(aim(NearAim::StepEnd, &costs), None);
+    assert_eq!(aim(NearAim::Unseen, &costs), None);
+}
+
+/// The rock of the test above, with up to three looks a step aimed at the unseen cells: the
+/// first look shows the rock, the replanned step bends round it into ground beside it that no
+/// view has seen, and the mast looks there too before it drives. Looks of one step face at
+/// least NEAR_LOOK_APART_DEG apart and never exceed the limit; each has its record, in order.
+#[test]
+fn further_looks_see_the_ground_a_step_bends_into() {
+    let truth = Field::disc((-5.3, 0.0), 0.2);
+    let cfg = LoopConfig {
+        near_look: true,
+        near_look_aim: NearAim::Unseen,
+        near_looks_per_step: 3,
+        ..LoopConfig::for_bounds(truth.bounds())
+    };
+    let mut looks = Vec::new();
+    let mut p = |step: usize, pose: (f64, f64, f64), look| {
+        looks.push((step, look, pose.2));
+        Ok(match look {
+            Look::Mast => perceive(&truth, &cfg, pose),
+            Look::Near => perceive_near(&truth, &cfg, pose),
+        }
+        .into())
+    };
+    let mut records = Vec::new();
+    let mut observe = |r: &StepRecord<'_>| {
+        records.push((r.step, r.look));
+        Ok(())
+    };
+    let t = drive_observed(
+        &truth,
+        &cfg,
+        &ACROSS,
+        (Vec::new(), 0.0),
+        &[],
+        &mut p,
+        &mut observe,
+    )
+    .unwrap();
+    assert_eq!(t.end, EndReason::Goal);
+    assert!(t.entries.is_empty(), "{:?}", t.entries);
+    let first: Vec<f64> = looks
+        .iter()
+        .filter(|l| l.0 == 1 && l.1 == Look::Near)
+        .map(|l| l.2)
+        .collect();
+    assert!(first.len() >= 2, "step 1 looked {first:?}");
+    for step in 1..=t.frames {
+        let pans: Vec<f64> = looks
+            .iter()
+            .filter(|l| l.0 == step && l.1 == Look::Near)
+            .map(|l| l.2)
+            .collect();
+        assert!(pans.len() <= 3, "step {step}: {pans:?}");
+        for (i, a) in pans.iter().enumerate() {
+            for b in &pans[..i] {
+                let apart = ((a - b + 180.0f64).rem_euclid(360.0) - 180.0).abs();
+                assert!(apart >= NEAR_LOOK_APART_DEG, "step {step}: {pans:?}");
+            }
+        }
+    }
+    // One record per view, in the order the views were taken.
+    let views: Vec<(usize, Look)> = looks.iter().map(|l| (l.0, l.1)).collect();
+    assert_eq!(records, views);
+    assert_eq!(t.frames, views.len());
 }
