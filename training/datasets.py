@@ -165,3 +165,22 @@ def class_weights(labels, classes=4, power=1.0):
     counts = np.bincount(labels[labels != IGNORE].reshape(-1), minlength=classes)[:classes].astype(np.float64)
     inv = np.where(counts > 0, (counts.sum() / np.maximum(counts, 1)) ** power, 0.0)
     return inv / inv.sum() if inv.sum() > 0 else inv
+
+
+def boost_weights(weights, boosts, class_names):
+    """Applies `--boost TASK:CLASS=FACTOR` entries to per-task weights (`{task: array}`, changed in
+    place and returned): CLASS's weight times FACTOR, not renormalised, so the other classes keep
+    theirs. An unknown task or class, or a factor that is not a positive number, is a ValueError."""
+    for b in boosts:
+        task, _, rest = b.partition(":")
+        name, _, factor = rest.partition("=")
+        if task not in weights or name not in class_names.get(task, ()):
+            raise ValueError(f"--boost {b}: no class {name!r} in task {task!r} (tasks {sorted(weights)})")
+        try:
+            f = float(factor)
+        except ValueError:
+            f = float("nan")
+        if not f > 0:
+            raise ValueError(f"--boost {b}: the factor must be a positive number")
+        weights[task][class_names[task].index(name)] *= f
+    return weights

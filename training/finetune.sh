@@ -7,7 +7,7 @@
 # Usage: training/finetune.sh DATA_DIR RUNS_DIR [NAME...]   (no NAME: all runs; outputs as runs.sh)
 # DATA_DIR is made by: regolith dataset --seed 1 --size 512 --working 256 --out DATA_DIR
 # (the training seed of the shipped model, rendered at 512 instead of 1024; 670 frames)
-# Run ft256_near also needs NEAR_DATA, the near-field looks of `regolith sim --near-look`:
+# Runs ft256_near and sand25 also need NEAR_DATA, the near-field looks of `regolith sim --near-look`:
 # regolith dataset --seed 1 --count 400 --size 512 --working 256 --tilt 45:65 --out NEAR_DATA
 set -euo pipefail
 export OMP_WAIT_POLICY=PASSIVE
@@ -41,4 +41,12 @@ if selected ft256_near; then
     [ -f "$near_init" ] || git -C "$here/.." show f35e521:runner/models/files/appearance_mt8.onnx > "$near_init"
     init=$near_init
     run ft256_near --size 256 --epochs 12 --lr 5e-4 --data "${NEAR_DATA:?NEAR_DATA for ft256_near}"
+fi
+# Cost-sensitive sand (README "Closed loop (measured)"): the default appearance_mt8 (ft256_near,
+# git b587301) 6 more epochs on the same frames with sand's loss weight x2.5, cosine from 3e-4.
+if selected sand25; then
+    sand_init=$runs/ft256_near_shipped.onnx
+    [ -f "$sand_init" ] || git -C "$here/.." show b587301:runner/models/files/appearance_mt8.onnx > "$sand_init"
+    init=$sand_init
+    run sand25 --size 256 --epochs 6 --lr 3e-4 --boost semantic:sand=2.5 --data "${NEAR_DATA:?NEAR_DATA for sand25}"
 fi

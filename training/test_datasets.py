@@ -98,6 +98,16 @@ class Ai4MarsLayout(unittest.TestCase):
         r3 = np.sqrt(3.0)
         np.testing.assert_allclose(datasets.class_weights(lab, power=0.5), [1 / (1 + r3), r3 / (1 + r3), 0.0, 0.0])
 
+    def test_boost_multiplies_one_class_and_refuses_unknown_names(self):
+        names = {"semantic": ["soil", "bedrock", "sand", "big_rock"], "roughness": ["LV0", "LV1", "LV2", "LV3"]}
+        w = {"semantic": np.array([0.1, 0.2, 0.3, 0.4]), "roughness": np.array([0.25, 0.25, 0.25, 0.25])}
+        datasets.boost_weights(w, ["semantic:sand=2.5"], names)
+        np.testing.assert_allclose(w["semantic"], [0.1, 0.2, 0.75, 0.4])
+        np.testing.assert_allclose(w["roughness"], [0.25] * 4)
+        for bad in ["semantic:gravel=2", "depth:sand=2", "semantic:sand=0", "semantic:sand=x", "semantic:sand"]:
+            with self.assertRaises(ValueError, msg=bad):
+                datasets.boost_weights({"semantic": np.ones(4)}, [bad], names)
+
 
 if __name__ == "__main__":
     unittest.main()

@@ -143,6 +143,9 @@ def main():
     ap.add_argument("--augment", choices=["none", "flip", "full"], default=None)
     ap.add_argument("--class-weights", choices=["inverse", "sqrt", "none"], default=None,
                     help="inverse: proportional to 1 / class share (the paper); sqrt: to 1 / sqrt(share); none: plain CE")
+    ap.add_argument("--boost", action="append", default=[], metavar="TASK:CLASS=FACTOR",
+                    help="multiply one class's loss weight, e.g. semantic:sand=2.5 (cost-sensitive: a missed sand "
+                         "patch costs the rover an entry, a false one a detour); repeatable")
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--out-onnx", required=True)
@@ -176,8 +179,13 @@ def main():
     te_rgb, te_lab = datasets.load(a.data, "test", size=a.size)
     print(f"loaded train {len(tr_rgb)} / val {len(va_rgb)} / test {len(te_rgb)} frames from {a.data} "
           f"in {time.time() - t0:.1f} s", flush=True)
-    weights = {t: torch.tensor(datasets.class_weights(tr_lab[t], power={"inverse": 1.0, "sqrt": 0.5, "none": 0.0}[
-        r["class_weights"]]), dtype=torch.float32) for t in tasks}
+    power = {"inverse": 1.0, "sqrt": 0.5, "none": 0.0}[r["class_weights"]]
+    try:
+        boosted = datasets.boost_weights({t: datasets.class_weights(tr_lab[t], power=power) for t in tasks},
+                                         a.boost, CLASS_NAMES)
+    except ValueError as e:
+        ap.error(str(e))
+    weights = {t: torch.tensor(boosted[t], dtype=torch.float32) for t in tasks}
     for t in tasks:
         print(f"{t} class weights ({r['class_weights']}, train split): {[round(float(v), 5) for v in weights[t]]}",
               flush=True)
@@ -210,7 +218,7 @@ def main():
     log = {"task": a.task, "heads": [list(h) for h in heads], "features": a.features, "parameters": params,
            "macs_256": mac, "recipe": a.recipe, "settings": r, "seed": a.seed, "threads": a.threads,
            "data": a.data, "size": a.size, "frames": {"train": n, "val": len(va_rgb), "test": len(te_rgb)},
-           "class_weights": {t: [float(v) for v in weights[t]] for t in tasks},
+           "class_weights": {t: [float(v) for v in weights[t]] for t in tasks}, "boost": a.boost,
            "torch": torch.__version__, "init": init, "epochs": []}
     t_train = time.time()
     step = 0

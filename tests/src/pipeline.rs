@@ -95,7 +95,7 @@ pub const DROPOUT_MOD: u64 = 29;
 /// The golden line of [`digest_line`] for [`SMALL`].
 pub const EXPECTED: &str = "GOLDEN pipeline_hybrid input=8c9d5b4402f5156d labels=ffce1728aaa2ebf7 confidence=1577f5e13973d71a slope_cost=9c27909d739ef7a2 pixel_cells=ae21d442d4e20750 semantic=e61ae6293791f97a roughness=e0df62dfbbe1adda appearance=ed830088fbb06991 geometry=30f28e8393df6783 hybrid=f4c7f1b31b1ee16f integrity_checked=1 valid_points=837 known_normals=823 points_in_grid=725 known_cells=282/282/282/282/282 semantic_pixels=873/0/151/0 roughness_pixels=0/0/2/1022 other_classes=0";
 /// The golden line of [`digest_line`] for [`FULL`].
-pub const EXPECTED_FULL: &str = "GOLDEN pipeline_shipped input=3c3f2913db7d3337 labels=ce53c2f9b7d196e5 confidence=043d79f6a5485c6d slope_cost=06d58a5e8551e479 pixel_cells=650642b39e4c3110 semantic=f290bd89f782b469 roughness=8aae5c5ccb283baa appearance=fbb7a21e474d3a9b geometry=dca917c25bbf1a7d hybrid=457c31c6c0fe3888 integrity_checked=1 valid_points=52118 known_normals=52085 points_in_grid=44279 known_cells=783/783/783/783/783 semantic_pixels=5325/512/0/59699 roughness_pixels=0/69/13389/52078 other_classes=0";
+pub const EXPECTED_FULL: &str = "GOLDEN pipeline_shipped input=3c3f2913db7d3337 labels=4e9cf0fbaaafa879 confidence=3f9b564178a3977d slope_cost=06d58a5e8551e479 pixel_cells=650642b39e4c3110 semantic=d36d4b24f3a768f1 roughness=2bb61da2533289d3 appearance=cad6019c5d079390 geometry=dca917c25bbf1a7d hybrid=867b03689aaa4d42 integrity_checked=1 valid_points=52118 known_normals=52085 points_in_grid=44279 known_cells=783/783/783/783/783 semantic_pixels=5849/1093/2/58592 roughness_pixels=0/150/14063/51323 other_classes=0";
 // END GOLDEN
 
 fn pixel_hash(seed: u64, u: u32, v: u32) -> u64 {
