@@ -42,13 +42,19 @@ fn fused(a: u16, b: u16, w1: f64) -> u16 {
     ((w1 * a as u32 + (32768 - w1) * b as u32 + (1 << 14)) >> 15) as u16
 }
 
+/// Both vetoes off: the fusion equations then hold cell for cell, whatever the model says
+/// (a cell the head calls big rock or confident sand is forbidden by default).
+const NO_VETOES: [&str; 4] = ["--class-veto", "off", "--veto-semantic", "off"];
+
 #[test]
 fn default_run_writes_the_hybrid_map_and_its_layers_agree() {
     let out = fresh("default");
-    // The fusion equations hold on the fused map; the class veto (on by default) is
-    // checked on its own below.
+    // The fusion equations hold on the fused map; the vetoes (both on by default) are
+    // checked on their own below and in `pipeline_settings`.
     let o = regolith()
-        .args(["run", "--repeat", "1", "--class-veto", "off", "--out"])
+        .args(["run", "--repeat", "1"])
+        .args(NO_VETOES)
+        .arg("--out")
         .arg(&out)
         .output()
         .unwrap();
@@ -117,7 +123,9 @@ fn default_run_writes_the_hybrid_map_and_its_layers_agree() {
     let user = fresh("user");
     let i = out.join("sample_input");
     let o = regolith()
-        .args(["run", "--repeat", "1", "--class-veto", "off", "--out"])
+        .args(["run", "--repeat", "1"])
+        .args(NO_VETOES)
+        .arg("--out")
         .arg(&user)
         .arg("--rgb")
         .arg(i.join("rgb.png"))
@@ -140,10 +148,12 @@ fn default_run_writes_the_hybrid_map_and_its_layers_agree() {
         );
     }
 
-    // use-known fills one-sided cells with the known side's cost.
+    // use-known fills one-sided cells with the known side's cost (the vetoes off, as above).
     let uk = fresh("use-known");
     let o = regolith()
-        .args(["run", "--repeat", "1", "--one-sided", "use-known", "--out"])
+        .args(["run", "--repeat", "1", "--one-sided", "use-known"])
+        .args(NO_VETOES)
+        .arg("--out")
         .arg(&uk)
         .output()
         .unwrap();
@@ -174,7 +184,9 @@ fn default_run_writes_the_hybrid_map_and_its_layers_agree() {
     }
     let fo = fresh("folder-out");
     let o = regolith()
-        .args(["run", "--repeat", "1", "--quiet", "--frames"])
+        .args(["run", "--repeat", "1", "--quiet"])
+        .args(NO_VETOES)
+        .arg("--frames")
         .arg(&data)
         .arg("--out")
         .arg(&fo)
