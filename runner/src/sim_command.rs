@@ -144,13 +144,14 @@ pub struct SimArgs {
     pub near_look_fold: NearFold,
     /// Where the near-field look points: `end` (the step's end) or `unseen` (the centroid of
     /// the step's never-seen cells, which on a step that bends can lie outside the image of
-    /// a look at its end; `LoopConfig::near_look_aim`).
-    #[arg(long, value_enum, default_value_t = NearAimArg::End)]
+    /// a look at its end; `LoopConfig::near_look_aim`). Default `unseen`, with --near-looks 3
+    /// and --margin 0.8 (README "Closed loop (measured)").
+    #[arg(long, value_enum, default_value_t = NearAimArg::Unseen)]
     pub near_look_aim: NearAimArg,
     /// Near-field looks per step, at most: after a look the step is replanned, and while the
     /// new step still crosses never-seen ground in a direction no look of the step has faced
-    /// (20 deg apart), the mast looks again (`LoopConfig::near_looks_per_step`).
-    #[arg(long, default_value_t = 1,
+    /// (20 deg apart), the mast looks again (`LoopConfig::near_looks_per_step`). Default 3.
+    #[arg(long, default_value_t = 3,
           value_parser = clap::builder::RangedU64ValueParser::<u8>::new().range(1..=4))]
     pub near_looks: u8,
     /// ROS 2 parameter file for the pipeline (weights, aggregation, tables; runner/ros/params/
@@ -171,11 +172,14 @@ pub struct SimArgs {
     pub inflation: f64,
     /// Planner: hazard margin beyond --inflation, metres: cells there cost at least a price
     /// falling linearly from --margin-cost at the inflation's edge to 0 at the margin's
-    /// (`PlannerConfig::margin_cells`), so the plan keeps off a hazard's mapped edge; 0: none.
-    #[arg(long, default_value_t = 0.0)]
+    /// (`PlannerConfig::margin_cells`), so the plan keeps off a hazard's mapped edge, where
+    /// the head's sand stops short of the sand; 0: none. The default 0.8 (with 0.7 and the
+    /// further looks) was chosen by the closed-loop measurement (README "Closed loop
+    /// (measured)").
+    #[arg(long, default_value_t = 0.8)]
     pub margin: f64,
     /// Planner: cost of the margin's first ring (below --lethal).
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.7)]
     pub margin_cost: f64,
     /// Map: clear views needed before a seen hazard is forgotten.
     #[arg(long, default_value_t = 3)]

@@ -96,7 +96,8 @@ fn a_recorded_traverse_replays_to_the_grids_the_rover_planned_with() {
     }
     // The mast moves: every /tf message carries `odom -> base_link` and the camera
     // mounting, which takes exactly two values (the travel tilt and the near look's), the
-    // near one on `looks` frames, each half a second after its step's travel frame.
+    // near one on `looks` frames: the first look of a step half a second after its travel
+    // frame, a further one 0.1 s after the one before.
     let mut mounts: Vec<([f64; 4], usize)> = Vec::new();
     for (_, t) in &tf {
         assert_eq!(t.transforms.len(), 2);
@@ -114,11 +115,18 @@ fn a_recorded_traverse_replays_to_the_grids_the_rover_planned_with() {
     assert_eq!(mounts[1].1, looks);
     let ns = |t: &TFMessage| t.transforms[0].header.stamp.to_nanos().unwrap();
     let start = ns(&tf[0].1);
-    let half_s = tf
+    let offsets: Vec<u64> = tf
         .iter()
-        .filter(|(_, t)| (ns(t) - start) % 1_000_000_000 == 500_000_000)
-        .count();
-    assert_eq!(half_s, looks);
+        .map(|(_, t)| (ns(t) - start) % 1_000_000_000)
+        .collect();
+    let late = offsets.iter().filter(|&&o| o >= 500_000_000).count();
+    assert_eq!(late, looks);
+    assert!(
+        offsets
+            .iter()
+            .all(|&o| o == 0 || (o >= 500_000_000 && (o - 500_000_000) % 100_000_000 == 0)),
+        "{offsets:?}"
+    );
     // Each plan starts in the rover's cell: within a cell diagonal of the recorded pose.
     for ((_, plan), (_, t)) in plans.iter().zip(&tf) {
         let Some(first) = plan.poses.first() else {
