@@ -89,7 +89,8 @@ pub struct LoopConfig {
     /// (beyond [`NEAR_LOOK_MIN_M`] of the rover, within the step), the mast pans toward the
     /// step ([`LoopConfig::near_look_aim`]) and tilts down for one more frame
     /// ([`Look::Near`]), folded into the map like any other, and the step replans before it
-    /// drives; at most [`LoopConfig::near_looks_per_step`] per step. It is how a rover with one mast camera sees the ground just ahead of its wheels at the start
+    /// drives; at most [`LoopConfig::near_looks_per_step`] per step. It is how a rover with
+    /// one mast camera sees the ground just ahead of its wheels at the start
     /// and after a turn, which the travel tilt's image starts beyond. Off in
     /// [`LoopConfig::for_bounds`] (a perception without a near view ignores it); `regolith sim`
     /// turns it on by default (`--near-look 60`, the measured default).
@@ -455,12 +456,14 @@ pub fn near_look_heading(
             sum = (sum.0 + p.0, sum.1 + p.1);
         }
     }
+    if unseen == 0 {
+        return None;
+    }
     let (ex, ey) = match cfg.near_look_aim {
         NearAim::StepEnd => end?,
-        NearAim::Unseen if unseen > 0 => (sum.0 / unseen as f64, sum.1 / unseen as f64),
-        NearAim::Unseen => return None,
+        NearAim::Unseen => (sum.0 / unseen as f64, sum.1 / unseen as f64),
     };
-    (unseen > 0).then(|| (ey - at.1).atan2(ex - at.0).to_degrees())
+    Some((ey - at.1).atan2(ex - at.0).to_degrees())
 }
 
 /// The core's pose of a simulator pose `(x m, y m, yaw deg)`: mm, and the heading as a
