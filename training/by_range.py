@@ -1,5 +1,7 @@
 """Accuracy of saved int8 predictions by range (depth) band, and by lighting (low sun below 15
-deg elevation, heavy haze above 0.015 /m, the rest; from meta/NNNN.json): where each task fails.
+deg elevation, heavy haze above 0.015 /m, the rest; from meta/NNNN.json), and of sand within
+--edge-radius pixels of a true sand edge against the rest (where the closed loop's entries are):
+where each task fails.
 
 Reads a dataset (depth/NNNN.png, 16-bit mm; semantic/ and roughness/ labels) and the
 predictions that `regolith eval --save-predictions` wrote (predictions/TASK_NNNN.png), and
@@ -14,6 +16,8 @@ import os
 
 import numpy as np
 from PIL import Image
+
+import datasets
 
 BANDS_M = [(0, 3), (3, 6), (6, 10), (10, 20), (20, 1e9)]
 NAMES = {"semantic": ["soil", "bedrock", "sand", "big_rock"], "roughness": ["LV0", "LV1", "LV2", "LV3"]}
@@ -54,11 +58,34 @@ def by_lighting(a, task):
     return rows
 
 
+def by_sand_edge(a, radius):
+    """Sand recall and precision (semantic head) in the band within `radius` pixels of a true
+    sand edge, both sides (datasets.edge_band), and away from it."""
+    sand = NAMES["semantic"].index("sand")
+    n = {k: np.zeros(3, np.int64) for k in ("edge", "away")}  # true sand called sand, missed, false sand
+    for _, pred, lab in saved_frames(a, "semantic"):
+        band = datasets.edge_band(lab[None].astype(np.uint8), sand, radius)[0]
+        labelled = lab != datasets.IGNORE
+        for k, m in (("edge", band), ("away", labelled & ~band)):
+            t, p = (lab == sand) & m, (pred == sand) & m
+            n[k] += [np.sum(t & p), np.sum(t & ~p), np.sum(~t & p)]
+    rows = {}
+    for k, (tp, fn, fp) in n.items():
+        rows[k] = {"sand_pixels": int(tp + fn), "recall": float(tp / (tp + fn)) if tp + fn else None,
+                   "precision": float(tp / (tp + fp)) if tp + fp else None}
+        r, pr = rows[k]["recall"], rows[k]["precision"]
+        print(f"semantic  sand {k:4s} (edge band {radius} px) {tp + fn:9d} sand pixels  recall "
+              f"{'-' if r is None else f'{r:.3f}'}  precision {'-' if pr is None else f'{pr:.3f}'}")
+    return rows
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--data", required=True)
     ap.add_argument("--eval", required=True)
     ap.add_argument("--json", default=None)
+    ap.add_argument("--edge-radius", type=int, default=4,
+                    help="half-width in pixels of the sand-edge band (train_unet.py --edge-boost's)")
     a = ap.parse_args()
     out = {}
     for task in ("semantic", "roughness"):
@@ -85,6 +112,7 @@ def main():
                       f"{k}={'-' if v is None else f'{v:.2f}'}" for k, v in recall.items()))
         out[task] = rows
         out[task + "_by_lighting"] = by_lighting(a, task)
+    out["sand_edge"] = by_sand_edge(a, a.edge_radius)
     if a.json:
         json.dump(out, open(a.json, "w"), indent=1)
 

@@ -167,20 +167,55 @@ def class_weights(labels, classes=4, power=1.0):
     return inv / inv.sum() if inv.sum() > 0 else inv
 
 
+def parse_class_factor(entry, flag, tasks, class_names):
+    """`TASK:CLASS=FACTOR` -> (task, class index, factor). An unknown task or class, or a factor
+    that is not a positive number, is a ValueError naming `flag`."""
+    task, _, rest = entry.partition(":")
+    name, _, factor = rest.partition("=")
+    if task not in tasks or name not in class_names.get(task, ()):
+        raise ValueError(f"{flag} {entry}: no class {name!r} in task {task!r} (tasks {sorted(tasks)})")
+    try:
+        f = float(factor)
+    except ValueError:
+        f = float("nan")
+    if not f > 0:
+        raise ValueError(f"{flag} {entry}: the factor must be a positive number")
+    return task, class_names[task].index(name), f
+
+
 def boost_weights(weights, boosts, class_names):
     """Applies `--boost TASK:CLASS=FACTOR` entries to per-task weights (`{task: array}`, changed in
     place and returned): CLASS's weight times FACTOR, not renormalised, so the other classes keep
     theirs. An unknown task or class, or a factor that is not a positive number, is a ValueError."""
     for b in boosts:
-        task, _, rest = b.partition(":")
-        name, _, factor = rest.partition("=")
-        if task not in weights or name not in class_names.get(task, ()):
-            raise ValueError(f"--boost {b}: no class {name!r} in task {task!r} (tasks {sorted(weights)})")
-        try:
-            f = float(factor)
-        except ValueError:
-            f = float("nan")
-        if not f > 0:
-            raise ValueError(f"--boost {b}: the factor must be a positive number")
-        weights[task][class_names[task].index(name)] *= f
+        task, c, f = parse_class_factor(b, "--boost", weights, class_names)
+        weights[task][c] *= f
     return weights
+
+
+def _dilate(mask, radius, axis):
+    """Binary dilation of a bool array along one axis by `radius` cells (zero padding)."""
+    out = mask.copy()
+    n = mask.shape[axis]
+    for d in range(1, min(radius, n - 1) + 1):
+        lo = [slice(None)] * mask.ndim
+        hi = [slice(None)] * mask.ndim
+        lo[axis], hi[axis] = slice(0, n - d), slice(d, n)
+        out[tuple(lo)] |= mask[tuple(hi)]
+        out[tuple(hi)] |= mask[tuple(lo)]
+    return out
+
+
+def edge_band(labels, cls, radius):
+    """The pixels of `labels` (N, H, W) within `radius` pixels (square window, 2 radius + 1 wide)
+    of class `cls`'s edge: a labelled pixel is in the band when its window holds both a `cls`
+    pixel and a labelled pixel of another class, so the band straddles the edge, both sides.
+    IGNORE pixels are never in it and mark neither side. Returns a bool array of the same shape."""
+    labelled = labels != IGNORE
+    inside = labels == cls
+    outside = labelled & ~inside
+    near_in, near_out = inside, outside
+    for axis in (-2, -1):
+        near_in = _dilate(near_in, radius, axis)
+        near_out = _dilate(near_out, radius, axis)
+    return labelled & near_in & near_out

@@ -7,7 +7,7 @@
 # Usage: training/finetune.sh DATA_DIR RUNS_DIR [NAME...]   (no NAME: all runs; outputs as runs.sh)
 # DATA_DIR is made by: regolith dataset --seed 1 --size 512 --working 256 --out DATA_DIR
 # (the training seed of the shipped model, rendered at 512 instead of 1024; 670 frames)
-# Runs ft256_near and sand25 also need NEAR_DATA, the near-field looks of `regolith sim --near-look`:
+# Runs ft256_near, sand25 and sandedge also need NEAR_DATA, the near-field looks of `regolith sim --near-look`:
 # regolith dataset --seed 1 --count 400 --size 512 --working 256 --tilt 45:65 --out NEAR_DATA
 set -euo pipefail
 export OMP_WAIT_POLICY=PASSIVE
@@ -49,4 +49,15 @@ if selected sand25; then
     [ -f "$sand_init" ] || git -C "$here/.." show b587301:runner/models/files/appearance_mt8.onnx > "$sand_init"
     init=$sand_init
     run sand25 --size 256 --epochs 6 --lr 3e-4 --boost semantic:sand=2.5 --data "${NEAR_DATA:?NEAR_DATA for sand25}"
+fi
+# Sand edges (README "Closed loop (measured)": the remaining entries are sand-body edges the head
+# calls soil): the default appearance_mt8 of git 7f5e07e (sand25) 6 more epochs on the same
+# frames, sand's loss weight x2.5 kept and the pixels within 4 px of a sand edge (both sides)
+# weighted x3 more (train_unet.py --edge-boost), cosine from 3e-4.
+if selected sandedge; then
+    edge_init=$runs/sand25_shipped.onnx
+    [ -f "$edge_init" ] || git -C "$here/.." show 7f5e07e:runner/models/files/appearance_mt8.onnx > "$edge_init"
+    init=$edge_init
+    run sandedge --size 256 --epochs 6 --lr 3e-4 --boost semantic:sand=2.5 --edge-boost semantic:sand=3 \
+        --edge-radius 4 --data "${NEAR_DATA:?NEAR_DATA for sandedge}"
 fi

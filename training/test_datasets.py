@@ -108,6 +108,31 @@ class Ai4MarsLayout(unittest.TestCase):
             with self.assertRaises(ValueError, msg=bad):
                 datasets.boost_weights({"semantic": np.ones(4)}, [bad], names)
 
+    def test_parse_class_factor_names_the_flag(self):
+        names = {"semantic": ["soil", "bedrock", "sand", "big_rock"]}
+        self.assertEqual(datasets.parse_class_factor("semantic:sand=3", "--edge-boost", ["semantic"], names),
+                         ("semantic", 2, 3.0))
+        with self.assertRaisesRegex(ValueError, "--edge-boost"):
+            datasets.parse_class_factor("semantic:sand=-1", "--edge-boost", ["semantic"], names)
+
+    def test_edge_band_straddles_the_edge_within_the_radius(self):
+        row = np.array([[[0, 0, 0, 2, 2, 2, 2]]], np.uint8)
+        self.assertEqual(np.nonzero(datasets.edge_band(row, 2, 1)[0, 0])[0].tolist(), [2, 3])
+        self.assertEqual(np.nonzero(datasets.edge_band(row, 2, 2)[0, 0])[0].tolist(), [1, 2, 3, 4])
+        # No class edge, no band; the class absent or everywhere alike.
+        self.assertFalse(datasets.edge_band(np.zeros((2, 5, 5), np.uint8), 2, 3).any())
+        self.assertFalse(datasets.edge_band(np.full((1, 4, 4), 2, np.uint8), 2, 3).any())
+
+    def test_edge_band_window_is_square_and_ignore_marks_neither_side(self):
+        lab = np.zeros((1, 3, 3), np.uint8)
+        lab[0, 0, 0] = 2
+        band = datasets.edge_band(lab, 2, 1)[0]
+        # The diagonal neighbour is in the window; (2, 2) is two cells away on both axes.
+        self.assertEqual(band.tolist(), [[True, True, False], [True, True, False], [False, False, False]])
+        gap = np.array([[[0, datasets.IGNORE, 2]]], np.uint8)
+        self.assertFalse(datasets.edge_band(gap, 2, 1).any())
+        self.assertEqual(datasets.edge_band(gap, 2, 2)[0, 0].tolist(), [True, False, True])
+
 
 if __name__ == "__main__":
     unittest.main()

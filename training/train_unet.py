@@ -127,6 +127,23 @@ def lr_lambda(schedule, steps, steps_per_epoch):
     return lambda s: (s + 1) / warm if s < warm else 0.5 * (1 + math.cos(math.pi * (s - warm) / max(1, steps - warm)))
 
 
+def edge_weighted_loss(logits, y, class_w, edges, radius):
+    """Weighted Cross Entropy as nn.CrossEntropyLoss(weight=class_w) computes it (the sum of
+    class_w[y] * nll over labelled pixels, divided by the sum of class_w[y]), with each pixel in a
+    class's edge band (datasets.edge_band, on the labels after augmentation) also weighted by that
+    class's factor; a pixel in two bands takes the larger. With no band it equals crit(logits, y)."""
+    yn = y.numpy()
+    pix = np.ones(yn.shape, np.float32)
+    for c, f in edges:
+        pix = np.where(datasets.edge_band(yn, c, radius), np.maximum(pix, f), pix)
+    pix = torch.from_numpy(pix)
+    valid = y != datasets.IGNORE
+    yc = torch.where(valid, y, torch.zeros_like(y))
+    nll = nn.functional.cross_entropy(logits, yc, reduction="none")
+    w = class_w[yc] * valid.float() * pix
+    return (w * nll).sum() / w.sum().clamp_min(1e-12)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--data", action="append", required=True,
@@ -146,6 +163,12 @@ def main():
     ap.add_argument("--boost", action="append", default=[], metavar="TASK:CLASS=FACTOR",
                     help="multiply one class's loss weight, e.g. semantic:sand=2.5 (cost-sensitive: a missed sand "
                          "patch costs the rover an entry, a false one a detour); repeatable")
+    ap.add_argument("--edge-boost", action="append", default=[], metavar="TASK:CLASS=FACTOR",
+                    help="multiply the loss of the pixels within --edge-radius of CLASS's edge (both sides) by "
+                         "FACTOR, e.g. semantic:sand=3: the band where a head's sand stops short of the true sand "
+                         "(the U-Net paper's border weighting, per class); repeatable")
+    ap.add_argument("--edge-radius", type=int, default=4,
+                    help="half-width in pixels, at the training size, of --edge-boost's band (default 4)")
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--out-onnx", required=True)
@@ -183,13 +206,17 @@ def main():
     try:
         boosted = datasets.boost_weights({t: datasets.class_weights(tr_lab[t], power=power) for t in tasks},
                                          a.boost, CLASS_NAMES)
+        edges = [datasets.parse_class_factor(e, "--edge-boost", tasks, CLASS_NAMES) for e in a.edge_boost]
     except ValueError as e:
         ap.error(str(e))
+    if a.edge_radius < 1:
+        ap.error("--edge-radius must be at least 1")
     weights = {t: torch.tensor(boosted[t], dtype=torch.float32) for t in tasks}
     for t in tasks:
         print(f"{t} class weights ({r['class_weights']}, train split): {[round(float(v), 5) for v in weights[t]]}",
               flush=True)
     crit = {t: nn.CrossEntropyLoss(weight=weights[t], ignore_index=datasets.IGNORE) for t in tasks}
+    edge_of = {t: [(c, f) for tt, c, f in edges if tt == t] for t in tasks}
 
     net = UNet(a.features, heads=heads)
     init = None
@@ -219,6 +246,7 @@ def main():
            "macs_256": mac, "recipe": a.recipe, "settings": r, "seed": a.seed, "threads": a.threads,
            "data": a.data, "size": a.size, "frames": {"train": n, "val": len(va_rgb), "test": len(te_rgb)},
            "class_weights": {t: [float(v) for v in weights[t]] for t in tasks}, "boost": a.boost,
+           "edge_boost": a.edge_boost, "edge_radius": a.edge_radius if a.edge_boost else None,
            "torch": torch.__version__, "init": init, "epochs": []}
     t_train = time.time()
     step = 0
@@ -235,7 +263,8 @@ def main():
             y = {t: torch.from_numpy(tr_lab[t][idx].astype(np.int64)) for t in tasks}
             x, y = augment(x, y, rng, r["augment"])
             out = net.split(net(x))
-            loss = sum(crit[t](out[t], y[t]) for t in tasks)
+            loss = sum(edge_weighted_loss(out[t], y[t], weights[t], edge_of[t], a.edge_radius) if edge_of[t]
+                       else crit[t](out[t], y[t]) for t in tasks)
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()
