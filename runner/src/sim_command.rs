@@ -154,6 +154,13 @@ pub struct SimArgs {
     #[arg(long, default_value_t = 3,
           value_parser = clap::builder::RangedU64ValueParser::<u8>::new().range(1..=4))]
     pub near_looks: u8,
+    /// Near-field look also on ground seen only from farther than M metres: a step cell no
+    /// view has seen from within M calls for a look as a never-seen one does
+    /// (`LoopConfig::near_look_recheck_m`; the heads are coarse far away). Default off: at
+    /// 2.5 it gained 2 scenes on the seed it was tried on and lost 2 net on a fresh one
+    /// (runner/closed_loop/RESULTS.md).
+    #[arg(long, value_name = "M|off", default_value = "off", value_parser = recheck_range)]
+    pub near_look_recheck: Recheck,
     /// ROS 2 parameter file for the pipeline (weights, aggregation, tables; runner/ros/params/
     /// regolith_node.yaml shows every key).
     #[arg(long)]
@@ -382,6 +389,21 @@ fn parse_tilt(s: &str) -> Result<f64, String> {
         .ok_or_else(|| format!("{s}: expected a tilt in [0, 60] degrees"))
 }
 
+/// `--near-look-recheck`: a range in metres, or `off`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Recheck(Option<f64>);
+
+fn recheck_range(s: &str) -> Result<Recheck, String> {
+    if s == "off" {
+        return Ok(Recheck(None));
+    }
+    s.parse::<f64>()
+        .ok()
+        .filter(|m| (0.5..=10.0).contains(m))
+        .map(|m| Recheck(Some(m)))
+        .ok_or_else(|| format!("{s}: expected off or a range in [0.5, 10] metres"))
+}
+
 fn parse_shard(s: &str) -> Result<(usize, usize), String> {
     let (k, n) = s
         .split_once('/')
@@ -529,6 +551,7 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
         cfg.near_look = args.near_look.0.is_some();
         cfg.near_look_raises = args.near_look_fold == NearFold::Raise;
         cfg.near_looks_per_step = args.near_looks;
+        cfg.near_look_recheck_m = args.near_look_recheck.0;
         cfg.near_look_aim = match args.near_look_aim {
             NearAimArg::End => NearAim::StepEnd,
             NearAimArg::Unseen => NearAim::Unseen,
@@ -728,6 +751,7 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
             "near_look_fold": format!("{:?}", args.near_look_fold).to_lowercase(),
             "near_look_aim": format!("{:?}", args.near_look_aim).to_lowercase(),
             "near_looks_per_step": args.near_looks,
+            "near_look_recheck_m": args.near_look_recheck.0,
             "render_size": args.render_size, "working_size": ws,
             "model": model_name,
             "step_m": cfg.step_m, "tilt_deg": args.tilt,

@@ -168,6 +168,9 @@ fn vetoes_are_recorded_checked_and_calibration_counts_the_seen_cells() {
         refused("--near-look", bad);
     }
     refused("--near-look-fold", "max");
+    for bad in ["0.2", "11", "NaN", "on"] {
+        refused("--near-look-recheck", bad);
+    }
     refused("--hazcam", "maybe");
     for bad in [
         "0.8:0.6:45:90",
@@ -201,6 +204,8 @@ fn vetoes_are_recorded_checked_and_calibration_counts_the_seen_cells() {
             "1.5",
             "--near-look",
             "60",
+            "--near-look-recheck",
+            "2.5",
         ],
     );
     let s = read(&out.join("summary.json"));
@@ -230,6 +235,7 @@ fn vetoes_are_recorded_checked_and_calibration_counts_the_seen_cells() {
     assert_eq!(s["config"]["goal_approach_m"], json!(1.5));
     assert_eq!(s["config"]["near_look_tilt_deg"], json!(60.0));
     assert_eq!(s["config"]["near_look_fold"], json!("raise"));
+    assert_eq!(s["config"]["near_look_recheck_m"], json!(2.5));
     // The first step of a traverse always looks down: the travel view at 35 deg starts
     // 1.15 m out, so the first metre is unseen. Each look is one of the frames.
     let mut looks = 0;

@@ -9,6 +9,7 @@
 //! ends when the rover is within `goal_tolerance_m` of the goal, when the planner finds no
 //! path (or its open list fills), or after the step budget.
 
+use crate::nearest_view::NearestView;
 use crate::scenario::Scenario;
 use crate::truth::{truth_costs, Hazard, Truth};
 use regolith_core::angle::Angle;
@@ -108,6 +109,12 @@ pub struct LoopConfig {
     /// that bends around what one look showed can run through ground beside it that nothing
     /// has seen. `regolith sim --near-looks N`.
     pub near_looks_per_step: u8,
+    /// Near-field look on ground seen only from far: with `Some(r)`, a step cell (beyond
+    /// [`NEAR_LOOK_MIN_M`]) that no view has seen from within `r` metres ([`NearestView`])
+    /// calls for a near look as a never-seen one does (the heads are coarse far away, and
+    /// the rover is about to drive there). `None`: only never-seen cells. `regolith sim
+    /// --near-look-recheck M`.
+    pub near_look_recheck_m: Option<f64>,
     /// The robot-centric grid the perception returns.
     pub grid: GridConfig,
     /// World map (its hold rule and lethal threshold).
@@ -140,6 +147,7 @@ impl LoopConfig {
             near_look_raises: false,
             near_look_aim: NearAim::StepEnd,
             near_looks_per_step: 1,
+            near_look_recheck_m: None,
             grid: GridConfig::DEFAULT,
             map: GlobalMapConfig {
                 cells_x: cells(x0, x1),
@@ -211,6 +219,9 @@ pub struct Entry {
     pub map_cost: Option<Cost>,
     /// The rover's distance from the entry when the step's frame was taken, metres.
     pub range_m: f64,
+    /// The nearest any view had seen the entered cell from before the rover drove in,
+    /// metres ([`NearestView`]); `None` if never seen or off the map.
+    pub nearest_view_m: Option<f64>,
 }
 
 /// What one step perceives: the primary camera's robot-centric grid and, optionally, a
@@ -428,14 +439,20 @@ fn plan_step(
 
 /// Where a near-field look should face ([`LoopConfig::near_look`]), degrees, when a cell the
 /// step along `path` crosses, beyond [`NEAR_LOOK_MIN_M`] of the rover at `at`, was never
-/// seen: toward the step's end or the centroid of those cells ([`LoopConfig::near_look_aim`]);
-/// `None` when the step crosses only seen ground.
+/// seen (or, with [`LoopConfig::near_look_recheck_m`], never seen from within that range by
+/// `nearest`): toward the step's end or the centroid of those cells
+/// ([`LoopConfig::near_look_aim`]); `None` when the step crosses only (well) seen ground.
 pub fn near_look_heading(
     cfg: &LoopConfig,
     costs: &[Cost],
+    nearest: &NearestView,
     path: &[u32],
     at: (f64, f64),
 ) -> Option<f64> {
+    let seen_far = |c: u32| {
+        cfg.near_look_recheck_m
+            .is_some_and(|r| nearest.range_m(c).is_none_or(|d| d > r))
+    };
     let (mut unseen, mut sum) = (0usize, (0.0, 0.0));
     let mut end = None;
     let mut left = cfg.step_m;
@@ -451,7 +468,7 @@ pub fn near_look_heading(
         from = p;
         end = Some(p);
         let r = (p.0 - at.0).hypot(p.1 - at.1);
-        if r >= NEAR_LOOK_MIN_M && !costs[c as usize].is_known() {
+        if r >= NEAR_LOOK_MIN_M && (!costs[c as usize].is_known() || seen_far(c)) {
             unseen += 1;
             sum = (sum.0 + p.0, sum.1 + p.1);
         }
@@ -534,12 +551,14 @@ pub fn drive(
 /// only.
 fn fold(
     map: &mut GlobalMap<'_>,
+    nearest: &mut NearestView,
     cfg: &LoopConfig,
     views: &Views,
     pose: (f64, f64, f64),
     raise: bool,
 ) -> Result<(), String> {
     let pose = pose2(pose);
+    nearest.note(&cfg.grid, &views.primary, &pose)?;
     let folded = if raise {
         map.raise(&cfg.grid, &views.primary, &pose)
     } else {
@@ -574,6 +593,7 @@ pub fn drive_observed(
     let mut hold = vec![0u8; n];
     let mut map = GlobalMap::new(cfg.map, &mut costs, &mut hold)
         .map_err(|e| format!("world map rejected: {e:?}"))?;
+    let mut nearest = NearestView::new(cfg.map);
     let budget = (cfg.budget_factor * scenario.straight_m() / cfg.step_m).ceil() as usize + 10;
     let (mut x, mut y, mut yaw) = scenario.start;
     let mut driven = vec![(x, y)];
@@ -598,7 +618,7 @@ pub fn drive_observed(
         perception_ms += t0.elapsed().as_secs_f64() * 1e3;
         frames += 1;
         let mut seen_pose = (x, y, yaw);
-        fold(&mut map, cfg, &views, seen_pose, false)?;
+        fold(&mut map, &mut nearest, cfg, &views, seen_pose, false)?;
         let mut local = views.primary;
         let t1 = Instant::now();
         let stalled_before = stalled;
@@ -610,7 +630,7 @@ pub fn drive_observed(
         let looks_allowed = cfg.near_looks_per_step.clamp(1, MAX_NEAR_LOOKS) as usize;
         for k in 0..looks_allowed {
             let pan = match (&planned, cfg.near_look) {
-                (Ok((p, _)), true) => near_look_heading(cfg, map.costs(), p, (x, y)),
+                (Ok((p, _)), true) => near_look_heading(cfg, map.costs(), &nearest, p, (x, y)),
                 _ => None,
             };
             let Some(pan) = pan else { break };
@@ -634,7 +654,14 @@ pub fn drive_observed(
             frames += 1;
             near_looks += 1;
             seen_pose = (x, y, pan);
-            fold(&mut map, cfg, &views, seen_pose, cfg.near_look_raises)?;
+            fold(
+                &mut map,
+                &mut nearest,
+                cfg,
+                &views,
+                seen_pose,
+                cfg.near_look_raises,
+            )?;
             local = views.primary;
             look = Look::Near;
             let t1 = Instant::now();
@@ -718,6 +745,7 @@ pub fn drive_observed(
                             hazard: h,
                             map_cost: cell.map(|c| map.costs()[c as usize]),
                             range_m: (ex - seen_from.0).hypot(ey - seen_from.1),
+                            nearest_view_m: cell.and_then(|c| nearest.range_m(c)),
                         });
                     }
                 }

@@ -38,6 +38,7 @@ pub fn scene_json(
                     None => Value::Null,
                 },
                 "range_m": e.range_m,
+                "nearest_view_m": e.nearest_view_m,
             })
         })
         .collect();

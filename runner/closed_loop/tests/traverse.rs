@@ -3,9 +3,10 @@
 //! wall, and its summary does not depend on how the scenes were split.
 
 use regolith_closed_loop::drive::{
-    drive, drive_observed, near_look_heading, oracle, oracle_costs, EndReason, Look, LoopConfig,
-    NearAim, StepRecord, Views, MAX_LOOKS, NEAR_LOOK_APART_DEG,
+    drive, drive_observed, near_look_heading, oracle, oracle_costs, pose2, EndReason, Look,
+    LoopConfig, NearAim, StepRecord, Views, MAX_LOOKS, NEAR_LOOK_APART_DEG,
 };
+use regolith_closed_loop::nearest_view::NearestView;
 use regolith_closed_loop::scenario::{draw, Scenario};
 use regolith_closed_loop::summary::{scene_json, summary};
 use regolith_closed_loop::truth::{Hazard, Truth};
@@ -510,7 +511,7 @@ fn the_near_look_aims_at_the_end_of_the_step_or_at_its_unseen_cells() {
             near_look_aim: a,
             ..cfg
         };
-        near_look_heading(&c, costs, &path, at)
+        near_look_heading(&c, costs, &NearestView::new(c.map), &path, at)
     };
     // The step's end: 1 m along, 0.6 east then 0.4 north.
     let end = aim(NearAim::StepEnd, &costs).unwrap();
@@ -523,6 +524,50 @@ fn the_near_look_aims_at_the_end_of_the_step_or_at_its_unseen_cells() {
     }
     assert_eq!(aim(NearAim::StepEnd, &costs), None);
     assert_eq!(aim(NearAim::Unseen, &costs), None);
+}
+
+/// With a recheck range, step cells seen only from farther than it call for a look as unseen
+/// ones do; seen from nearer, they do not.
+#[test]
+fn the_near_look_rechecks_ground_seen_only_from_far() {
+    let cfg = LoopConfig {
+        near_look: true,
+        near_look_aim: NearAim::Unseen,
+        ..LoopConfig::for_bounds((-5.0, 5.0, -5.0, 5.0))
+    };
+    let m = &cfg.map;
+    let cell = |x: f64, y: f64| {
+        m.cell_at((x * 1000.0).round() as i64, (y * 1000.0).round() as i64)
+            .unwrap()
+    };
+    // A straight step east; every cell known.
+    let path: Vec<u32> = (0..=10)
+        .map(|i| cell(0.05 + 0.1 * i as f64, 0.05))
+        .collect();
+    let costs = vec![Cost(3000); m.cells()];
+    // One view of the whole local grid from 3 m west of the rover: the step's cells were
+    // seen from 3.3-4 m.
+    let mut nearest = NearestView::new(cfg.map);
+    let seen_all = vec![Cost(3000); cfg.grid.cells()];
+    nearest
+        .note(&cfg.grid, &seen_all, &pose2((-2.95, 0.05, 0.0)))
+        .unwrap();
+    let aim = |recheck: Option<f64>, nearest: &NearestView| {
+        let c = LoopConfig {
+            near_look_recheck_m: recheck,
+            ..cfg
+        };
+        near_look_heading(&c, &costs, nearest, &path, (0.05, 0.05))
+    };
+    assert_eq!(aim(None, &nearest), None);
+    assert_eq!(aim(Some(5.0), &nearest), None);
+    let east = aim(Some(2.0), &nearest).unwrap();
+    assert!(east.abs() < 1e-6, "{east}");
+    // Seen again from the rover's own place: within 1 m, no look at 2 m.
+    nearest
+        .note(&cfg.grid, &seen_all, &pose2((0.05, 0.05, 0.0)))
+        .unwrap();
+    assert_eq!(aim(Some(2.0), &nearest), None);
 }
 
 /// The rock of the test above, with up to three looks a step aimed at the unseen cells: the
