@@ -371,15 +371,30 @@ fn class_share(
 #[derive(Clone, Copy, Debug)]
 pub struct NearLook(Option<f64>);
 
-fn parse_near_tilt(s: &str) -> Result<NearLook, String> {
+/// `off`, or a number in `range`; `what` names it in the error.
+fn off_or_in(
+    s: &str,
+    range: std::ops::RangeInclusive<f64>,
+    what: &str,
+) -> Result<Option<f64>, String> {
     if s == "off" {
-        return Ok(NearLook(None));
+        return Ok(None);
     }
     s.parse::<f64>()
         .ok()
-        .filter(|t| (30.0..=80.0).contains(t))
-        .map(|t| NearLook(Some(t)))
-        .ok_or_else(|| format!("{s}: expected off or a near-look tilt in [30, 80] degrees"))
+        .filter(|v| range.contains(v))
+        .map(Some)
+        .ok_or_else(|| {
+            format!(
+                "{s}: expected off or {what} in [{}, {}]",
+                range.start(),
+                range.end()
+            )
+        })
+}
+
+fn parse_near_tilt(s: &str) -> Result<NearLook, String> {
+    off_or_in(s, 30.0..=80.0, "a near-look tilt (degrees)").map(NearLook)
 }
 
 fn parse_tilt(s: &str) -> Result<f64, String> {
@@ -394,14 +409,7 @@ fn parse_tilt(s: &str) -> Result<f64, String> {
 pub struct Recheck(Option<f64>);
 
 fn recheck_range(s: &str) -> Result<Recheck, String> {
-    if s == "off" {
-        return Ok(Recheck(None));
-    }
-    s.parse::<f64>()
-        .ok()
-        .filter(|m| (0.5..=10.0).contains(m))
-        .map(|m| Recheck(Some(m)))
-        .ok_or_else(|| format!("{s}: expected off or a range in [0.5, 10] metres"))
+    off_or_in(s, 0.5..=10.0, "a range (metres)").map(Recheck)
 }
 
 fn parse_shard(s: &str) -> Result<(usize, usize), String> {
