@@ -219,8 +219,8 @@ pub struct Entry {
     pub map_cost: Option<Cost>,
     /// The rover's distance from the entry when the step's frame was taken, metres.
     pub range_m: f64,
-    /// The nearest any view had seen the entered cell from before the rover drove in,
-    /// metres ([`NearestView`]); `None` if never seen or off the map.
+    /// The nearest any of the primary camera's views had seen the entered cell from before
+    /// the rover drove in, metres ([`NearestView`]); `None` if never seen or off the map.
     pub nearest_view_m: Option<f64>,
 }
 

@@ -9,8 +9,9 @@
 //!
 //! It rides on the core's own sampling: each view's known cells are replaced by their
 //! range, encoded so that nearer is dearer, and folded with [`GlobalMap::raise`], which
-//! keeps the dearest; the cells a view writes here are exactly those it writes into the
-//! world map.
+//! keeps the dearest; a view notes exactly the world cells the map's fold samples with a
+//! known cost (whether or not the map's rule then changes them). The primary camera's
+//! views only: a hazard camera's fill is not noted.
 
 use regolith_core::cost::Cost;
 use regolith_core::global_map::{GlobalMap, GlobalMapConfig, Pose2};
