@@ -55,7 +55,7 @@ fi
 # frames, sand's loss weight x2.5 kept and the pixels within 4 px of a sand edge (both sides)
 # weighted x3 more (train_unet.py --edge-boost), cosine from 3e-4. Not shipped: edge-band sand
 # recall 0.685 -> 0.769 on the test split's travel views, and 17 of 20 traverses either way on
-# seed 9 (runner/closed_loop/RESULTS.md, 2026-12-25).
+# seed 9, 35 against 37 of 43 on seed 10 (runner/closed_loop/RESULTS.md, 2026-12-25).
 if selected sandedge; then
     edge_init=$runs/sand25_shipped.onnx
     [ -f "$edge_init" ] || git -C "$here/.." show 7f5e07e:runner/models/files/appearance_mt8.onnx > "$edge_init"
