@@ -27,6 +27,9 @@ pub struct NearestView {
     /// `Cost(ONE - range_mm)` (1 mm a step, capped at [`RANGE_CAP_MM`]); unknown: never seen.
     code: Vec<Cost>,
     hold: Vec<u8>,
+    /// Each local cell's range code for the grid last noted: a grid's geometry fixes it, so
+    /// it is made once, not per view.
+    ranges: Option<(GridConfig, Vec<Cost>)>,
 }
 
 impl NearestView {
@@ -36,31 +39,24 @@ impl NearestView {
             map,
             code: vec![Cost::UNKNOWN; map.cells()],
             hold: vec![0; map.cells()],
+            ranges: None,
         }
     }
 
     /// Notes one view: every cell `local` knows, seen from `pose`.
     pub fn note(&mut self, grid: &GridConfig, local: &[Cost], pose: &Pose2) -> Result<(), String> {
-        let res = grid.resolution_mm as i64;
-        let (nx, ny) = (grid.cells_x as i64, grid.cells_y as i64);
-        let ranges: Vec<Cost> = local
+        if self.ranges.as_ref().is_none_or(|(g, _)| g != grid) {
+            self.ranges = Some((*grid, range_codes(grid)));
+        }
+        let codes = self.ranges.as_ref().map_or(&[][..], |(_, r)| r.as_slice());
+        let seen: Vec<Cost> = local
             .iter()
-            .enumerate()
-            .map(|(i, c)| {
-                if !c.is_known() {
-                    return Cost::UNKNOWN;
-                }
-                // The local cell's centre in base_link, mm (the grid is centred on the rover).
-                let (col, row) = (i as i64 % nx.max(1), i as i64 / nx.max(1));
-                let x = (2 * col + 1 - nx) * res / 2;
-                let y = (2 * row + 1 - ny) * res / 2;
-                let r = ((x * x + y * y) as f64).sqrt().round() as i64;
-                Cost(Cost::ONE.0 - r.min(RANGE_CAP_MM) as u16)
-            })
+            .zip(codes)
+            .map(|(c, &r)| if c.is_known() { r } else { Cost::UNKNOWN })
             .collect();
         let mut m = GlobalMap::resume(self.map, &mut self.code, &mut self.hold)
             .map_err(|e| format!("nearest-view map rejected: {e:?}"))?;
-        m.raise(grid, &ranges, pose)
+        m.raise(grid, &seen, pose)
             .map_err(|e| format!("nearest-view fold rejected: {e:?}"))?;
         Ok(())
     }
@@ -71,6 +67,23 @@ impl NearestView {
         c.is_known()
             .then(|| (Cost::ONE.0 - c.0.min(Cost::ONE.0)) as f64 / 1000.0)
     }
+}
+
+/// Every local cell's range from the rover (the grid is centred on it), encoded as
+/// [`NearestView`] stores it.
+fn range_codes(grid: &GridConfig) -> Vec<Cost> {
+    let res = grid.resolution_mm as i64;
+    let (nx, ny) = (grid.cells_x as i64, grid.cells_y as i64);
+    (0..grid.cells() as i64)
+        .map(|i| {
+            // The local cell's centre in base_link, mm.
+            let (col, row) = (i % nx.max(1), i / nx.max(1));
+            let x = (2 * col + 1 - nx) * res / 2;
+            let y = (2 * row + 1 - ny) * res / 2;
+            let r = ((x * x + y * y) as f64).sqrt().round() as i64;
+            Cost(Cost::ONE.0 - r.min(RANGE_CAP_MM) as u16)
+        })
+        .collect()
 }
 
 #[cfg(test)]
