@@ -79,6 +79,11 @@ fn the_build_runs_the_tile_of_its_target_features() {
         TILE
     };
     assert_eq!(TILE, want);
+    // Builds the test cannot tell from `cfg` (RISC-V vectors: core/build.rs reads the
+    // flags) are told by CI which tile they must run.
+    if let Ok(expected) = std::env::var("REGOLITH_EXPECT_TILE") {
+        assert_eq!(TILE, expected);
+    }
 }
 
 #[test]

@@ -71,8 +71,9 @@ use crate::nn::tensor::{Layout, TensorMut, TensorRef};
 pub const MR: usize = 4;
 
 /// The tile [`conv2d_packed`] runs in this build (for reports, and for tests that check
-/// the build picked it): `"avx512-vnni"`, `"avx2"`, `"sse2"`, `"neon"`, `"rvv"` (the
-/// auto-vectorised shape) or `"scalar"`.
+/// the build picked it): `"avx512-vnni"`, `"avx2"`, `"sse2"`, `"neon"`, `"rvv-asm"` (RISC-V
+/// 64 with vectors: [`crate::nn::conv_rvv`]'s assembly), `"rvv"` (other RISC-V vector
+/// builds: the auto-vectorised shape) or `"scalar"`.
 pub const TILE: &str = if cfg!(regolith_vnni) {
     "avx512-vnni"
 } else if cfg!(all(target_arch = "x86_64", target_feature = "avx2")) {
@@ -81,6 +82,8 @@ pub const TILE: &str = if cfg!(regolith_vnni) {
     "sse2"
 } else if cfg!(target_arch = "aarch64") {
     "neon"
+} else if cfg!(all(regolith_rvv, target_arch = "riscv64")) {
+    "rvv-asm"
 } else if cfg!(regolith_rvv) {
     "rvv"
 } else {
@@ -117,8 +120,14 @@ pub fn conv2d_packed(
         not(all(target_arch = "x86_64", target_feature = "avx2"))
     ))]
     return run::<Wide>(conv, input, output);
+    #[cfg(all(regolith_rvv, target_arch = "riscv64"))]
+    return run::<Rvv>(conv, input, output);
     #[cfg(all(
-        not(any(target_arch = "x86_64", target_arch = "aarch64")),
+        not(any(
+            target_arch = "x86_64",
+            target_arch = "aarch64",
+            target_arch = "riscv64"
+        )),
         regolith_rvv
     ))]
     return run::<Lanes>(conv, input, output);
@@ -184,8 +193,8 @@ fn run<M: PairMac>(
     };
     let miss = || Error::from(ConfigError::TensorShape);
     let (ol, zp_out) = (output.layout, output.zero_point);
-    // Only VNNI builds have a whole-layer kernel.
-    #[cfg(regolith_vnni)]
+    // Only VNNI and RISC-V 64 vector builds have a whole-layer kernel.
+    #[cfg(any(regolith_vnni, all(regolith_rvv, target_arch = "riscv64")))]
     if let Some(done) = M::layer(&c, output.data, ol, zp_out) {
         return done.ok_or_else(miss);
     }
@@ -222,7 +231,7 @@ pub(super) struct Ctx<'a> {
 
 impl Ctx<'_> {
     /// Bytes of one channel block's panel.
-    fn block_bytes(&self) -> usize {
+    pub(super) fn block_bytes(&self) -> usize {
         self.k * self.half * NR * KR
     }
 
@@ -399,8 +408,8 @@ pub(super) trait PairMac {
     fn mac(a: &mut Self::A, x: [i16; 2], w: &Self::W);
     fn finish(a: Self::A) -> [i32; NR];
     /// A whole-layer kernel tried before the strip tiles: `None` if it does not take the
-    /// layer, else its result (only the VNNI build's convolution has one).
-    #[cfg(regolith_vnni)]
+    /// layer, else its result (only the VNNI and the RISC-V 64 vector builds have one).
+    #[cfg(any(regolith_vnni, all(regolith_rvv, target_arch = "riscv64")))]
     #[inline(always)]
     fn layer(_c: &Ctx<'_>, _out: &mut [i8], _ol: Layout, _zp_out: i32) -> Option<Option<()>> {
         None
@@ -444,6 +453,36 @@ impl PairMac for Lanes {
     #[inline(always)]
     fn finish(a: Self::A) -> [i32; NR] {
         a
+    }
+}
+
+/// RISC-V 64 with the vector extension: every layer through [`crate::nn::conv_rvv`]
+/// (assembly vectorised over pixels); [`Lanes`] for whatever it does not take.
+#[cfg(all(regolith_rvv, target_arch = "riscv64"))]
+struct Rvv;
+
+#[cfg(all(regolith_rvv, target_arch = "riscv64"))]
+impl PairMac for Rvv {
+    type W = <Lanes as PairMac>::W;
+    type A = <Lanes as PairMac>::A;
+    #[inline(always)]
+    fn weights(w: &[i8]) -> Self::W {
+        Lanes::weights(w)
+    }
+    #[inline(always)]
+    fn zero() -> Self::A {
+        Lanes::zero()
+    }
+    #[inline(always)]
+    fn mac(a: &mut Self::A, x: [i16; 2], w: &Self::W) {
+        Lanes::mac(a, x, w)
+    }
+    #[inline(always)]
+    fn finish(a: Self::A) -> [i32; NR] {
+        a
+    }
+    fn layer(c: &Ctx<'_>, out: &mut [i8], ol: Layout, zp_out: i32) -> Option<Option<()>> {
+        crate::nn::conv_rvv::layer(c, out, ol, zp_out)
     }
 }
 

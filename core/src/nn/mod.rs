@@ -22,6 +22,8 @@
 
 pub mod concat;
 pub mod conv;
+#[cfg(all(regolith_rvv, target_arch = "riscv64"))]
+pub mod conv_rvv;
 pub mod conv_tiled;
 #[cfg(regolith_vnni)]
 pub mod conv_vnni;

@@ -156,3 +156,23 @@ impl<const Q: usize> LaneRequant<Q> {
         }
     }
 }
+
+/// The constants in the form of the RISC-V vector convolution ([`crate::nn::conv_rvv`]),
+/// which applies the same operations in assembly.
+#[cfg(all(regolith_rvv, target_arch = "riscv64"))]
+impl LaneRequant<{ regolith_rvv::CHANNELS }> {
+    pub(crate) fn rvv(&self) -> regolith_rvv::Requant {
+        regolith_rvv::Requant {
+            bias: self.bias,
+            pow: self.pow,
+            // Folded from `i32` multipliers.
+            multiplier: self.multiplier.map(|m| m as i32),
+            half: self.half,
+            neg: self.neg,
+            shift: self.shift,
+            zero_point: self.zero_point,
+            act_min: self.act_min,
+            act_max: self.act_max,
+        }
+    }
+}

@@ -68,7 +68,13 @@ pub fn transpose_conv_2x2(
         not(all(target_arch = "x86_64", target_feature = "avx2"))
     ))]
     return checked(up, input, output, Path::Tiled(upconv_tiled::run::<Wide>));
-    #[cfg(not(any(target_arch = "x86_64", target_arch = "aarch64")))]
+    #[cfg(all(regolith_rvv, target_arch = "riscv64"))]
+    return checked(up, input, output, Path::Tiled(upconv_tiled::run_rvv));
+    #[cfg(not(any(
+        target_arch = "x86_64",
+        target_arch = "aarch64",
+        all(regolith_rvv, target_arch = "riscv64")
+    )))]
     return checked(up, input, output, Path::Passes);
 }
 

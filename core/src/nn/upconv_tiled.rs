@@ -125,3 +125,47 @@ pub(super) fn run<M: PairMac>(u: &UpCall<'_>, out: &mut [i8]) -> Option<()> {
     }
     Some(())
 }
+
+/// [`run`] for RISC-V 64 with the vector extension: the same staged 1x1 panels, each input
+/// row one call of [`regolith_rvv::conv_block`] (a `1 x W` image, `k = 1`) whose outputs
+/// land on every other pixel of output row `2 iy + ky` (stride `2 x` the output's).
+#[cfg(all(regolith_rvv, target_arch = "riscv64"))]
+pub(super) fn run_rvv(u: &UpCall<'_>, out: &mut [i8]) -> Option<()> {
+    let is = u.il.shape;
+    let (h, w, cin) = (is.height, is.width, is.channels);
+    let cp2 = padded_channels(cin)? / KR;
+    let zero_point = i8::try_from(u.zp).ok()?;
+    let mut panel = [0i8; STAGE_PAIRS * NR * KR];
+    let (ow, os) = (2 * w, u.ol.stride);
+    let row_in = w.checked_mul(u.il.stride)?;
+    for b in 0..u.cout.div_ceil(NR) {
+        let oc0 = b * NR;
+        let rq = LaneRequant::<NR>::from_channels(u.rq, oc0, u.zp_out).rvv();
+        for tap in 0..4 {
+            let (ky, kx) = (tap / 2, tap % 2);
+            stage(u, cin, cp2, b, tap, &mut panel);
+            for iy in 0..h {
+                let conv = regolith_rvv::Conv {
+                    input: u.x.get(iy * row_in..)?,
+                    stride: u.il.stride,
+                    offset: u.il.offset,
+                    height: 1,
+                    width: w,
+                    channels: cin,
+                    zero_point,
+                    kernel_size: 1,
+                    panel: panel.get(..cp2 * NR * KR)?,
+                };
+                let first = ((2 * iy + ky) * ow + kx) * os + u.ol.offset + oc0;
+                let dst = regolith_rvv::Output {
+                    data: out.get_mut(first..)?,
+                    stride: 2 * os,
+                    offset: 0,
+                    channels: NR.min(u.cout - oc0),
+                };
+                regolith_rvv::conv_block(&conv, &rq, dst)?;
+            }
+        }
+    }
+    Some(())
+}
