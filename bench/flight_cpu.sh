@@ -36,12 +36,13 @@ declare -A VARIANT=(
     [x86_64]="x86_64-unknown-linux-gnu||qemu-x86_64 -cpu max||x86_64, default build (SSE2)"
     [x86_64-v3]="x86_64-unknown-linux-gnu|-C target-cpu=x86-64-v3|qemu-x86_64 -cpu max||x86_64, x86-64-v3 build (AVX2)"
     [aarch64]="aarch64-unknown-linux-gnu||qemu-aarch64 -cpu max -L /usr/aarch64-linux-gnu||AArch64, default build (NEON)"
+    [aarch64-dotprod]="aarch64-unknown-linux-gnu|-C target-feature=+dotprod|qemu-aarch64 -cpu max -L /usr/aarch64-linux-gnu||AArch64, +dotprod build (sdot)"
     [ppc]="powerpc-unknown-linux-gnu||qemu-ppc -cpu 750 -L /usr/powerpc-linux-gnu||PowerPC 32 BE, default build, qemu -cpu 750"
     [ppc750]="powerpc-unknown-linux-gnu|-C target-cpu=750|qemu-ppc -cpu 750 -L /usr/powerpc-linux-gnu||PowerPC 750 build (-C target-cpu=750), qemu -cpu 750"
     [rv64gc]="riscv64gc-unknown-linux-gnu||qemu-riscv64 -cpu rv64 -L /usr/riscv64-linux-gnu|,rvv=on|RV64GC, no vectors, qemu -cpu rv64"
     [rv64gcv]="riscv64gc-unknown-linux-gnu|-C target-feature=+v|qemu-riscv64 -cpu rv64,v=true,vlen=512,vext_spec=v1.0 -L /usr/riscv64-linux-gnu|,rvv=on|RV64GCV (+v, auto-vectorised), qemu vlen=512"
 )
-VARIANTS=(x86_64 x86_64-v3 aarch64 ppc ppc750 rv64gc rv64gcv)
+VARIANTS=(x86_64 x86_64-v3 aarch64 aarch64-dotprod ppc ppc750 rv64gc rv64gcv)
 if [ -n "${FLIGHT_VARIANTS:-}" ]; then read -r -a VARIANTS <<<"$FLIGHT_VARIANTS"; fi
 
 qemu-ppc --version | head -n1 | tee "$out/qemu_version.txt"

@@ -73,6 +73,8 @@ fn the_build_runs_the_tile_of_its_target_features() {
         "avx2"
     } else if cfg!(target_arch = "x86_64") {
         "sse2"
+    } else if cfg!(all(target_arch = "aarch64", target_feature = "dotprod")) {
+        "neon-sdot"
     } else if cfg!(target_arch = "aarch64") {
         "neon"
     } else {

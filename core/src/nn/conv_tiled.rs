@@ -71,7 +71,8 @@ use crate::nn::tensor::{Layout, TensorMut, TensorRef};
 pub const MR: usize = 4;
 
 /// The tile [`conv2d_packed`] runs in this build (for reports, and for tests that check
-/// the build picked it): `"avx512-vnni"`, `"avx2"`, `"sse2"`, `"neon"`, `"rvv-asm"` (RISC-V
+/// the build picked it): `"avx512-vnni"`, `"avx2"`, `"sse2"`, `"neon-sdot"` (AArch64 with
+/// `dotprod`: [`crate::nn::conv_sdot`]), `"neon"`, `"rvv-asm"` (RISC-V
 /// 64 with vectors: [`crate::nn::conv_rvv`]'s assembly), `"rvv"` (other RISC-V vector
 /// builds: the auto-vectorised shape) or `"scalar"`.
 pub const TILE: &str = if cfg!(regolith_vnni) {
@@ -80,6 +81,8 @@ pub const TILE: &str = if cfg!(regolith_vnni) {
     "avx2"
 } else if cfg!(target_arch = "x86_64") {
     "sse2"
+} else if cfg!(all(target_arch = "aarch64", target_feature = "dotprod")) {
+    "neon-sdot"
 } else if cfg!(target_arch = "aarch64") {
     "neon"
 } else if cfg!(all(regolith_rvv, target_arch = "riscv64")) {
@@ -115,9 +118,12 @@ pub fn conv2d_packed(
 ) -> Result<(), Error> {
     #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
     return run::<Wide256>(conv, input, output);
+    #[cfg(all(target_arch = "aarch64", target_feature = "dotprod"))]
+    return run::<Sdot>(conv, input, output);
     #[cfg(all(
         any(target_arch = "x86_64", target_arch = "aarch64"),
-        not(all(target_arch = "x86_64", target_feature = "avx2"))
+        not(all(target_arch = "x86_64", target_feature = "avx2")),
+        not(all(target_arch = "aarch64", target_feature = "dotprod"))
     ))]
     return run::<Wide>(conv, input, output);
     #[cfg(all(regolith_rvv, target_arch = "riscv64"))]
@@ -194,7 +200,11 @@ fn run<M: PairMac>(
     let miss = || Error::from(ConfigError::TensorShape);
     let (ol, zp_out) = (output.layout, output.zero_point);
     // Only VNNI and RISC-V 64 vector builds have a whole-layer kernel.
-    #[cfg(any(regolith_vnni, all(regolith_rvv, target_arch = "riscv64")))]
+    #[cfg(any(
+        regolith_vnni,
+        all(regolith_rvv, target_arch = "riscv64"),
+        all(target_arch = "aarch64", target_feature = "dotprod")
+    ))]
     if let Some(done) = M::layer(&c, output.data, ol, zp_out) {
         return done.ok_or_else(miss);
     }
@@ -409,7 +419,11 @@ pub(super) trait PairMac {
     fn finish(a: Self::A) -> [i32; NR];
     /// A whole-layer kernel tried before the strip tiles: `None` if it does not take the
     /// layer, else its result (only the VNNI and the RISC-V 64 vector builds have one).
-    #[cfg(any(regolith_vnni, all(regolith_rvv, target_arch = "riscv64")))]
+    #[cfg(any(
+        regolith_vnni,
+        all(regolith_rvv, target_arch = "riscv64"),
+        all(target_arch = "aarch64", target_feature = "dotprod")
+    ))]
     #[inline(always)]
     fn layer(_c: &Ctx<'_>, _out: &mut [i8], _ol: Layout, _zp_out: i32) -> Option<Option<()>> {
         None
@@ -453,6 +467,36 @@ impl PairMac for Lanes {
     #[inline(always)]
     fn finish(a: Self::A) -> [i32; NR] {
         a
+    }
+}
+
+/// AArch64 with the dot-product extension: [`crate::nn::conv_sdot`] for every layer it
+/// takes, the NEON tile ([`Wide`]) for the rest.
+#[cfg(all(target_arch = "aarch64", target_feature = "dotprod"))]
+struct Sdot;
+
+#[cfg(all(target_arch = "aarch64", target_feature = "dotprod"))]
+impl PairMac for Sdot {
+    type W = <Wide as PairMac>::W;
+    type A = <Wide as PairMac>::A;
+    #[inline(always)]
+    fn weights(w: &[i8]) -> Self::W {
+        Wide::weights(w)
+    }
+    #[inline(always)]
+    fn zero() -> Self::A {
+        Wide::zero()
+    }
+    #[inline(always)]
+    fn mac(a: &mut Self::A, x: [i16; 2], w: &Self::W) {
+        Wide::mac(a, x, w)
+    }
+    #[inline(always)]
+    fn finish(a: Self::A) -> [i32; NR] {
+        Wide::finish(a)
+    }
+    fn layer(c: &Ctx<'_>, out: &mut [i8], ol: Layout, zp_out: i32) -> Option<Option<()>> {
+        crate::nn::conv_sdot::tiled(c, out, ol, zp_out)
     }
 }
 

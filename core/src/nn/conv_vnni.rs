@@ -23,7 +23,7 @@
 //! AVX2 tile.
 //!
 //! Layers this tile does not take (a buffer row too short for [`MR`] pixels, more than
-//! [`MAX_BLOCKS`] channel blocks, more than 512 input channels) run
+//! [`crate::nn::strip_bytes::MAX_BLOCKS`] channel blocks, more than 512 input channels) run
 //! [`crate::nn::conv_tiled`]'s strip tiles (the AVX2 code, `vpdpwssd` over eight chains).
 //!
 //! Safety: the core stays `forbid(unsafe_code)`. The AVX2 operations are `safe_arch`'s;
@@ -39,7 +39,7 @@
 //! `vpermw`; the inner loop is 4 `vpermw`, 16 `vpbroadcastd` and 16 `vpdpbusd` per 512 MACs.
 //!
 //! Memory: the strip buffer, [`STRIP_BYTES`] bytes (6 KiB, as the AVX2 tile's), and the
-//! corrections, [`MAX_BLOCKS`] x [`NR`] `i32` (2 KiB), on the stack.
+//! corrections, [`crate::nn::strip_bytes::MAX_BLOCKS`] x [`NR`] `i32` (2 KiB), on the stack.
 
 use regolith_vnni::dpbusd;
 use safe_arch::{
@@ -49,175 +49,15 @@ use safe_arch::{
 
 use crate::nn::conv_tiled::{Ctx, MR};
 use crate::nn::panel::{KR, NR};
-use crate::nn::requant_lanes::LaneRequant;
+use crate::nn::strip_bytes::{self, DotTile, Strip, STRIP_BYTES};
 use crate::nn::tensor::Layout;
-
-/// Bytes of the strip buffer.
-pub const STRIP_BYTES: usize = 6144;
-
-/// Channel blocks of a layer this tile takes (512 output channels).
-pub const MAX_BLOCKS: usize = 64;
-
-/// Input channels of a layer this tile takes (keeps `sum u w` inside `i32`).
-const MAX_IN: usize = 512;
 
 /// Bytes of a quad's weights: two tap pairs of [`NR`] channels.
 const QUAD_W: usize = 2 * NR * KR;
 
-/// Computes the layer if this tile takes it: `None` if it does not (the caller runs the
-/// strip tiles), else the result (`Some(None)` for a slice that does not match, which the
-/// caller's checks exclude).
+/// Computes the layer if this tile takes it ([`crate::nn::strip_bytes::layer`]).
 pub(super) fn tiled(c: &Ctx<'_>, out: &mut [i8], ol: Layout, zp_out: i32) -> Option<Option<()>> {
-    let cp = c.cp2 * KR;
-    let blocks = c.cout.div_ceil(NR);
-    if cp == 0 || c.cin > MAX_IN || blocks > MAX_BLOCKS {
-        return None;
-    }
-    // Buffer columns per kernel row: a strip of `s` pixels needs `s + k - 1`.
-    let cols = STRIP_BYTES / (c.k * cp);
-    if cols < c.k - 1 + MR {
-        return None;
-    }
-    let strip = (cols - (c.k - 1)).min(c.wd);
-    let strip = if strip >= MR {
-        strip - strip % MR
-    } else {
-        strip
-    };
-    Some(run(c, strip, cols, out, ol, zp_out))
-}
-
-fn run(
-    c: &Ctx<'_>,
-    strip: usize,
-    cols: usize,
-    out: &mut [i8],
-    ol: Layout,
-    zp_out: i32,
-) -> Option<()> {
-    let mut buf = [0u8; STRIP_BYTES];
-    let cp = c.cp2 * KR;
-    let rb = cols * cp;
-    let blocks = c.cout.div_ceil(NR);
-    let bb = c.k * c.half * NR * KR;
-    let corr = corrections(c, blocks, bb)?;
-    let t = Tile {
-        rb,
-        cp,
-        k: c.k,
-        half: c.half,
-    };
-    for oy in 0..c.h {
-        let mut sx = 0;
-        while sx < c.wd {
-            let s = strip.min(c.wd - sx);
-            fill(c, oy, sx, cols, rb, &mut buf)?;
-            for (b, corr) in corr.iter().enumerate().take(blocks) {
-                let oc0 = b * NR;
-                let nq = NR.min(c.cout - oc0);
-                let params = LaneRequant::<NR>::from_channels(c.rq, oc0, zp_out);
-                let panel = c.w.get(b * bb..(b + 1) * bb)?;
-                let at = |p: usize| (oy * c.wd + sx + p) * ol.stride + ol.offset + oc0;
-                let corr = m256i::from(*corr);
-                // The store written out twice: one closure over `out` for both loops made
-                // the shipped model 8 % slower.
-                let mut p = 0;
-                while p + MR <= s {
-                    for (q, a) in t.four(&buf, p, panel)?.into_iter().enumerate() {
-                        let a = <[i32; NR]>::from(sub_i32_m256i(a, corr));
-                        let ob = at(p + q);
-                        params.store(&a, out.get_mut(ob..ob + nq)?);
-                    }
-                    p += MR;
-                }
-                while p < s {
-                    let a = <[i32; NR]>::from(sub_i32_m256i(t.one(&buf, p, panel)?, corr));
-                    let ob = at(p);
-                    params.store(&a, out.get_mut(ob..ob + nq)?);
-                    p += 1;
-                }
-            }
-            sx += s;
-        }
-    }
-    Some(())
-}
-
-/// Per block and channel, `(zp + 128) * sum w` over the channel's whole kernel.
-fn corrections(c: &Ctx<'_>, blocks: usize, bb: usize) -> Option<[[i32; NR]; MAX_BLOCKS]> {
-    let mut corr = [[0i32; NR]; MAX_BLOCKS];
-    let zu = c.zp as i32 + 128;
-    for (b, corr) in corr.iter_mut().enumerate().take(blocks) {
-        let panel = c.w.get(b * bb..(b + 1) * bb)?;
-        let mut sum = [0i32; NR];
-        for pair in panel.chunks_exact(NR * KR) {
-            for (s, w) in sum.iter_mut().zip(pair.chunks_exact(KR)) {
-                *s = w.iter().fold(*s, |s, &v| s.wrapping_add(v as i32));
-            }
-        }
-        *corr = sum.map(|s| s.wrapping_mul(zu));
-    }
-    Some(corr)
-}
-
-/// Widens (`u = x + 128`) the `k` input rows of output row `oy`, columns `sx - pad ..`,
-/// into `buf` (`rb` bytes per row): `zp + 128` outside the image, and in the padding
-/// channel (whose weights are 0). As [`crate::nn::conv_tiled`]'s fill, in bytes.
-fn fill(
-    c: &Ctx<'_>,
-    oy: usize,
-    sx: usize,
-    cols: usize,
-    rb: usize,
-    buf: &mut [u8; STRIP_BYTES],
-) -> Option<()> {
-    let cp = c.cp2 * KR;
-    let zu = (c.zp as i32 + 128) as u8;
-    let lo = c.pad.saturating_sub(sx).min(cols);
-    let hi = (c.wd + c.pad).saturating_sub(sx).min(cols).max(lo);
-    let dense = c.il.stride == c.cin && c.cin == cp;
-    for ky in 0..c.k {
-        let row = buf.get_mut(ky * rb..(ky + 1) * rb)?;
-        let iy = match (oy + ky).checked_sub(c.pad) {
-            Some(iy) if iy < c.h => iy,
-            _ => {
-                row.fill(zu);
-                continue;
-            }
-        };
-        // Only where there is a border (each call is a `memset`).
-        if lo > 0 {
-            row.get_mut(..lo * cp)?.fill(zu);
-        }
-        if hi < cols {
-            row.get_mut(hi * cp..)?.fill(zu);
-        }
-        if hi == lo {
-            continue;
-        }
-        let at = (iy * c.wd + sx + lo - c.pad) * c.il.stride + c.il.offset;
-        if dense {
-            let n = (hi - lo) * cp;
-            offset(c.x.get(at..at + n)?, row.get_mut(lo * cp..lo * cp + n)?);
-        } else {
-            let px = row.get_mut(lo * cp..hi * cp)?.chunks_exact_mut(cp);
-            for (i, d) in px.enumerate() {
-                let a = at + i * c.il.stride;
-                let (v, pad) = d.split_at_mut(c.cin.min(cp));
-                offset(c.x.get(a..a + v.len())?, v);
-                pad.fill(zu);
-            }
-        }
-    }
-    Some(())
-}
-
-/// `dst = src + 128` as bytes.
-#[inline(always)]
-fn offset(src: &[i8], dst: &mut [u8]) {
-    for (d, &s) in dst.iter_mut().zip(src) {
-        *d = (s as u8) ^ 0x80;
-    }
+    strip_bytes::layer::<Vnni>(c, out, ol, zp_out)
 }
 
 /// A quad's weights (32 bytes, or 16 for a half quad, the rest 0) regrouped per channel
@@ -281,44 +121,25 @@ fn vnni(acc: m256i, u: m256i, s: m256i) -> m256i {
     m256i(dpbusd(acc.0, u.0, s.0))
 }
 
-/// The geometry of one layer's strip buffer.
-struct Tile {
-    /// Bytes per buffered kernel row.
-    rb: usize,
-    /// Padded input channels (bytes per pixel).
-    cp: usize,
-    k: usize,
-    /// Tap pairs per kernel row.
-    half: usize,
-}
+/// The `vpdpbusd` tile: bytes `x + 128` (unsigned) times the weights.
+struct Vnni;
 
-impl Tile {
-    /// Kernel row `ky`'s weights in `panel`.
-    #[inline(always)]
-    fn weights<'b>(&self, panel: &'b [i8], ky: usize) -> Option<&'b [i8]> {
-        let wb = self.half * NR * KR;
-        panel.get(ky * wb..(ky + 1) * wb)
-    }
-
-    /// Pixel `p`'s taps of kernel row `ky` in the buffer.
-    #[inline(always)]
-    fn taps<'b>(&self, buf: &'b [u8; STRIP_BYTES], p: usize, ky: usize) -> Option<&'b [u8]> {
-        let o = ky * self.rb + p * self.cp;
-        buf.get(o..o + self.half * KR)
-    }
+impl DotTile for Vnni {
+    type Acc = m256i;
+    const FLIP: u8 = 0x80;
 
     /// The raw sums `sum u w` of pixels `p..p + MR`, channel block `panel`.
     #[inline(always)]
-    fn four(&self, buf: &[u8; STRIP_BYTES], p: usize, panel: &[i8]) -> Option<[m256i; MR]> {
+    fn four(t: &Strip, buf: &[u8; STRIP_BYTES], p: usize, panel: &[i8]) -> Option<[m256i; MR]> {
         let z = zeroed_m256i();
         let (mut even, mut odd) = ([z; MR], [z; MR]);
-        for ky in 0..self.k {
-            let w = self.weights(panel, ky)?;
+        for ky in 0..t.k {
+            let w = t.weights(panel, ky)?;
             let x = [
-                self.taps(buf, p, ky)?,
-                self.taps(buf, p + 1, ky)?,
-                self.taps(buf, p + 2, ky)?,
-                self.taps(buf, p + 3, ky)?,
+                t.taps(buf, p, ky)?,
+                t.taps(buf, p + 1, ky)?,
+                t.taps(buf, p + 2, ky)?,
+                t.taps(buf, p + 3, ky)?,
             ];
             // Two quads at a time, into the even and odd accumulators.
             let ws = w.chunks_exact(2 * QUAD_W);
@@ -352,14 +173,19 @@ impl Tile {
 
     /// [`Self::four`] for one pixel (a strip's last `< MR` columns).
     #[inline(always)]
-    fn one(&self, buf: &[u8; STRIP_BYTES], p: usize, panel: &[i8]) -> Option<m256i> {
+    fn one(t: &Strip, buf: &[u8; STRIP_BYTES], p: usize, panel: &[i8]) -> Option<m256i> {
         let mut acc = zeroed_m256i();
-        for ky in 0..self.k {
-            let (w, x) = (self.weights(panel, ky)?, self.taps(buf, p, ky)?);
+        for ky in 0..t.k {
+            let (w, x) = (t.weights(panel, ky)?, t.taps(buf, p, ky)?);
             for (wv, xv) in w.chunks(QUAD_W).zip(x.chunks(4)) {
                 acc = vnni(acc, quad_input(xv), quad_weights(wv));
             }
         }
         Some(acc)
+    }
+
+    #[inline(always)]
+    fn finish(a: m256i, corr: &[i32; NR]) -> [i32; NR] {
+        <[i32; NR]>::from(sub_i32_m256i(a, m256i::from(*corr)))
     }
 }

@@ -24,6 +24,8 @@ pub mod concat;
 pub mod conv;
 #[cfg(all(regolith_rvv, target_arch = "riscv64"))]
 pub mod conv_rvv;
+#[cfg(all(target_arch = "aarch64", target_feature = "dotprod"))]
+pub mod conv_sdot;
 pub mod conv_tiled;
 #[cfg(regolith_vnni)]
 pub mod conv_vnni;
@@ -32,6 +34,11 @@ pub mod panel;
 pub mod pool;
 pub mod requant;
 pub mod requant_lanes;
+#[cfg(any(
+    regolith_vnni,
+    all(target_arch = "aarch64", target_feature = "dotprod")
+))]
+pub mod strip_bytes;
 pub mod tensor;
 pub mod upconv;
 pub mod upconv_tiled;

@@ -1,0 +1,251 @@
+//! The byte strip buffer shared by the dot-product tiles ([`crate::nn::conv_vnni`]'s
+//! `vpdpbusd`, [`crate::nn::conv_sdot`]'s `sdot`): the `k` input rows of a strip of output
+//! pixels as bytes, each pixel's taps of one kernel row contiguous (`k x padded C_in`, the
+//! panel's tap order), with the zero point wherever the oracle pads; and the per-channel
+//! corrections that turn the sums over those bytes into `sum (x - zp) w`.
+//!
+//! The bytes are `x ^ flip`: `flip = 0x80` stores `x + 128` (unsigned, for `vpdpbusd`),
+//! `flip = 0` the signed input itself (for `sdot`). Padding, outside the image and in the
+//! padding channel (whose weights are 0), is `zp ^ flip`, so that the sum over every tap is
+//! `sum (x ^ flip) w = sum (x - zp) w + z sum w` with `z = zp + 128` or `zp`; the kernels
+//! subtract [`corrections`], `z sum w` per channel, computed once per layer.
+
+use crate::nn::conv_tiled::{Ctx, MR};
+use crate::nn::panel::{KR, NR};
+use crate::nn::requant_lanes::LaneRequant;
+use crate::nn::tensor::Layout;
+
+/// Bytes of the strip buffer (6 KiB of stack, as the `i16` strip of the other tiles).
+pub const STRIP_BYTES: usize = 6144;
+
+/// Channel blocks of a layer these tiles take (512 output channels).
+pub const MAX_BLOCKS: usize = 64;
+
+/// Input channels of a layer these tiles take: keeps `sum (x ^ flip) w` inside `i32`
+/// (`255 * 128 * 7^2 * 512 < 2^31`).
+pub const MAX_IN: usize = 512;
+
+/// Per block and channel, `z * sum w` over the channel's whole kernel (`z` as in the
+/// module doc).
+pub(super) fn corrections(
+    c: &Ctx<'_>,
+    blocks: usize,
+    bb: usize,
+    z: i32,
+) -> Option<[[i32; NR]; MAX_BLOCKS]> {
+    let mut corr = [[0i32; NR]; MAX_BLOCKS];
+    for (b, corr) in corr.iter_mut().enumerate().take(blocks) {
+        let panel = c.w.get(b * bb..(b + 1) * bb)?;
+        let mut sum = [0i32; NR];
+        for pair in panel.chunks_exact(NR * KR) {
+            for (s, w) in sum.iter_mut().zip(pair.chunks_exact(KR)) {
+                *s = w.iter().fold(*s, |s, &v| s.wrapping_add(v as i32));
+            }
+        }
+        *corr = sum.map(|s| s.wrapping_mul(z));
+    }
+    Some(corr)
+}
+
+/// Copies (`x ^ flip`) the `k` input rows of output row `oy`, columns `sx - pad ..`, into
+/// `buf` (`rb` bytes per row): `zp ^ flip` outside the image and in the padding channel.
+/// As [`crate::nn::conv_tiled`]'s fill, in bytes.
+pub(super) fn fill(
+    c: &Ctx<'_>,
+    oy: usize,
+    sx: usize,
+    cols: usize,
+    rb: usize,
+    buf: &mut [u8; STRIP_BYTES],
+    flip: u8,
+) -> Option<()> {
+    let cp = c.cp2 * KR;
+    let zu = (c.zp as u8) ^ flip;
+    let lo = c.pad.saturating_sub(sx).min(cols);
+    let hi = (c.wd + c.pad).saturating_sub(sx).min(cols).max(lo);
+    let dense = c.il.stride == c.cin && c.cin == cp;
+    for ky in 0..c.k {
+        let row = buf.get_mut(ky * rb..(ky + 1) * rb)?;
+        let iy = match (oy + ky).checked_sub(c.pad) {
+            Some(iy) if iy < c.h => iy,
+            _ => {
+                row.fill(zu);
+                continue;
+            }
+        };
+        // Only where there is a border (each call is a `memset`).
+        if lo > 0 {
+            row.get_mut(..lo * cp)?.fill(zu);
+        }
+        if hi < cols {
+            row.get_mut(hi * cp..)?.fill(zu);
+        }
+        if hi == lo {
+            continue;
+        }
+        let at = (iy * c.wd + sx + lo - c.pad) * c.il.stride + c.il.offset;
+        if dense {
+            let n = (hi - lo) * cp;
+            flipped(
+                c.x.get(at..at + n)?,
+                row.get_mut(lo * cp..lo * cp + n)?,
+                flip,
+            );
+        } else {
+            let px = row.get_mut(lo * cp..hi * cp)?.chunks_exact_mut(cp);
+            for (i, d) in px.enumerate() {
+                let a = at + i * c.il.stride;
+                let (v, pad) = d.split_at_mut(c.cin.min(cp));
+                flipped(c.x.get(a..a + v.len())?, v, flip);
+                pad.fill(zu);
+            }
+        }
+    }
+    Some(())
+}
+
+/// `dst = src ^ flip` as bytes.
+#[inline(always)]
+fn flipped(src: &[i8], dst: &mut [u8], flip: u8) {
+    for (d, &s) in dst.iter_mut().zip(src) {
+        *d = (s as u8) ^ flip;
+    }
+}
+
+/// The strip geometry of one layer: where a kernel row's weights and a pixel's taps are.
+pub(super) struct Strip {
+    /// Bytes per buffered kernel row.
+    pub(super) rb: usize,
+    /// Padded input channels (bytes per pixel).
+    pub(super) cp: usize,
+    pub(super) k: usize,
+    /// Tap pairs per kernel row.
+    pub(super) half: usize,
+}
+
+impl Strip {
+    /// The layer's strip (buffer columns and output pixels per strip) if these tiles take
+    /// it: at least `min_pixels` output pixels per strip, `C_in <= MAX_IN`, at most
+    /// `MAX_BLOCKS` channel blocks; a strip is a multiple of `min_pixels` unless the row is
+    /// shorter.
+    pub(super) fn plan(c: &Ctx<'_>, min_pixels: usize) -> Option<(Strip, usize, usize)> {
+        let cp = c.cp2 * KR;
+        if cp == 0 || c.cin > MAX_IN || c.cout.div_ceil(NR) > MAX_BLOCKS {
+            return None;
+        }
+        // Buffer columns per kernel row: a strip of `s` pixels needs `s + k - 1`.
+        let cols = STRIP_BYTES / (c.k * cp);
+        if cols < c.k - 1 + min_pixels {
+            return None;
+        }
+        let strip = (cols - (c.k - 1)).min(c.wd);
+        let strip = if strip >= min_pixels {
+            strip - strip % min_pixels
+        } else {
+            strip
+        };
+        let s = Strip {
+            rb: cols * cp,
+            cp,
+            k: c.k,
+            half: c.half,
+        };
+        Some((s, cols, strip))
+    }
+
+    /// Kernel row `ky`'s weights in `panel`.
+    #[inline(always)]
+    pub(super) fn weights<'b>(&self, panel: &'b [i8], ky: usize) -> Option<&'b [i8]> {
+        let wb = self.half * NR * KR;
+        panel.get(ky * wb..(ky + 1) * wb)
+    }
+
+    /// Pixel `p`'s taps of kernel row `ky` in the buffer.
+    #[inline(always)]
+    pub(super) fn taps<'b>(
+        &self,
+        buf: &'b [u8; STRIP_BYTES],
+        p: usize,
+        ky: usize,
+    ) -> Option<&'b [u8]> {
+        let o = ky * self.rb + p * self.cp;
+        buf.get(o..o + self.half * KR)
+    }
+}
+
+/// A dot-product tile over the byte strip: the raw sums `sum (x ^ flip) w` of [`MR`]
+/// pixels, or one, for one channel block.
+pub(super) trait DotTile {
+    /// One pixel's [`NR`] sums in the tile's registers.
+    type Acc: Copy;
+    /// The byte transform of the strip (module doc): `0x80` (bytes read unsigned) or 0
+    /// (bytes read signed).
+    const FLIP: u8;
+    fn four(s: &Strip, buf: &[u8; STRIP_BYTES], p: usize, panel: &[i8]) -> Option<[Self::Acc; MR]>;
+    fn one(s: &Strip, buf: &[u8; STRIP_BYTES], p: usize, panel: &[i8]) -> Option<Self::Acc>;
+    /// `sums - corr` as plain lanes.
+    fn finish(a: Self::Acc, corr: &[i32; NR]) -> [i32; NR];
+}
+
+/// Computes the layer if tile `T` takes it ([`Strip::plan`]): `None` if it does not (the
+/// caller runs the strip tiles of [`crate::nn::conv_tiled`]), else the result (`Some(None)`
+/// for a slice that does not match, which the caller's checks exclude).
+pub(super) fn layer<T: DotTile>(
+    c: &Ctx<'_>,
+    out: &mut [i8],
+    ol: Layout,
+    zp_out: i32,
+) -> Option<Option<()>> {
+    let (t, cols, strip) = Strip::plan(c, MR)?;
+    Some(run::<T>(c, &t, cols, strip, out, ol, zp_out))
+}
+
+fn run<T: DotTile>(
+    c: &Ctx<'_>,
+    t: &Strip,
+    cols: usize,
+    strip: usize,
+    out: &mut [i8],
+    ol: Layout,
+    zp_out: i32,
+) -> Option<()> {
+    let mut buf = [0u8; STRIP_BYTES];
+    let blocks = c.cout.div_ceil(NR);
+    let bb = c.k * c.half * NR * KR;
+    // The padding byte's value as the tile reads it: `zp + 128` unsigned, or `zp`.
+    let z = c.zp as i32 + if T::FLIP == 0 { 0 } else { 128 };
+    let corr = corrections(c, blocks, bb, z)?;
+    for oy in 0..c.h {
+        let mut sx = 0;
+        while sx < c.wd {
+            let s = strip.min(c.wd - sx);
+            fill(c, oy, sx, cols, t.rb, &mut buf, T::FLIP)?;
+            for (b, corr) in corr.iter().enumerate().take(blocks) {
+                let oc0 = b * NR;
+                let nq = NR.min(c.cout - oc0);
+                let params = LaneRequant::<NR>::from_channels(c.rq, oc0, zp_out);
+                let panel = c.w.get(b * bb..(b + 1) * bb)?;
+                let at = |p: usize| (oy * c.wd + sx + p) * ol.stride + ol.offset + oc0;
+                // The store written out twice: one closure over `out` for both loops made
+                // the shipped model 8 % slower (VNNI build).
+                let mut p = 0;
+                while p + MR <= s {
+                    for (q, a) in T::four(t, &buf, p, panel)?.into_iter().enumerate() {
+                        let a = T::finish(a, corr);
+                        let ob = at(p + q);
+                        params.store(&a, out.get_mut(ob..ob + nq)?);
+                    }
+                    p += MR;
+                }
+                while p < s {
+                    let a = T::finish(T::one(t, &buf, p, panel)?, corr);
+                    let ob = at(p);
+                    params.store(&a, out.get_mut(ob..ob + nq)?);
+                    p += 1;
+                }
+            }
+            sx += s;
+        }
+    }
+    Some(())
+}
