@@ -40,7 +40,7 @@ declare -A VARIANT=(
     [ppc]="powerpc-unknown-linux-gnu||qemu-ppc -cpu 750 -L /usr/powerpc-linux-gnu||PowerPC 32 BE, default build, qemu -cpu 750"
     [ppc750]="powerpc-unknown-linux-gnu|-C target-cpu=750|qemu-ppc -cpu 750 -L /usr/powerpc-linux-gnu||PowerPC 750 build (-C target-cpu=750), qemu -cpu 750"
     [rv64gc]="riscv64gc-unknown-linux-gnu||qemu-riscv64 -cpu rv64 -L /usr/riscv64-linux-gnu|,rvv=on|RV64GC, no vectors, qemu -cpu rv64"
-    [rv64gcv]="riscv64gc-unknown-linux-gnu|-C target-feature=+v|qemu-riscv64 -cpu rv64,v=true,vlen=512,vext_spec=v1.0 -L /usr/riscv64-linux-gnu|,rvv=on|RV64GCV (+v, auto-vectorised), qemu vlen=512"
+    [rv64gcv]="riscv64gc-unknown-linux-gnu|-C target-feature=+v|qemu-riscv64 -cpu rv64,v=true,vlen=512,vext_spec=v1.0 -L /usr/riscv64-linux-gnu|,rvv=on|RV64GCV (+v: RVV assembly convolution), qemu vlen=512"
 )
 VARIANTS=(x86_64 x86_64-v3 aarch64 aarch64-dotprod ppc ppc750 rv64gc rv64gcv)
 if [ -n "${FLIGHT_VARIANTS:-}" ]; then read -r -a VARIANTS <<<"$FLIGHT_VARIANTS"; fi

@@ -28,14 +28,16 @@
 //! instruction's latency is covered; with `cfg(target_feature = "avx2")` (e.g. `-C
 //! target-cpu=x86-64-v3`) the tile is
 //! `Wide256`, `wide::i16x16::dot` = one `vpmaddwd` ymm for all 8 channels of a tap pair;
+//! on AArch64 with `cfg(target_feature = "dotprod")` `Sdot`: [`crate::nn::conv_sdot`]
+//! (`sdot` by element, four taps a lane) for every layer it takes, `Wide` for the rest;
 //! otherwise on x86-64 and AArch64 `Wide`, two `wide::i16x8::dot` (`pmaddwd` in the SSE2
-//! baseline, `smull` + `addp` on NEON); on RISC-V with the vector extension
-//! (`cfg(regolith_rvv)`, set by `build.rs` for `+v`) `Lanes`, plain `i32` code in one pass of 8 channels that
-//! LLVM auto-vectorises ([`conv2d_packed_lanes`] on any target); elsewhere (PowerPC,
-//! RISC-V without vectors, Cortex-M; [`conv2d_packed_portable`] on any target) `Scalar`,
-//! plain `i32` code in passes of 2 channels sized for 32 integer registers. All give the
-//! oracle's bits (property tests). Not done: AArch64 `sdot` (its intrinsics are not
-//! stable in rustc 1.95).
+//! baseline, `smull` + `addp` on NEON); on RISC-V 64 with the vector extension
+//! (`cfg(regolith_rvv)`, set by `build.rs` for `+v`) `Rvv`: [`crate::nn::conv_rvv`], RVV
+//! assembly vectorised over output pixels; on other RISC-V vector builds `Lanes`, plain
+//! `i32` code in one pass of 8 channels that LLVM auto-vectorises ([`conv2d_packed_lanes`]
+//! on any target); elsewhere (PowerPC, RISC-V without vectors, Cortex-M;
+//! [`conv2d_packed_portable`] on any target) `Scalar`, plain `i32` code in passes of 2
+//! channels sized for 32 integer registers. All give the oracle's bits (property tests).
 //!
 //! Requantization of the tile's `MR x NR` sums: [`crate::nn::requant_lanes`] (branch-free,
 //! one `i64` multiply, add and shift per value), the same values as the scalar

@@ -27,7 +27,7 @@
 //! [`crate::nn::conv_tiled`]'s strip tiles (the AVX2 code, `vpdpwssd` over eight chains).
 //!
 //! Safety: the core stays `forbid(unsafe_code)`. The AVX2 operations are `safe_arch`'s;
-//! `vpdpbusd` is [`regolith_vnni::dpbusd`], the one `unsafe` entry of the flight code, in
+//! `vpdpbusd` is [`regolith_vnni::dpbusd`], the `unsafe` entry of this build, in
 //! its own tiny crate with its safety argument (a `#[target_feature]` intrinsic is safe to
 //! call only from a function carrying the attribute, which a build-wide `-C target-cpu`
 //! does not count as).
