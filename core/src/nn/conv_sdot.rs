@@ -29,12 +29,9 @@
 use regolith_sdot::{sdot_lane, zip_pairs};
 
 use crate::nn::conv_tiled::{Ctx, MR};
-use crate::nn::panel::{KR, NR};
-use crate::nn::strip_bytes::{self, DotTile, Strip, STRIP_BYTES};
+use crate::nn::panel::NR;
+use crate::nn::strip_bytes::{self, DotTile, Strip, QUAD_W, STRIP_BYTES};
 use crate::nn::tensor::Layout;
-
-/// Bytes of a quad's weights: two tap pairs of [`NR`] channels.
-const QUAD_W: usize = 2 * NR * KR;
 
 /// Quads per step of the tile's loop.
 const GROUP: usize = 2;
@@ -61,20 +58,10 @@ fn quad_weights_full(w: &[i8; QUAD_W]) -> [[i8; 16]; 2] {
     zip_pairs(p0, p1)
 }
 
-/// [`quad_weights_full`] of a quad or a half quad (16 bytes); fixed-length copies only.
+/// [`quad_weights_full`] of a quad or a half quad (16 bytes).
 #[inline(always)]
 fn quad_weights(w: &[i8]) -> [[i8; 16]; 2] {
-    let mut b = [0i8; QUAD_W];
-    match (
-        w.get(..QUAD_W),
-        w.get(..QUAD_W / 2),
-        b.get_mut(..QUAD_W / 2),
-    ) {
-        (Some(full), _, _) => b.copy_from_slice(full),
-        (None, Some(half), Some(d)) => d.copy_from_slice(half),
-        _ => {}
-    }
-    quad_weights_full(&b)
+    quad_weights_full(&strip_bytes::quad_bytes(w))
 }
 
 /// A step's input taps as the low half of a vector of signed bytes (the strip holds them
@@ -149,6 +136,8 @@ impl DotTile for Sdot {
             ];
             let ws = w.chunks_exact(GROUP * QUAD_W);
             let wr = ws.remainder();
+            // A zip here (unlike the VNNI tile, where LLVM then called `Zip::new` out of line):
+            // stepping the pixels' chunks by hand cost 7 % more instructions on AArch64.
             let xs = |q: usize| x[q].chunks_exact(TAPS);
             for (wv, (((a, b), cc), d)) in ws.zip(xs(0).zip(xs(1)).zip(xs(2)).zip(xs(3))) {
                 let (w0, w1) = wv.split_at_checked(QUAD_W)?;

@@ -48,12 +48,9 @@ use safe_arch::{
 };
 
 use crate::nn::conv_tiled::{Ctx, MR};
-use crate::nn::panel::{KR, NR};
-use crate::nn::strip_bytes::{self, DotTile, Strip, STRIP_BYTES};
+use crate::nn::panel::NR;
+use crate::nn::strip_bytes::{self, DotTile, Strip, QUAD_W, STRIP_BYTES};
 use crate::nn::tensor::Layout;
-
-/// Bytes of a quad's weights: two tap pairs of [`NR`] channels.
-const QUAD_W: usize = 2 * NR * KR;
 
 /// Computes the layer if this tile takes it ([`crate::nn::strip_bytes::layer`]).
 pub(super) fn tiled(c: &Ctx<'_>, out: &mut [i8], ol: Layout, zp_out: i32) -> Option<Option<()>> {
@@ -61,21 +58,10 @@ pub(super) fn tiled(c: &Ctx<'_>, out: &mut [i8], ol: Layout, zp_out: i32) -> Opt
 }
 
 /// A quad's weights (32 bytes, or 16 for a half quad, the rest 0) regrouped per channel
-/// as `[t0 t1 t2 t3]`: lane `n` of the result is channel `n`'s four taps. Fixed-length
-/// copies only (a variable-length one became a `memcpy` call, 8 % of a frame).
+/// as `[t0 t1 t2 t3]`: lane `n` of the result is channel `n`'s four taps.
 #[inline(always)]
 fn quad_weights(w: &[i8]) -> m256i {
-    let mut b = [0i8; QUAD_W];
-    match (
-        w.get(..QUAD_W),
-        w.get(..QUAD_W / 2),
-        b.get_mut(..QUAD_W / 2),
-    ) {
-        (Some(full), _, _) => b.copy_from_slice(full),
-        (None, Some(half), Some(d)) => d.copy_from_slice(half),
-        _ => {}
-    }
-    quad_weights_full(&b)
+    quad_weights_full(&strip_bytes::quad_bytes(w))
 }
 
 /// [`quad_weights`] of a whole quad.
@@ -143,9 +129,14 @@ impl DotTile for Vnni {
             ];
             // Two quads at a time, into the even and odd accumulators.
             let ws = w.chunks_exact(2 * QUAD_W);
-            let xs = |q: usize| x[q].chunks_exact(8);
+            // The pixels' chunks stepped by hand: a zip of the five iterators made LLVM call
+            // `Zip::new` out of line in this generic context (17 % of a VNNI frame, perf).
+            let mut xs = x.map(|v| v.chunks_exact(8));
             let (wr, xr) = (ws.remainder(), x.map(|v| v.chunks_exact(8).remainder()));
-            for (wv, (((a, b), cc), d)) in ws.zip(xs(0).zip(xs(1)).zip(xs(2)).zip(xs(3))) {
+            for wv in ws {
+                let [Some(a), Some(b), Some(cc), Some(d)] = xs.each_mut().map(|i| i.next()) else {
+                    break;
+                };
                 let (w0, w1) = wv.split_at_checked(QUAD_W)?;
                 let w0 = quad_weights_full(w0.try_into().ok()?);
                 let w1 = quad_weights_full(w1.try_into().ok()?);

@@ -25,6 +25,27 @@ pub const MAX_BLOCKS: usize = 64;
 /// (`255 * 128 * 7^2 * 512 < 2^31`).
 pub const MAX_IN: usize = 512;
 
+/// Bytes of a quad's weights: two tap pairs of [`NR`] channels.
+pub const QUAD_W: usize = 2 * NR * KR;
+
+/// A quad's weights as 32 bytes: a whole quad, or a half quad (16 bytes) with the rest 0.
+/// Fixed-length copies only (a variable-length one became a `memcpy` call, 8 % of a VNNI
+/// frame).
+#[inline(always)]
+pub(super) fn quad_bytes(w: &[i8]) -> [i8; QUAD_W] {
+    let mut b = [0i8; QUAD_W];
+    match (
+        w.get(..QUAD_W),
+        w.get(..QUAD_W / 2),
+        b.get_mut(..QUAD_W / 2),
+    ) {
+        (Some(full), _, _) => b.copy_from_slice(full),
+        (None, Some(half), Some(d)) => d.copy_from_slice(half),
+        _ => {}
+    }
+    b
+}
+
 /// Per block and channel, `z * sum w` over the channel's whole kernel (`z` as in the
 /// module doc).
 pub(super) fn corrections(
