@@ -41,10 +41,14 @@
 //! - input bytes of active lanes only: the lane of output pixel `p = oy * width + ox` is
 //!   active for tap `(ky, kx, c)` only when `iy = oy + ky - pad` and `ix = ox + kx - pad`
 //!   are inside the image, and it reads `input[(iy * width + ix) * stride + offset + c]`
-//!   with `c < channels`, in bounds by the check of `input.len()`. The base address for
-//!   lane 0 is formed with wrapping integer arithmetic and may lie outside the slice; RVV
-//!   1.0 (section 7.4, "masked-off elements ... do not generate exceptions") accesses no
-//!   masked-off element;
+//!   with `c < channels`, in bounds by the check of `input.len()`. Inactive lanes are
+//!   masked off: RVV 1.0 (chapter 7, "Vector Loads and Stores") raises no exception for
+//!   them and leaves their destination elements to the mask policy, and no result depends
+//!   on them. Their addresses (formed with wrapping integer arithmetic) lie at most
+//!   `(pad * width + pad) * stride` bytes before the first or after the last input pixel;
+//!   as chapter 9 lets an implementation access memory for a masked load before the mask is
+//!   known, the input should live in ordinary memory, as a caller's arena does, not next to
+//!   device registers;
 //! - output bytes `out[p * out_stride + out_offset + n]` for the chunk's pixels `p <
 //!   height * width` and `n < out_channels <= 8`, in bounds by the check of `out.len()`,
 //!   written through the `&mut` slice the function holds.
