@@ -1,6 +1,6 @@
 //! Sets `cfg(regolith_rvv)` when the build targets RISC-V with the vector extension, so
-//! the kernels can pick their vector paths at compile time (`rvv/rustflags.rs`, shared with
-//! `regolith-rvv`, says how that is read from the flags).
+//! the kernels can pick their vector paths at compile time (`arch/rustflags.rs`, shared with
+//! `regolith-arch`, says how that is read from the flags).
 //!
 //! Sets `cfg(regolith_vnni)` when the build targets x86-64 with `avx512vnni` and
 //! `avx512vl` (cargo's `CARGO_CFG_TARGET_FEATURE`, e.g. `-C target-cpu=native` on such a
@@ -8,7 +8,7 @@
 //! they keep the AVX2 tile and the core's declared rust-version stays true. Nothing else is
 //! read or written.
 
-include!("rvv/rustflags.rs");
+include!("arch/rustflags.rs");
 
 fn main() {
     println!("cargo::rustc-check-cfg=cfg(regolith_rvv)");

@@ -19,14 +19,14 @@
 //! whose tap count is not a multiple of 16 ends in 1-3 quads, or a half quad whose missing
 //! weights are 0 (then the extra input bytes, read as 0, add nothing).
 //!
-//! Safety: the core stays `forbid(unsafe_code)`; `sdot` is [`regolith_sdot::sdot_lane`],
+//! Safety: the core stays `forbid(unsafe_code)`; `sdot` is [`regolith_arch::sdot::sdot_lane`],
 //! the `unsafe` entry of this build in its own tiny crate with its safety argument (the
 //! intrinsic is unstable in rustc 1.95).
 //!
 //! Memory: the strip buffer, [`STRIP_BYTES`] bytes (6 KiB), and the corrections,
 //! [`crate::nn::strip_bytes::MAX_BLOCKS`] x [`NR`] `i32` (2 KiB), on the stack.
 
-use regolith_sdot::{sdot_lane, zip_pairs};
+use regolith_arch::sdot::{sdot_lane, zip_pairs};
 
 use crate::nn::conv_tiled::{Ctx, MR};
 use crate::nn::panel::NR;

@@ -27,7 +27,7 @@
 //! [`crate::nn::conv_tiled`]'s strip tiles (the AVX2 code, `vpdpwssd` over eight chains).
 //!
 //! Safety: the core stays `forbid(unsafe_code)`. The AVX2 operations are `safe_arch`'s;
-//! `vpdpbusd` is [`regolith_vnni::dpbusd`], the `unsafe` entry of this build, in
+//! `vpdpbusd` is [`regolith_arch::vnni::dpbusd`], the `unsafe` entry of this build, in
 //! its own tiny crate with its safety argument (a `#[target_feature]` intrinsic is safe to
 //! call only from a function carrying the attribute, which a build-wide `-C target-cpu`
 //! does not count as).
@@ -41,7 +41,7 @@
 //! Memory: the strip buffer, [`STRIP_BYTES`] bytes (6 KiB, as the AVX2 tile's), and the
 //! corrections, [`crate::nn::strip_bytes::MAX_BLOCKS`] x [`NR`] `i32` (2 KiB), on the stack.
 
-use regolith_vnni::dpbusd;
+use regolith_arch::vnni::dpbusd;
 use safe_arch::{
     add_i32_m256i, m256i, set_splat_i32_m256i, shuffle_ai_i64_all_m256i, shuffle_av_i8z_half_m256i,
     sub_i32_m256i, zeroed_m256i,

@@ -160,9 +160,9 @@ impl<const Q: usize> LaneRequant<Q> {
 /// The constants in the form of the RISC-V vector convolution ([`crate::nn::conv_rvv`]),
 /// which applies the same operations in assembly.
 #[cfg(all(regolith_rvv, target_arch = "riscv64"))]
-impl LaneRequant<{ regolith_rvv::CHANNELS }> {
-    pub(crate) fn rvv(&self) -> regolith_rvv::Requant {
-        regolith_rvv::Requant {
+impl LaneRequant<{ regolith_arch::rvv::CHANNELS }> {
+    pub(crate) fn rvv(&self) -> regolith_arch::rvv::Requant {
+        regolith_arch::rvv::Requant {
             bias: self.bias,
             pow: self.pow,
             // Folded from `i32` multipliers.

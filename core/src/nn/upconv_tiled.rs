@@ -127,7 +127,7 @@ pub(super) fn run<M: PairMac>(u: &UpCall<'_>, out: &mut [i8]) -> Option<()> {
 }
 
 /// [`run`] for RISC-V 64 with the vector extension: the same staged 1x1 panels, each input
-/// row one call of [`regolith_rvv::conv_block`] (a `1 x W` image, `k = 1`) whose outputs
+/// row one call of [`regolith_arch::rvv::conv_block`] (a `1 x W` image, `k = 1`) whose outputs
 /// land on every other pixel of output row `2 iy + ky` (stride `2 x` the output's).
 #[cfg(all(regolith_rvv, target_arch = "riscv64"))]
 pub(super) fn run_rvv(u: &UpCall<'_>, out: &mut [i8]) -> Option<()> {
@@ -145,7 +145,7 @@ pub(super) fn run_rvv(u: &UpCall<'_>, out: &mut [i8]) -> Option<()> {
             let (ky, kx) = (tap / 2, tap % 2);
             stage(u, cin, cp2, b, tap, &mut panel);
             for iy in 0..h {
-                let conv = regolith_rvv::Conv {
+                let conv = regolith_arch::rvv::Conv {
                     input: u.x.get(iy * row_in..)?,
                     stride: u.il.stride,
                     offset: u.il.offset,
@@ -157,13 +157,13 @@ pub(super) fn run_rvv(u: &UpCall<'_>, out: &mut [i8]) -> Option<()> {
                     panel: panel.get(..cp2 * NR * KR)?,
                 };
                 let first = ((2 * iy + ky) * ow + kx) * os + u.ol.offset + oc0;
-                let dst = regolith_rvv::Output {
+                let dst = regolith_arch::rvv::Output {
                     data: out.get_mut(first..)?,
                     stride: 2 * os,
                     offset: 0,
                     channels: NR.min(u.cout - oc0),
                 };
-                regolith_rvv::conv_block(&conv, &rq, dst)?;
+                regolith_arch::rvv::conv_block(&conv, &rq, dst)?;
             }
         }
     }

@@ -1,8 +1,7 @@
 //! The RISC-V vector (RVV 1.0) convolution of `regolith-core`, as one safe function in
-//! builds that enable the vector extension: [`conv_block`], one block of 8 output
-//! channels of an int8 `k x k` convolution, written in assembly. The core is
-//! `forbid(unsafe_code)`; this crate holds the `unsafe` block its RISC-V vector build
-//! needs, and nothing else.
+//! builds that enable the vector extension: `conv_block`, one block of 8 output
+//! channels of an int8 `k x k` convolution, written in assembly; its argument checks
+//! ([`check`]) build on every target.
 //!
 //! Why assembly: stable Rust has no RVV intrinsics, and LLVM's auto-vectoriser vectorises
 //! the portable tile only over its 8 channels (a quarter of a 512-bit register of `i32`),
@@ -29,7 +28,7 @@
 //! channel. Per tap pair and 8 channels: 2 loads, 2 widenings, 16 scalar weight loads, 16
 //! `vwmacc`, 2 `vsetvli` and 4 loop instructions for `16 vl` multiply-accumulates.
 //!
-//! Safety argument. [`conv_block`] exists only when this crate is compiled for `riscv64`
+//! Safety argument. `conv_block` exists only when this crate is compiled for `riscv64`
 //! with the vector extension (`cfg(regolith_rvv)`, set by `build.rs` from the same flags
 //! that make cargo compile every crate of the build for that target), so the instructions
 //! are part of the target the program is built for. It checks every argument before the
@@ -55,8 +54,6 @@
 //!
 //! It changes only the registers it declares clobbered (vector registers, `vl` and `vtype`,
 //! which the compiler treats as unknown after inline assembly) and keeps the stack.
-#![no_std]
-#![deny(missing_docs, unsafe_op_in_unsafe_fn)]
 
 /// Output channels of one block: the packed panel's width in regolith-core (`nn::panel::NR`).
 pub const CHANNELS: usize = 8;
@@ -178,10 +175,10 @@ pub fn check(c: &Conv<'_>, out: &Output<'_>) -> Option<usize> {
 }
 
 #[cfg(all(target_arch = "riscv64", regolith_rvv))]
-pub use rvv::conv_block;
+pub use imp::conv_block;
 
 #[cfg(all(target_arch = "riscv64", regolith_rvv))]
-mod rvv {
+mod imp {
     use super::{check, Conv, Output, Requant, CHANNELS};
     use core::mem::offset_of;
 
@@ -335,7 +332,7 @@ mod rvv {
     }
 
     /// Computes the block ([`super::Conv`]) into `out`: `None`, with nothing written, when
-    /// the arguments are inconsistent ([`super::check`]). See the crate doc.
+    /// the arguments are inconsistent ([`super::check`]). See the module doc.
     pub fn conv_block(c: &Conv<'_>, rq: &Requant, out: Output<'_>) -> Option<()> {
         let pixels = check(c, &out)?;
         let pad = c.kernel_size / 2;
@@ -381,7 +378,7 @@ mod rvv {
                 .wrapping_add(c.offset) as u64;
             f.out0 = o.wrapping_add(p0 * out.stride + out.offset) as u64;
             let mut vl = pixels - p0;
-            // SAFETY: see the crate doc: the arguments passed `check`, the frame holds
+            // SAFETY: see the module doc: the arguments passed `check`, the frame holds
             // addresses derived from the slices `c.input`, `c.panel` and `out.data` (the
             // latter held mutably here), and the assembly accesses only the bytes the doc
             // lists; it declares every register it changes.

@@ -1,4 +1,4 @@
-// Shared by the build scripts of `regolith-core` and `regolith-rvv` (`include!`), so both
+// Shared by the build scripts of `regolith-core` and `regolith-arch` (`include!`), so both
 // agree on when a build targets RISC-V with the vector extension. Stable rustc does not
 // expose `cfg(target_feature = "v")` (an unstable target feature), so the flags cargo
 // passes to rustc are read: `-C target-feature=...+v...` or a `-C target-cpu` with vectors

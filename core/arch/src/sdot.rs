@@ -1,13 +1,12 @@
 //! AArch64's `sdot` (by element, from the dot-product extension `FEAT_DotProd`) and a
 //! 16-bit interleave as safe functions, for `regolith-core`'s dot-product convolution tile
-//! (`core/src/nn/conv_sdot.rs`). The core is `forbid(unsafe_code)`; this crate holds the
-//! `unsafe` block that tile needs, and nothing else.
+//! (`core/src/nn/conv_sdot.rs`).
 //!
 //! Why it is needed: the `vdotq_laneq_s32` intrinsic is unstable in rustc 1.95
 //! (`stdarch_neon_dotprod`), and the safe SIMD crates of the design card (`wide` 0.7) have
 //! no dot product. The instruction is written as inline assembly on registers.
 //!
-//! Safety argument: [`sdot_lane`] and [`zip_pairs`] exist only when this crate is compiled for AArch64 with
+//! Safety argument: `sdot_lane` and `zip_pairs` exist only when this crate is compiled for AArch64 with
 //! `dotprod` enabled (`cfg(target_feature = "dotprod")`, e.g. `-C target-feature=+dotprod`
 //! or a `-C target-cpu` that has it; cargo passes the same target flags to every crate of a
 //! build), so the instruction is part of the target the whole program is built for, as for
@@ -15,14 +14,12 @@
 //! operands and writes the accumulator's register only: no memory, no stack, no flags
 //! (`pure, nomem, nostack`); every input bit pattern is a valid value. The lane index is a
 //! constant checked at compile time to be 0..=3.
-#![no_std]
-#![deny(missing_docs, unsafe_op_in_unsafe_fn)]
 
 #[cfg(all(target_arch = "aarch64", target_feature = "dotprod"))]
-pub use sdot::{sdot_lane, zip_pairs};
+pub use imp::{sdot_lane, zip_pairs};
 
 #[cfg(all(target_arch = "aarch64", target_feature = "dotprod"))]
-mod sdot {
+mod imp {
     use core::arch::aarch64::{int16x8_t, int32x4_t, int8x16_t, vzip1q_s16, vzip2q_s16};
 
     /// The 16-bit units of `a` and `b` interleaved (`zip1` and `zip2` `.8h`): units
@@ -57,7 +54,7 @@ mod sdot {
             )
         };
         // SAFETY: compiled only with `dotprod` enabled for the whole build (the module's
-        // cfg); registers only (see the crate doc).
+        // cfg); registers only (see the module doc).
         unsafe {
             core::arch::asm!(
                 "sdot {a:v}.4s, {w:v}.16b, {x:v}.4b[{l}]",

@@ -1,6 +1,5 @@
 //! AVX-512 VNNI's `vpdpbusd` (ymm) as a safe function, for `regolith-core`'s VNNI
-//! convolution tile (`core/src/nn/conv_vnni.rs`). The core is `forbid(unsafe_code)`; this
-//! crate holds the one `unsafe` block its flight code needs, and nothing else.
+//! convolution tile (`core/src/nn/conv_vnni.rs`).
 //!
 //! Why it is needed: `core::arch::x86_64::_mm256_dpbusd_epi32` is a `#[target_feature]`
 //! function, safe to call only from functions that carry the same attribute. A build-wide
@@ -8,23 +7,21 @@
 //! does not count for that rule (rustc 1.95), and the safe SIMD crates of the design card
 //! (`wide` 0.7, `safe_arch` 1.2) have no VNNI operation.
 //!
-//! Safety argument: [`dpbusd`] exists only when this crate is compiled with `avx512vnni`
+//! Safety argument: `dpbusd` exists only when this crate is compiled with `avx512vnni`
 //! and `avx512vl` enabled (the `cfg` below, evaluated for this crate's own compilation, and
 //! cargo passes the same target flags to every crate of a build), so the instruction is
 //! part of the target the whole program is built for, exactly as for any code the compiler
 //! emits under those flags. The intrinsic's only precondition is that target feature: it
 //! takes and returns registers, reads and writes no memory, and has no undefined input
-//! values. On compilers before 1.89 the features are not exposed to `cfg` and the crate is
+//! values. On compilers before 1.89 the features are not exposed to `cfg` and the module is
 //! empty.
-#![no_std]
-#![deny(missing_docs, unsafe_op_in_unsafe_fn)]
 
 #[cfg(all(
     target_arch = "x86_64",
     target_feature = "avx512vnni",
     target_feature = "avx512vl"
 ))]
-pub use vnni::dpbusd;
+pub use imp::dpbusd;
 
 #[cfg(all(
     target_arch = "x86_64",
@@ -34,7 +31,7 @@ pub use vnni::dpbusd;
 // Compiled only where the compiler reports these features to `cfg`, i.e. rustc 1.89 or
 // newer, where the intrinsic is stable: the crate's rust-version 1.85 builds it empty.
 #[clippy::msrv = "1.89"]
-mod vnni {
+mod imp {
     use core::arch::x86_64::{__m256i, _mm256_dpbusd_epi32};
 
     /// `vpdpbusd` ymm: for each of the 8 `i32` lanes, `acc + sum over j < 4 of u[4 lane + j]
@@ -43,7 +40,7 @@ mod vnni {
     #[inline(always)]
     pub fn dpbusd(acc: __m256i, u: __m256i, s: __m256i) -> __m256i {
         // SAFETY: compiled only with avx512vnni and avx512vl enabled for the whole build
-        // (the module's cfg), the intrinsic's one precondition; see the crate doc.
+        // (the module's cfg), the intrinsic's one precondition; see the module doc.
         unsafe { _mm256_dpbusd_epi32(acc, u, s) }
     }
 
