@@ -20,3 +20,16 @@
 pub mod rvv;
 pub mod sdot;
 pub mod vnni;
+
+/// The tests' xorshift64 generator (deterministic inputs for the instruction checks).
+#[cfg(test)]
+#[allow(dead_code)] // used by the modules of the enabled CPU features only
+pub(crate) fn xorshift() -> impl FnMut() -> u64 {
+    let mut seed = 0x2545_f491_4f6c_dd1du64;
+    move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        seed
+    }
+}

@@ -88,13 +88,7 @@ mod imp {
         /// Against the definition, lane by lane, for every index, over edge and mixed bytes.
         #[test]
         fn sdot_lane_is_the_exact_four_tap_sum() {
-            let mut seed = 0x2545_f491_4f6c_dd1du64;
-            let mut next = || {
-                seed ^= seed << 13;
-                seed ^= seed >> 7;
-                seed ^= seed << 17;
-                seed
-            };
+            let mut next = crate::xorshift();
             for case in 0..200 {
                 let acc: [i32; 4] = core::array::from_fn(|_| next() as i32);
                 let w: [i8; 16] = core::array::from_fn(|i| match case % 3 {

@@ -51,13 +51,7 @@ mod imp {
         /// Against the definition, lane by lane, over edge and mixed bytes.
         #[test]
         fn dpbusd_is_the_exact_four_tap_sum() {
-            let mut seed = 0x2545_f491_4f6c_dd1du64;
-            let mut next = || {
-                seed ^= seed << 13;
-                seed ^= seed >> 7;
-                seed ^= seed << 17;
-                seed
-            };
+            let mut next = crate::xorshift();
             for case in 0..200 {
                 let acc: [i32; 8] = core::array::from_fn(|_| next() as i32);
                 let u: [u8; 32] = core::array::from_fn(|i| match case % 3 {

@@ -128,12 +128,7 @@ impl DotTile for Sdot {
         let mut acc = [[[0i32; 4]; 2]; MR];
         for ky in 0..t.k {
             let w = t.weights(panel, ky)?;
-            let x = [
-                t.taps(buf, p, ky)?,
-                t.taps(buf, p + 1, ky)?,
-                t.taps(buf, p + 2, ky)?,
-                t.taps(buf, p + 3, ky)?,
-            ];
+            let x = t.taps4(buf, p, ky)?;
             let ws = w.chunks_exact(GROUP * QUAD_W);
             let wr = ws.remainder();
             // A zip here (unlike the VNNI tile, where LLVM then called `Zip::new` out of line):

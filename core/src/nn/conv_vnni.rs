@@ -121,12 +121,7 @@ impl DotTile for Vnni {
         let (mut even, mut odd) = ([z; MR], [z; MR]);
         for ky in 0..t.k {
             let w = t.weights(panel, ky)?;
-            let x = [
-                t.taps(buf, p, ky)?,
-                t.taps(buf, p + 1, ky)?,
-                t.taps(buf, p + 2, ky)?,
-                t.taps(buf, p + 3, ky)?,
-            ];
+            let x = t.taps4(buf, p, ky)?;
             // Two quads at a time, into the even and odd accumulators.
             let ws = w.chunks_exact(2 * QUAD_W);
             // The pixels' chunks stepped by hand: a zip of the five iterators made LLVM call

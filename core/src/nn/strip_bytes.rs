@@ -181,6 +181,22 @@ impl Strip {
         panel.get(ky * wb..(ky + 1) * wb)
     }
 
+    /// The taps of kernel row `ky` of the [`MR`] pixels `p..p + MR`.
+    #[inline(always)]
+    pub(super) fn taps4<'b>(
+        &self,
+        buf: &'b [u8; STRIP_BYTES],
+        p: usize,
+        ky: usize,
+    ) -> Option<[&'b [u8]; MR]> {
+        Some([
+            self.taps(buf, p, ky)?,
+            self.taps(buf, p + 1, ky)?,
+            self.taps(buf, p + 2, ky)?,
+            self.taps(buf, p + 3, ky)?,
+        ])
+    }
+
     /// Pixel `p`'s taps of kernel row `ky` in the buffer.
     #[inline(always)]
     pub(super) fn taps<'b>(
