@@ -201,7 +201,8 @@ fn run<M: PairMac>(
     };
     let miss = || Error::from(ConfigError::TensorShape);
     let (ol, zp_out) = (output.layout, output.zero_point);
-    // Only VNNI and RISC-V 64 vector builds have a whole-layer kernel.
+    // Only the VNNI, AArch64 dot-product and RISC-V 64 vector builds have a whole-layer
+    // kernel.
     #[cfg(any(
         regolith_vnni,
         all(regolith_rvv, target_arch = "riscv64"),
@@ -420,7 +421,8 @@ pub(super) trait PairMac {
     fn mac(a: &mut Self::A, x: [i16; 2], w: &Self::W);
     fn finish(a: Self::A) -> [i32; NR];
     /// A whole-layer kernel tried before the strip tiles: `None` if it does not take the
-    /// layer, else its result (only the VNNI and the RISC-V 64 vector builds have one).
+    /// layer, else its result (only the VNNI, AArch64 dot-product and RISC-V 64 vector
+    /// builds have one).
     #[cfg(any(
         regolith_vnni,
         all(regolith_rvv, target_arch = "riscv64"),
