@@ -5,7 +5,7 @@
 //! on a 512-bit X280), on the same packed weights as [`crate::nn::conv_tiled`] and with its
 //! bits.
 //!
-//! Method (details in the `regolith-arch` crate doc): per chunk of consecutive output
+//! Method (details in the doc of `regolith_arch::rvv`): per chunk of consecutive output
 //! pixels, each tap's input bytes are one strided vector load read straight from the input
 //! tensor (no strip buffer), masked to the lanes whose input pixel is inside the image (the
 //! others are the oracle's zero-point padding and add nothing), widened less the zero
@@ -17,9 +17,8 @@
 //! [`crate::nn::conv_tiled::conv2d_packed_lanes`] on every target) vectorised only over the
 //! 8 channels of a block.
 //!
-//! Safety: the core stays `forbid(unsafe_code)`; the assembly is `regolith-arch`'s, the one
-//! `unsafe` entry of this build, with its safety argument (stable Rust has no RVV
-//! intrinsics). It checks its arguments itself.
+//! Safety: the core stays `forbid(unsafe_code)`; the assembly is `regolith_arch::rvv`'s, with
+//! its safety argument (stable Rust has no RVV intrinsics). It checks its arguments itself.
 //!
 //! Memory: no buffer; the 8 sums of a chunk live in vector registers.
 

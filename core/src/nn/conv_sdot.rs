@@ -10,18 +10,18 @@
 //! signed bytes: `|sum x w| <= 128 * 128 * k^2 C_in`, inside `i32` for every layer taken
 //! (`C_in <= 512`, `k <= 7`).
 //!
-//! Registers: a pixel's 16 consecutive taps of a kernel row are one vector `x` (4 quads);
-//! a quad's weights (two tap pairs of the panel, 32 bytes) become two vectors, channels
-//! 0-3 and 4-7, each lane a channel's four taps (a 16-bit interleave, `zip1` / `zip2`),
-//! shared by the tile's [`MR`] pixels. Then `acc_lo += w_lo(q) . x[q]` and `acc_hi += w_hi(q)
-//! . x[q]` for the quads `q` of `x`: two `sdot` per quad and pixel, 32 per 16 taps of a
-//! 4-pixel tile (512 multiply-accumulates), against 4 vector loads and 8 interleaves. A row
-//! whose tap count is not a multiple of 16 ends in 1-3 quads, or a half quad whose missing
-//! weights are 0 (then the extra input bytes, read as 0, add nothing).
+//! Registers: a pixel's 8 consecutive taps of a kernel row (2 quads) fill the low half of
+//! one vector `x`; a quad's weights (two tap pairs of the panel, 32 bytes) become two
+//! vectors, channels 0-3 and 4-7, each lane a channel's four taps (a 16-bit interleave,
+//! `zip1` / `zip2`), shared by the tile's [`MR`] pixels. Then `acc_lo += w_lo(q) . x[q]` and
+//! `acc_hi += w_hi(q) . x[q]` for the quads `q` of `x`: two `sdot` per quad and pixel, 16 per
+//! 8 taps of a 4-pixel tile (256 multiply-accumulates), against 4 vector loads and 4
+//! interleaves. A row whose tap count is not a multiple of 8 ends in a quad and / or a half
+//! quad whose missing weights are 0 (then the extra input bytes, read as 0, add nothing).
 //!
-//! Safety: the core stays `forbid(unsafe_code)`; `sdot` is [`regolith_arch::sdot::sdot_lane`],
-//! the `unsafe` entry of this build in its own tiny crate with its safety argument (the
-//! intrinsic is unstable in rustc 1.95).
+//! Safety: the core stays `forbid(unsafe_code)`; `sdot` and the interleave are
+//! [`regolith_arch::sdot`]'s, with its safety argument (the intrinsic is unstable in rustc
+//! 1.95).
 //!
 //! Memory: the strip buffer, [`STRIP_BYTES`] bytes (6 KiB), and the corrections,
 //! [`crate::nn::strip_bytes::MAX_BLOCKS`] x [`NR`] `i32` (2 KiB), on the stack.
@@ -64,17 +64,6 @@ fn quad_weights(w: &[i8]) -> [[i8; 16]; 2] {
     quad_weights_full(&strip_bytes::quad_bytes(w))
 }
 
-/// A step's input taps as the low half of a vector of signed bytes (the strip holds them
-/// with `flip = 0`).
-#[inline(always)]
-fn input(x: &[u8; TAPS]) -> [i8; 16] {
-    let mut v = [0i8; 16];
-    for (d, &s) in v.iter_mut().zip(x) {
-        *d = s as i8;
-    }
-    v
-}
-
 /// `acc += w(q) . x[q]` for quad `q` of `x`.
 #[inline(always)]
 fn dot<const Q: i32>(acc: &mut Acc, w: &[[i8; 16]; 2], x: [i8; 16]) {
@@ -105,14 +94,15 @@ fn rest_weights(w: &[i8]) -> ([[[i8; 16]; 2]; GROUP], usize) {
     (ws, n)
 }
 
-/// Up to [`TAPS`] taps of a pixel, zero-padded to one vector.
+/// Up to [`TAPS`] taps of a pixel as signed bytes (the strip holds them with `flip = 0`),
+/// zero-padded to one vector; a whole step's taps fill its low half.
 #[inline(always)]
-fn rest_input(x: &[u8]) -> [i8; 16] {
-    let mut xv = [0i8; 16];
-    for (d, &s) in xv.iter_mut().zip(x) {
+fn taps(x: &[u8]) -> [i8; 16] {
+    let mut v = [0i8; 16];
+    for (d, &s) in v.iter_mut().zip(x) {
         *d = s as i8;
     }
-    xv
+    v
 }
 
 /// The `sdot` tile: signed input bytes times the weights.
@@ -141,7 +131,7 @@ impl DotTile for Sdot {
                     quad_weights_full(w1.try_into().ok()?),
                 ];
                 for (acc, xv) in acc.iter_mut().zip([a, b, cc, d]) {
-                    let xv = input(xv.try_into().ok()?);
+                    let xv = taps(<&[u8; TAPS]>::try_from(xv).ok()?);
                     dot::<0>(acc, &wq[0], xv);
                     dot::<1>(acc, &wq[1], xv);
                 }
@@ -152,7 +142,7 @@ impl DotTile for Sdot {
                 let from = (w.len() - wr.len()) / NR;
                 let (ws, n) = rest_weights(wr);
                 for (acc, xq) in acc.iter_mut().zip(x) {
-                    dots(acc, ws.get(..n)?, rest_input(xq.get(from..)?));
+                    dots(acc, ws.get(..n)?, taps(xq.get(from..)?));
                 }
             }
         }
@@ -167,7 +157,7 @@ impl DotTile for Sdot {
             let (w, x) = (t.weights(panel, ky)?, t.taps(buf, p, ky)?);
             for (wv, xv) in w.chunks(GROUP * QUAD_W).zip(x.chunks(TAPS)) {
                 let (ws, n) = rest_weights(wv);
-                dots(&mut acc, ws.get(..n)?, rest_input(xv));
+                dots(&mut acc, ws.get(..n)?, taps(xv));
             }
         }
         Some(acc)

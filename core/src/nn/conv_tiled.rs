@@ -28,12 +28,12 @@
 //! instruction's latency is covered; with `cfg(target_feature = "avx2")` (e.g. `-C
 //! target-cpu=x86-64-v3`) the tile is
 //! `Wide256`, `wide::i16x16::dot` = one `vpmaddwd` ymm for all 8 channels of a tap pair;
-//! on AArch64 with `cfg(target_feature = "dotprod")` `Sdot`: [`crate::nn::conv_sdot`]
-//! (`sdot` by element, four taps a lane) for every layer it takes, `Wide` for the rest;
+//! on AArch64 with `cfg(target_feature = "dotprod")` [`crate::nn::conv_sdot`] (`sdot` by
+//! element, four taps a lane) for every layer it takes, `Wide` for the rest;
 //! otherwise on x86-64 and AArch64 `Wide`, two `wide::i16x8::dot` (`pmaddwd` in the SSE2
 //! baseline, `smull` + `addp` on NEON); on RISC-V 64 with the vector extension
-//! (`cfg(regolith_rvv)`, set by `build.rs` for `+v`) `Rvv`: [`crate::nn::conv_rvv`], RVV
-//! assembly vectorised over output pixels; on other RISC-V vector builds `Lanes`, plain
+//! (`cfg(regolith_rvv)`, set by `build.rs` for `+v`) [`crate::nn::conv_rvv`], RVV
+//! assembly vectorised over output pixels, for every layer; on other RISC-V vector builds `Lanes`, plain
 //! `i32` code in one pass of 8 channels that LLVM auto-vectorises ([`conv2d_packed_lanes`]
 //! on any target); elsewhere (PowerPC, RISC-V without vectors, Cortex-M;
 //! [`conv2d_packed_portable`] on any target) `Scalar`, plain `i32` code in passes of 2
@@ -118,18 +118,20 @@ pub fn conv2d_packed(
     input: TensorRef<'_>,
     output: TensorMut<'_>,
 ) -> Result<(), Error> {
-    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
-    return run::<Wide256>(conv, input, output);
+    #[cfg(regolith_vnni)]
+    return run::<Wide256>(conv, input, output, Some(crate::nn::conv_vnni::tiled));
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2", not(regolith_vnni)))]
+    return run::<Wide256>(conv, input, output, None);
     #[cfg(all(target_arch = "aarch64", target_feature = "dotprod"))]
-    return run::<Sdot>(conv, input, output);
+    return run::<Wide>(conv, input, output, Some(crate::nn::conv_sdot::tiled));
     #[cfg(all(
         any(target_arch = "x86_64", target_arch = "aarch64"),
         not(all(target_arch = "x86_64", target_feature = "avx2")),
         not(all(target_arch = "aarch64", target_feature = "dotprod"))
     ))]
-    return run::<Wide>(conv, input, output);
+    return run::<Wide>(conv, input, output, None);
     #[cfg(all(regolith_rvv, target_arch = "riscv64"))]
-    return run::<Rvv>(conv, input, output);
+    return run::<Lanes>(conv, input, output, Some(crate::nn::conv_rvv::layer));
     #[cfg(all(
         not(any(
             target_arch = "x86_64",
@@ -138,10 +140,16 @@ pub fn conv2d_packed(
         )),
         regolith_rvv
     ))]
-    return run::<Lanes>(conv, input, output);
+    return run::<Lanes>(conv, input, output, None);
     #[cfg(not(any(target_arch = "x86_64", target_arch = "aarch64", regolith_rvv)))]
-    return run::<Scalar>(conv, input, output);
+    return run::<Scalar>(conv, input, output, None);
 }
+
+/// A whole-layer kernel tried before the strip tiles ([`run`]): `None` if it does not
+/// take the layer, else its result (`Some(None)` for a slice that does not match, which
+/// the caller's checks exclude). The VNNI, AArch64 dot-product and RISC-V 64 vector builds
+/// have one.
+type LayerKernel = fn(&Ctx<'_>, &mut [i8], Layout, i32) -> Option<Option<()>>;
 
 /// [`conv2d_packed`] with the portable integer tile on every target (what targets without
 /// a vector unit run): the same bits, for tests across paths.
@@ -150,7 +158,7 @@ pub fn conv2d_packed_portable(
     input: TensorRef<'_>,
     output: TensorMut<'_>,
 ) -> Result<(), Error> {
-    run::<Scalar>(conv, input, output)
+    run::<Scalar>(conv, input, output, None)
 }
 
 /// [`conv2d_packed`] with the integer tile written for auto-vectorisers (what RISC-V with
@@ -160,13 +168,14 @@ pub fn conv2d_packed_lanes(
     input: TensorRef<'_>,
     output: TensorMut<'_>,
 ) -> Result<(), Error> {
-    run::<Lanes>(conv, input, output)
+    run::<Lanes>(conv, input, output, None)
 }
 
 fn run<M: PairMac>(
     conv: &PackedConv2d<'_>,
     input: TensorRef<'_>,
     output: TensorMut<'_>,
+    layer: Option<LayerKernel>,
 ) -> Result<(), Error> {
     let k = conv.kernel_size;
     if k == 0 || k % 2 == 0 || k > MAX_KERNEL_SIZE {
@@ -201,14 +210,7 @@ fn run<M: PairMac>(
     };
     let miss = || Error::from(ConfigError::TensorShape);
     let (ol, zp_out) = (output.layout, output.zero_point);
-    // Only the VNNI, AArch64 dot-product and RISC-V 64 vector builds have a whole-layer
-    // kernel.
-    #[cfg(any(
-        regolith_vnni,
-        all(regolith_rvv, target_arch = "riscv64"),
-        all(target_arch = "aarch64", target_feature = "dotprod")
-    ))]
-    if let Some(done) = M::layer(&c, output.data, ol, zp_out) {
+    if let Some(done) = layer.and_then(|l| l(&c, &mut *output.data, ol, zp_out)) {
         return done.ok_or_else(miss);
     }
     // Buffer columns per kernel row: a strip of `s` pixels needs `s + k - 1`.
@@ -347,12 +349,8 @@ impl StripTiles<'_> {
 }
 
 /// Widens the `k` input rows of output row `oy`, columns `sx - pad ..`, into `buf`
-/// (`rp` pairs per row): `x - zp`, 0 outside the image and in the padding channel.
-///
-/// Per kernel row: the columns outside the image are zeroed, the inside ones widened by
-/// [`widen`] over contiguous runs: the whole run of pixels at once when the input is dense
-/// with an even channel count (then buffer and input have the same layout), else pixel by
-/// pixel (`C_in` values, then the zero padding channel).
+/// (`rp` pairs per row): `x - zp` ([`widen`]), 0 outside the image and in the padding
+/// channel ([`fill_rows`]).
 pub(super) fn fill(
     c: &Ctx<'_>,
     oy: usize,
@@ -361,27 +359,51 @@ pub(super) fn fill(
     rp: usize,
     buf: &mut [[i16; 2]; ROW_PAIRS],
 ) -> Option<()> {
+    let flat: &mut [i16] = bytemuck::cast_slice_mut(&mut buf[..]);
+    fill_rows(c, oy, sx, cols, rp * KR, flat, 0, |x, d| widen(x, c.zp, d))
+}
+
+/// The strip fill of every tile ([`fill`]; [`crate::nn::strip_bytes`]'s in bytes): the
+/// `k` input rows of output row `oy`, columns `sx - pad ..`, into `buf` (`row` elements
+/// per kernel row, `cols` pixels of padded `C_in`), each inside value by `copy` (a run of
+/// input bytes into as many elements), `pad` outside the image and in the padding channel.
+///
+/// Per kernel row: the columns outside the image are `pad`, the inside ones copied over
+/// contiguous runs: the whole run of pixels at once when the input is dense with an even
+/// channel count (then buffer and input have the same layout), else pixel by pixel (`C_in`
+/// values, then the padding channel).
+#[allow(clippy::too_many_arguments)] // the strip's geometry and its element conversion
+#[inline(always)]
+pub(super) fn fill_rows<T: Copy>(
+    c: &Ctx<'_>,
+    oy: usize,
+    sx: usize,
+    cols: usize,
+    row: usize,
+    buf: &mut [T],
+    pad: T,
+    copy: impl Fn(&[i8], &mut [T]),
+) -> Option<()> {
     let cp = c.cp2 * KR;
     // Buffer columns `lo..hi` are inside the image: `0 <= sx + col - pad < wd`.
     let lo = c.pad.saturating_sub(sx).min(cols);
     let hi = (c.wd + c.pad).saturating_sub(sx).min(cols).max(lo);
     let dense = c.il.stride == c.cin && c.cin == cp;
-    let flat: &mut [i16] = bytemuck::cast_slice_mut(&mut buf[..]);
     for ky in 0..c.k {
-        let row = flat.get_mut(ky * rp * KR..(ky + 1) * rp * KR)?;
+        let r = buf.get_mut(ky * row..(ky + 1) * row)?;
         let iy = match (oy + ky).checked_sub(c.pad) {
             Some(iy) if iy < c.h => iy,
             _ => {
-                row.fill(0);
+                r.fill(pad);
                 continue;
             }
         };
         // Only where there is a border (each call is a `memset`).
         if lo > 0 {
-            row.get_mut(..lo * cp)?.fill(0);
+            r.get_mut(..lo * cp)?.fill(pad);
         }
         if hi < cols {
-            row.get_mut(hi * cp..)?.fill(0);
+            r.get_mut(hi * cp..)?.fill(pad);
         }
         if hi == lo {
             continue;
@@ -390,18 +412,14 @@ pub(super) fn fill(
         let at = (iy * c.wd + sx + lo - c.pad) * c.il.stride + c.il.offset;
         if dense {
             let n = (hi - lo) * cp;
-            widen(
-                c.x.get(at..at + n)?,
-                c.zp,
-                row.get_mut(lo * cp..lo * cp + n)?,
-            );
+            copy(c.x.get(at..at + n)?, r.get_mut(lo * cp..lo * cp + n)?);
         } else {
-            let px = row.get_mut(lo * cp..hi * cp)?.chunks_exact_mut(cp.max(1));
+            let px = r.get_mut(lo * cp..hi * cp)?.chunks_exact_mut(cp.max(1));
             for (i, d) in px.enumerate() {
                 let a = at + i * c.il.stride;
-                let (v, pad) = d.split_at_mut(c.cin.min(cp));
-                widen(c.x.get(a..a + v.len())?, c.zp, v);
-                pad.fill(0);
+                let (v, p) = d.split_at_mut(c.cin.min(cp));
+                copy(c.x.get(a..a + v.len())?, v);
+                p.fill(pad);
             }
         }
     }
@@ -420,18 +438,6 @@ pub(super) trait PairMac {
     /// `a[n] += x[0] * w[n][0] + x[1] * w[n][1]`, exact.
     fn mac(a: &mut Self::A, x: [i16; 2], w: &Self::W);
     fn finish(a: Self::A) -> [i32; NR];
-    /// A whole-layer kernel tried before the strip tiles: `None` if it does not take the
-    /// layer, else its result (only the VNNI, AArch64 dot-product and RISC-V 64 vector
-    /// builds have one).
-    #[cfg(any(
-        regolith_vnni,
-        all(regolith_rvv, target_arch = "riscv64"),
-        all(target_arch = "aarch64", target_feature = "dotprod")
-    ))]
-    #[inline(always)]
-    fn layer(_c: &Ctx<'_>, _out: &mut [i8], _ol: Layout, _zp_out: i32) -> Option<Option<()>> {
-        None
-    }
     /// The sums of one [`MR`] x [`NR`] tile ([`tile4`] unless a path has its own).
     #[inline(always)]
     fn tile(
@@ -471,66 +477,6 @@ impl PairMac for Lanes {
     #[inline(always)]
     fn finish(a: Self::A) -> [i32; NR] {
         a
-    }
-}
-
-/// AArch64 with the dot-product extension: [`crate::nn::conv_sdot`] for every layer it
-/// takes, the NEON tile ([`Wide`]) for the rest.
-#[cfg(all(target_arch = "aarch64", target_feature = "dotprod"))]
-struct Sdot;
-
-#[cfg(all(target_arch = "aarch64", target_feature = "dotprod"))]
-impl PairMac for Sdot {
-    type W = <Wide as PairMac>::W;
-    type A = <Wide as PairMac>::A;
-    #[inline(always)]
-    fn weights(w: &[i8]) -> Self::W {
-        Wide::weights(w)
-    }
-    #[inline(always)]
-    fn zero() -> Self::A {
-        Wide::zero()
-    }
-    #[inline(always)]
-    fn mac(a: &mut Self::A, x: [i16; 2], w: &Self::W) {
-        Wide::mac(a, x, w)
-    }
-    #[inline(always)]
-    fn finish(a: Self::A) -> [i32; NR] {
-        Wide::finish(a)
-    }
-    fn layer(c: &Ctx<'_>, out: &mut [i8], ol: Layout, zp_out: i32) -> Option<Option<()>> {
-        crate::nn::conv_sdot::tiled(c, out, ol, zp_out)
-    }
-}
-
-/// RISC-V 64 with the vector extension: every layer through [`crate::nn::conv_rvv`]
-/// (assembly vectorised over pixels); [`Lanes`] for whatever it does not take.
-#[cfg(all(regolith_rvv, target_arch = "riscv64"))]
-struct Rvv;
-
-#[cfg(all(regolith_rvv, target_arch = "riscv64"))]
-impl PairMac for Rvv {
-    type W = <Lanes as PairMac>::W;
-    type A = <Lanes as PairMac>::A;
-    #[inline(always)]
-    fn weights(w: &[i8]) -> Self::W {
-        Lanes::weights(w)
-    }
-    #[inline(always)]
-    fn zero() -> Self::A {
-        Lanes::zero()
-    }
-    #[inline(always)]
-    fn mac(a: &mut Self::A, x: [i16; 2], w: &Self::W) {
-        Lanes::mac(a, x, w)
-    }
-    #[inline(always)]
-    fn finish(a: Self::A) -> [i32; NR] {
-        a
-    }
-    fn layer(c: &Ctx<'_>, out: &mut [i8], ol: Layout, zp_out: i32) -> Option<Option<()>> {
-        crate::nn::conv_rvv::layer(c, out, ol, zp_out)
     }
 }
 
@@ -646,12 +592,6 @@ impl PairMac for Wide256 {
     #[inline(always)]
     fn finish(a: Self::A) -> [i32; NR] {
         a.to_array()
-    }
-    /// AVX-512 VNNI builds: [`crate::nn::conv_vnni`] for the layers it takes.
-    #[cfg(regolith_vnni)]
-    #[inline(always)]
-    fn layer(c: &Ctx<'_>, out: &mut [i8], ol: Layout, zp_out: i32) -> Option<Option<()>> {
-        crate::nn::conv_vnni::tiled(c, out, ol, zp_out)
     }
     /// AVX-512 VNNI builds: [`tile4_chains`], where LLVM fuses the tile's `vpmaddwd` +
     /// `vpaddd` into `vpdpwssd`.

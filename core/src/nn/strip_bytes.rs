@@ -10,7 +10,7 @@
 //! `sum (x ^ flip) w = sum (x - zp) w + z sum w` with `z = zp + 128` or `zp`; the kernels
 //! subtract [`corrections`], `z sum w` per channel, computed once per layer.
 
-use crate::nn::conv_tiled::{Ctx, MR};
+use crate::nn::conv_tiled::{fill_rows, Ctx, MR};
 use crate::nn::panel::{KR, NR};
 use crate::nn::requant_lanes::LaneRequant;
 use crate::nn::tensor::Layout;
@@ -70,7 +70,7 @@ pub(super) fn corrections(
 
 /// Copies (`x ^ flip`) the `k` input rows of output row `oy`, columns `sx - pad ..`, into
 /// `buf` (`rb` bytes per row): `zp ^ flip` outside the image and in the padding channel.
-/// As [`crate::nn::conv_tiled`]'s fill, in bytes.
+/// [`crate::nn::conv_tiled::fill_rows`] in bytes.
 pub(super) fn fill(
     c: &Ctx<'_>,
     oy: usize,
@@ -80,49 +80,10 @@ pub(super) fn fill(
     buf: &mut [u8; STRIP_BYTES],
     flip: u8,
 ) -> Option<()> {
-    let cp = c.cp2 * KR;
     let zu = (c.zp as u8) ^ flip;
-    let lo = c.pad.saturating_sub(sx).min(cols);
-    let hi = (c.wd + c.pad).saturating_sub(sx).min(cols).max(lo);
-    let dense = c.il.stride == c.cin && c.cin == cp;
-    for ky in 0..c.k {
-        let row = buf.get_mut(ky * rb..(ky + 1) * rb)?;
-        let iy = match (oy + ky).checked_sub(c.pad) {
-            Some(iy) if iy < c.h => iy,
-            _ => {
-                row.fill(zu);
-                continue;
-            }
-        };
-        // Only where there is a border (each call is a `memset`).
-        if lo > 0 {
-            row.get_mut(..lo * cp)?.fill(zu);
-        }
-        if hi < cols {
-            row.get_mut(hi * cp..)?.fill(zu);
-        }
-        if hi == lo {
-            continue;
-        }
-        let at = (iy * c.wd + sx + lo - c.pad) * c.il.stride + c.il.offset;
-        if dense {
-            let n = (hi - lo) * cp;
-            flipped(
-                c.x.get(at..at + n)?,
-                row.get_mut(lo * cp..lo * cp + n)?,
-                flip,
-            );
-        } else {
-            let px = row.get_mut(lo * cp..hi * cp)?.chunks_exact_mut(cp);
-            for (i, d) in px.enumerate() {
-                let a = at + i * c.il.stride;
-                let (v, pad) = d.split_at_mut(c.cin.min(cp));
-                flipped(c.x.get(a..a + v.len())?, v, flip);
-                pad.fill(zu);
-            }
-        }
-    }
-    Some(())
+    fill_rows(c, oy, sx, cols, rb, &mut buf[..], zu, |x, d| {
+        flipped(x, d, flip)
+    })
 }
 
 /// `dst = src ^ flip` as bytes.
@@ -146,22 +107,21 @@ pub(super) struct Strip {
 
 impl Strip {
     /// The layer's strip (buffer columns and output pixels per strip) if these tiles take
-    /// it: at least `min_pixels` output pixels per strip, `C_in <= MAX_IN`, at most
-    /// `MAX_BLOCKS` channel blocks; a strip is a multiple of `min_pixels` unless the row is
-    /// shorter.
-    pub(super) fn plan(c: &Ctx<'_>, min_pixels: usize) -> Option<(Strip, usize, usize)> {
+    /// it: at least [`MR`] output pixels per strip, `C_in <= MAX_IN`, at most `MAX_BLOCKS`
+    /// channel blocks; a strip is a multiple of [`MR`] unless the row is shorter.
+    fn plan(c: &Ctx<'_>) -> Option<(Strip, usize, usize)> {
         let cp = c.cp2 * KR;
         if cp == 0 || c.cin > MAX_IN || c.cout.div_ceil(NR) > MAX_BLOCKS {
             return None;
         }
         // Buffer columns per kernel row: a strip of `s` pixels needs `s + k - 1`.
         let cols = STRIP_BYTES / (c.k * cp);
-        if cols < c.k - 1 + min_pixels {
+        if cols < c.k - 1 + MR {
             return None;
         }
         let strip = (cols - (c.k - 1)).min(c.wd);
-        let strip = if strip >= min_pixels {
-            strip - strip % min_pixels
+        let strip = if strip >= MR {
+            strip - strip % MR
         } else {
             strip
         };
@@ -233,7 +193,7 @@ pub(super) fn layer<T: DotTile>(
     ol: Layout,
     zp_out: i32,
 ) -> Option<Option<()>> {
-    let (t, cols, strip) = Strip::plan(c, MR)?;
+    let (t, cols, strip) = Strip::plan(c)?;
     Some(run::<T>(c, &t, cols, strip, out, ol, zp_out))
 }
 
