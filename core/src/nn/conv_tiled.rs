@@ -27,7 +27,8 @@
 //! embedded broadcast, over two accumulators per pixel ([`tile4_chains`]) so that the fused
 //! instruction's latency is covered; with `cfg(target_feature = "avx2")` (e.g. `-C
 //! target-cpu=x86-64-v3`) the tile is
-//! `Wide256`, `wide::i16x16::dot` = one `vpmaddwd` ymm for all 8 channels of a tap pair;
+//! `Wide256`, `wide::i16x16::dot` = one `vpmaddwd` ymm for all 8 channels of a tap pair,
+//! in tiles of two channel blocks ([`tile4_pair`]: each input broadcast serves 16 channels);
 //! on AArch64 with `cfg(target_feature = "dotprod")` [`crate::nn::conv_sdot`] (`sdot` by
 //! element, four taps a lane) for every layer it takes, `Wide` for the rest;
 //! otherwise on x86-64 and AArch64 `Wide`, two `wide::i16x8::dot` (`pmaddwd` in the SSE2
@@ -286,20 +287,30 @@ fn tiled<M: PairMac>(
         while sx < c.wd {
             let s = strip.min(c.wd - sx);
             fill(c, oy, sx, cols, rp, &mut buf)?;
-            for b in 0..blocks {
+            // Blocks one at a time, or two at a time where the tile takes pairs.
+            let step = if M::PAIRS { 2 } else { 1 };
+            let mut b = 0;
+            while b < blocks {
                 let oc0 = b * NR;
-                let nq = NR.min(c.cout - oc0);
-                let params = LaneRequant::<NR>::from_channels(c.rq, oc0, zp_out);
-                let panel = c.w.get(b * bb..(b + 1) * bb)?;
                 let at = |p: usize| (oy * c.wd + sx + p) * ol.stride + ol.offset + oc0;
+                let params = LaneRequant::<NR>::from_channels(c.rq, oc0, zp_out);
                 let t = StripTiles {
                     buf: &buf,
                     rp,
                     c,
                     s,
-                    panel,
+                    panel: c.w.get(b * bb..(b + 1) * bb)?,
                 };
-                t.run::<M>(&params, nq, out, at)?;
+                if step == 2 && b + 2 <= blocks {
+                    let p1 = LaneRequant::<NR>::from_channels(c.rq, oc0 + NR, zp_out);
+                    let nq = [NR, NR.min(c.cout - oc0 - NR)];
+                    let panel1 = c.w.get((b + 1) * bb..(b + 2) * bb)?;
+                    t.run_pair::<M>(panel1, [&params, &p1], nq, out, at, |p| at(p) + NR)?;
+                    b += 2;
+                } else {
+                    t.run::<M>(&params, NR.min(c.cout - oc0), out, at)?;
+                    b += 1;
+                }
             }
             sx += s;
         }
@@ -342,6 +353,41 @@ impl StripTiles<'_> {
             let acc = tile1::<M>(buf, rp, c, p, panel)?;
             let ob = at(p);
             params.store(&acc, out.get_mut(ob..ob + nq)?);
+            p += 1;
+        }
+        Some(())
+    }
+
+    /// [`Self::run`] for two weight panels at once ([`tile4_pair`]; `self.panel` is the
+    /// first): panel `i`'s `nq[i]` channels of pixel `p` by `params[i]` at `at_i(p)`.
+    #[inline(always)]
+    pub(super) fn run_pair<M: PairMac>(
+        &self,
+        panel1: &[i8],
+        params: [&LaneRequant<NR>; 2],
+        nq: [usize; 2],
+        out: &mut [i8],
+        at0: impl Fn(usize) -> usize,
+        at1: impl Fn(usize) -> usize,
+    ) -> Option<()> {
+        let (buf, rp, c) = (self.buf, self.rp, self.c);
+        let panels = [self.panel, panel1];
+        let mut p = 0;
+        while p + MR <= self.s {
+            let [a0, a1] = tile4_pair::<M>(buf, rp, c, p, panels)?;
+            for (q, (x, y)) in a0.iter().zip(&a1).enumerate() {
+                let (o0, o1) = (at0(p + q), at1(p + q));
+                params[0].store(x, out.get_mut(o0..o0 + nq[0])?);
+                params[1].store(y, out.get_mut(o1..o1 + nq[1])?);
+            }
+            p += MR;
+        }
+        while p < self.s {
+            let (o0, o1) = (at0(p), at1(p));
+            let x = tile1::<M>(buf, rp, c, p, panels[0])?;
+            params[0].store(&x, out.get_mut(o0..o0 + nq[0])?);
+            let y = tile1::<M>(buf, rp, c, p, panels[1])?;
+            params[1].store(&y, out.get_mut(o1..o1 + nq[1])?);
             p += 1;
         }
         Some(())
@@ -438,6 +484,9 @@ pub(super) trait PairMac {
     /// `a[n] += x[0] * w[n][0] + x[1] * w[n][1]`, exact.
     fn mac(a: &mut Self::A, x: [i16; 2], w: &Self::W);
     fn finish(a: Self::A) -> [i32; NR];
+    /// Whether tiles take two channel blocks at once ([`tile4_pair`]): where the
+    /// registers hold both blocks' sums, each input broadcast then serves twice the MACs.
+    const PAIRS: bool = false;
     /// The sums of one [`MR`] x [`NR`] tile ([`tile4`] unless a path has its own).
     #[inline(always)]
     fn tile(
@@ -593,6 +642,11 @@ impl PairMac for Wide256 {
     fn finish(a: Self::A) -> [i32; NR] {
         a.to_array()
     }
+    /// In the AVX2 build its 16 registers hold both blocks' 8 sums, 2 weight vectors and
+    /// a broadcast: UNet-8 (QEMU plugin, `bench/flight_cpu.sh`) 334.8 M -> 305.0 M
+    /// instructions. Not for `Wide` (SSE2 689.8 -> 787.0 M, NEON 922.0 -> 1,024.6 M:
+    /// the 16 sums spill there) nor for VNNI builds ([`tile4_chains`]).
+    const PAIRS: bool = cfg!(not(regolith_vnni));
     /// AVX-512 VNNI builds: [`tile4_chains`], where LLVM fuses the tile's `vpmaddwd` +
     /// `vpaddd` into `vpdpwssd`.
     #[cfg(regolith_vnni)]
@@ -707,6 +761,37 @@ fn tile4<M: PairMac>(
         }
     }
     Some(acc.map(M::finish))
+}
+
+/// [`tile4`] for two channel blocks (`panels`) at once: each pixel's tap pair is
+/// broadcast once for both blocks' weights, `2 x MR` sums in registers.
+#[inline(always)]
+fn tile4_pair<M: PairMac>(
+    buf: &[[i16; 2]; ROW_PAIRS],
+    rp: usize,
+    c: &Ctx<'_>,
+    p0: usize,
+    panels: [&[i8]; 2],
+) -> Option<[[[i32; NR]; MR]; 2]> {
+    let mut a0 = [M::zero(); MR];
+    let mut a1 = [M::zero(); MR];
+    let row_bytes = c.half * NR * KR;
+    for ky in 0..c.k {
+        let (w0, [x0, x1, x2, x3]) = kernel_row(buf, rp, c, p0, panels[0], ky)?;
+        let w1 = panels[1].get(ky * row_bytes..(ky + 1) * row_bytes)?;
+        let pixels = x0.iter().zip(x1).zip(x2).zip(x3);
+        let ws = w0.chunks_exact(NR * KR).zip(w1.chunks_exact(NR * KR));
+        for ((wa, wb), (((a, b), cc), d)) in ws.zip(pixels) {
+            let (wa, wb) = (M::weights(wa), M::weights(wb));
+            for (q, x) in [a, b, cc, d].into_iter().enumerate() {
+                if let (Some(s0), Some(s1)) = (a0.get_mut(q), a1.get_mut(q)) {
+                    M::mac(s0, *x, &wa);
+                    M::mac(s1, *x, &wb);
+                }
+            }
+        }
+    }
+    Some([a0.map(M::finish), a1.map(M::finish)])
 }
 
 /// Channels of one pass of [`tile4_passes`].

@@ -47,7 +47,7 @@ pub fn transpose_conv_2x2_macs(input: Shape, out_channels: usize) -> u64 {
 /// Paths, chosen at compile time: on x86-64 and AArch64 the register-blocked tile of
 /// [`crate::nn::conv_tiled`], each tap a 1x1 convolution ([`crate::nn::upconv_tiled`];
 /// `pmaddwd`, or `vpmaddwd` ymm with AVX2, `vpdpwssd` with AVX-512 VNNI, and NEON), falling back to the gather of dot
-/// products over contiguous input channels for more than 512 input channels; on RISC-V 64
+/// products over contiguous input channels for more than 256 input channels; on RISC-V 64
 /// with the vector extension each tap and input row through the RVV assembly of
 /// [`crate::nn::conv_rvv`] (`upconv_tiled::run_rvv`: UNet-8's network 560.3 M -> 88.6 M
 /// instructions together with the convolutions); elsewhere (PowerPC, RISC-V without
