@@ -34,7 +34,9 @@ pub struct LaneRequant<const Q: usize> {
     bias: [i32; Q],
     /// `2^max(shift, 0)` as a wrapping `i32` factor (the left shift).
     pow: [i32; Q],
-    multiplier: [i64; Q],
+    /// `i32`, so that the product is visibly one of sign-extended 32-bit values (`vpmuldq`
+    /// on AVX2, not an emulated 64-bit multiply).
+    multiplier: [i32; Q],
     /// `2^(r - 1) 2^31` for `r = max(-shift, 0) >= 1`, else 0.
     half: [i64; Q],
     /// `-2^31` where `r >= 1` (the `[T < 0]` correction), else 0.
@@ -101,7 +103,7 @@ impl<const Q: usize> LaneRequant<Q> {
         LaneRequant {
             bias,
             pow: core::array::from_fn(|q| 1i32 << left(q)),
-            multiplier: core::array::from_fn(|q| multipliers[q] as i64),
+            multiplier: multipliers,
             half: core::array::from_fn(|q| match right(q) {
                 0 => 0,
                 r => 1i64 << (r + 30),
@@ -122,7 +124,7 @@ impl<const Q: usize> LaneRequant<Q> {
         for q in 0..Q {
             let x = acc[q].wrapping_add(self.bias[q]).wrapping_mul(self.pow[q]);
             let t = (x as i64)
-                .wrapping_mul(self.multiplier[q])
+                .wrapping_mul(self.multiplier[q] as i64)
                 .wrapping_add(1 << 30);
             // `t >> 63` is all ones exactly when T < 0.
             let u = t
@@ -165,8 +167,7 @@ impl LaneRequant<{ regolith_arch::rvv::CHANNELS }> {
         regolith_arch::rvv::Requant {
             bias: self.bias,
             pow: self.pow,
-            // Folded from `i32` multipliers.
-            multiplier: self.multiplier.map(|m| m as i32),
+            multiplier: self.multiplier,
             half: self.half,
             neg: self.neg,
             shift: self.shift,
