@@ -345,14 +345,14 @@ impl StripTiles<'_> {
             let acc = M::tile(buf, rp, c, p, panel)?;
             for (q, a) in acc.iter().enumerate() {
                 let ob = at(p + q);
-                params.store(a, out.get_mut(ob..ob + nq)?);
+                put(params, a, out, ob, nq)?;
             }
             p += MR;
         }
         while p < self.s {
             let acc = tile1::<M>(buf, rp, c, p, panel)?;
             let ob = at(p);
-            params.store(&acc, out.get_mut(ob..ob + nq)?);
+            put(params, &acc, out, ob, nq)?;
             p += 1;
         }
         Some(())
@@ -377,21 +377,42 @@ impl StripTiles<'_> {
             let [a0, a1] = tile4_pair::<M>(buf, rp, c, p, panels)?;
             for (q, (x, y)) in a0.iter().zip(&a1).enumerate() {
                 let (o0, o1) = (at0(p + q), at1(p + q));
-                params[0].store(x, out.get_mut(o0..o0 + nq[0])?);
-                params[1].store(y, out.get_mut(o1..o1 + nq[1])?);
+                put(params[0], x, out, o0, nq[0])?;
+                put(params[1], y, out, o1, nq[1])?;
             }
             p += MR;
         }
         while p < self.s {
             let (o0, o1) = (at0(p), at1(p));
             let x = tile1::<M>(buf, rp, c, p, panels[0])?;
-            params[0].store(&x, out.get_mut(o0..o0 + nq[0])?);
+            put(params[0], &x, out, o0, nq[0])?;
             let y = tile1::<M>(buf, rp, c, p, panels[1])?;
-            params[1].store(&y, out.get_mut(o1..o1 + nq[1])?);
+            put(params[1], &y, out, o1, nq[1])?;
             p += 1;
         }
         Some(())
     }
+}
+
+/// One pixel's `nq` requantized channels at `out[o..]`: a whole block as one fixed-size
+/// store, a partial one by [`LaneRequant::store`] (whose variable length is a `memcpy`
+/// call on x86-64). UNet-8 (QEMU plugin, with set-up): x86-64-v3 290.7 M -> 276.7 M
+/// instructions, SSE2 688.4 M -> 677.1 M; the VNNI build's wall clock unchanged.
+#[inline(always)]
+fn put(
+    params: &LaneRequant<NR>,
+    acc: &[i32; NR],
+    out: &mut [i8],
+    o: usize,
+    nq: usize,
+) -> Option<()> {
+    if nq == NR {
+        let d: &mut [i8; NR] = out.get_mut(o..o + NR)?.try_into().ok()?;
+        *d = params.apply(acc);
+    } else {
+        params.store(acc, out.get_mut(o..o + nq)?);
+    }
+    Some(())
 }
 
 /// Widens the `k` input rows of output row `oy`, columns `sx - pad ..`, into `buf`
