@@ -44,9 +44,11 @@
 //! one `i64` multiply, add and shift per value), the same values as the scalar
 //! [`crate::quant::requantize`].
 //!
-//! Strip fill: per kernel row, columns outside the image zeroed, the inside ones widened
-//! (`x - zp`) over contiguous runs, the whole run at once for a dense input with an even
-//! channel count (then the buffer has the input's layout), else `C_in` values per pixel.
+//! Strip fill: the buffer's `k` rows are a ring ([`Rows`]), so each output row widens one
+//! new input row (all `k` at a strip's top); per row, columns outside the image zeroed,
+//! the inside ones widened (`x - zp`) over contiguous runs, the whole run at once for a
+//! dense input with an even channel count (then the buffer has the input's layout), else
+//! `C_in` values per pixel.
 //!
 //! Memory: the strip buffer, [`ROW_PAIRS`] `[i16; 2]` = 6 KiB of stack, replaces the oracle's
 //! 1 KiB im2col buffer; weights are read in place (no caller scratch, no staging copy).
@@ -282,13 +284,27 @@ fn tiled<M: PairMac>(
     let rp = cols * c.cp2;
     let blocks = c.cout.div_ceil(NR);
     let bb = c.block_bytes();
-    for oy in 0..c.h {
-        let mut sx = 0;
-        while sx < c.wd {
-            let s = strip.min(c.wd - sx);
-            fill(c, oy, sx, cols, rp, &mut buf)?;
-            // Blocks one at a time, or two at a time where the tile takes pairs.
-            let step = if M::PAIRS { 2 } else { 1 };
+    // Blocks one at a time, or two at a time where the tile takes pairs.
+    let step = if M::PAIRS { 2 } else { 1 };
+    let mut sx = 0;
+    while sx < c.wd {
+        let s = strip.min(c.wd - sx);
+        let mut rows = Rows {
+            pairs: rp,
+            first: 0,
+            k: c.k,
+        };
+        for oy in 0..c.h {
+            if oy == 0 {
+                fill(c, 0, sx, cols, rp, &mut buf)?;
+            } else {
+                // Down one row: the new last kernel row takes the slot of the old first.
+                let slot = rows.first;
+                rows.first = if slot + 1 == c.k { 0 } else { slot + 1 };
+                let flat: &mut [i16] = bytemuck::cast_slice_mut(&mut buf[..]);
+                let r = flat.get_mut(slot * rp * KR..(slot + 1) * rp * KR)?;
+                fill_row(c, oy + c.k - 1, sx, cols, r, 0, &|x, d| widen(x, c.zp, d))?;
+            }
             let mut b = 0;
             while b < blocks {
                 let oc0 = b * NR;
@@ -296,7 +312,7 @@ fn tiled<M: PairMac>(
                 let params = LaneRequant::<NR>::from_channels(c.rq, oc0, zp_out);
                 let t = StripTiles {
                     buf: &buf,
-                    rp,
+                    rows,
                     c,
                     s,
                     panel: c.w.get(b * bb..(b + 1) * bb)?,
@@ -312,17 +328,38 @@ fn tiled<M: PairMac>(
                     b += 1;
                 }
             }
-            sx += s;
         }
+        sx += s;
     }
     Some(())
+}
+
+/// Where each kernel row starts in the strip buffer: `k` rows of `pairs` pairs used as a
+/// ring, kernel row `ky` in slot `(first + ky) mod k`, so that moving down one output row
+/// widens one new input row instead of `k` ([`tiled`] walks a strip's rows top to bottom).
+/// UNet-8, x86-64-v3 build (QEMU plugin, with set-up): 276.7 M -> 270.1 M instructions.
+#[derive(Clone, Copy)]
+pub(super) struct Rows {
+    pub(super) pairs: usize,
+    /// Slot of kernel row 0, `< k`.
+    pub(super) first: usize,
+    pub(super) k: usize,
+}
+
+impl Rows {
+    /// The first pair of kernel row `ky < k`.
+    #[inline(always)]
+    fn at(self, ky: usize) -> usize {
+        let s = self.first + ky;
+        (if s >= self.k { s - self.k } else { s }) * self.pairs
+    }
 }
 
 /// One strip's tiles for one channel block: its buffer, `s` pixels, the block's panel.
 pub(super) struct StripTiles<'a> {
     pub(super) buf: &'a [[i16; 2]; ROW_PAIRS],
-    /// Pairs per buffered kernel row.
-    pub(super) rp: usize,
+    /// Where the buffer's kernel rows start.
+    pub(super) rows: Rows,
     pub(super) c: &'a Ctx<'a>,
     /// Output pixels of the strip.
     pub(super) s: usize,
@@ -339,10 +376,10 @@ impl StripTiles<'_> {
         out: &mut [i8],
         at: impl Fn(usize) -> usize,
     ) -> Option<()> {
-        let (buf, rp, c, panel) = (self.buf, self.rp, self.c, self.panel);
+        let (buf, rows, c, panel) = (self.buf, self.rows, self.c, self.panel);
         let mut p = 0;
         while p + MR <= self.s {
-            let acc = M::tile(buf, rp, c, p, panel)?;
+            let acc = M::tile(buf, rows, c, p, panel)?;
             for (q, a) in acc.iter().enumerate() {
                 let ob = at(p + q);
                 put(params, a, out, ob, nq)?;
@@ -350,7 +387,7 @@ impl StripTiles<'_> {
             p += MR;
         }
         while p < self.s {
-            let acc = tile1::<M>(buf, rp, c, p, panel)?;
+            let acc = tile1::<M>(buf, rows, c, p, panel)?;
             let ob = at(p);
             put(params, &acc, out, ob, nq)?;
             p += 1;
@@ -370,11 +407,11 @@ impl StripTiles<'_> {
         at0: impl Fn(usize) -> usize,
         at1: impl Fn(usize) -> usize,
     ) -> Option<()> {
-        let (buf, rp, c) = (self.buf, self.rp, self.c);
+        let (buf, rows, c) = (self.buf, self.rows, self.c);
         let panels = [self.panel, panel1];
         let mut p = 0;
         while p + MR <= self.s {
-            let [a0, a1] = tile4_pair::<M>(buf, rp, c, p, panels)?;
+            let [a0, a1] = tile4_pair::<M>(buf, rows, c, p, panels)?;
             for (q, (x, y)) in a0.iter().zip(&a1).enumerate() {
                 let (o0, o1) = (at0(p + q), at1(p + q));
                 put(params[0], x, out, o0, nq[0])?;
@@ -384,9 +421,9 @@ impl StripTiles<'_> {
         }
         while p < self.s {
             let (o0, o1) = (at0(p), at1(p));
-            let x = tile1::<M>(buf, rp, c, p, panels[0])?;
+            let x = tile1::<M>(buf, rows, c, p, panels[0])?;
             put(params[0], &x, out, o0, nq[0])?;
-            let y = tile1::<M>(buf, rp, c, p, panels[1])?;
+            let y = tile1::<M>(buf, rows, c, p, panels[1])?;
             put(params[1], &y, out, o1, nq[1])?;
             p += 1;
         }
@@ -451,43 +488,60 @@ pub(super) fn fill_rows<T: Copy>(
     pad: T,
     copy: impl Fn(&[i8], &mut [T]),
 ) -> Option<()> {
+    for ky in 0..c.k {
+        let r = buf.get_mut(ky * row..(ky + 1) * row)?;
+        fill_row(c, oy + ky, sx, cols, r, pad, &copy)?;
+    }
+    Some(())
+}
+
+/// One row of [`fill_rows`]: padded input row `py` (input row `py - pad`; padding above
+/// and below the image), columns `sx - pad ..`, into `r`.
+#[allow(clippy::too_many_arguments)] // as fill_rows
+#[inline(always)]
+pub(super) fn fill_row<T: Copy>(
+    c: &Ctx<'_>,
+    py: usize,
+    sx: usize,
+    cols: usize,
+    r: &mut [T],
+    pad: T,
+    copy: &impl Fn(&[i8], &mut [T]),
+) -> Option<()> {
     let cp = c.cp2 * KR;
     // Buffer columns `lo..hi` are inside the image: `0 <= sx + col - pad < wd`.
     let lo = c.pad.saturating_sub(sx).min(cols);
     let hi = (c.wd + c.pad).saturating_sub(sx).min(cols).max(lo);
     let dense = c.il.stride == c.cin && c.cin == cp;
-    for ky in 0..c.k {
-        let r = buf.get_mut(ky * row..(ky + 1) * row)?;
-        let iy = match (oy + ky).checked_sub(c.pad) {
-            Some(iy) if iy < c.h => iy,
-            _ => {
-                r.fill(pad);
-                continue;
-            }
-        };
-        // Only where there is a border (each call is a `memset`).
-        if lo > 0 {
-            r.get_mut(..lo * cp)?.fill(pad);
+    let iy = match py.checked_sub(c.pad) {
+        Some(iy) if iy < c.h => iy,
+        _ => {
+            r.fill(pad);
+            return Some(());
         }
-        if hi < cols {
-            r.get_mut(hi * cp..)?.fill(pad);
-        }
-        if hi == lo {
-            continue;
-        }
-        // Input pixel of buffer column `lo`.
-        let at = (iy * c.wd + sx + lo - c.pad) * c.il.stride + c.il.offset;
-        if dense {
-            let n = (hi - lo) * cp;
-            copy(c.x.get(at..at + n)?, r.get_mut(lo * cp..lo * cp + n)?);
-        } else {
-            let px = r.get_mut(lo * cp..hi * cp)?.chunks_exact_mut(cp.max(1));
-            for (i, d) in px.enumerate() {
-                let a = at + i * c.il.stride;
-                let (v, p) = d.split_at_mut(c.cin.min(cp));
-                copy(c.x.get(a..a + v.len())?, v);
-                p.fill(pad);
-            }
+    };
+    // Only where there is a border (each call is a `memset`).
+    if lo > 0 {
+        r.get_mut(..lo * cp)?.fill(pad);
+    }
+    if hi < cols {
+        r.get_mut(hi * cp..)?.fill(pad);
+    }
+    if hi == lo {
+        return Some(());
+    }
+    // Input pixel of buffer column `lo`.
+    let at = (iy * c.wd + sx + lo - c.pad) * c.il.stride + c.il.offset;
+    if dense {
+        let n = (hi - lo) * cp;
+        copy(c.x.get(at..at + n)?, r.get_mut(lo * cp..lo * cp + n)?);
+    } else {
+        let px = r.get_mut(lo * cp..hi * cp)?.chunks_exact_mut(cp.max(1));
+        for (i, d) in px.enumerate() {
+            let a = at + i * c.il.stride;
+            let (v, p) = d.split_at_mut(c.cin.min(cp));
+            copy(c.x.get(a..a + v.len())?, v);
+            p.fill(pad);
         }
     }
     Some(())
@@ -512,7 +566,7 @@ pub(super) trait PairMac {
     #[inline(always)]
     fn tile(
         buf: &[[i16; 2]; ROW_PAIRS],
-        rp: usize,
+        rows: Rows,
         c: &Ctx<'_>,
         p0: usize,
         panel: &[i8],
@@ -520,7 +574,7 @@ pub(super) trait PairMac {
     where
         Self: Sized,
     {
-        tile4::<Self>(buf, rp, c, p0, panel)
+        tile4::<Self>(buf, rows, c, p0, panel)
     }
 }
 
@@ -579,12 +633,12 @@ impl PairMac for Scalar {
     #[inline(always)]
     fn tile(
         buf: &[[i16; 2]; ROW_PAIRS],
-        rp: usize,
+        rows: Rows,
         c: &Ctx<'_>,
         p0: usize,
         panel: &[i8],
     ) -> Option<[[i32; NR]; MR]> {
-        tile4_passes(buf, rp, c, p0, panel)
+        tile4_passes(buf, rows, c, p0, panel)
     }
 }
 
@@ -674,12 +728,12 @@ impl PairMac for Wide256 {
     #[inline(always)]
     fn tile(
         buf: &[[i16; 2]; ROW_PAIRS],
-        rp: usize,
+        rows: Rows,
         c: &Ctx<'_>,
         p0: usize,
         panel: &[i8],
     ) -> Option<[[i32; NR]; MR]> {
-        tile4_chains(buf, rp, c, p0, panel)
+        tile4_chains(buf, rows, c, p0, panel)
     }
 }
 
@@ -695,7 +749,7 @@ impl PairMac for Wide256 {
 #[inline(always)]
 fn tile4_chains(
     buf: &[[i16; 2]; ROW_PAIRS],
-    rp: usize,
+    rows: Rows,
     c: &Ctx<'_>,
     p0: usize,
     panel: &[i8],
@@ -704,7 +758,7 @@ fn tile4_chains(
     let (mut even, mut odd) = ([z; MR], [z; MR]);
     const TWO: usize = 2 * NR * KR;
     for ky in 0..c.k {
-        let (wrow, x) = kernel_row(buf, rp, c, p0, panel, ky)?;
+        let (wrow, x) = kernel_row(buf, rows, c, p0, panel, ky)?;
         let ws = wrow.chunks_exact(TWO);
         let wr = ws.remainder();
         let xs = |q: usize| x[q].chunks_exact(2);
@@ -744,7 +798,7 @@ type KernelRow<'b> = (&'b [i8], [&'b [[i16; 2]]; MR]);
 #[inline(always)]
 fn kernel_row<'b>(
     buf: &'b [[i16; 2]; ROW_PAIRS],
-    rp: usize,
+    rows: Rows,
     c: &Ctx<'_>,
     p0: usize,
     panel: &'b [i8],
@@ -753,7 +807,7 @@ fn kernel_row<'b>(
     let (half, st) = (c.half, c.cp2);
     let row_bytes = half * NR * KR;
     let wrow = panel.get(ky * row_bytes..(ky + 1) * row_bytes)?;
-    let o = ky * rp + p0 * st;
+    let o = rows.at(ky) + p0 * st;
     let x = |q: usize| buf.get(o + q * st..o + q * st + half);
     Some((wrow, [x(0)?, x(1)?, x(2)?, x(3)?]))
 }
@@ -764,14 +818,14 @@ fn kernel_row<'b>(
 #[inline(always)]
 fn tile4<M: PairMac>(
     buf: &[[i16; 2]; ROW_PAIRS],
-    rp: usize,
+    rows: Rows,
     c: &Ctx<'_>,
     p0: usize,
     panel: &[i8],
 ) -> Option<[[i32; NR]; MR]> {
     let mut acc = [M::zero(); MR];
     for ky in 0..c.k {
-        let (wrow, [x0, x1, x2, x3]) = kernel_row(buf, rp, c, p0, panel, ky)?;
+        let (wrow, [x0, x1, x2, x3]) = kernel_row(buf, rows, c, p0, panel, ky)?;
         let pixels = x0.iter().zip(x1).zip(x2).zip(x3);
         for (wv, (((a, b), c), d)) in wrow.chunks_exact(NR * KR).zip(pixels) {
             let w = M::weights(wv);
@@ -789,7 +843,7 @@ fn tile4<M: PairMac>(
 #[inline(always)]
 fn tile4_pair<M: PairMac>(
     buf: &[[i16; 2]; ROW_PAIRS],
-    rp: usize,
+    rows: Rows,
     c: &Ctx<'_>,
     p0: usize,
     panels: [&[i8]; 2],
@@ -798,7 +852,7 @@ fn tile4_pair<M: PairMac>(
     let mut a1 = [M::zero(); MR];
     let row_bytes = c.half * NR * KR;
     for ky in 0..c.k {
-        let (w0, [x0, x1, x2, x3]) = kernel_row(buf, rp, c, p0, panels[0], ky)?;
+        let (w0, [x0, x1, x2, x3]) = kernel_row(buf, rows, c, p0, panels[0], ky)?;
         let w1 = panels[1].get(ky * row_bytes..(ky + 1) * row_bytes)?;
         let pixels = x0.iter().zip(x1).zip(x2).zip(x3);
         let ws = w0.chunks_exact(NR * KR).zip(w1.chunks_exact(NR * KR));
@@ -832,7 +886,7 @@ const PASS: usize = 2;
 #[inline(always)]
 fn tile4_passes(
     buf: &[[i16; 2]; ROW_PAIRS],
-    rp: usize,
+    rows: Rows,
     c: &Ctx<'_>,
     p0: usize,
     panel: &[i8],
@@ -841,7 +895,7 @@ fn tile4_passes(
     for h in 0..NR / PASS {
         let mut acc = [[0i32; PASS]; MR];
         for ky in 0..c.k {
-            let (wrow, [x0, x1, x2, x3]) = kernel_row(buf, rp, c, p0, panel, ky)?;
+            let (wrow, [x0, x1, x2, x3]) = kernel_row(buf, rows, c, p0, panel, ky)?;
             for r in 0..KR {
                 let pixels = x0.iter().zip(x1).zip(x2).zip(x3);
                 for (wv, (((a, b), cc), d)) in wrow.chunks_exact(NR * KR).zip(pixels) {
@@ -870,7 +924,7 @@ fn tile4_passes(
 #[inline(always)]
 pub(super) fn tile1<M: PairMac>(
     buf: &[[i16; 2]; ROW_PAIRS],
-    rp: usize,
+    rows: Rows,
     c: &Ctx<'_>,
     p0: usize,
     panel: &[i8],
@@ -880,7 +934,7 @@ pub(super) fn tile1<M: PairMac>(
     let row_bytes = half * NR * KR;
     for ky in 0..c.k {
         let wrow = panel.get(ky * row_bytes..(ky + 1) * row_bytes)?;
-        let o = ky * rp + p0 * c.cp2;
+        let o = rows.at(ky) + p0 * c.cp2;
         let x = buf.get(o..o + half)?;
         for (wv, a) in wrow.chunks_exact(NR * KR).zip(x) {
             M::mac(&mut acc, *a, &M::weights(wv));

@@ -23,7 +23,7 @@
 //! Layers with more than `2 x STAGE_PAIRS` input channels are left to the caller (`None`
 //! from [`fits`]); the engine then runs the gather.
 
-use crate::nn::conv_tiled::{fill, Ctx, PairMac, StripTiles, MR, ROW_PAIRS};
+use crate::nn::conv_tiled::{fill, Ctx, PairMac, Rows, StripTiles, MR, ROW_PAIRS};
 use crate::nn::panel::{padded_channels, KR, NR};
 use crate::nn::requant::ChannelRequant;
 use crate::nn::requant_lanes::LaneRequant;
@@ -122,7 +122,11 @@ pub(super) fn run<M: PairMac>(u: &UpCall<'_>, out: &mut [i8]) -> Option<()> {
                     };
                     let t = |panel| StripTiles {
                         buf: &buf,
-                        rp,
+                        rows: Rows {
+                            pairs: rp,
+                            first: 0,
+                            k: 1,
+                        },
                         c: &c,
                         s,
                         panel,
