@@ -289,22 +289,19 @@ fn tiled<M: PairMac>(
     let mut sx = 0;
     while sx < c.wd {
         let s = strip.min(c.wd - sx);
-        let mut rows = Rows {
-            pairs: rp,
-            first: 0,
-            k: c.k,
-        };
+        let mut first = 0;
         for oy in 0..c.h {
-            if oy == 0 {
-                fill(c, 0, sx, cols, rp, &mut buf)?;
+            if oy == 0 || !M::RING {
+                fill(c, oy, sx, cols, rp, &mut buf)?;
             } else {
                 // Down one row: the new last kernel row takes the slot of the old first.
-                let slot = rows.first;
-                rows.first = if slot + 1 == c.k { 0 } else { slot + 1 };
+                let slot = first;
+                first = if slot + 1 == c.k { 0 } else { slot + 1 };
                 let flat: &mut [i16] = bytemuck::cast_slice_mut(&mut buf[..]);
                 let r = flat.get_mut(slot * rp * KR..(slot + 1) * rp * KR)?;
                 fill_row(c, oy + c.k - 1, sx, cols, r, 0, &|x, d| widen(x, c.zp, d))?;
             }
+            let rows = Rows::new(rp, first, c.k, M::RING);
             let mut b = 0;
             while b < blocks {
                 let oc0 = b * NR;
@@ -336,22 +333,36 @@ fn tiled<M: PairMac>(
 
 /// Where each kernel row starts in the strip buffer: `k` rows of `pairs` pairs used as a
 /// ring, kernel row `ky` in slot `(first + ky) mod k`, so that moving down one output row
-/// widens one new input row instead of `k` ([`tiled`] walks a strip's rows top to bottom).
-/// UNet-8, x86-64-v3 build (QEMU plugin, with set-up): 276.7 M -> 270.1 M instructions.
+/// widens one new input row instead of `k` ([`tiled`] walks a strip's rows top to bottom;
+/// where [`PairMac::RING`]). UNet-8 (QEMU plugin, with set-up): x86-64-v3 276.7 M ->
+/// 263.7 M instructions, SSE2 677.1 M -> 658.1 M, PowerPC 750 3,143.5 M -> 3,061.7 M.
 #[derive(Clone, Copy)]
 pub(super) struct Rows {
-    pub(super) pairs: usize,
-    /// Slot of kernel row 0, `< k`.
-    pub(super) first: usize,
-    pub(super) k: usize,
+    pairs: usize,
+    /// `None`: kernel row `ky` in slot `ky`. Else the first pair of each kernel row,
+    /// computed here, not per tile: an index computed in the tile cost the NEON tile its
+    /// post-incremented pointers (UNet-8 AArch64 +58 M instructions).
+    ring: Option<[usize; MAX_KERNEL_SIZE]>,
 }
 
 impl Rows {
+    /// `k` slots of `pairs` pairs, kernel row `ky` in slot `(first + ky) mod k` where
+    /// `ring`, else in slot `ky`.
+    #[inline(always)]
+    pub(super) fn new(pairs: usize, first: usize, k: usize, ring: bool) -> Self {
+        Rows {
+            pairs,
+            ring: ring.then(|| core::array::from_fn(|ky| ((first + ky) % k.max(1)) * pairs)),
+        }
+    }
+
     /// The first pair of kernel row `ky < k`.
     #[inline(always)]
     fn at(self, ky: usize) -> usize {
-        let s = self.first + ky;
-        (if s >= self.k { s - self.k } else { s }) * self.pairs
+        match self.ring {
+            Some(off) => off.get(ky).copied().unwrap_or(0),
+            None => ky * self.pairs,
+        }
     }
 }
 
@@ -436,7 +447,7 @@ impl StripTiles<'_> {
 /// call on x86-64). UNet-8 (QEMU plugin, with set-up): x86-64-v3 290.7 M -> 276.7 M
 /// instructions, SSE2 688.4 M -> 677.1 M; the VNNI build's wall clock unchanged.
 #[inline(always)]
-fn put(
+pub(super) fn put(
     params: &LaneRequant<NR>,
     acc: &[i32; NR],
     out: &mut [i8],
@@ -562,6 +573,9 @@ pub(super) trait PairMac {
     /// Whether tiles take two channel blocks at once ([`tile4_pair`]): where the
     /// registers hold both blocks' sums, each input broadcast then serves twice the MACs.
     const PAIRS: bool = false;
+    /// Whether the strip buffer's rows are a ring ([`Rows`]; else each output row widens
+    /// its `k` input rows anew).
+    const RING: bool = true;
     /// The sums of one [`MR`] x [`NR`] tile ([`tile4`] unless a path has its own).
     #[inline(always)]
     fn tile(
@@ -684,6 +698,10 @@ impl PairMac for Wide {
         let (lo, hi) = (a[0].to_array(), a[1].to_array());
         core::array::from_fn(|n| if n < 4 { lo[n] } else { hi[n - 4] })
     }
+    /// Not on NEON: with the ring's row offsets LLVM gives the tile's inner loop indexed
+    /// addresses instead of post-incremented pointers (5 more instructions per 128 MACs;
+    /// UNet-8, QEMU plugin: 921.6 M -> 957.7 M). SSE2: 677.1 M -> 655.0 M.
+    const RING: bool = cfg!(not(target_arch = "aarch64"));
 }
 
 /// The AVX2 build's tile (`cfg(target_feature = "avx2")`, e.g. `-C target-cpu=x86-64-v3`):
@@ -808,7 +826,8 @@ fn kernel_row<'b>(
     let row_bytes = half * NR * KR;
     let wrow = panel.get(ky * row_bytes..(ky + 1) * row_bytes)?;
     let o = rows.at(ky) + p0 * st;
-    let x = |q: usize| buf.get(o + q * st..o + q * st + half);
+    let r = buf.get(o..o + (MR - 1) * st + half)?;
+    let x = |q: usize| r.get(q * st..q * st + half);
     Some((wrow, [x(0)?, x(1)?, x(2)?, x(3)?]))
 }
 

@@ -140,7 +140,9 @@ impl<const Q: usize> LaneRequant<Q> {
     #[inline(always)]
     pub(crate) fn store(&self, acc: &[i32; Q], out: &mut [i8]) {
         let r = self.apply(acc);
-        // The copy's form is per build, by measurement. In AVX-512 VNNI builds a fixed trip
+        // Whole blocks in the tiles are stored by `conv_tiled::put` as one `[i8; Q]`
+        // (measured faster there in every build); this serves partial blocks and the
+        // other kernels. The copy's form is per build, by measurement. In AVX-512 VNNI builds a fixed trip
         // count for a whole block: the plain copy there became a `memcpy` call per pixel (8 %
         // of a frame, perf), and writing the block as one `[i8; Q]` (or `copy_from_slice`, or
         // a loop over `out[..Q]`) made LLVM scalarise `apply` (1.6-1.9x slower). Elsewhere the

@@ -10,7 +10,7 @@
 //! `sum (x ^ flip) w = sum (x - zp) w + z sum w` with `z = zp + 128` or `zp`; the kernels
 //! subtract [`corrections`], `z sum w` per channel, computed once per layer.
 
-use crate::nn::conv_tiled::{fill_rows, Ctx, MR};
+use crate::nn::conv_tiled::{fill_rows, put, Ctx, MR};
 use crate::nn::panel::{KR, NR};
 use crate::nn::requant_lanes::LaneRequant;
 use crate::nn::tensor::Layout;
@@ -230,14 +230,14 @@ fn run<T: DotTile>(
                     for (q, a) in T::four(t, &buf, p, panel)?.into_iter().enumerate() {
                         let a = T::finish(a, corr);
                         let ob = at(p + q);
-                        params.store(&a, out.get_mut(ob..ob + nq)?);
+                        put(&params, &a, out, ob, nq)?;
                     }
                     p += MR;
                 }
                 while p < s {
                     let a = T::finish(T::one(t, &buf, p, panel)?, corr);
                     let ob = at(p);
-                    params.store(&a, out.get_mut(ob..ob + nq)?);
+                    put(&params, &a, out, ob, nq)?;
                     p += 1;
                 }
             }

@@ -122,11 +122,7 @@ pub(super) fn run<M: PairMac>(u: &UpCall<'_>, out: &mut [i8]) -> Option<()> {
                     };
                     let t = |panel| StripTiles {
                         buf: &buf,
-                        rows: Rows {
-                            pairs: rp,
-                            first: 0,
-                            k: 1,
-                        },
+                        rows: Rows::new(rp, 0, 1, false),
                         c: &c,
                         s,
                         panel,
