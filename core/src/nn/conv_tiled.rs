@@ -456,7 +456,7 @@ pub(super) fn put(
 ) -> Option<()> {
     if nq == NR {
         let d: &mut [i8; NR] = out.get_mut(o..o + NR)?.try_into().ok()?;
-        *d = params.apply(acc);
+        params.apply_into(acc, d);
     } else {
         params.store(acc, out.get_mut(o..o + nq)?);
     }

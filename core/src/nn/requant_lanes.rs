@@ -120,6 +120,16 @@ impl<const Q: usize> LaneRequant<Q> {
     /// added): `requantize(acc[q] + bias[q], multiplier[q], shift[q], ..)` for each `q`.
     #[inline(always)]
     pub fn apply(&self, acc: &[i32; Q]) -> [i8; Q] {
+        let mut r = [0i8; Q];
+        self.apply_into(acc, &mut r);
+        r
+    }
+
+    /// [`Self::apply`] into a whole block: the clamp loop writes the bytes itself, which
+    /// LLVM keeps as one vector truncation and store (returning the `[i8; Q]` made it
+    /// assemble a `u64` byte by byte: about 12 more instructions per pixel, VNNI build).
+    #[inline(always)]
+    pub(crate) fn apply_into(&self, acc: &[i32; Q], out: &mut [i8; Q]) {
         let mut v = [0i32; Q];
         for q in 0..Q {
             let x = acc[q].wrapping_add(self.bias[q]).wrapping_mul(self.pow[q]);
@@ -133,7 +143,9 @@ impl<const Q: usize> LaneRequant<Q> {
             v[q] = (u.wrapping_shr(self.shift[q]) as i32).wrapping_add(self.zero_point);
         }
         // max then min (not `clamp`, which asserts its bounds): the scalar function's order.
-        core::array::from_fn(|q| v[q].max(self.act_min).min(self.act_max) as i8)
+        for (o, v) in out.iter_mut().zip(v) {
+            *o = v.max(self.act_min).min(self.act_max) as i8;
+        }
     }
 
     /// [`Self::apply`] written into `out` (its first `min(Q, out.len())` bytes).
