@@ -737,9 +737,11 @@ impl PairMac for Wide256 {
     }
     /// In the AVX2 build its 16 registers hold both blocks' 8 sums, 2 weight vectors and
     /// a broadcast: UNet-8 (QEMU plugin, `bench/flight_cpu.sh`) 334.8 M -> 305.0 M
-    /// instructions. Not for `Wide` (SSE2 689.8 -> 787.0 M, NEON 922.0 -> 1,024.6 M:
-    /// the 16 sums spill there) nor for VNNI builds ([`tile4_chains`]).
-    const PAIRS: bool = cfg!(not(regolith_vnni));
+    /// instructions. In VNNI builds (there only the transposed convolutions run this
+    /// tile) the pair's 8 sums are 8 `vpdpwssd` chains, as in [`tile4_chains`]: the
+    /// transposed convolutions' share of a UNet-8 frame 8.0 % -> 5.8 % (perf). Not for
+    /// `Wide` (SSE2 689.8 -> 787.0 M, NEON 922.0 -> 1,024.6 M: the 16 sums spill there).
+    const PAIRS: bool = true;
     /// AVX-512 VNNI builds: [`tile4_chains`], where LLVM fuses the tile's `vpmaddwd` +
     /// `vpaddd` into `vpdpwssd`.
     #[cfg(regolith_vnni)]
