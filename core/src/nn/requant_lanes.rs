@@ -79,9 +79,9 @@ impl<const Q: usize> LaneRequant<Q> {
     #[inline]
     pub(crate) fn from_channels(rq: &ChannelRequant<'_>, c0: usize, zero_point: i32) -> Self {
         Self::fold(
-            core::array::from_fn(|q| rq.bias.get(c0 + q)),
-            core::array::from_fn(|q| rq.multipliers.get(c0 + q)),
-            core::array::from_fn(|q| rq.shifts.get(c0 + q)),
+            rq.bias.array(c0),
+            rq.multipliers.array(c0),
+            rq.shifts.array(c0),
             zero_point,
             rq.act_min,
             rq.act_max,

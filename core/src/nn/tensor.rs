@@ -257,6 +257,33 @@ impl<'a> I32s<'a> {
         }
     }
 
+    /// Values `i..i + Q`, each 0 where out of range ([`Self::get`]); one bounds check
+    /// where all are in range (a tile's channel block: `LaneRequant::from_channels`).
+    #[inline]
+    pub fn array<const Q: usize>(&self, i: usize) -> [i32; Q] {
+        let mut out = [0i32; Q];
+        let whole = match self {
+            I32s::Native(s) => s
+                .get(i..)
+                .and_then(|s| s.get(..Q))
+                .map(|s| out.copy_from_slice(s)),
+            I32s::Le(b) => b
+                .get(i.saturating_mul(4)..)
+                .and_then(|b| b.get(..Q * 4))
+                .map(|b| {
+                    for (o, v) in out.iter_mut().zip(b.chunks_exact(4)) {
+                        *o = i32::from_le_bytes([v[0], v[1], v[2], v[3]]);
+                    }
+                }),
+        };
+        if whole.is_none() {
+            for (q, o) in out.iter_mut().enumerate() {
+                *o = self.get(i.saturating_add(q));
+            }
+        }
+        out
+    }
+
     /// Checks that there are exactly `n` values (for byte storage: exactly `4 n` bytes).
     pub(crate) fn check(&self, buffer: BufferKind, n: usize) -> Result<(), Error> {
         match self {
@@ -266,5 +293,30 @@ impl<'a> I32s<'a> {
                 None => Err(ConfigError::TensorShape.into()),
             },
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::I32s;
+
+    /// `array` equals `get` value by value, in range, across the end and past it, for
+    /// both storages (the bytes little-endian on any host).
+    #[test]
+    fn array_is_get_per_value() {
+        let v: [i32; 11] = core::array::from_fn(|i| (i as i32 - 5) * 0x0102_0304);
+        let mut b = [0u8; 44];
+        for (c, x) in b.chunks_exact_mut(4).zip(v) {
+            c.copy_from_slice(&x.to_le_bytes());
+        }
+        for s in [I32s::Native(&v), I32s::Le(&b)] {
+            for i in [0, 1, 3, 4, 7, 10, 11, 12, usize::MAX - 2] {
+                let a: [i32; 4] = s.array(i);
+                let want: [i32; 4] = core::array::from_fn(|q| s.get(i.saturating_add(q)));
+                assert_eq!(a, want, "{s:?} at {i}");
+            }
+        }
+        let a: [i32; 4] = I32s::Le(&b).array(2);
+        assert_eq!(a, [v[2], v[3], v[4], v[5]]);
     }
 }
