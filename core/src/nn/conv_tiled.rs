@@ -573,6 +573,9 @@ pub(super) trait PairMac {
     /// Whether tiles take two channel blocks at once ([`tile4_pair`]): where the
     /// registers hold both blocks' sums, each input broadcast then serves twice the MACs.
     const PAIRS: bool = false;
+    /// Whether single-block tiles of 3x3 layers broadcast each input pixel once for the
+    /// taps that read it ([`tile4_k3`]).
+    const ROW_REUSE: bool = false;
     /// Whether the strip buffer's rows are a ring ([`Rows`]; else each output row widens
     /// its `k` input rows anew).
     const RING: bool = true;
@@ -588,6 +591,9 @@ pub(super) trait PairMac {
     where
         Self: Sized,
     {
+        if Self::ROW_REUSE && c.k == 3 {
+            return tile4_k3::<Self>(buf, rows, c, p0, panel);
+        }
         tile4::<Self>(buf, rows, c, p0, panel)
     }
 }
@@ -702,6 +708,9 @@ impl PairMac for Wide {
     /// addresses instead of post-incremented pointers (5 more instructions per 128 MACs;
     /// UNet-8, QEMU plugin: 921.6 M -> 957.7 M). SSE2: 677.1 M -> 655.0 M.
     const RING: bool = cfg!(not(target_arch = "aarch64"));
+    /// SSE2: UNet-8 649.0 M -> 638.6 M instructions. Not on NEON, where the 12 products'
+    /// temporaries spill (903.8 M -> 1,354.2 M).
+    const ROW_REUSE: bool = cfg!(target_arch = "x86_64");
 }
 
 /// The AVX2 build's tile (`cfg(target_feature = "avx2")`, e.g. `-C target-cpu=x86-64-v3`):
@@ -742,6 +751,9 @@ impl PairMac for Wide256 {
     /// transposed convolutions' share of a UNet-8 frame 8.0 % -> 5.8 % (perf). Not for
     /// `Wide` (SSE2 689.8 -> 787.0 M, NEON 922.0 -> 1,024.6 M: the 16 sums spill there).
     const PAIRS: bool = true;
+    /// UNet-8 251.0 M -> 239.8 M instructions (its 8-channel layers). The pair tile does
+    /// not take it: its 8 sums and 6 weight vectors spill (+33 M).
+    const ROW_REUSE: bool = true;
     /// AVX-512 VNNI builds: [`tile4_chains`], where LLVM fuses the tile's `vpmaddwd` +
     /// `vpaddd` into `vpdpwssd`.
     #[cfg(regolith_vnni)]
@@ -888,6 +900,68 @@ fn tile4_pair<M: PairMac>(
         }
     }
     Some([a0.map(M::finish), a1.map(M::finish)])
+}
+
+/// The `MR + K - 1` input pixels one kernel row of a `K`-wide tile reads: for each, the
+/// input channel pair `ci`, from the strip buffer (pixels `cp2` pairs apart).
+#[inline(always)]
+fn tile_inputs<'b, const K: usize>(
+    buf: &'b [[i16; 2]; ROW_PAIRS],
+    rows: Rows,
+    c: &Ctx<'_>,
+    p0: usize,
+    ky: usize,
+) -> Option<&'b [[i16; 2]]> {
+    let o = rows.at(ky) + p0 * c.cp2;
+    buf.get(o..o + (MR + K - 1) * c.cp2)
+}
+
+/// Kernel row `ky`'s weights of tap `kx` (its `cp2` channel pairs) in a panel.
+#[inline(always)]
+fn tap_weights<'b>(panel: &'b [i8], c: &Ctx<'_>, ky: usize, kx: usize) -> Option<&'b [i8]> {
+    let pair = NR * KR;
+    let at = (ky * c.half + kx * c.cp2) * pair;
+    panel.get(at..at + c.cp2 * pair)
+}
+
+/// [`tile4`] for `k = 3`, input-stationary along the row: per kernel row and input
+/// channel pair, the three taps' weights are loaded once and each of the tile's 6 input
+/// pixels is broadcast once for the (up to 3) output pixels that read it, instead of once
+/// per output pixel and tap (12). Same sums (integer addition is associative).
+#[inline(always)]
+fn tile4_k3<M: PairMac>(
+    buf: &[[i16; 2]; ROW_PAIRS],
+    rows: Rows,
+    c: &Ctx<'_>,
+    p0: usize,
+    panel: &[i8],
+) -> Option<[[i32; NR]; MR]> {
+    const K: usize = 3;
+    let mut acc = [M::zero(); MR];
+    let st = c.cp2;
+    for ky in 0..K {
+        let x = tile_inputs::<K>(buf, rows, c, p0, ky)?;
+        let w = [0, 1, 2].map(|kx| tap_weights(panel, c, ky, kx));
+        let [Some(w0), Some(w1), Some(w2)] = w else {
+            return None;
+        };
+        let taps = w0
+            .chunks_exact(NR * KR)
+            .zip(w1.chunks_exact(NR * KR))
+            .zip(w2.chunks_exact(NR * KR));
+        for (ci, ((a, b), d)) in taps.enumerate() {
+            let w = [M::weights(a), M::weights(b), M::weights(d)];
+            for j in 0..MR + K - 1 {
+                let xj = x.get(j * st + ci)?;
+                for (kx, w) in w.iter().enumerate() {
+                    if let Some(s) = j.checked_sub(kx).and_then(|p| acc.get_mut(p)) {
+                        M::mac(s, *xj, w);
+                    }
+                }
+            }
+        }
+    }
+    Some(acc.map(M::finish))
 }
 
 /// Channels of one pass of [`tile4_passes`].
