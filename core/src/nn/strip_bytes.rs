@@ -10,7 +10,8 @@
 //! `sum (x ^ flip) w = sum (x - zp) w + z sum w` with `z = zp + 128` or `zp`; the kernels
 //! subtract [`corrections`], `z sum w` per channel, computed once per layer.
 
-use crate::nn::conv_tiled::{fill_rows, put, Ctx, MR};
+use crate::nn::conv::MAX_KERNEL_SIZE;
+use crate::nn::conv_tiled::{fill_row, fill_rows, put, Ctx, MR};
 use crate::nn::panel::{KR, NR};
 use crate::nn::requant_lanes::LaneRequant;
 use crate::nn::tensor::Layout;
@@ -95,9 +96,13 @@ fn flipped(src: &[i8], dst: &mut [u8], flip: u8) {
 }
 
 /// The strip geometry of one layer: where a kernel row's weights and a pixel's taps are.
+#[derive(Clone, Copy)]
 pub(super) struct Strip {
     /// Bytes per buffered kernel row.
     pub(super) rb: usize,
+    /// First byte of each kernel row: the buffer's `k` rows are a ring, as the `i16`
+    /// strip's ([`crate::nn::conv_tiled`]'s `Rows`), set per output row by [`run`].
+    off: [usize; MAX_KERNEL_SIZE],
     /// Padded input channels (bytes per pixel).
     pub(super) cp: usize,
     pub(super) k: usize,
@@ -127,6 +132,7 @@ impl Strip {
         };
         let s = Strip {
             rb: cols * cp,
+            off: core::array::from_fn(|ky| ky * cols * cp),
             cp,
             k: c.k,
             half: c.half,
@@ -165,7 +171,7 @@ impl Strip {
         p: usize,
         ky: usize,
     ) -> Option<&'b [u8]> {
-        let o = ky * self.rb + p * self.cp;
+        let o = self.off.get(ky).copied().unwrap_or(0) + p * self.cp;
         buf.get(o..o + self.half * KR)
     }
 }
@@ -212,11 +218,27 @@ fn run<T: DotTile>(
     // The padding byte's value as the tile reads it: `zp + 128` unsigned, or `zp`.
     let z = c.zp as i32 + if T::FLIP == 0 { 0 } else { 128 };
     let corr = corrections(c, blocks, bb, z)?;
-    for oy in 0..c.h {
-        let mut sx = 0;
-        while sx < c.wd {
-            let s = strip.min(c.wd - sx);
-            fill(c, oy, sx, cols, t.rb, &mut buf, T::FLIP)?;
+    let zu = (c.zp as u8) ^ T::FLIP;
+    let mut sx = 0;
+    while sx < c.wd {
+        let s = strip.min(c.wd - sx);
+        let mut first = 0;
+        for oy in 0..c.h {
+            if oy == 0 {
+                fill(c, oy, sx, cols, t.rb, &mut buf, T::FLIP)?;
+            } else {
+                // Down one row: the new last kernel row takes the slot of the old first.
+                let slot = first;
+                first = if slot + 1 == c.k { 0 } else { slot + 1 };
+                let r = buf.get_mut(slot * t.rb..(slot + 1) * t.rb)?;
+                fill_row(c, oy + c.k - 1, sx, cols, r, zu, &|x, d| {
+                    flipped(x, d, T::FLIP)
+                })?;
+            }
+            let t = &Strip {
+                off: core::array::from_fn(|ky| ((first + ky) % c.k.max(1)) * t.rb),
+                ..*t
+            };
             for (b, corr) in corr.iter().enumerate().take(blocks) {
                 let oc0 = b * NR;
                 let nq = NR.min(c.cout - oc0);
@@ -241,8 +263,8 @@ fn run<T: DotTile>(
                     p += 1;
                 }
             }
-            sx += s;
         }
+        sx += s;
     }
     Some(())
 }
