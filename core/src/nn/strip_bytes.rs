@@ -9,6 +9,10 @@
 //! padding channel (whose weights are 0), is `zp ^ flip`, so that the sum over every tap is
 //! `sum (x ^ flip) w = sum (x - zp) w + z sum w` with `z = zp + 128` or `zp`; the kernels
 //! subtract [`corrections`], `z sum w` per channel, computed once per layer.
+//!
+//! The buffer's `k` rows are a ring ([`Strip`]'s row offsets, set per output row): a strip
+//! is walked top to bottom and each output row copies one new input row (all `k` at the
+//! strip's top). UNet-8 (QEMU plugin, AArch64 `+dotprod`): 337.1 M -> 243.8 M instructions.
 
 use crate::nn::conv::MAX_KERNEL_SIZE;
 use crate::nn::conv_tiled::{fill_row, fill_rows, put, Ctx, MR};
