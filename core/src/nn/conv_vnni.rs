@@ -37,6 +37,9 @@
 //! model 18.6 -> 15.8 ms against the `vpdpwssd` tile ([`crate::nn::conv_tiled`]'s
 //! `tile4_chains`). LLVM turns `quad_weights_full`'s permute and shuffle into one
 //! `vpermw`; the inner loop is 4 `vpermw`, 16 `vpbroadcastd` and 16 `vpdpbusd` per 512 MACs.
+//! Pairs of channel blocks ([`DotTile::four_pair`]) share each broadcast: 4 `vpermw`, 8
+//! `vpbroadcastd` and 16 `vpdpbusd` per 512 MACs (perf: a 22-instruction loop per 256),
+//! UNet-8 wall about -5 % (`farm-bench`, 12 pairs).
 //!
 //! Memory: the strip buffer, [`STRIP_BYTES`] bytes (6 KiB, as the AVX2 tile's), and the
 //! corrections, [`crate::nn::strip_bytes::MAX_BLOCKS`] x [`NR`] `i32` (2 KiB), on the stack.
@@ -155,6 +158,51 @@ impl DotTile for Vnni {
             *s = add_i32_m256i(e, o);
         }
         Some(s)
+    }
+
+    /// Two blocks: each pixel's quad is broadcast once for both blocks' weights, 8
+    /// accumulators (of AVX-512's 32 registers), one quad a step.
+    const PAIRS: bool = true;
+
+    #[inline(always)]
+    fn four_pair(
+        t: &Strip,
+        buf: &[u8; STRIP_BYTES],
+        p: usize,
+        panels: [&[i8]; 2],
+    ) -> Option<[[m256i; MR]; 2]> {
+        let z = zeroed_m256i();
+        let (mut a, mut b) = ([z; MR], [z; MR]);
+        for ky in 0..t.k {
+            let (wa, wb) = (t.weights(panels[0], ky)?, t.weights(panels[1], ky)?);
+            let x = t.taps4(buf, p, ky)?;
+            // Whole quads by index (iterators over the six slices kept a vector of their
+            // counters in the loop), then a half quad if the row has one.
+            let quads = t.half / 2;
+            let [Some(x0), Some(x1), Some(x2), Some(x3)] = x.map(|v| v.get(..4 * quads)) else {
+                return None;
+            };
+            let ws = wa.chunks_exact(QUAD_W).zip(wb.chunks_exact(QUAD_W));
+            for (j, (u, v)) in ws.enumerate().take(quads) {
+                let u = quad_weights_full(u.try_into().ok()?);
+                let v = quad_weights_full(v.try_into().ok()?);
+                for (q, xq) in [x0, x1, x2, x3].iter().enumerate() {
+                    let xb = quad_input_full(xq.get(4 * j..4 * j + 4)?.try_into().ok()?);
+                    a[q] = vnni(a[q], xb, u);
+                    b[q] = vnni(b[q], xb, v);
+                }
+            }
+            if t.half % 2 == 1 {
+                let o = quads * QUAD_W;
+                let (u, v) = (quad_weights(wa.get(o..)?), quad_weights(wb.get(o..)?));
+                for (q, xq) in x.iter().enumerate() {
+                    let xb = quad_input(xq.get(4 * quads..)?);
+                    a[q] = vnni(a[q], xb, u);
+                    b[q] = vnni(b[q], xb, v);
+                }
+            }
+        }
+        Some([a, b])
     }
 
     /// [`Self::four`] for one pixel (a strip's last `< MR` columns).

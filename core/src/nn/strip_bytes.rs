@@ -192,6 +192,21 @@ pub(super) trait DotTile {
     fn one(s: &Strip, buf: &[u8; STRIP_BYTES], p: usize, panel: &[i8]) -> Option<Self::Acc>;
     /// `sums - corr` as plain lanes.
     fn finish(a: Self::Acc, corr: &[i32; NR]) -> [i32; NR];
+    /// Whether [`Self::four_pair`] is the tile's own (two blocks per input broadcast).
+    const PAIRS: bool = false;
+    /// [`Self::four`] for two channel blocks.
+    #[inline(always)]
+    fn four_pair(
+        s: &Strip,
+        buf: &[u8; STRIP_BYTES],
+        p: usize,
+        panels: [&[i8]; 2],
+    ) -> Option<[[Self::Acc; MR]; 2]> {
+        Some([
+            Self::four(s, buf, p, panels[0])?,
+            Self::four(s, buf, p, panels[1])?,
+        ])
+    }
 }
 
 /// Computes the layer if tile `T` takes it ([`Strip::plan`]): `None` if it does not (the
@@ -243,12 +258,40 @@ fn run<T: DotTile>(
                 off: core::array::from_fn(|ky| ((first + ky) % c.k.max(1)) * t.rb),
                 ..*t
             };
-            for (b, corr) in corr.iter().enumerate().take(blocks) {
+            let mut b = 0;
+            while b < blocks {
                 let oc0 = b * NR;
-                let nq = NR.min(c.cout - oc0);
                 let params = LaneRequant::<NR>::from_channels(c.rq, oc0, zp_out);
                 let panel = c.w.get(b * bb..(b + 1) * bb)?;
                 let at = |p: usize| (oy * c.wd + sx + p) * ol.stride + ol.offset + oc0;
+                if T::PAIRS && b + 2 <= blocks {
+                    let (c0, c1) = (corr.get(b)?, corr.get(b + 1)?);
+                    let p1 = LaneRequant::<NR>::from_channels(c.rq, oc0 + NR, zp_out);
+                    let nq = NR.min(c.cout - oc0 - NR);
+                    let panel1 = c.w.get((b + 1) * bb..(b + 2) * bb)?;
+                    let mut p = 0;
+                    while p + MR <= s {
+                        let [a0, a1] = T::four_pair(t, &buf, p, [panel, panel1])?;
+                        for (q, (x, y)) in a0.into_iter().zip(a1).enumerate() {
+                            let ob = at(p + q);
+                            put(&params, &T::finish(x, c0), out, ob, NR)?;
+                            put(&p1, &T::finish(y, c1), out, ob + NR, nq)?;
+                        }
+                        p += MR;
+                    }
+                    while p < s {
+                        let ob = at(p);
+                        let x = T::finish(T::one(t, &buf, p, panel)?, c0);
+                        put(&params, &x, out, ob, NR)?;
+                        let y = T::finish(T::one(t, &buf, p, panel1)?, c1);
+                        put(&p1, &y, out, ob + NR, nq)?;
+                        p += 1;
+                    }
+                    b += 2;
+                    continue;
+                }
+                let corr = corr.get(b)?;
+                let nq = NR.min(c.cout - oc0);
                 // The store written out twice: one closure over `out` for both loops made
                 // the shipped model 8 % slower (VNNI build).
                 let mut p = 0;
@@ -266,6 +309,7 @@ fn run<T: DotTile>(
                     put(&params, &a, out, ob, nq)?;
                     p += 1;
                 }
+                b += 1;
             }
         }
         sx += s;
