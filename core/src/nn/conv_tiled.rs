@@ -63,7 +63,9 @@
 //! (692 M; the transposed convolutions 59 M). The 0.5 target is not reached in the SSE2
 //! build: the inner loop is 37 instructions per 64 MACs (16 `pmaddwd` + `paddd`, 8 for the
 //! four input broadcasts, 6 to sign-extend the weights, 4 register copies, 3 loop), and
-//! requantization is about 15 instructions a value.
+//! requantization is about 15 instructions a value. With the strip ring ([`Rows`]), whole
+//! block stores ([`put`]) and the input-stationary 3x3 tile ([`tile4_k3`]): 0.81 per MAC
+//! (SSE2), 0.30 (`x86-64-v3`, with [`tile4_pair`]), `bench/flight_cpu.sh`.
 
 use crate::error::{check_len, BufferKind, ConfigError, Error};
 use crate::nn::conv::MAX_KERNEL_SIZE;
