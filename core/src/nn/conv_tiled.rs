@@ -28,7 +28,7 @@
 //! instruction's latency is covered; with `cfg(target_feature = "avx2")` (e.g. `-C
 //! target-cpu=x86-64-v3`) the tile is
 //! `Wide256`, `wide::i16x16::dot` = one `vpmaddwd` ymm for all 8 channels of a tap pair,
-//! in tiles of two channel blocks ([`tile4_pair`]: each input broadcast serves 16 channels);
+//! in tiles of two channel blocks (`tile4_pair`: each input broadcast serves 16 channels);
 //! on AArch64 with `cfg(target_feature = "dotprod")` [`crate::nn::conv_sdot`] (`sdot` by
 //! element, four taps a lane) for every layer it takes, `Wide` for the rest;
 //! otherwise on x86-64 and AArch64 `Wide`, two `wide::i16x8::dot` (`pmaddwd` in the SSE2
@@ -44,7 +44,7 @@
 //! one `i64` multiply, add and shift per value), the same values as the scalar
 //! [`crate::quant::requantize`].
 //!
-//! Strip fill: the buffer's `k` rows are a ring ([`Rows`]), so each output row widens one
+//! Strip fill: the buffer's `k` rows are a ring (`Rows`), so each output row widens one
 //! new input row (all `k` at a strip's top); per row, columns outside the image zeroed,
 //! the inside ones widened (`x - zp`) over contiguous runs, the whole run at once for a
 //! dense input with an even channel count (then the buffer has the input's layout), else
@@ -63,9 +63,9 @@
 //! (692 M; the transposed convolutions 59 M). The 0.5 target is not reached in the SSE2
 //! build: the inner loop is 37 instructions per 64 MACs (16 `pmaddwd` + `paddd`, 8 for the
 //! four input broadcasts, 6 to sign-extend the weights, 4 register copies, 3 loop), and
-//! requantization is about 15 instructions a value. With the strip ring ([`Rows`]), whole
-//! block stores ([`put`]) and the input-stationary 3x3 tile ([`tile4_k3`]): 0.81 per MAC
-//! (SSE2), 0.30 (`x86-64-v3`, with [`tile4_pair`]), `bench/flight_cpu.sh`.
+//! requantization is about 15 instructions a value. With the strip ring (`Rows`), whole
+//! block stores (`put`) and the input-stationary 3x3 tile (`tile4_k3`): 0.81 per MAC
+//! (SSE2), 0.30 (`x86-64-v3`, with `tile4_pair`), `bench/flight_cpu.sh`.
 
 use crate::error::{check_len, BufferKind, ConfigError, Error};
 use crate::nn::conv::MAX_KERNEL_SIZE;

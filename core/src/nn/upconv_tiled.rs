@@ -9,7 +9,7 @@
 //! into two 1x1 panels ([`crate::nn::panel`]: input-channel pairs, `NR x KR` bytes each) in
 //! a stack buffer ([`STAGE_PAIRS`] pairs each, 4 KiB for both). Each input row is widened
 //! once into the strip buffer for both taps and run through the `MR x NR` tile as a 1x1
-//! convolution, the two taps as the two blocks of [`StripTiles::run_pair`] where the tile
+//! convolution, the two taps as the two blocks of `StripTiles::run_pair` where the tile
 //! takes pairs (AVX2), one after the other elsewhere; the sums are requantized by
 //! [`LaneRequant`] and stored at their output pixels. UNet-8, x86-64-v3 build (QEMU plugin):
 //! this function 24.0 M -> 20.6 M instructions per frame against one panel and one
