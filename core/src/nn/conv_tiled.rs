@@ -64,7 +64,7 @@
 //! build: the inner loop is 37 instructions per 64 MACs (16 `pmaddwd` + `paddd`, 8 for the
 //! four input broadcasts, 6 to sign-extend the weights, 4 register copies, 3 loop), and
 //! requantization is about 15 instructions a value. With the strip ring (`Rows`), whole
-//! block stores (`put`) and the input-stationary 3x3 tile (`tile4_k3`): 0.81 per MAC
+//! block stores (`LaneRequant::put`) and the input-stationary 3x3 tile (`tile4_k3`): 0.81 per MAC
 //! (SSE2), 0.30 (`x86-64-v3`, with `tile4_pair`), `bench/flight_cpu.sh`.
 
 use crate::error::{check_len, BufferKind, ConfigError, Error};
@@ -291,19 +291,17 @@ fn tiled<M: PairMac>(
     let mut sx = 0;
     while sx < c.wd {
         let s = strip.min(c.wd - sx);
-        let mut first = 0;
+        let mut ring = Ring::new(c.k);
         for oy in 0..c.h {
             if oy == 0 || !M::RING {
                 fill(c, oy, sx, cols, rp, &mut buf)?;
             } else {
-                // Down one row: the new last kernel row takes the slot of the old first.
-                let slot = first;
-                first = if slot + 1 == c.k { 0 } else { slot + 1 };
+                let slot = ring.advance();
                 let flat: &mut [i16] = bytemuck::cast_slice_mut(&mut buf[..]);
                 let r = flat.get_mut(slot * rp * KR..(slot + 1) * rp * KR)?;
                 fill_row(c, oy + c.k - 1, sx, cols, r, 0, &|x, d| widen(x, c.zp, d))?;
             }
-            let rows = Rows::new(rp, first, c.k, M::RING);
+            let rows = Rows::new(rp, M::RING.then_some(ring));
             let mut b = 0;
             while b < blocks {
                 let oc0 = b * NR;
@@ -348,13 +346,13 @@ pub(super) struct Rows {
 }
 
 impl Rows {
-    /// `k` slots of `pairs` pairs, kernel row `ky` in slot `(first + ky) mod k` where
-    /// `ring`, else in slot `ky`.
+    /// `k` slots of `pairs` pairs, kernel row `ky` in the ring's slot where there is a
+    /// ring, else in slot `ky`.
     #[inline(always)]
-    pub(super) fn new(pairs: usize, first: usize, k: usize, ring: bool) -> Self {
+    pub(super) fn new(pairs: usize, ring: Option<Ring>) -> Self {
         Rows {
             pairs,
-            ring: ring.then(|| core::array::from_fn(|ky| ((first + ky) % k.max(1)) * pairs)),
+            ring: ring.map(|r| r.offsets(pairs)),
         }
     }
 
@@ -365,6 +363,36 @@ impl Rows {
             Some(off) => off.get(ky).copied().unwrap_or(0),
             None => ky * self.pairs,
         }
+    }
+}
+
+/// The `k` rows of a strip buffer used as a ring (this module's `i16` strip and
+/// [`crate::nn::strip_bytes`]' byte strip): kernel row `ky` is in slot `(first + ky) mod k`.
+#[derive(Clone, Copy)]
+pub(super) struct Ring {
+    /// Slot of kernel row 0, `< k`.
+    first: usize,
+    k: usize,
+}
+
+impl Ring {
+    /// A strip's top row: kernel row `ky` in slot `ky`.
+    pub(super) fn new(k: usize) -> Self {
+        Ring { first: 0, k }
+    }
+
+    /// Moves down one output row; returns the slot the new last kernel row is to be
+    /// written into (the old first's).
+    pub(super) fn advance(&mut self) -> usize {
+        let slot = self.first;
+        self.first = if slot + 1 >= self.k { 0 } else { slot + 1 };
+        slot
+    }
+
+    /// The first element of each kernel row, `row` elements a slot.
+    #[inline(always)]
+    pub(super) fn offsets(self, row: usize) -> [usize; MAX_KERNEL_SIZE] {
+        core::array::from_fn(|ky| ((self.first + ky) % self.k.max(1)) * row)
     }
 }
 
@@ -395,14 +423,14 @@ impl StripTiles<'_> {
             let acc = M::tile(buf, rows, c, p, panel)?;
             for (q, a) in acc.iter().enumerate() {
                 let ob = at(p + q);
-                put(params, a, out, ob, nq)?;
+                params.put(a, out, ob, nq)?;
             }
             p += MR;
         }
         while p < self.s {
             let acc = tile1::<M>(buf, rows, c, p, panel)?;
             let ob = at(p);
-            put(params, &acc, out, ob, nq)?;
+            params.put(&acc, out, ob, nq)?;
             p += 1;
         }
         Some(())
@@ -427,42 +455,21 @@ impl StripTiles<'_> {
             let [a0, a1] = tile4_pair::<M>(buf, rows, c, p, panels)?;
             for (q, (x, y)) in a0.iter().zip(&a1).enumerate() {
                 let (o0, o1) = (at0(p + q), at1(p + q));
-                put(params[0], x, out, o0, nq[0])?;
-                put(params[1], y, out, o1, nq[1])?;
+                params[0].put(x, out, o0, nq[0])?;
+                params[1].put(y, out, o1, nq[1])?;
             }
             p += MR;
         }
         while p < self.s {
             let (o0, o1) = (at0(p), at1(p));
             let x = tile1::<M>(buf, rows, c, p, panels[0])?;
-            put(params[0], &x, out, o0, nq[0])?;
+            params[0].put(&x, out, o0, nq[0])?;
             let y = tile1::<M>(buf, rows, c, p, panels[1])?;
-            put(params[1], &y, out, o1, nq[1])?;
+            params[1].put(&y, out, o1, nq[1])?;
             p += 1;
         }
         Some(())
     }
-}
-
-/// One pixel's `nq` requantized channels at `out[o..]`: a whole block as one fixed-size
-/// store, a partial one by [`LaneRequant::store`] (whose variable length is a `memcpy`
-/// call on x86-64). UNet-8 (QEMU plugin, with set-up): x86-64-v3 290.7 M -> 276.7 M
-/// instructions, SSE2 688.4 M -> 677.1 M; the VNNI build's wall clock unchanged.
-#[inline(always)]
-pub(super) fn put(
-    params: &LaneRequant<NR>,
-    acc: &[i32; NR],
-    out: &mut [i8],
-    o: usize,
-    nq: usize,
-) -> Option<()> {
-    if nq == NR {
-        let d: &mut [i8; NR] = out.get_mut(o..o + NR)?.try_into().ok()?;
-        params.apply_into(acc, d);
-    } else {
-        params.store(acc, out.get_mut(o..o + nq)?);
-    }
-    Some(())
 }
 
 /// Widens the `k` input rows of output row `oy`, columns `sx - pad ..`, into `buf`

@@ -68,11 +68,16 @@ pub fn classify_pixel(logits: &[i8], table: I32s<'_>) -> (u8, u16) {
         // unchecked table) count as 0 so the sum stays below 2^39.
         sum += table.get((best as i32 - v as i32) as usize).max(0) as u64;
     }
-    let t0 = table.get(0).max(0) as u64;
-    // sum >= t0 >= 1 for a checked table; max(1) keeps an unchecked one total.
+    (class as u8, confidence(table.get(0).max(0) as u64, sum))
+}
+
+/// `round(2^15 t0 / sum)` (half up), at most [`CONFIDENCE_ONE`]. `sum >= t0 >= 1` for a
+/// checked table; `max(1)` keeps an unchecked one total.
+#[inline(always)]
+fn confidence(t0: u64, sum: u64) -> u16 {
     let sum = sum.max(1);
     let conf = ((t0 << 15) + sum / 2) / sum;
-    (class as u8, conf.min(CONFIDENCE_ONE as u64) as u16)
+    conf.min(CONFIDENCE_ONE as u64) as u16
 }
 
 /// Per-pixel class (`classes`, `H * W`) and confidence (`confidence`, `H * W`, Q15) of
@@ -142,9 +147,7 @@ fn classify_fixed<const N: usize>(logits: &[i8; N], table: &[i32; EXP_TABLE_LEN]
         // best >= v: the difference is in [0, 255], exactly its `u8`.
         sum += table[(best as i16 - v as i16) as u8 as usize] as u64;
     }
-    let sum = sum.max(1);
-    let conf = (((table[0] as u64) << 15) + sum / 2) / sum;
-    (class, conf.min(CONFIDENCE_ONE as u64) as u16)
+    (class, confidence(table[0] as u64, sum))
 }
 
 /// Table reads and additions of one call: `H * W * C` (saturating).

@@ -148,11 +148,27 @@ impl<const Q: usize> LaneRequant<Q> {
         }
     }
 
+    /// One pixel's `nq` channels at `out[o..]`: a whole block as one fixed-size store
+    /// ([`Self::apply_into`]), a partial one by [`Self::store`] (whose variable length is a
+    /// `memcpy` call on x86-64). UNet-8 (QEMU plugin, with set-up): x86-64-v3 290.7 M ->
+    /// 276.7 M instructions, SSE2 688.4 M -> 677.1 M; the VNNI build's wall clock -17 %.
+    /// `None` if the range misses `out` (callers' checks rule it out).
+    #[inline(always)]
+    pub(crate) fn put(&self, acc: &[i32; Q], out: &mut [i8], o: usize, nq: usize) -> Option<()> {
+        if nq == Q {
+            let d: &mut [i8; Q] = out.get_mut(o..o + Q)?.try_into().ok()?;
+            self.apply_into(acc, d);
+        } else {
+            self.store(acc, out.get_mut(o..o + nq)?);
+        }
+        Some(())
+    }
+
     /// [`Self::apply`] written into `out` (its first `min(Q, out.len())` bytes).
     #[inline(always)]
     pub(crate) fn store(&self, acc: &[i32; Q], out: &mut [i8]) {
         let r = self.apply(acc);
-        // Whole blocks in the tiles are stored by `conv_tiled::put` as one `[i8; Q]`
+        // Whole blocks in the tiles are stored by `Self::put` as one `[i8; Q]`
         // (measured faster there in every build); this serves partial blocks and the
         // other kernels. The copy's form is per build, by measurement. In AVX-512 VNNI builds a fixed trip
         // count for a whole block: the plain copy there became a `memcpy` call per pixel (8 %

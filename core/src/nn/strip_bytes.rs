@@ -15,7 +15,7 @@
 //! strip's top). UNet-8 (QEMU plugin, AArch64 `+dotprod`): 337.1 M -> 243.8 M instructions.
 
 use crate::nn::conv::MAX_KERNEL_SIZE;
-use crate::nn::conv_tiled::{fill_row, fill_rows, put, Ctx, MR};
+use crate::nn::conv_tiled::{fill_row, fill_rows, Ctx, Ring, MR};
 use crate::nn::panel::{KR, NR};
 use crate::nn::requant_lanes::LaneRequant;
 use crate::nn::tensor::Layout;
@@ -136,7 +136,7 @@ impl Strip {
         };
         let s = Strip {
             rb: cols * cp,
-            off: core::array::from_fn(|ky| ky * cols * cp),
+            off: Ring::new(c.k).offsets(cols * cp),
             cp,
             k: c.k,
             half: c.half,
@@ -241,21 +241,19 @@ fn run<T: DotTile>(
     let mut sx = 0;
     while sx < c.wd {
         let s = strip.min(c.wd - sx);
-        let mut first = 0;
+        let mut ring = Ring::new(c.k);
         for oy in 0..c.h {
             if oy == 0 {
                 fill(c, oy, sx, cols, t.rb, &mut buf, T::FLIP)?;
             } else {
-                // Down one row: the new last kernel row takes the slot of the old first.
-                let slot = first;
-                first = if slot + 1 == c.k { 0 } else { slot + 1 };
+                let slot = ring.advance();
                 let r = buf.get_mut(slot * t.rb..(slot + 1) * t.rb)?;
                 fill_row(c, oy + c.k - 1, sx, cols, r, zu, &|x, d| {
                     flipped(x, d, T::FLIP)
                 })?;
             }
             let t = &Strip {
-                off: core::array::from_fn(|ky| ((first + ky) % c.k.max(1)) * t.rb),
+                off: ring.offsets(t.rb),
                 ..*t
             };
             let mut b = 0;
@@ -274,17 +272,17 @@ fn run<T: DotTile>(
                         let [a0, a1] = T::four_pair(t, &buf, p, [panel, panel1])?;
                         for (q, (x, y)) in a0.into_iter().zip(a1).enumerate() {
                             let ob = at(p + q);
-                            put(&params, &T::finish(x, c0), out, ob, NR)?;
-                            put(&p1, &T::finish(y, c1), out, ob + NR, nq)?;
+                            params.put(&T::finish(x, c0), out, ob, NR)?;
+                            p1.put(&T::finish(y, c1), out, ob + NR, nq)?;
                         }
                         p += MR;
                     }
                     while p < s {
                         let ob = at(p);
                         let x = T::finish(T::one(t, &buf, p, panel)?, c0);
-                        put(&params, &x, out, ob, NR)?;
+                        params.put(&x, out, ob, NR)?;
                         let y = T::finish(T::one(t, &buf, p, panel1)?, c1);
-                        put(&p1, &y, out, ob + NR, nq)?;
+                        p1.put(&y, out, ob + NR, nq)?;
                         p += 1;
                     }
                     b += 2;
@@ -299,14 +297,14 @@ fn run<T: DotTile>(
                     for (q, a) in T::four(t, &buf, p, panel)?.into_iter().enumerate() {
                         let a = T::finish(a, corr);
                         let ob = at(p + q);
-                        put(&params, &a, out, ob, nq)?;
+                        params.put(&a, out, ob, nq)?;
                     }
                     p += MR;
                 }
                 while p < s {
                     let a = T::finish(T::one(t, &buf, p, panel)?, corr);
                     let ob = at(p);
-                    put(&params, &a, out, ob, nq)?;
+                    params.put(&a, out, ob, nq)?;
                     p += 1;
                 }
                 b += 1;

@@ -122,7 +122,7 @@ pub(super) fn run<M: PairMac>(u: &UpCall<'_>, out: &mut [i8]) -> Option<()> {
                     };
                     let t = |panel| StripTiles {
                         buf: &buf,
-                        rows: Rows::new(rp, 0, 1, false),
+                        rows: Rows::new(rp, None),
                         c: &c,
                         s,
                         panel,
